@@ -1,0 +1,70 @@
+cmake_minimum_required(VERSION 3.21)
+project(rayonet VERSION 0.1.0 DESCRIPTION "Ray-ONet single-image 3D reconstruction on any OpenCL device" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(RAYONET_WERROR "Treat compiler warnings as errors" OFF)
+option(RAYONET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
+option(RAYONET_BUILD_TESTS "Build the test suite" ON)
+option(RAYONET_BUILD_BENCH "Build the benchmarks" ON)
+
+list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
+include(Warnings)
+include(Sanitizers)
+
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
+set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+
+find_package(OpenCL REQUIRED)
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(CLI11 CONFIG REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)
+find_package(Threads REQUIRED)
+
+# Generated files: the version header and the embedded kernel sources.
+set(RAYONET_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
+configure_file(cmake/version.hpp.in "${RAYONET_GENERATED_DIR}/rayonet/version.hpp" @ONLY)
+
+file(GLOB RAYONET_KERNEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl")
+list(SORT RAYONET_KERNEL_SOURCES)
+string(REPLACE ";" "|" kernel_list "${RAYONET_KERNEL_SOURCES}")
+set(embedded_cpp "${RAYONET_GENERATED_DIR}/kernel_sources_embedded.cpp")
+add_custom_command(
+  OUTPUT "${embedded_cpp}"
+  COMMAND "${CMAKE_COMMAND}" "-DOUTPUT=${embedded_cpp}" "-DSOURCES=${kernel_list}"
+          -P "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
+  DEPENDS ${RAYONET_KERNEL_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
+  COMMENT "Embedding ${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl"
+  VERBATIM)
+
+# The library: everything tools, tests and outside users link.
+file(GLOB_RECURSE RAYONET_LIB_SOURCES CONFIGURE_DEPENDS
+  "${CMAKE_CURRENT_SOURCE_DIR}/runtime/*.cpp" "${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp")
+add_library(rayonet_lib STATIC ${RAYONET_LIB_SOURCES} "${embedded_cpp}")
+add_library(rayonet::rayonet ALIAS rayonet_lib)
+set_target_properties(rayonet_lib PROPERTIES OUTPUT_NAME rayonet POSITION_INDEPENDENT_CODE ON)
+target_include_directories(rayonet_lib PUBLIC
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>"
+  "$<BUILD_INTERFACE:${RAYONET_GENERATED_DIR}>")
+target_compile_definitions(rayonet_lib PUBLIC CL_TARGET_OPENCL_VERSION=120)
+target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen Threads::Threads)
+rayonet_set_warnings(rayonet_lib)
+
+# The command line tool.
+file(GLOB RAYONET_TOOL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/tools/*.cpp")
+add_executable(rayonet ${RAYONET_TOOL_SOURCES})
+target_link_libraries(rayonet PRIVATE rayonet_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
+rayonet_set_warnings(rayonet)
+
+if(RAYONET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(RAYONET_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()

@@ -1,0 +1,1 @@
+# Benchmarks live here; speed claims come from these, never from tests.

@@ -1,0 +1,5 @@
+# RAYONET_SANITIZE builds everything with AddressSanitizer and UndefinedBehaviorSanitizer.
+if(RAYONET_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()

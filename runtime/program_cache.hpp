@@ -1,0 +1,72 @@
+// Builds OpenCL programs once. An in-memory cache is keyed by source hash and options (one
+// cache per device context); an on-disk cache of program binaries is keyed by device name,
+// driver version, rayonet version, source hash and options. Disk entries carry a checksum,
+// are written atomically, and an entry that fails to verify or load is rebuilt from source.
+#pragma once
+
+#include <CL/cl.h>
+
+#include <cstddef>
+#include <map>
+#include <mutex>
+#include <string>
+#include <tuple>
+#include <utility>
+
+#include "runtime/device.hpp"
+
+namespace rayonet {
+
+struct ProgramCacheStats {
+  std::size_t memory_hits = 0;
+  std::size_t disk_hits = 0;
+  std::size_t builds = 0;        // compilations from source
+  std::size_t disk_rejects = 0;  // disk entries that were corrupt or failed to load
+};
+
+class ProgramCache {
+ public:
+  // disk_dir empty disables the disk cache.
+  ProgramCache(cl_context context, const DeviceInfo& device, std::string disk_dir);
+  ~ProgramCache();
+  ProgramCache(const ProgramCache&) = delete;
+  ProgramCache& operator=(const ProgramCache&) = delete;
+
+  // The built program for `source` with `options` appended to the device's base options.
+  // `label` names the program in errors and the build log. Throws BuildError with the
+  // compiler's log when compilation fails.
+  cl_program program(const std::string& label, const std::string& source, const std::string& options);
+
+  // A kernel of the embedded source file `source_name` (see kernel_sources.hpp).
+  cl_kernel kernel(const std::string& source_name, const std::string& kernel_name, const std::string& options = "");
+
+  // A kernel from source text given directly (tests, generated code).
+  cl_kernel kernel_from_source(const std::string& label, const std::string& source,
+                               const std::string& kernel_name, const std::string& options = "");
+
+  // Options every program gets: -cl-std chosen from the device's OpenCL C version, and
+  // RAYONET_OPENCL_C_VERSION (e.g. 120) for kernels that use 2.0 built-ins when present.
+  const std::string& base_options() const { return base_options_; }
+
+  // Path of the disk entry for a source and options (empty when the disk cache is off).
+  std::string disk_entry_path(const std::string& source, const std::string& options) const;
+
+  ProgramCacheStats stats() const;
+
+ private:
+  cl_program build_from_source(const std::string& label, const std::string& source, const std::string& options);
+  cl_program load_from_disk(const std::string& path, const std::string& options);
+  void store_to_disk(const std::string& path, cl_program program);
+
+  cl_context context_;
+  DeviceInfo device_;
+  std::string disk_dir_;
+  std::string base_options_;
+  mutable std::mutex mutex_;
+  std::map<std::pair<std::string, std::string>, cl_program> programs_;  // (source hash, options)
+  std::map<std::pair<cl_program, std::string>, cl_kernel> kernels_;
+  std::map<std::tuple<std::string, std::string, std::string>, cl_kernel> named_kernels_;  // (file, kernel, options)
+  ProgramCacheStats stats_;
+};
+
+}  // namespace rayonet

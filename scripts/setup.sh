@@ -1,0 +1,36 @@
+#!/usr/bin/env bash
+# Installs every build and run dependency of rayonet from Debian 12 packages.
+# Idempotent: packages already present are left as they are.
+set -euo pipefail
+
+packages=(
+  build-essential cmake pkg-config git
+  # OpenCL: the ICD loader, headers, and PoCL as the CPU device everywhere.
+  ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
+  # Host math, images, meshes.
+  libeigen3-dev libopencv-dev libopenmesh-dev
+  # Command line and JSON (instead of hand-written parsers).
+  libcli11-dev nlohmann-json3-dev
+  # Tests and benchmarks; OpenBLAS is the benchmark reference only.
+  libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
+)
+
+SUDO=""
+if [ "$(id -u)" -ne 0 ]; then SUDO="sudo"; fi
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ "${#missing[@]}" -eq 0 ]; then
+  echo "setup: all ${#packages[@]} packages already installed"
+  exit 0
+fi
+
+echo "setup: installing ${missing[*]}"
+export DEBIAN_FRONTEND=noninteractive
+$SUDO apt-get update -q
+$SUDO apt-get install -y -q --no-install-recommends "${missing[@]}"

@@ -1,0 +1,17 @@
+// Each subcommand of the `rayonet` tool registers itself on the app through one of these.
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+namespace rayonet::tools {
+
+// Options every subcommand shares; filled by CLI11 before a subcommand runs.
+struct GlobalOptions {
+  std::string device;  // selector; empty means RAYONET_DEVICE or the default device
+};
+
+void add_devices_command(CLI::App& app, const GlobalOptions& global);
+void add_selftest_command(CLI::App& app, const GlobalOptions& global);
+
+}  // namespace rayonet::tools
