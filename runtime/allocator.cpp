@@ -56,7 +56,7 @@ Allocator::Allocator(cl_context context, std::uint64_t max_alloc_bytes, std::uin
 Allocator::~Allocator() = default;
 
 std::size_t Allocator::rounded_size(std::size_t bytes) {
-  // 256-byte granularity below 1 MiB, then 1/8 of the next power of two: at most 12.5% waste.
+  // 256-byte granularity below 1 MiB, then steps of 1/8 of the next power of two: waste stays below 25%.
   if (bytes <= (1u << 20)) return (bytes + 255) / 256 * 256;
   std::size_t pow2 = 1u << 20;
   while (pow2 < bytes) pow2 <<= 1;

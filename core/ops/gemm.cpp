@@ -1,0 +1,79 @@
+#include "core/ops/gemm.hpp"
+
+#include <string>
+
+namespace rayonet {
+
+namespace {
+
+void check_ref(const MatrixRef& r, const char* name, std::int64_t rows, std::int64_t cols, std::int64_t stride,
+               std::int64_t batch) {
+  if (!r.buffer) throw Error(std::string("gemm: matrix ") + name + " has no buffer");
+  if (r.ld < cols) throw Error(std::string("gemm: leading dimension of ") + name + " (" + std::to_string(r.ld) +
+                               ") is smaller than its width " + std::to_string(cols));
+  if (r.offset < 0 || stride < 0) throw Error(std::string("gemm: negative offset or stride for ") + name);
+  const std::int64_t last = r.offset + (batch - 1) * stride + (rows - 1) * r.ld + cols;
+  if (rows > 0 && cols > 0 && last > static_cast<std::int64_t>(r.buffer->size()))
+    throw Error(std::string("gemm: matrix ") + name + " (" + std::to_string(rows) + " x " + std::to_string(cols) +
+                ", ld " + std::to_string(r.ld) + ") runs past the end of its buffer of " +
+                std::to_string(r.buffer->size()) + " floats");
+}
+
+std::string options(const GemmShape& s, const GemmEpilogue& e) {
+  return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
+         std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
+         " -DRELU=" + std::to_string(e.relu);
+}
+
+}  // namespace
+
+void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a,
+                          const MatrixRef& b, std::int64_t stride_b, const MatrixRef& c, std::int64_t stride_c,
+                          std::int64_t batch, const GemmEpilogue& e) {
+  if (s.m <= 0 || s.n <= 0 || s.k < 0 || batch <= 0)
+    throw Error("gemm: empty problem (M=" + std::to_string(s.m) + ", N=" + std::to_string(s.n) +
+                ", K=" + std::to_string(s.k) + ", batch=" + std::to_string(batch) + ")");
+  const bool ta = s.trans_a == Transpose::Yes, tb = s.trans_b == Transpose::Yes;
+  check_ref(a, "A", ta ? s.k : s.m, ta ? s.m : s.k, stride_a, batch);
+  check_ref(b, "B", tb ? s.n : s.k, tb ? s.k : s.n, stride_b, batch);
+  check_ref(c, "C", s.m, s.n, stride_c, batch);
+  if (e.bias && e.bias->numel() != s.n)
+    throw Error("gemm: bias has " + std::to_string(e.bias->numel()) + " values, expected N=" + std::to_string(s.n));
+
+  cl_kernel k = ctx.kernel("gemm.cl", "gemm_simple", options(s, e));
+  const Buffer<float> no_bias;
+  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
+  ctx.launch(k, {static_cast<size_t>(s.n), static_cast<size_t>(s.m), static_cast<size_t>(batch)}, {16, 4, 1},
+             i(s.m), i(s.n), i(s.k), s.alpha, s.beta, *a.buffer, i(a.offset), i(a.ld), i(stride_a), *b.buffer,
+             i(b.offset), i(b.ld), i(stride_b), *c.buffer, i(c.offset), i(c.ld), i(stride_c),
+             e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
+}
+
+void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,
+          const GemmEpilogue& epilogue) {
+  gemm_strided_batched(ctx, shape, a, 0, b, 0, c, 0, 1, epilogue);
+}
+
+void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const Tensor& a, const Tensor& b, float beta,
+          Tensor& c, const GemmEpilogue& epilogue) {
+  if (a.rank() != 2 || b.rank() != 2 || c.rank() != 2)
+    throw Error("gemm: A, B and C must be matrices, got " + shape_string(a.shape()) + ", " + shape_string(b.shape()) +
+                ", " + shape_string(c.shape()));
+  const bool ta = trans_a == Transpose::Yes, tb = trans_b == Transpose::Yes;
+  GemmShape s;
+  s.m = ta ? a.dim(1) : a.dim(0);
+  s.k = ta ? a.dim(0) : a.dim(1);
+  s.n = tb ? b.dim(0) : b.dim(1);
+  const std::int64_t kb = tb ? b.dim(1) : b.dim(0);
+  if (kb != s.k || c.dim(0) != s.m || c.dim(1) != s.n)
+    throw Error("gemm: shapes do not match: op(A) is " + std::to_string(s.m) + " x " + std::to_string(s.k) +
+                ", op(B) is " + std::to_string(kb) + " x " + std::to_string(s.n) + ", C is " + shape_string(c.shape()));
+  s.trans_a = trans_a;
+  s.trans_b = trans_b;
+  s.alpha = alpha;
+  s.beta = beta;
+  gemm(ctx, s, {&a.buffer(), a.offset(), a.dim(1)}, {&b.buffer(), b.offset(), b.dim(1)},
+       {&c.buffer(), c.offset(), c.dim(1)}, epilogue);
+}
+
+}  // namespace rayonet

@@ -1,0 +1,34 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Every tests/**/*.cpp goes into one binary; ctest runs each test in its own process.
+file(GLOB_RECURSE RAYONET_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+add_executable(rayonet_tests ${RAYONET_TEST_SOURCES})
+target_link_libraries(rayonet_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
+target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
+target_compile_definitions(rayonet_tests PRIVATE RAYONET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+rayonet_set_warnings(rayonet_tests)
+
+# Writable caches inside the build tree: PoCL cannot enumerate devices without one.
+set(RAYONET_TEST_ENV
+  "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/pocl"
+  "RAYONET_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/rayonet")
+file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/test-cache/pocl" "${CMAKE_BINARY_DIR}/test-cache/rayonet")
+
+gtest_discover_tests(rayonet_tests
+  DISCOVERY_TIMEOUT 60
+  PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
+
+# The command line tool, as a user runs it.
+add_test(NAME cli.version COMMAND rayonet --version)
+set_tests_properties(cli.version PROPERTIES PASS_REGULAR_EXPRESSION "rayonet [0-9]+\\.[0-9]+\\.[0-9]+")
+add_test(NAME cli.devices_json COMMAND sh -c "$<TARGET_FILE:rayonet> devices --json | python3 -m json.tool > /dev/null")
+add_test(NAME cli.devices_bad_selector COMMAND rayonet devices)
+set_tests_properties(cli.devices_bad_selector PROPERTIES
+  PASS_REGULAR_EXPRESSION "no OpenCL device matches RAYONET_DEVICE 'nosuch'.*\\[0\\]")
+add_test(NAME cli.devices_bad_selector_exit COMMAND rayonet devices --device nosuch)
+set_tests_properties(cli.devices_bad_selector_exit PROPERTIES WILL_FAIL TRUE)
+add_test(NAME cli.selftest COMMAND rayonet selftest)
+set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
+  PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
+set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")

@@ -1,0 +1,58 @@
+// Shared helpers for the test suite: one device context per test process, seeded random
+// inputs, and comparisons that report the worst element.
+#pragma once
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdint>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "core/tensor.hpp"
+#include "runtime/context.hpp"
+
+namespace rayonet::testing {
+
+// The device the tests run on: RAYONET_DEVICE if set, else the default (PoCL here).
+inline Context& device() {
+  static Context ctx;
+  return ctx;
+}
+
+// n values uniform in [lo, hi) from a fixed seed, so failures reproduce.
+inline std::vector<float> random_vector(std::size_t n, std::uint32_t seed, float lo = -1.0f, float hi = 1.0f) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<float> dist(lo, hi);
+  std::vector<float> v(n);
+  for (float& x : v) x = dist(rng);
+  return v;
+}
+
+// Passes when |actual - expected| <= atol + rtol * |expected| for every element; otherwise
+// reports the count of failures and the worst element.
+template <class Expected>
+::testing::AssertionResult all_close(const std::vector<float>& actual, const std::vector<Expected>& expected,
+                                     double atol, double rtol) {
+  if (actual.size() != expected.size())
+    return ::testing::AssertionFailure() << "size " << actual.size() << " != expected size " << expected.size();
+  std::size_t bad = 0, worst = 0;
+  double worst_excess = -1;
+  for (std::size_t i = 0; i < actual.size(); ++i) {
+    const double e = static_cast<double>(expected[i]);
+    const double err = std::fabs(static_cast<double>(actual[i]) - e);
+    const double excess = err - (atol + rtol * std::fabs(e));
+    if (!(excess <= 0)) ++bad;  // also catches NaN
+    if (!(excess <= worst_excess)) {
+      worst_excess = excess;
+      worst = i;
+    }
+  }
+  if (bad == 0) return ::testing::AssertionSuccess();
+  return ::testing::AssertionFailure() << bad << " of " << actual.size() << " elements differ; worst at [" << worst
+                                       << "]: " << actual[worst] << " vs expected " << expected[worst]
+                                       << " (atol " << atol << ", rtol " << rtol << ")";
+}
+
+}  // namespace rayonet::testing
