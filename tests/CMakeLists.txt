@@ -13,6 +13,11 @@ rayonet_set_warnings(rayonet_tests)
 set(RAYONET_TEST_ENV
   "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/pocl"
   "RAYONET_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/rayonet")
+if(RAYONET_SANITIZE)
+  list(APPEND RAYONET_TEST_ENV
+    "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/cmake/lsan.supp:print_suppressions=0"
+    "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
+endif()
 file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/test-cache/pocl" "${CMAKE_BINARY_DIR}/test-cache/rayonet")
 
 gtest_discover_tests(rayonet_tests
