@@ -51,7 +51,7 @@ target_include_directories(rayonet_lib PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>"
   "$<BUILD_INTERFACE:${RAYONET_GENERATED_DIR}>")
 target_compile_definitions(rayonet_lib PUBLIC CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen Threads::Threads)
+target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.

@@ -14,5 +14,6 @@ struct GlobalOptions {
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
 void add_selftest_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_command(CLI::App& app, const GlobalOptions& global);
+void add_info_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace rayonet::tools

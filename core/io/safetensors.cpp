@@ -1,0 +1,213 @@
+#include "core/io/safetensors.hpp"
+
+#include <Eigen/Core>  // Eigen::half for F16 conversion
+#include <algorithm>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+
+#include "core/io/atomic_file.hpp"
+#include "runtime/error.hpp"
+
+namespace rayonet {
+
+namespace {
+
+constexpr std::uint64_t kMaxHeaderBytes = 100u << 20;  // the format's own limit
+
+std::size_t dtype_size(DType d) {
+  switch (d) {
+    case DType::F32:
+      return 4;
+    case DType::F16:
+      return 2;
+    case DType::I64:
+      return 8;
+  }
+  return 0;
+}
+
+bool parse_dtype(const std::string& s, DType& d) {
+  if (s == "F32") d = DType::F32;
+  else if (s == "F16") d = DType::F16;
+  else if (s == "I64") d = DType::I64;
+  else return false;
+  return true;
+}
+
+// The host is little-endian (x86-64, arm64), as the format requires; no byte swapping.
+void encode(const HostTensor& t, std::string& out) {
+  const std::size_t n = static_cast<std::size_t>(t.numel());
+  const std::size_t start = out.size();
+  out.resize(start + n * dtype_size(t.dtype));
+  char* dst = out.data() + start;
+  switch (t.dtype) {
+    case DType::F32:
+      std::memcpy(dst, t.values.data(), n * 4);
+      break;
+    case DType::F16:
+      for (std::size_t i = 0; i < n; ++i) {
+        const Eigen::half h(t.values[i]);
+        std::memcpy(dst + 2 * i, &h, 2);
+      }
+      break;
+    case DType::I64:
+      std::memcpy(dst, t.ints.data(), n * 8);
+      break;
+  }
+}
+
+void decode(const char* src, HostTensor& t) {
+  const std::size_t n = static_cast<std::size_t>(t.numel());
+  switch (t.dtype) {
+    case DType::F32:
+      t.values.resize(n);
+      std::memcpy(t.values.data(), src, n * 4);
+      break;
+    case DType::F16:
+      t.values.resize(n);
+      for (std::size_t i = 0; i < n; ++i) {
+        Eigen::half h;
+        std::memcpy(&h, src + 2 * i, 2);
+        t.values[i] = static_cast<float>(h);
+      }
+      break;
+    case DType::I64:
+      t.ints.resize(n);
+      std::memcpy(t.ints.data(), src, n * 8);
+      break;
+  }
+}
+
+}  // namespace
+
+std::string dtype_name(DType d) {
+  switch (d) {
+    case DType::F32:
+      return "F32";
+    case DType::F16:
+      return "F16";
+    case DType::I64:
+      return "I64";
+  }
+  return "?";
+}
+
+const HostTensor* TensorFile::find(const std::string& name) const {
+  for (const auto& t : tensors)
+    if (t.name == name) return &t;
+  return nullptr;
+}
+
+void save_safetensors(const std::string& path, const TensorFile& file) {
+  nlohmann::json header = nlohmann::json::object();
+  if (!file.metadata.empty()) header["__metadata__"] = file.metadata;
+  std::string data;
+  std::set<std::string> names;
+  for (const auto& t : file.tensors) {
+    if (t.name.empty() || t.name == "__metadata__") throw Error("safetensors: invalid tensor name '" + t.name + "'");
+    if (!names.insert(t.name).second) throw Error("safetensors: duplicate tensor name '" + t.name + "'");
+    const std::size_t have = t.dtype == DType::I64 ? t.ints.size() : t.values.size();
+    if (static_cast<std::int64_t>(have) != t.numel())
+      throw Error("safetensors: tensor '" + t.name + "' has " + std::to_string(have) + " values for shape " +
+                  shape_string(t.shape));
+    const std::size_t begin = data.size();
+    encode(t, data);
+    header[t.name] = {{"dtype", dtype_name(t.dtype)}, {"shape", t.shape}, {"data_offsets", {begin, data.size()}}};
+  }
+  std::string text = header.dump();
+  text.append((8 - text.size() % 8) % 8, ' ');  // keep the data 8-byte aligned
+  const std::uint64_t length = text.size();
+  write_file_atomically(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(&length), 8);
+    out.write(text.data(), static_cast<std::streamsize>(text.size()));
+    out.write(data.data(), static_cast<std::streamsize>(data.size()));
+  });
+}
+
+TensorFile load_safetensors(const std::string& path) {
+  const auto fail = [&](const std::string& why) -> Error { return Error("'" + path + "' is not a valid safetensors file: " + why); };
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw Error("cannot open '" + path + "'");
+  std::error_code ec;
+  const std::uint64_t file_size = std::filesystem::file_size(path, ec);
+  if (ec) throw Error("cannot read the size of '" + path + "': " + ec.message());
+  if (file_size < 8) throw fail("shorter than its 8-byte header length");
+  std::uint64_t length = 0;
+  in.read(reinterpret_cast<char*>(&length), 8);
+  if (length > kMaxHeaderBytes || length > file_size - 8)
+    throw fail("header length " + std::to_string(length) + " exceeds the file");
+  std::string text(length, '\0');
+  if (!in.read(text.data(), static_cast<std::streamsize>(length))) throw fail("header truncated");
+  const std::uint64_t data_size = file_size - 8 - length;
+  std::string data(data_size, '\0');
+  if (!in.read(data.data(), static_cast<std::streamsize>(data_size))) throw fail("data truncated");
+
+  nlohmann::json header;
+  try {
+    header = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::exception& e) {
+    throw fail(std::string("header is not JSON (") + e.what() + ")");
+  }
+  if (!header.is_object()) throw fail("header is not a JSON object");
+
+  TensorFile file;
+  std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
+  for (const auto& [name, entry] : header.items()) {
+    if (name == "__metadata__") {
+      if (!entry.is_object()) throw fail("__metadata__ is not an object");
+      for (const auto& [k, v] : entry.items()) {
+        if (!v.is_string()) throw fail("metadata value of '" + k + "' is not a string");
+        file.metadata[k] = v.get<std::string>();
+      }
+      continue;
+    }
+    HostTensor t;
+    t.name = name;
+    if (!entry.is_object() || !entry.contains("dtype") || !entry.contains("shape") || !entry.contains("data_offsets"))
+      throw fail("entry '" + name + "' needs dtype, shape and data_offsets");
+    const auto& dt = entry["dtype"];
+    if (!dt.is_string() || !parse_dtype(dt.get<std::string>(), t.dtype))
+      throw fail("tensor '" + name + "' has unsupported dtype " + dt.dump() + " (rayonet reads F32, F16, I64)");
+    const auto& shape = entry["shape"];
+    if (!shape.is_array()) throw fail("shape of '" + name + "' is not an array");
+    for (const auto& d : shape) {
+      if (!d.is_number_integer() || d.get<std::int64_t>() < 0 || d.get<std::int64_t>() > (1ll << 40))
+        throw fail("shape of '" + name + "' has an invalid dimension " + d.dump());
+      t.shape.push_back(d.get<std::int64_t>());
+    }
+    const auto& off = entry["data_offsets"];
+    if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
+      throw fail("data_offsets of '" + name + "' must be two non-negative integers");
+    const std::uint64_t begin = off[0].get<std::uint64_t>(), end = off[1].get<std::uint64_t>();
+    if (begin > end || end > data_size)
+      throw fail("data_offsets of '" + name + "' [" + std::to_string(begin) + ", " + std::to_string(end) +
+                 ") lie outside the " + std::to_string(data_size) + "-byte data area");
+    const std::int64_t numel = t.numel();
+    if (numel > (1ll << 40) || end - begin != static_cast<std::uint64_t>(numel) * dtype_size(t.dtype))
+      throw fail("tensor '" + name + "' spans " + std::to_string(end - begin) + " bytes but " + dtype_name(t.dtype) +
+                 " " + shape_string(t.shape) + " needs " + std::to_string(numel * static_cast<std::int64_t>(dtype_size(t.dtype))));
+    decode(data.data() + begin, t);
+    ranges.emplace_back(begin, end);
+    file.tensors.push_back(std::move(t));
+  }
+  // Tensors must tile the data area exactly: no overlaps, no holes.
+  std::vector<std::size_t> order(ranges.size());
+  for (std::size_t i = 0; i < order.size(); ++i) order[i] = i;
+  std::sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return ranges[a] < ranges[b]; });
+  std::uint64_t pos = 0;
+  for (std::size_t i : order) {
+    if (ranges[i].first != pos) throw fail("tensor data overlaps or leaves a gap at byte " + std::to_string(pos));
+    pos = ranges[i].second;
+  }
+  if (pos != data_size) throw fail("data area has " + std::to_string(data_size - pos) + " trailing bytes");
+  // File order = data order, as the writer lays them out.
+  std::vector<HostTensor> sorted;
+  for (std::size_t i : order) sorted.push_back(std::move(file.tensors[i]));
+  file.tensors = std::move(sorted);
+  return file;
+}
+
+}  // namespace rayonet
