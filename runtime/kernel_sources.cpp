@@ -3,7 +3,6 @@
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
-#include <regex>
 #include <set>
 #include <sstream>
 
@@ -27,16 +26,28 @@ static std::string raw_source(const std::string& name) {
   throw Error("kernel source '" + name + "' is not embedded in this build");
 }
 
+// The file named by a line of the form `#include "name"` (spaces allowed), else "".
+static std::string included_file(const std::string& line) {
+  std::size_t i = line.find_first_not_of(" \t");
+  if (i == std::string::npos || line[i] != '#') return "";
+  i = line.find_first_not_of(" \t", i + 1);
+  if (i == std::string::npos || line.compare(i, 7, "include") != 0) return "";
+  const std::size_t open = line.find_first_not_of(" \t", i + 7);
+  if (open == std::string::npos || line[open] != '"') return "";
+  const std::size_t close = line.find('"', open + 1);
+  if (close == std::string::npos || line.find_first_not_of(" \t\r", close + 1) != std::string::npos) return "";
+  return line.substr(open + 1, close - open - 1);
+}
+
 static std::string expand(const std::string& name, std::set<std::string>& seen) {
   if (!seen.insert(name).second) return "";  // each file once, like #pragma once
-  static const std::regex include_line(R"re(^\s*#\s*include\s*"([^"]+)"\s*$)re");
   std::istringstream in(raw_source(name));
   std::ostringstream out;
   std::string line;
   while (std::getline(in, line)) {
-    std::smatch m;
-    if (std::regex_match(line, m, include_line))
-      out << expand(m[1].str(), seen);
+    const std::string included = included_file(line);
+    if (!included.empty())
+      out << expand(included, seen);
     else
       out << line << '\n';
   }
