@@ -1,0 +1,94 @@
+"""Writes tests/fixtures/tiny_model_parity.safetensors: a tiny Ray-ONet (Config.tiny()) with
+every tensor randomised (zero-initialised layers too, so every path carries signal), its
+inputs, and the reference outputs and gradients computed in float64 by rayonet_reference.py.
+
+    python3 -m venv venv && venv/bin/pip install torch safetensors numpy
+    venv/bin/python tests/reference/make_fixtures.py
+
+CI needs no PyTorch: the fixture file is committed and replayed by tests/model/.
+"""
+import dataclasses
+import json
+import pathlib
+
+import torch
+from safetensors.torch import save_file
+
+from rayonet_reference import Config, RayONet, ray_loss, sample_local
+
+OUT = pathlib.Path(__file__).resolve().parents[1] / "fixtures" / "tiny_model_parity.safetensors"
+
+
+def main():
+    torch.manual_seed(20261213)
+    cfg = Config.tiny()
+    model = RayONet(cfg)
+    with torch.no_grad():
+        for name, t in model.state_dict().items():
+            if name.endswith("num_batches_tracked"):
+                t.fill_(3)
+            elif name.endswith("running_var"):
+                t.uniform_(0.5, 1.5)
+            elif name.endswith("running_mean"):
+                t.uniform_(-0.2, 0.2)
+            elif name.endswith(".weight") and ".bn" in name.replace("downsample.1", ".bn"):
+                t.uniform_(0.5, 1.5)  # BatchNorm2d gamma
+            else:
+                fan_in = t[0].numel() if t.dim() > 1 else 4
+                t.uniform_(-1.0, 1.0).mul_(fan_in ** -0.5)
+    # Round to float32 first so both sides start from identical values, then compute in float64.
+    initial = {k: (v.clone() if v.dtype == torch.int64 else v.float().clone()) for k, v in model.state_dict().items()}
+    model = model.double()
+
+    B, T = 2, 16
+    image = torch.rand(B, 3, cfg.image_size, cfg.image_size).float()
+    p = torch.rand(B, T, 2).float()
+    p[0, 0] = torch.tensor([0.0, 0.0])  # corners and edges exercise border padding
+    p[0, 1] = torch.tensor([1.0, 1.0])
+    p[1, 0] = torch.tensor([1.0, 0.25])
+    s = torch.tensor([1.2, 1.8]).float()
+    occupancy = (torch.rand(B, T, cfg.samples) > 0.6).float()
+
+    out = {}
+    # Eval mode from the initial state.
+    model.eval()
+    with torch.no_grad():
+        z, local = model.encoder(image.double())
+        out["out.eval.z"] = z
+        out["out.eval.local"] = local
+        out["out.eval.local_sampled"] = sample_local(local, p.double())
+        out["out.eval.logits"] = model(image.double(), p.double(), s.double())
+    # Train mode: batch statistics, one running-statistics update, loss and gradients.
+    model.train()
+    logits = model(image.double(), p.double(), s.double())
+    loss = ray_loss(logits, occupancy.double())
+    loss.backward()
+    out["out.train.logits"] = logits.detach()
+    out["out.train.loss"] = loss.detach().reshape(1)
+    for name, param in model.named_parameters():
+        out["grad." + name] = param.grad
+    for name, buf in model.named_buffers():
+        out["running." + name] = buf
+
+    tensors = {"param." + k: v.contiguous() for k, v in initial.items()}
+    tensors["in.image"] = image
+    tensors["in.p"] = p
+    tensors["in.s"] = s
+    tensors["in.occupancy"] = occupancy
+    for k, v in out.items():
+        v = v.detach()
+        tensors[k] = (v if v.dtype == torch.int64 else v.float()).contiguous()
+    metadata = {
+        "config": json.dumps(dataclasses.asdict(cfg)),
+        "generator": "tests/reference/make_fixtures.py",
+        "torch_version": torch.__version__,
+        "batch": str(B),
+        "rays_per_image": str(T),
+    }
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(OUT), metadata=metadata)
+    print(f"wrote {OUT} ({OUT.stat().st_size} bytes, {len(tensors)} tensors), train loss {loss.item():.6f}")
+
+
+if __name__ == "__main__":
+    main()
