@@ -1,0 +1,58 @@
+// The network's tensors on the device. Trainable parameters live in one flat buffer (and
+// their gradients in another of the same layout), so the optimiser and gradient zeroing are
+// single launches; each named parameter is a view into it. BatchNorm running statistics
+// live in a second flat buffer; num_batches_tracked counters stay on the host.
+#pragma once
+
+#include <cstdint>
+#include <map>
+#include <string>
+#include <vector>
+
+#include "core/io/safetensors.hpp"
+#include "core/model/config.hpp"
+#include "core/model/parameters.hpp"
+#include "core/tensor.hpp"
+
+namespace rayonet {
+
+class ModelWeights {
+ public:
+  ModelWeights(Context& ctx, const ModelConfig& config);
+
+  const ModelConfig& config() const { return config_; }
+  const std::vector<ParamSpec>& specs() const { return specs_; }
+
+  // A trainable parameter or a running statistic by its state_dict name; throws Error naming
+  // the tensor when it does not exist.
+  const Tensor& tensor(const std::string& name) const;
+  // The gradient of a trainable parameter (same shape, in the flat gradient buffer).
+  const Tensor& grad(const std::string& name) const;
+  std::int64_t& num_batches_tracked(const std::string& bn_name);  // e.g. "encoder.features.bn1"
+
+  const Tensor& flat_params() const { return params_; }
+  const Tensor& flat_grads() const { return grads_; }
+  std::int64_t trainable_count() const { return params_.numel(); }
+
+  // SPEC initialisation (torchvision ResNet convs: Kaiming normal fan-out; Linear/Conv
+  // default uniform fan-in; zero fc_1, conv_gamma and conv_beta weights; gamma bias 1; BN
+  // gamma 1, beta 0, running mean 0, var 1). Each tensor draws from its own stream seeded by
+  // (seed, name), so the result does not depend on tensor order.
+  void initialize(Context& ctx, std::uint64_t seed);
+
+  // The state_dict as host tensors (F32, or F16 for compact shipping; counters are I64).
+  TensorFile to_tensor_file(Context& ctx, DType float_dtype = DType::F32) const;
+  // Loads every tensor of the state_dict. Missing or extra names, wrong shapes or dtypes,
+  // and non-finite values are Errors that name the tensor; nothing is changed on error.
+  void load_tensor_file(Context& ctx, const TensorFile& file);
+
+ private:
+  ModelConfig config_;
+  std::vector<ParamSpec> specs_;
+  Tensor params_, grads_, stats_;
+  std::map<std::string, Tensor> tensors_;
+  std::map<std::string, Tensor> grad_views_;
+  std::map<std::string, std::int64_t> batches_tracked_;
+};
+
+}  // namespace rayonet
