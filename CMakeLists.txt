@@ -59,6 +59,7 @@ file(GLOB RAYONET_TOOL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/to
 add_executable(rayonet ${RAYONET_TOOL_SOURCES})
 target_link_libraries(rayonet PRIVATE rayonet_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 rayonet_set_warnings(rayonet)
+rayonet_sanitizer_defaults(rayonet)
 
 if(RAYONET_BUILD_TESTS)
   enable_testing()

@@ -9,16 +9,12 @@ target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..
 target_compile_definitions(rayonet_tests PRIVATE RAYONET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
 rayonet_set_warnings(rayonet_tests)
 
-# Writable caches inside the build tree: PoCL cannot enumerate devices without one.
-set(RAYONET_TEST_ENV
-  "POCL_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/pocl"
-  "RAYONET_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache/rayonet")
-if(RAYONET_SANITIZE)
-  list(APPEND RAYONET_TEST_ENV
-    "LSAN_OPTIONS=suppressions=${CMAKE_SOURCE_DIR}/cmake/lsan.supp:print_suppressions=0"
-    "UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1")
-endif()
-file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/test-cache/pocl" "${CMAKE_BINARY_DIR}/test-cache/rayonet")
+# Writable caches inside the build tree: PoCL cannot enumerate devices without one. rayonet
+# points POCL_CACHE_DIR at $RAYONET_CACHE_DIR/pocl when it is unset. (One variable only:
+# gtest_discover_tests splits a list-valued ENVIRONMENT into separate properties.)
+set(RAYONET_TEST_ENV "RAYONET_CACHE_DIR=${CMAKE_BINARY_DIR}/test-cache")
+file(MAKE_DIRECTORY "${CMAKE_BINARY_DIR}/test-cache")
+rayonet_sanitizer_defaults(rayonet_tests)
 
 gtest_discover_tests(rayonet_tests
   DISCOVERY_TIMEOUT 60

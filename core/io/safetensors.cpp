@@ -40,6 +40,7 @@ bool parse_dtype(const std::string& s, DType& d) {
 // The host is little-endian (x86-64, arm64), as the format requires; no byte swapping.
 void encode(const HostTensor& t, std::string& out) {
   const std::size_t n = static_cast<std::size_t>(t.numel());
+  if (n == 0) return;  // empty vectors may have no storage to copy from
   const std::size_t start = out.size();
   out.resize(start + n * dtype_size(t.dtype));
   char* dst = out.data() + start;
@@ -61,6 +62,7 @@ void encode(const HostTensor& t, std::string& out) {
 
 void decode(const char* src, HostTensor& t) {
   const std::size_t n = static_cast<std::size_t>(t.numel());
+  if (n == 0) return;
   switch (t.dtype) {
     case DType::F32:
       t.values.resize(n);
