@@ -1,0 +1,170 @@
+#include <chrono>
+#include <cstdio>
+
+#include "core/ops/reduce.hpp"
+#include "tests/reference/reduce.hpp"
+#include "tests/testing.hpp"
+
+namespace rayonet {
+
+namespace {
+
+struct ReduceCase {
+  bool nchw;
+  std::int64_t n, c, h, w;  // rows layout: [n, c]; h, w unused
+};
+
+Tensor make_input(Context& ctx, const ReduceCase& p, const std::vector<float>& v) {
+  return p.nchw ? Tensor::from_host(ctx, {p.n, p.c, p.h, p.w}, v) : Tensor::from_host(ctx, {p.n, p.c}, v);
+}
+
+std::size_t numel(const ReduceCase& p) { return static_cast<std::size_t>(p.n * p.c * (p.nchw ? p.h * p.w : 1)); }
+
+std::string case_name(const ReduceCase& p) {
+  return p.nchw ? "nchw_" + std::to_string(p.n) + "x" + std::to_string(p.c) + "x" + std::to_string(p.h) + "x" +
+                      std::to_string(p.w)
+                : "rows_" + std::to_string(p.n) + "x" + std::to_string(p.c);
+}
+
+}  // namespace
+
+class ReduceTest : public ::testing::TestWithParam<ReduceCase> {};
+
+// Values of size ~1 summed in blocks of a few hundred, then merged: errors stay near 1e-6.
+// The offset of 100 checks the shifted sums: the variance must not cancel against mean^2.
+TEST_P(ReduceTest, MomentsMatchDoubleReference) {
+  const ReduceCase p = GetParam();
+  Context& ctx = testing::device();
+  for (const float offset : {0.0f, 100.0f}) {
+    auto v = testing::random_vector(numel(p), 11);
+    for (float& x : v) x += offset;
+    Tensor x = make_input(ctx, p, v);
+    const ChannelLayout l = p.nchw ? nchw_layout(x) : rows_layout(x);
+    Tensor mean = Tensor::empty(ctx, {p.c}), var = Tensor::empty(ctx, {p.c});
+    channel_moments(ctx, x, l, mean, var);
+    const auto want = reference::channel_moments(v, l.outer, l.channels, l.inner);
+    EXPECT_TRUE(testing::all_close(mean.to_host(ctx), want.mean, 1e-5 * (1 + offset), 1e-5)) << "offset " << offset;
+    EXPECT_TRUE(testing::all_close(var.to_host(ctx), want.var, 1e-5 * (1 + offset), 1e-4)) << "offset " << offset;
+  }
+}
+
+TEST_P(ReduceTest, SumsMatchDoubleReference) {
+  const ReduceCase p = GetParam();
+  Context& ctx = testing::device();
+  const auto av = testing::random_vector(numel(p), 12), bv = testing::random_vector(numel(p), 13);
+  const auto shiftv = testing::random_vector(static_cast<std::size_t>(p.c), 14);
+  Tensor a = make_input(ctx, p, av), b = make_input(ctx, p, bv), shift = Tensor::from_host(ctx, {p.c}, shiftv);
+  const ChannelLayout l = p.nchw ? nchw_layout(a) : rows_layout(a);
+  Tensor sa = Tensor::empty(ctx, {p.c}), sab = Tensor::empty(ctx, {p.c});
+  channel_sums(ctx, a, b, shift, l, sa, sab);
+  const auto want = reference::channel_sums(av, bv, shiftv, l.outer, l.channels, l.inner);
+  const double tol = 1e-6 * static_cast<double>(l.count());
+  EXPECT_TRUE(testing::all_close(sa.to_host(ctx), want.a, tol, 1e-5));
+  EXPECT_TRUE(testing::all_close(sab.to_host(ctx), want.ab, tol, 1e-5));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    AwkwardSizes, ReduceTest,
+    ::testing::Values(ReduceCase{false, 1, 1, 0, 0}, ReduceCase{false, 3, 7, 0, 0}, ReduceCase{false, 33, 33, 0, 0},
+                      ReduceCase{false, 257, 256, 0, 0}, ReduceCase{false, 1000, 3, 0, 0},
+                      ReduceCase{true, 3, 7, 5, 5}, ReduceCase{true, 2, 3, 1, 1}, ReduceCase{true, 3, 1, 10, 13},
+                      ReduceCase{true, 5, 4, 7, 9}, ReduceCase{true, 3, 33, 16, 16}, ReduceCase{true, 67, 2, 3, 3}),
+    [](const ::testing::TestParamInfo<ReduceCase>& param_info) { return case_name(param_info.param); });
+
+TEST(Reduce, SumAndSumOfSquaresWithZeroShift) {
+  Context& ctx = testing::device();
+  const std::int64_t R = 300, C = 5;
+  const auto v = testing::random_vector(static_cast<std::size_t>(R * C), 15);
+  Tensor x = Tensor::from_host(ctx, {R, C}, v), zero = Tensor::zeros(ctx, {C});
+  Tensor sum = Tensor::empty(ctx, {C}), sumsq = Tensor::empty(ctx, {C});
+  channel_sums(ctx, x, x, zero, rows_layout(x), sum, sumsq);
+  std::vector<double> want_sum(C), want_sq(C);
+  for (std::int64_t i = 0; i < R * C; ++i) {
+    const double xi = v[static_cast<std::size_t>(i)];
+    want_sum[static_cast<std::size_t>(i % C)] += xi;
+    want_sq[static_cast<std::size_t>(i % C)] += xi * xi;
+  }
+  EXPECT_TRUE(testing::all_close(sum.to_host(ctx), want_sum, 1e-4, 1e-5));
+  EXPECT_TRUE(testing::all_close(sumsq.to_host(ctx), want_sq, 1e-4, 1e-5));
+}
+
+// Views that start inside their buffer (the kernels take an offset) give the same result as a copy.
+TEST(Reduce, HonoursTensorOffsets) {
+  Context& ctx = testing::device();
+  const auto v = testing::random_vector(40 * 6, 16);
+  Tensor whole = Tensor::from_host(ctx, {40, 6}, v);
+  Tensor view = whole.slice_rows(13, 20);
+  Tensor mean = Tensor::empty(ctx, {6}), var = Tensor::empty(ctx, {6});
+  channel_moments(ctx, view, rows_layout(view), mean, var);
+  const std::vector<float> sub(v.begin() + 13 * 6, v.begin() + 33 * 6);
+  const auto want = reference::channel_moments(sub, 20, 6, 1);
+  EXPECT_TRUE(testing::all_close(mean.to_host(ctx), want.mean, 1e-6, 1e-5));
+  EXPECT_TRUE(testing::all_close(var.to_host(ctx), want.var, 1e-6, 1e-5));
+}
+
+// The model's largest reductions: BatchNorm1d over 65536 rays x 256 channels, and an NCHW map.
+TEST(Reduce, LargeReductionsAreBitwiseDeterministic) {
+  Context& ctx = testing::device();
+  const auto rows = testing::random_vector(65536 * 256, 17, -2.0f, 3.0f);
+  const auto planes = testing::random_vector(8 * 16 * 56 * 56, 18, -2.0f, 3.0f);
+  Tensor xr = Tensor::from_host(ctx, {65536, 256}, rows), xp = Tensor::from_host(ctx, {8, 16, 56, 56}, planes);
+  for (const auto& [x, l] : {std::pair{xr, rows_layout(xr)}, std::pair{xp, nchw_layout(xp)}}) {
+    Tensor zero = Tensor::zeros(ctx, {l.channels});
+    std::vector<float> first[4];
+    for (int run = 0; run < 3; ++run) {
+      Tensor mean = Tensor::empty(ctx, {l.channels}), var = Tensor::empty(ctx, {l.channels});
+      Tensor sum = Tensor::empty(ctx, {l.channels}), sumsq = Tensor::empty(ctx, {l.channels});
+      channel_moments(ctx, x, l, mean, var);
+      channel_sums(ctx, x, x, zero, l, sum, sumsq);
+      const std::vector<float> got[4] = {mean.to_host(ctx), var.to_host(ctx), sum.to_host(ctx), sumsq.to_host(ctx)};
+      for (int k = 0; k < 4; ++k) {
+        if (run == 0) first[k] = got[k];
+        else EXPECT_EQ(got[k], first[k]) << "output " << k << " differs in run " << run;
+      }
+    }
+    // And close to the truth: uniform on [-2, 3) has mean 0.5 and variance 25/12.
+    const auto mean = reference::channel_moments(x.to_host(ctx), l.outer, l.channels, l.inner);
+    EXPECT_TRUE(testing::all_close(first[0], mean.mean, 1e-5, 1e-5));
+    EXPECT_TRUE(testing::all_close(first[1], mean.var, 1e-5, 1e-5));
+  }
+}
+
+TEST(Reduce, RejectsBadShapesBeforeEnqueueing) {
+  Context& ctx = testing::device();
+  Tensor x = Tensor::zeros(ctx, {6, 4}), c4 = Tensor::zeros(ctx, {4}), c3 = Tensor::zeros(ctx, {3});
+  Tensor m4 = Tensor::zeros(ctx, {1, 4});
+  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), c3, c4), Error);  // mean has the wrong size
+  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), m4, c4), Error);  // mean is not a vector
+  EXPECT_THROW(channel_moments(ctx, x, ChannelLayout{6, 4, 2}, c4, c4), Error);  // layout larger than x
+  EXPECT_THROW(channel_moments(ctx, x, ChannelLayout{0, 4, 1}, c4, c4), Error);  // empty layout
+  Tensor e = Tensor::zeros(ctx, {0, 4});
+  EXPECT_THROW(channel_moments(ctx, e, rows_layout(e), c4, c4), Error);
+  EXPECT_THROW(rows_layout(Tensor::zeros(ctx, {2, 3, 4})), Error);
+  EXPECT_THROW(nchw_layout(x), Error);
+  Tensor y = Tensor::zeros(ctx, {6, 3});
+  EXPECT_THROW(channel_sums(ctx, x, y, c4, rows_layout(x), c4, c4), Error);   // b does not match
+  EXPECT_THROW(channel_sums(ctx, x, x, c3, rows_layout(x), c4, c4), Error);   // shift has the wrong size
+  EXPECT_THROW(merge_sums(ctx, x.buffer(), 4, 4, c4, c4), Error);             // 24 floats < 2 x 4 x 4
+  EXPECT_THROW(merge_sums(ctx, x.buffer(), 3, 4, c3, c4), Error);             // output of the wrong size
+}
+
+// Throughput of one pass over the model's shapes; run with --gtest_also_run_disabled_tests.
+TEST(Reduce, DISABLED_Throughput) {
+  Context& ctx = testing::device();
+  Tensor xr = Tensor::from_host(ctx, {65536, 256}, testing::random_vector(65536 * 256, 19));
+  Tensor xp = Tensor::from_host(ctx, {64, 64, 112, 112}, testing::random_vector(64 * 64 * 112 * 112, 20));
+  for (const auto& [name, x, l] : {std::tuple{"rows 65536x256", xr, rows_layout(xr)},
+                                   std::tuple{"nchw 64x64x112x112", xp, nchw_layout(xp)}}) {
+    Tensor mean = Tensor::empty(ctx, {l.channels}), var = Tensor::empty(ctx, {l.channels});
+    channel_moments(ctx, x, l, mean, var);
+    ctx.finish();
+    const int reps = 5;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < reps; ++i) channel_moments(ctx, x, l, mean, var);
+    ctx.finish();
+    const double s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() / reps;
+    std::printf("channel_moments %s: %.2f ms, %.2f GB/s\n", name, s * 1e3, x.numel() * 4.0 / s / 1e9);
+  }
+}
+
+}  // namespace rayonet
