@@ -9,36 +9,20 @@
 //   planes: [N, C, HW] (NCHW) reduced over N and HW per channel; one work-item per (lane,
 //           channel, block of images), lane l reading the VEC values at l * VEC,
 //           (l + LANES) * VEC, ... of each plane, so neighbouring work-items read neighbouring floats.
-// Vector types are explicit because PoCL does not vectorise these loops across work-items.
 #ifndef LANES
 #define LANES 64  // local size along dimension 0 of the planes kernels
 #endif
-#ifndef VEC
-#define VEC 8  // floats per vector load
-#endif
-#define CAT_(a, b) a##b
-#define CAT(a, b) CAT_(a, b)
-#define floatV CAT(float, VEC)
-#define vloadV CAT(vload, VEC)
-#define vstoreV CAT(vstore, VEC)
+#include "vector_io.cl"
 
 // p[j] - shift[j] for the VEC values at p, zero for j >= valid (a row or plane that ends
-// inside the vector); only values before `valid` are read.
+// inside the vector).
 floatV deviations(__global const float* p, const int valid, const floatV shift) {
   if (valid >= VEC) return vloadV(0, p) - shift;
-  float s[VEC], t[VEC];
-  vstoreV(shift, 0, s);
-  for (int j = 0; j < VEC; ++j) t[j] = j < valid ? p[j] - s[j] : 0.0f;
-  return vloadV(0, t);
-}
-
-// The lanes of v added in a fixed order.
-float lane_sum(const floatV v) {
-  float t[VEC];
-  vstoreV(v, 0, t);
-  float s = 0.0f;
-  for (int j = 0; j < VEC; ++j) s += t[j];
-  return s;
+  const floatV v = load_vec(p, valid);
+  float d[VEC];
+  vstoreV(v - shift, 0, d);
+  for (int j = valid; j < VEC; ++j) d[j] = 0.0f;
+  return vloadV(0, d);
 }
 
 // Moments partials are three [P, W] arrays at part: count, mean, M2 (sum of squared deviations).

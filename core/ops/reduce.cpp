@@ -11,7 +11,7 @@ namespace {
 // every load is a vector of kVec floats.
 constexpr int kLanes = 64;
 constexpr int kVec = 8;
-constexpr int kValuesPerItem = 2048;  // values one first-pass work-item reduces, about
+constexpr int kValuesPerItem = 2048;   // values one first-pass work-item reduces, about
 constexpr std::size_t kRowsLocal = 8;  // rows kernels: groups of kRowsLocal x kRowsLocal work-items
 
 const std::string kOptions = "-DLANES=" + std::to_string(kLanes) + " -DVEC=" + std::to_string(kVec);
@@ -84,15 +84,15 @@ void channel_moments(Context& ctx, const Tensor& x, const ChannelLayout& l, Tens
   const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
   if (s.rows) {
     ctx.launch(ctx.kernel("reduce.cl", "moments_rows_partial", kOptions), {u(ceil_div(C, kVec)), u(s.parts)},
-               {kRowsLocal, kRowsLocal},
-               as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), x.buffer(), x.offset(), part, 0);
+               {kRowsLocal, kRowsLocal}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), x.buffer(),
+               x.offset(), part, 0);
   } else {
     ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", kOptions), {kLanes, u(C), u(s.parts / kLanes)},
                {kLanes, 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
                x.buffer(), x.offset(), part, 0);
   }
-  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", kOptions), {u(C)}, {kLanes}, as_int(C), as_int(s.parts), part,
-             0, mean.buffer(), mean.offset(), var.buffer(), var.offset());
+  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", kOptions), {u(C)}, {kLanes}, as_int(C), as_int(s.parts), part, 0,
+             mean.buffer(), mean.offset(), var.buffer(), var.offset());
 }
 
 void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& shift, const ChannelLayout& l,
@@ -111,9 +111,8 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
   const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
   if (s.rows) {
     ctx.launch(ctx.kernel("reduce.cl", "sums_rows_partial", kOptions), {u(ceil_div(C, kVec)), u(s.parts)},
-               {kRowsLocal, kRowsLocal},
-               as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), a.buffer(), a.offset(), b.buffer(),
-               b.offset(), shift.buffer(), shift.offset(), part, 0);
+               {kRowsLocal, kRowsLocal}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), a.buffer(),
+               a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   } else {
     ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", kOptions), {kLanes, u(C), u(s.parts / kLanes)},
                {kLanes, 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),

@@ -3,6 +3,7 @@
 
 #include "core/ops/reduce.hpp"
 #include "tests/reference/reduce.hpp"
+#include "tests/fast_random.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
@@ -66,9 +67,9 @@ TEST_P(ReduceTest, SumsMatchDoubleReference) {
 INSTANTIATE_TEST_SUITE_P(
     AwkwardSizes, ReduceTest,
     ::testing::Values(ReduceCase{false, 1, 1, 0, 0}, ReduceCase{false, 3, 7, 0, 0}, ReduceCase{false, 33, 33, 0, 0},
-                      ReduceCase{false, 257, 256, 0, 0}, ReduceCase{false, 1000, 3, 0, 0},
-                      ReduceCase{true, 3, 7, 5, 5}, ReduceCase{true, 2, 3, 1, 1}, ReduceCase{true, 3, 1, 10, 13},
-                      ReduceCase{true, 5, 4, 7, 9}, ReduceCase{true, 3, 33, 16, 16}, ReduceCase{true, 67, 2, 3, 3}),
+                      ReduceCase{false, 257, 256, 0, 0}, ReduceCase{false, 1000, 3, 0, 0}, ReduceCase{true, 3, 7, 5, 5},
+                      ReduceCase{true, 2, 3, 1, 1}, ReduceCase{true, 3, 1, 10, 13}, ReduceCase{true, 5, 4, 7, 9},
+                      ReduceCase{true, 3, 33, 16, 16}, ReduceCase{true, 67, 2, 3, 3}),
     [](const ::testing::TestParamInfo<ReduceCase>& param_info) { return case_name(param_info.param); });
 
 TEST(Reduce, SumAndSumOfSquaresWithZeroShift) {
@@ -105,8 +106,8 @@ TEST(Reduce, HonoursTensorOffsets) {
 // The model's largest reductions: BatchNorm1d over 65536 rays x 256 channels, and an NCHW map.
 TEST(Reduce, LargeReductionsAreBitwiseDeterministic) {
   Context& ctx = testing::device();
-  const auto rows = testing::random_vector(65536 * 256, 17, -2.0f, 3.0f);
-  const auto planes = testing::random_vector(8 * 16 * 56 * 56, 18, -2.0f, 3.0f);
+  const auto rows = testing::fast_random_vector(65536 * 256, 17, -2.0f, 3.0f);
+  const auto planes = testing::fast_random_vector(8 * 16 * 56 * 56, 18, -2.0f, 3.0f);
   Tensor xr = Tensor::from_host(ctx, {65536, 256}, rows), xp = Tensor::from_host(ctx, {8, 16, 56, 56}, planes);
   for (const auto& [x, l] : {std::pair{xr, rows_layout(xr)}, std::pair{xp, nchw_layout(xp)}}) {
     Tensor zero = Tensor::zeros(ctx, {l.channels});
@@ -118,8 +119,10 @@ TEST(Reduce, LargeReductionsAreBitwiseDeterministic) {
       channel_sums(ctx, x, x, zero, l, sum, sumsq);
       const std::vector<float> got[4] = {mean.to_host(ctx), var.to_host(ctx), sum.to_host(ctx), sumsq.to_host(ctx)};
       for (int k = 0; k < 4; ++k) {
-        if (run == 0) first[k] = got[k];
-        else EXPECT_EQ(got[k], first[k]) << "output " << k << " differs in run " << run;
+        if (run == 0)
+          first[k] = got[k];
+        else
+          EXPECT_EQ(got[k], first[k]) << "output " << k << " differs in run " << run;
       }
     }
     // And close to the truth: uniform on [-2, 3) has mean 0.5 and variance 25/12.
@@ -133,8 +136,8 @@ TEST(Reduce, RejectsBadShapesBeforeEnqueueing) {
   Context& ctx = testing::device();
   Tensor x = Tensor::zeros(ctx, {6, 4}), c4 = Tensor::zeros(ctx, {4}), c3 = Tensor::zeros(ctx, {3});
   Tensor m4 = Tensor::zeros(ctx, {1, 4});
-  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), c3, c4), Error);  // mean has the wrong size
-  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), m4, c4), Error);  // mean is not a vector
+  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), c3, c4), Error);          // mean has the wrong size
+  EXPECT_THROW(channel_moments(ctx, x, rows_layout(x), m4, c4), Error);          // mean is not a vector
   EXPECT_THROW(channel_moments(ctx, x, ChannelLayout{6, 4, 2}, c4, c4), Error);  // layout larger than x
   EXPECT_THROW(channel_moments(ctx, x, ChannelLayout{0, 4, 1}, c4, c4), Error);  // empty layout
   Tensor e = Tensor::zeros(ctx, {0, 4});
@@ -142,19 +145,19 @@ TEST(Reduce, RejectsBadShapesBeforeEnqueueing) {
   EXPECT_THROW(rows_layout(Tensor::zeros(ctx, {2, 3, 4})), Error);
   EXPECT_THROW(nchw_layout(x), Error);
   Tensor y = Tensor::zeros(ctx, {6, 3});
-  EXPECT_THROW(channel_sums(ctx, x, y, c4, rows_layout(x), c4, c4), Error);   // b does not match
-  EXPECT_THROW(channel_sums(ctx, x, x, c3, rows_layout(x), c4, c4), Error);   // shift has the wrong size
-  EXPECT_THROW(merge_sums(ctx, x.buffer(), 4, 4, c4, c4), Error);             // 24 floats < 2 x 4 x 4
-  EXPECT_THROW(merge_sums(ctx, x.buffer(), 3, 4, c3, c4), Error);             // output of the wrong size
+  EXPECT_THROW(channel_sums(ctx, x, y, c4, rows_layout(x), c4, c4), Error);  // b does not match
+  EXPECT_THROW(channel_sums(ctx, x, x, c3, rows_layout(x), c4, c4), Error);  // shift has the wrong size
+  EXPECT_THROW(merge_sums(ctx, x.buffer(), 4, 4, c4, c4), Error);            // 24 floats < 2 x 4 x 4
+  EXPECT_THROW(merge_sums(ctx, x.buffer(), 3, 4, c3, c4), Error);            // output of the wrong size
 }
 
 // Throughput of one pass over the model's shapes; run with --gtest_also_run_disabled_tests.
 TEST(Reduce, DISABLED_Throughput) {
   Context& ctx = testing::device();
-  Tensor xr = Tensor::from_host(ctx, {65536, 256}, testing::random_vector(65536 * 256, 19));
-  Tensor xp = Tensor::from_host(ctx, {64, 64, 112, 112}, testing::random_vector(64 * 64 * 112 * 112, 20));
-  for (const auto& [name, x, l] : {std::tuple{"rows 65536x256", xr, rows_layout(xr)},
-                                   std::tuple{"nchw 64x64x112x112", xp, nchw_layout(xp)}}) {
+  Tensor xr = Tensor::from_host(ctx, {65536, 256}, testing::fast_random_vector(65536 * 256, 19));
+  Tensor xp = Tensor::from_host(ctx, {64, 64, 112, 112}, testing::fast_random_vector(64 * 64 * 112 * 112, 20));
+  for (const auto& [name, x, l] :
+       {std::tuple{"rows 65536x256", xr, rows_layout(xr)}, std::tuple{"nchw 64x64x112x112", xp, nchw_layout(xp)}}) {
     Tensor mean = Tensor::empty(ctx, {l.channels}), var = Tensor::empty(ctx, {l.channels});
     channel_moments(ctx, x, l, mean, var);
     ctx.finish();

@@ -18,7 +18,8 @@ inline Moments channel_moments(const std::vector<float>& x, std::int64_t outer, 
     return static_cast<double>(x[static_cast<std::size_t>((o * channels + c) * inner + i)]);
   };
   const double n = static_cast<double>(outer * inner);
-  Moments m{std::vector<double>(static_cast<std::size_t>(channels)), std::vector<double>(static_cast<std::size_t>(channels))};
+  Moments m{std::vector<double>(static_cast<std::size_t>(channels)),
+            std::vector<double>(static_cast<std::size_t>(channels))};
   for (std::int64_t c = 0; c < channels; ++c) {
     double s = 0;
     for (std::int64_t o = 0; o < outer; ++o)
@@ -39,7 +40,8 @@ struct Sums {
 
 inline Sums channel_sums(const std::vector<float>& a, const std::vector<float>& b, const std::vector<float>& shift,
                          std::int64_t outer, std::int64_t channels, std::int64_t inner) {
-  Sums s{std::vector<double>(static_cast<std::size_t>(channels)), std::vector<double>(static_cast<std::size_t>(channels))};
+  Sums s{std::vector<double>(static_cast<std::size_t>(channels)),
+         std::vector<double>(static_cast<std::size_t>(channels))};
   for (std::int64_t o = 0; o < outer; ++o)
     for (std::int64_t c = 0; c < channels; ++c)
       for (std::int64_t i = 0; i < inner; ++i) {

@@ -1,0 +1,160 @@
+#include "core/ops/batchnorm.hpp"
+
+#include <string>
+
+namespace rayonet {
+
+namespace {
+
+constexpr std::size_t kLocal = 64;  // per-channel kernels
+// VEC and ROWS_PER_ITEM of the elementwise kernels (kernels/batchnorm.cl), which run in groups
+// of kTile x kTile work-items.
+constexpr int kVec = 8, kRowsPerItem = 64;
+constexpr std::size_t kTile = 8;
+const std::string kOptions = "-DVEC=" + std::to_string(kVec) + " -DROWS_PER_ITEM=" + std::to_string(kRowsPerItem);
+
+int as_int(std::int64_t v) { return static_cast<int>(v); }
+std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
+
+void check_vector(const char* op, const char* name, const Tensor& t, std::int64_t n) {
+  if (t.rank() != 1 || t.dim(0) != n)
+    throw Error(std::string(op) + ": " + name + " must be [" + std::to_string(n) + "], got " + shape_string(t.shape()));
+}
+
+void check_same_shape(const char* op, const char* name, const Tensor& t, const Tensor& x) {
+  if (t.shape() != x.shape())
+    throw Error(std::string(op) + ": " + name + " " + shape_string(t.shape()) + " does not match x " +
+                shape_string(x.shape()));
+}
+
+void check_input(const char* op, const Tensor& x, const ChannelLayout& l) {
+  if (l.outer <= 0 || l.channels <= 0 || l.inner <= 0 || x.empty())
+    throw Error(std::string(op) + ": empty input " + shape_string(x.shape()));
+  if (x.numel() != l.numel())
+    throw Error(std::string(op) + ": x " + shape_string(x.shape()) + " does not match its layout [" +
+                std::to_string(l.outer) + ", " + std::to_string(l.channels) + ", " + std::to_string(l.inner) + "]");
+}
+
+// The data as the elementwise kernels see it (kernels/batchnorm.cl): rows of width floats.
+struct Rows {
+  std::int64_t width, rows;
+  int planes;
+};
+Rows rows_of(const ChannelLayout& l) {
+  if (l.inner == 1) return {l.channels, l.outer, 0};
+  return {l.inner, l.outer * l.channels, 1};
+}
+
+}  // namespace
+
+BatchNormState BatchNormState::create(Context& ctx, std::int64_t channels) {
+  if (channels <= 0) throw Error("BatchNormState::create: channels must be positive, got " + std::to_string(channels));
+  BatchNormState s;
+  s.running_mean = Tensor::zeros(ctx, {channels});
+  s.running_var = Tensor::empty(ctx, {channels});
+  ctx.fill(s.running_var.buffer(), 1.0f);
+  return s;
+}
+
+void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l, BatchNormState& state,
+                          BatchNormMode mode, BatchNormSaved& saved) {
+  const char* op = "batchnorm";
+  check_input(op, x, l);
+  const std::int64_t C = l.channels;
+  check_vector(op, "running_mean", state.running_mean, C);
+  check_vector(op, "running_var", state.running_var, C);
+  if (!(state.eps > 0.0f)) throw Error("batchnorm: eps must be positive, got " + std::to_string(state.eps));
+  if (!(state.momentum >= 0.0f && state.momentum <= 1.0f))
+    throw Error("batchnorm: momentum must be in [0, 1], got " + std::to_string(state.momentum));
+  const bool train = mode == BatchNormMode::Train;
+  if (train && l.count() < 2)
+    throw Error("batchnorm: train mode needs more than 1 value per channel, got input " + shape_string(x.shape()));
+
+  saved.mean = Tensor::empty(ctx, {C});
+  saved.inv_std = Tensor::empty(ctx, {C});
+  saved.mode = mode;
+  saved.count = l.count();
+  const std::size_t global = static_cast<std::size_t>(C);
+  if (train) {
+    Tensor var = Tensor::empty(ctx, {C});
+    channel_moments(ctx, x, l, saved.mean, var);
+    const double n = static_cast<double>(l.count());
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", kOptions), {global}, {kLocal}, as_int(C), state.momentum,
+               state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(), var.buffer(),
+               var.offset(), state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
+               state.running_var.offset(), saved.inv_std.buffer(), saved.inv_std.offset());
+    ++state.num_batches_tracked;
+  } else {
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", kOptions), {global}, {kLocal}, as_int(C), state.eps,
+               state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
+               state.running_var.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
+               saved.inv_std.offset());
+  }
+}
+
+void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, const Tensor* gamma, const Tensor* beta,
+                       BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+  const char* op = "batchnorm_forward";
+  check_input(op, x, l);
+  check_same_shape(op, "out", out, x);
+  if ((gamma == nullptr) != (beta == nullptr)) throw Error("batchnorm_forward: give both gamma and beta, or neither");
+  if (gamma) {
+    check_vector(op, "gamma", *gamma, l.channels);
+    check_vector(op, "beta", *beta, l.channels);
+  }
+  batchnorm_statistics(ctx, x, l, state, mode, saved);
+
+  const Rows r = rows_of(l);
+  const Tensor none;
+  const Tensor& g = gamma ? *gamma : none;
+  const Tensor& b = beta ? *beta : none;
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_forward", kOptions),
+             {ceil_div(r.width, kVec), ceil_div(r.rows, kRowsPerItem)}, {kTile, kTile}, as_int(r.width), as_int(r.rows),
+             as_int(l.channels), r.planes, static_cast<int>(gamma != nullptr), x.buffer(), x.offset(),
+             saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(),
+             g.offset(), b.buffer(), b.offset(), out.buffer(), out.offset());
+}
+
+void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const ChannelLayout& l, const Tensor* gamma,
+                        const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
+  const char* op = "batchnorm_backward";
+  check_input(op, x, l);
+  check_same_shape(op, "dout", dout, x);
+  check_same_shape(op, "dx", dx, x);
+  const std::int64_t C = l.channels;
+  check_vector(op, "saved mean", saved.mean, C);
+  check_vector(op, "saved inv_std", saved.inv_std, C);
+  if (saved.count != l.count())
+    throw Error("batchnorm_backward: saved statistics are of " + std::to_string(saved.count) +
+                " values per channel, x has " + std::to_string(l.count()));
+  if ((dgamma != nullptr) != (gamma != nullptr) || (dbeta != nullptr) != (gamma != nullptr))
+    throw Error("batchnorm_backward: dgamma and dbeta are given exactly when gamma is");
+  if (gamma) {
+    check_vector(op, "gamma", *gamma, C);
+    check_vector(op, "dgamma", *dgamma, C);
+    check_vector(op, "dbeta", *dbeta, C);
+  }
+
+  // sum(dout) and sum(dout * (x - mean)) feed dgamma, dbeta and the batch-statistics path of dx.
+  Tensor sum_dy = Tensor::empty(ctx, {C}), sum_dyxmu = Tensor::empty(ctx, {C});
+  channel_sums(ctx, dout, x, saved.mean, l, sum_dy, sum_dyxmu);
+  Buffer<float> coef = ctx.alloc<float>(static_cast<std::size_t>(3 * C));
+  const Tensor none;
+  const Tensor& g = gamma ? *gamma : none;
+  const Tensor& dg = dgamma ? *dgamma : none;
+  const Tensor& db = dbeta ? *dbeta : none;
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal},
+             as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
+             static_cast<float>(1.0 / static_cast<double>(saved.count)), static_cast<int>(gamma != nullptr),
+             sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(), sum_dyxmu.offset(), saved.inv_std.buffer(),
+             saved.inv_std.offset(), g.buffer(), g.offset(), dg.buffer(), dg.offset(), db.buffer(), db.offset(), coef,
+             0);
+
+  const Rows r = rows_of(l);
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", kOptions),
+             {ceil_div(r.width, kVec), ceil_div(r.rows, kRowsPerItem)}, {kTile, kTile}, as_int(r.width), as_int(r.rows),
+             as_int(C), r.planes, dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(),
+             saved.mean.offset(), coef, 0, dx.buffer(), dx.offset());
+}
+
+}  // namespace rayonet

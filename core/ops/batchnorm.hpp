@@ -1,0 +1,75 @@
+// Batch normalisation, forward and backward, PyTorch semantics (BatchNorm1d / BatchNorm2d):
+// train mode normalises with the batch statistics (biased variance) and updates the running
+// statistics with the unbiased variance; eval mode normalises with the running statistics.
+// All reductions are deterministic (core/ops/reduce.hpp).
+//
+// BatchNorm2d works on NCHW images, per channel over (N, H, W); BatchNorm1d on row-major
+// [R, C] ray batches, per column over the rows (PyTorch's BatchNorm1d on [B, C, T] with the
+// B * T rays as rows). Gradients are written, not accumulated.
+#pragma once
+
+#include <cstdint>
+
+#include "core/ops/reduce.hpp"
+#include "core/tensor.hpp"
+
+namespace rayonet {
+
+enum class BatchNormMode { Train, Eval };
+
+// The running statistics of one layer, as PyTorch keeps them.
+struct BatchNormState {
+  Tensor running_mean, running_var;  // [C]
+  std::int64_t num_batches_tracked = 0;
+  float momentum = 0.1f;
+  float eps = 1e-5f;
+
+  // Running mean 0 and running variance 1, as a new PyTorch layer starts.
+  static BatchNormState create(Context& ctx, std::int64_t channels);
+};
+
+// What forward leaves for backward.
+struct BatchNormSaved {
+  Tensor mean, inv_std;  // [C]: the statistics x was normalised with, inv_std = 1 / sqrt(var + eps)
+  BatchNormMode mode = BatchNormMode::Eval;
+  std::int64_t count = 0;  // values per channel
+};
+
+// The statistics step alone (CBN uses it): train mode reduces x (count must exceed 1),
+// updates the running statistics and counts the batch; eval mode takes the running
+// statistics. Fills saved (allocating its tensors).
+void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& layout, BatchNormState& state,
+                          BatchNormMode mode, BatchNormSaved& saved);
+
+// out = (x - mean) * inv_std [* gamma + beta]. gamma and beta are [C], both given (affine) or
+// both null. out has x's shape.
+void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& layout, const Tensor* gamma,
+                       const Tensor* beta, BatchNormState& state, BatchNormMode mode, Tensor& out,
+                       BatchNormSaved& saved);
+
+// dx from dout; dgamma = sum(dout * xhat) and dbeta = sum(dout) when affine (both given
+// exactly when gamma is). In train mode dx includes the path through the batch statistics.
+void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const ChannelLayout& layout,
+                        const Tensor* gamma, const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta);
+
+// x is [N, C, H, W].
+inline void batchnorm2d_forward(Context& ctx, const Tensor& x, const Tensor* gamma, const Tensor* beta,
+                                BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+  batchnorm_forward(ctx, x, nchw_layout(x), gamma, beta, state, mode, out, saved);
+}
+inline void batchnorm2d_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor* gamma,
+                                 const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
+  batchnorm_backward(ctx, dout, x, nchw_layout(x), gamma, saved, dx, dgamma, dbeta);
+}
+
+// x is [R, C].
+inline void batchnorm1d_forward(Context& ctx, const Tensor& x, const Tensor* gamma, const Tensor* beta,
+                                BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+  batchnorm_forward(ctx, x, rows_layout(x), gamma, beta, state, mode, out, saved);
+}
+inline void batchnorm1d_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor* gamma,
+                                 const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
+  batchnorm_backward(ctx, dout, x, rows_layout(x), gamma, saved, dx, dgamma, dbeta);
+}
+
+}  // namespace rayonet
