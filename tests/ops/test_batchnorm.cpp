@@ -1,10 +1,11 @@
 #include <chrono>
 #include <cstdio>
 #include <functional>
+#include <ostream>
 
 #include "core/ops/batchnorm.hpp"
-#include "tests/reference/batchnorm.hpp"
 #include "tests/fast_random.hpp"
+#include "tests/reference/batchnorm.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
@@ -29,6 +30,7 @@ std::string case_name(const BnCase& p) {
                          : "1d_" + std::to_string(p.n) + "x" + std::to_string(p.c);
   return s + (p.affine ? "_affine" : "_plain") + (p.train ? "_train" : "_eval");
 }
+void PrintTo(const BnCase& p, std::ostream* os) { *os << case_name(p); }
 
 // Inputs with a channel-dependent offset, so that mean and variance differ per channel.
 std::vector<float> make_input(const BnLayout& l, std::uint32_t seed) {

@@ -1,9 +1,10 @@
 #include <chrono>
 #include <cstdio>
+#include <ostream>
 
 #include "core/ops/reduce.hpp"
-#include "tests/reference/reduce.hpp"
 #include "tests/fast_random.hpp"
+#include "tests/reference/reduce.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
@@ -26,6 +27,7 @@ std::string case_name(const ReduceCase& p) {
                       std::to_string(p.w)
                 : "rows_" + std::to_string(p.n) + "x" + std::to_string(p.c);
 }
+void PrintTo(const ReduceCase& p, std::ostream* os) { *os << case_name(p); }
 
 }  // namespace
 

@@ -1,0 +1,95 @@
+#include "core/ops/cbn.hpp"
+
+#include <string>
+
+#include "core/ops/reduce.hpp"
+
+namespace rayonet {
+
+namespace {
+
+// VEC and ROWS_PER_ITEM of kernels/cbn.cl; elementwise kernels run in kTile x kTile groups.
+constexpr int kVec = 8, kRowsPerItem = 64;
+constexpr std::size_t kTile = 8, kLocal = 64;
+constexpr std::int64_t kRowsPerBlock = 256;  // rays per work-item in the first pass of dgamma, dbeta
+const std::string kOptions = "-DVEC=" + std::to_string(kVec) + " -DROWS_PER_ITEM=" + std::to_string(kRowsPerItem);
+
+int as_int(std::int64_t v) { return static_cast<int>(v); }
+std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
+
+void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
+  if (t.shape() != want)
+    throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
+}
+
+// Checks x ([B * T, C]) against gamma and beta ([B, C]) and returns T.
+std::int64_t rays_per_image(const char* op, const Tensor& x, const Tensor& gamma, const Tensor& beta) {
+  if (x.rank() != 2 || x.empty())
+    throw Error(std::string(op) + ": x must be a non-empty [B * T, C], got " + shape_string(x.shape()));
+  if (gamma.rank() != 2 || gamma.empty())
+    throw Error(std::string(op) + ": gamma must be a non-empty [B, C], got " + shape_string(gamma.shape()));
+  const std::int64_t B = gamma.dim(0), C = x.dim(1);
+  check_shape(op, "gamma", gamma, {B, C});
+  check_shape(op, "beta", beta, {B, C});
+  if (x.dim(0) % B != 0)
+    throw Error(std::string(op) + ": " + std::to_string(x.dim(0)) + " rays do not split into " + std::to_string(B) +
+                " images");
+  return x.dim(0) / B;
+}
+
+}  // namespace
+
+void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, BatchNormState& state,
+                 BatchNormMode mode, bool relu, Tensor& out, BatchNormSaved& saved) {
+  const char* op = "cbn_forward";
+  const std::int64_t T = rays_per_image(op, x, gamma, beta);
+  check_shape(op, "out", out, x.shape());
+  batchnorm_statistics(ctx, x, rows_layout(x), state, mode, saved);
+
+  const std::int64_t R = x.dim(0), C = x.dim(1);
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
+             {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
+             saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(),
+             gamma.offset(), beta.buffer(), beta.offset(), out.buffer(), out.offset());
+}
+
+void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor& gamma, const Tensor& beta,
+                  const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta) {
+  const char* op = "cbn_backward";
+  const std::int64_t T = rays_per_image(op, x, gamma, beta);
+  const std::int64_t R = x.dim(0), C = x.dim(1), B = gamma.dim(0);
+  check_shape(op, "dout", dout, x.shape());
+  check_shape(op, "dx", dx, x.shape());
+  check_shape(op, "dgamma", dgamma, {B, C});
+  check_shape(op, "dbeta", dbeta, {B, C});
+  check_shape(op, "saved mean", saved.mean, {C});
+  check_shape(op, "saved inv_std", saved.inv_std, {C});
+  if (saved.count != R)
+    throw Error("cbn_backward: saved statistics are of " + std::to_string(saved.count) + " rays, x has " +
+                std::to_string(R));
+
+  // dbeta and sum_t g * (x - mean) per (image, channel), which cbn_backward_params scales into dgamma.
+  const std::int64_t parts = static_cast<std::int64_t>(ceil_div(T, kRowsPerBlock));
+  Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * parts * B * C));
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_partial", kOptions),
+             {ceil_div(C, kVec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {kTile, 1, kTile},
+             as_int(B), as_int(C), as_int(T), as_int(kRowsPerBlock), as_int(parts), static_cast<int>(relu),
+             dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(),
+             saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(),
+             beta.offset(), part, 0);
+  Tensor dbeta_flat = dbeta.view({B * C}), dgamma_flat = dgamma.view({B * C});
+  merge_sums(ctx, part, parts, B * C, dbeta_flat, dgamma_flat);
+
+  Buffer<float> coef = ctx.alloc<float>(static_cast<std::size_t>(2 * C));
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal}, as_int(B),
+             as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
+             static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(), saved.inv_std.offset(),
+             gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(), dbeta.offset(), coef, 0);
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
+             {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
+             x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
+             saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(), beta.offset(), coef, 0, dx.buffer(),
+             dx.offset());
+}
+
+}  // namespace rayonet
