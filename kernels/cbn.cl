@@ -107,7 +107,8 @@ __kernel void cbn_backward_dx(const int R, const int C, const int T, const int r
   for (int r = r0; r < r1; ++r) {
     const int gb = (r / T) * C + c, i = r * C + c;
     const floatV g = load_vec(gamma + gamma_off + gb, valid);
-    const floatV d = cbn_grad(dout + dout_off, x + x_off, i, valid, m, s, g, load_vec(beta + beta_off + gb, valid), relu);
+    const floatV be = load_vec(beta + beta_off + gb, valid);
+    const floatV d = cbn_grad(dout + dout_off, x + x_off, i, valid, m, s, g, be, relu);
     const floatV xhat = (load_vec(x + x_off + i, valid) - m) * s;
     store_vec(s * (g * d - k1 - xhat * k2), dx + dx_off + i, valid);
   }

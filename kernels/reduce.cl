@@ -57,7 +57,8 @@ __kernel void moments_rows_partial(const int R, const int C, const int rows_per_
   vstoreV(shift, 0, sh);
   vstoreV(s1, 0, a);
   vstoreV(s2, 0, b);
-  for (int j = 0; j < valid; ++j) store_moments(part + part_off, parts * C, blk * C + c0 + j, r1 - r0, sh[j], a[j], b[j]);
+  for (int j = 0; j < valid; ++j)
+    store_moments(part + part_off, parts * C, blk * C + c0 + j, r1 - r0, sh[j], a[j], b[j]);
 }
 
 __kernel void moments_planes_partial(const int N, const int C, const int HW, const int planes_per_block,

@@ -114,6 +114,8 @@ class BatchNormTest : public ::testing::TestWithParam<BnCase> {};
 
 // fp32 statistics over up to a few thousand values of size ~3 are good to ~1e-6 relative;
 // the outputs are O(1) after normalisation, the parameter gradients sums over count values.
+// Worst errors seen on PoCL: out 4e-6, inv_std 2e-6 relative, dx 1e-5, dgamma 2e-5 (257 rows);
+// the bounds leave about 5x.
 TEST_P(BatchNormTest, ForwardAndBackwardMatchDoubleReference) {
   const BnCase p = GetParam();
   Context& ctx = testing::device();
@@ -136,11 +138,11 @@ TEST_P(BatchNormTest, ForwardAndBackwardMatchDoubleReference) {
   const std::vector<double> g = p.affine ? to_double(gv) : std::vector<double>{};
   const std::vector<double> b = p.affine ? to_double(bv) : std::vector<double>{};
   const auto want = reference::batchnorm_forward(to_double(xv), l, g, b, rm, rv, p.train);
-  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 2e-5, 1e-4));
+  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 1e-5, 2e-5));
   EXPECT_TRUE(testing::all_close(saved.mean.to_host(ctx), want.mean, 2e-6, 1e-5));
   EXPECT_TRUE(testing::all_close(saved.inv_std.to_host(ctx), want.inv_std, 0, 1e-5));
-  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 1e-5));
-  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 1e-5));
+  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 2e-6));
+  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 2e-6));
   EXPECT_EQ(state.num_batches_tracked, p.train ? 1 : 0);
 
   Tensor dout = Tensor::from_host(ctx, shape_of(p), doutv), dx = Tensor::empty(ctx, shape_of(p));
@@ -149,7 +151,7 @@ TEST_P(BatchNormTest, ForwardAndBackwardMatchDoubleReference) {
            p.affine ? &dbeta : nullptr);
   const auto wantb =
       reference::batchnorm_backward(to_double(doutv), to_double(xv), l, g, want.mean, want.inv_std, p.train);
-  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), wantb.dx, 1e-4, 1e-4));
+  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), wantb.dx, 5e-5, 5e-5));
   if (p.affine) {
     const double tol = 1e-6 * static_cast<double>(l.count());
     EXPECT_TRUE(testing::all_close(dgamma.to_host(ctx), wantb.dgamma, tol, 1e-4));
@@ -184,14 +186,14 @@ TEST(BatchNorm, RunningStatisticsOverSeveralSteps) {
     reference::batchnorm_forward(to_double(xv), l, none, none, rm, rv, true);
   }
   EXPECT_EQ(state.num_batches_tracked, 2);
-  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 1e-5));
-  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 1e-5));
+  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 2e-6));
+  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 2e-6));
 
   const auto xv = make_input(l, 30);
   Tensor x = Tensor::from_host(ctx, {9, 5}, xv), out = Tensor::empty(ctx, {9, 5});
   batchnorm1d_forward(ctx, x, nullptr, nullptr, state, BatchNormMode::Eval, out, saved);
   const auto want = reference::batchnorm_forward(to_double(xv), l, none, none, rm, rv, false);
-  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 2e-5, 1e-4));
+  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 1e-5, 2e-5));
   EXPECT_EQ(state.num_batches_tracked, 2);
 }
 

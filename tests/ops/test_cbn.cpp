@@ -115,9 +115,9 @@ TEST_P(CbnTest, ForwardAndBackwardMatchDoubleReference) {
   auto rm = to_double(rmv), rv = to_double(rvv);
   const auto want = reference::cbn_forward(to_double(in.x), p.b, p.t, p.c, to_double(in.gamma), to_double(in.beta),
                                            p.relu, rm, rv, p.train);
-  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 2e-5, 1e-4));
-  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 1e-5));
-  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 1e-5));
+  EXPECT_TRUE(testing::all_close(out.to_host(ctx), want.out, 1e-5, 2e-5));
+  EXPECT_TRUE(testing::all_close(state.running_mean.to_host(ctx), rm, 1e-6, 2e-6));
+  EXPECT_TRUE(testing::all_close(state.running_var.to_host(ctx), rv, 1e-6, 2e-6));
   EXPECT_EQ(state.num_batches_tracked, p.train ? 1 : 0);
 
   Tensor dout = Tensor::from_host(ctx, {R, p.c}, in.dout), dx = Tensor::empty(ctx, {R, p.c});
@@ -127,7 +127,7 @@ TEST_P(CbnTest, ForwardAndBackwardMatchDoubleReference) {
                                              want, p.relu, p.train);
   // dgamma and dbeta sum T values of size ~1 per image.
   const double tol = 1e-6 * static_cast<double>(p.t);
-  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), wantb.dx, 1e-4, 1e-4));
+  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), wantb.dx, 5e-5, 5e-5));
   EXPECT_TRUE(testing::all_close(dgamma.to_host(ctx), wantb.dgamma, tol, 1e-4));
   EXPECT_TRUE(testing::all_close(dbeta.to_host(ctx), wantb.dbeta, tol, 1e-4));
 }

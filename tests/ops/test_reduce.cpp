@@ -33,12 +33,14 @@ void PrintTo(const ReduceCase& p, std::ostream* os) { *os << case_name(p); }
 
 class ReduceTest : public ::testing::TestWithParam<ReduceCase> {};
 
-// Values of size ~1 summed in blocks of a few hundred, then merged: errors stay near 1e-6.
-// The offset of 100 checks the shifted sums: the variance must not cancel against mean^2.
+// Values of size ~1 summed in blocks of a few hundred, then merged: relative errors stay near
+// 1e-6. The offsets check the shifted sums: with |mean| / std up to ~1700 the variance must not
+// cancel against mean^2 (measured: ~1e-5 relative at offset 1000; a plain sum of squares in
+// fp32 would lose every digit there).
 TEST_P(ReduceTest, MomentsMatchDoubleReference) {
   const ReduceCase p = GetParam();
   Context& ctx = testing::device();
-  for (const float offset : {0.0f, 100.0f}) {
+  for (const float offset : {0.0f, 100.0f, 1000.0f}) {
     auto v = testing::random_vector(numel(p), 11);
     for (float& x : v) x += offset;
     Tensor x = make_input(ctx, p, v);
@@ -46,8 +48,8 @@ TEST_P(ReduceTest, MomentsMatchDoubleReference) {
     Tensor mean = Tensor::empty(ctx, {p.c}), var = Tensor::empty(ctx, {p.c});
     channel_moments(ctx, x, l, mean, var);
     const auto want = reference::channel_moments(v, l.outer, l.channels, l.inner);
-    EXPECT_TRUE(testing::all_close(mean.to_host(ctx), want.mean, 1e-5 * (1 + offset), 1e-5)) << "offset " << offset;
-    EXPECT_TRUE(testing::all_close(var.to_host(ctx), want.var, 1e-5 * (1 + offset), 1e-4)) << "offset " << offset;
+    EXPECT_TRUE(testing::all_close(mean.to_host(ctx), want.mean, 1e-6, 1e-6)) << "offset " << offset;
+    EXPECT_TRUE(testing::all_close(var.to_host(ctx), want.var, 0, 1e-5 * (1 + offset / 200))) << "offset " << offset;
   }
 }
 
