@@ -11,7 +11,7 @@ namespace rayonet {
 namespace {
 
 // Random (u, v) in [-0.05, 1.05]^2 (outside [0, 1] tests the border clamp), with the first
-// rays of every image pinned to the corners, edges and exact pixel centres, and a cluster of
+// rays of every image pinned to the corners, edges and exact pixel positions, and a cluster of
 // identical rays so that some pixels have long gather lists.
 std::vector<float> ray_coords(int batch, int rays, std::uint32_t seed) {
   std::vector<float> c = testing::random_vector(static_cast<std::size_t>(batch) * rays * 2, seed, -0.05f, 1.05f);
