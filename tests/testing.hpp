@@ -16,9 +16,12 @@
 namespace rayonet::testing {
 
 // The device the tests run on: RAYONET_DEVICE if set, else the default (PoCL here).
+// Deliberately never destroyed: PoCL's compiler (LLVM) registers exit handlers when it first
+// compiles, after this context exists, so destroying a static context at exit would release
+// programs into an already torn-down LLVM (a segfault seen at exit with a cold kernel cache).
 inline Context& device() {
-  static Context ctx;
-  return ctx;
+  static Context* ctx = new Context;
+  return *ctx;
 }
 
 // n values uniform in [lo, hi) from a fixed seed, so failures reproduce.
