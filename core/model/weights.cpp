@@ -62,7 +62,12 @@ ModelWeights::ModelWeights(Context& ctx, const ModelConfig& config)
       grad_views_.emplace(s.name, Tensor(s.shape, grads_.buffer().slice(static_cast<std::size_t>(p), n)));
       p += s.numel();
     } else if (s.kind == ParamKind::NumBatchesTracked) {
-      batches_tracked_[bn_name_of(s.name)] = 0;
+      // Specs list running_mean, running_var, then the counter: the layer is complete here.
+      const std::string bn = bn_name_of(s.name);
+      BatchNormState state;
+      state.running_mean = tensors_.at(bn + ".running_mean");
+      state.running_var = tensors_.at(bn + ".running_var");
+      batchnorms_.emplace(bn, state);
     } else {
       tensors_.emplace(s.name, Tensor(s.shape, stats_.buffer().slice(static_cast<std::size_t>(st), n)));
       st += s.numel();
@@ -82,16 +87,16 @@ const Tensor& ModelWeights::grad(const std::string& name) const {
   return it->second;
 }
 
-std::int64_t& ModelWeights::num_batches_tracked(const std::string& bn_name) {
-  const auto it = batches_tracked_.find(bn_name);
-  if (it == batches_tracked_.end()) throw Error("the model has no BatchNorm named '" + bn_name + "'");
+BatchNormState& ModelWeights::batchnorm(const std::string& bn_name) {
+  const auto it = batchnorms_.find(bn_name);
+  if (it == batchnorms_.end()) throw Error("the model has no BatchNorm named '" + bn_name + "'");
   return it->second;
 }
 
 void ModelWeights::initialize(Context& ctx, std::uint64_t seed) {
   for (const auto& s : specs_) {
     if (s.kind == ParamKind::NumBatchesTracked) {
-      batches_tracked_[bn_name_of(s.name)] = 0;
+      batchnorms_.at(bn_name_of(s.name)).num_batches_tracked = 0;
       continue;
     }
     const std::vector<float> v = initial_values(s, seed);
@@ -111,7 +116,7 @@ TensorFile ModelWeights::to_tensor_file(Context& ctx, DType float_dtype) const {
     t.shape = s.shape;
     if (s.kind == ParamKind::NumBatchesTracked) {
       t.dtype = DType::I64;
-      t.ints = {batches_tracked_.at(bn_name_of(s.name))};
+      t.ints = {batchnorms_.at(bn_name_of(s.name)).num_batches_tracked};
     } else {
       t.dtype = float_dtype;
       t.values = tensors_.at(s.name).to_host(ctx);
@@ -159,7 +164,7 @@ void ModelWeights::load_tensor_file(Context& ctx, const TensorFile& file) {
   for (const auto& s : specs_) {
     const HostTensor& t = *file.find(s.name);
     if (s.kind == ParamKind::NumBatchesTracked)
-      batches_tracked_[bn_name_of(s.name)] = t.ints.at(0);
+      batchnorms_.at(bn_name_of(s.name)).num_batches_tracked = t.ints.at(0);
     else
       ctx.write(tensors_.at(s.name).buffer(), t.values.data());
   }

@@ -1,7 +1,8 @@
 // The network's tensors on the device. Trainable parameters live in one flat buffer (and
 // their gradients in another of the same layout), so the optimiser and gradient zeroing are
 // single launches; each named parameter is a view into it. BatchNorm running statistics
-// live in a second flat buffer; num_batches_tracked counters stay on the host.
+// live in a second flat buffer, gathered per layer into BatchNormStates (whose
+// num_batches_tracked counters stay on the host).
 #pragma once
 
 #include <cstdint>
@@ -12,6 +13,7 @@
 #include "core/io/safetensors.hpp"
 #include "core/model/config.hpp"
 #include "core/model/parameters.hpp"
+#include "core/ops/batchnorm.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -28,7 +30,10 @@ class ModelWeights {
   const Tensor& tensor(const std::string& name) const;
   // The gradient of a trainable parameter (same shape, in the flat gradient buffer).
   const Tensor& grad(const std::string& name) const;
-  std::int64_t& num_batches_tracked(const std::string& bn_name);  // e.g. "encoder.features.bn1"
+  // The running statistics of a BatchNorm layer by its name, e.g. "encoder.features.bn1" or
+  // "decoder.block0.bn_0.bn"; its tensors are views of running_mean / running_var.
+  BatchNormState& batchnorm(const std::string& bn_name);
+  std::int64_t& num_batches_tracked(const std::string& bn_name) { return batchnorm(bn_name).num_batches_tracked; }
 
   const Tensor& flat_params() const { return params_; }
   const Tensor& flat_grads() const { return grads_; }
@@ -52,7 +57,7 @@ class ModelWeights {
   Tensor params_, grads_, stats_;
   std::map<std::string, Tensor> tensors_;
   std::map<std::string, Tensor> grad_views_;
-  std::map<std::string, std::int64_t> batches_tracked_;
+  std::map<std::string, BatchNormState> batchnorms_;
 };
 
 }  // namespace rayonet
