@@ -17,11 +17,13 @@ struct GemmBenchShape {
 }  // namespace
 
 std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& options) {
-  // The shapes of issue 3: mixer/decoder layers in training and inference, and the weight gradient.
+  // The shapes of issue 3: mixer/decoder layers in training and inference (y = x W^T), the
+  // gradient to their inputs (dX = dY W) and the weight gradient (dW = dY^T X).
   std::vector<GemmBenchShape> shapes = {
       {"mixer fc_geo1 (train)", 65536, 256, 258, false, true},
       {"decoder fc (train)", 65536, 256, 256, false, true},
       {"decoder fc (inference)", 16384, 256, 256, false, true},
+      {"input gradient", 65536, 256, 256, false, false},
       {"weight gradient", 256, 256, 65536, true, false},
   };
   if (options.quick) shapes = {{"decoder fc (quick)", 1024, 256, 256, false, true}};

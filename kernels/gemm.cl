@@ -1,6 +1,12 @@
 // GEMM, row-major: C = epilogue(alpha * op(A) * op(B) + beta * C) for `batch` matrices.
-// TRANS_A / TRANS_B select op; HAS_BIAS adds bias[n]; RELU clamps at zero.
-// One work-item per element of C (reference-grade; to be replaced by a tiled kernel).
+// TRANS_A selects op(A); op(B) is read as a K x N row-major operand, either the caller's B
+// (when it is not transposed) or a copy made by gemm_pack_b. HAS_BIAS adds bias[n]; RELU
+// clamps at zero.
+//
+// gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
+// held in registers, reading A and B straight from global memory (the CPU caches them; on
+// PoCL local-memory tiling with barriers only serialises the work-items). Each k step loads
+// TNV vectors of B and TM scalars of A for TM * TNV vector FMAs.
 #ifndef TRANS_A
 #define TRANS_A 0
 #endif
@@ -13,40 +19,158 @@
 #ifndef RELU
 #define RELU 0
 #endif
+#ifndef TM
+#define TM 8
+#endif
+#ifndef TNV
+#define TNV 2
+#endif
+#define TN (16 * TNV)
 
-__kernel void gemm_simple(const int M, const int N, const int K, const float alpha, const float beta,
-                          __global const float* A, const int a_off, const int lda, const int stride_a,
-                          __global const float* B, const int b_off, const int ldb, const int stride_b,
+// Tile rows past M read row M - 1 (valid memory) and are never stored. Columns past N read
+// the zero padding of a packed B, or are absent because the host only uses the caller's B
+// when N is a multiple of TN. K is split in chunks of k_chunk: with splits > 1, split s of
+// batch b writes its raw partial sums to C + b * stride_c + s * c_split_stride (the host
+// then passes alpha 1, beta 0 and no epilogue) and gemm_reduce adds them up.
+__kernel void gemm_tiled(const int M, const int N, const int K, const int k_chunk, const int splits,
+                         const float alpha, const float beta,
+                         __global const float* A, const int a_off, const int lda, const int stride_a,
+                         __global const float* B, const int b_off, const int ldb, const int b_tile_stride,
+                         const int stride_b,
+                         __global float* C, const int c_off, const int ldc, const int stride_c,
+                         const int c_split_stride,
+                         __global const float* bias, const int bias_off) {
+  const int tile_n = get_global_id(0);
+  const int m0 = get_global_id(1) * TM;
+  const int n0 = tile_n * TN;
+  if (n0 >= N || m0 >= M) return;
+  const int batch = get_global_id(2) / splits;
+  const int split = get_global_id(2) % splits;
+  const int k_begin = split * k_chunk;
+  const int k_end = min(K, k_begin + k_chunk);
+
+  __global const float* a_rows[TM];
+#pragma unroll
+  for (int i = 0; i < TM; ++i) {
+    const int m = min(m0 + i, M - 1);
+#if TRANS_A
+    a_rows[i] = A + a_off + batch * stride_a + m;
+#else
+    a_rows[i] = A + a_off + batch * stride_a + m * lda;
+#endif
+  }
+  __global const float* b = B + b_off + batch * stride_b + tile_n * b_tile_stride;
+
+  float16 acc[TM][TNV];
+#pragma unroll
+  for (int i = 0; i < TM; ++i)
+#pragma unroll
+    for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
+
+  for (int k = k_begin; k < k_end; ++k) {
+    float16 bv[TNV];
+#pragma unroll
+    for (int j = 0; j < TNV; ++j) bv[j] = vload16(j, b + k * ldb);
+#pragma unroll
+    for (int i = 0; i < TM; ++i) {
+#if TRANS_A
+      const float16 av = (float16)a_rows[i][k * lda];
+#else
+      const float16 av = (float16)a_rows[i][k];
+#endif
+#pragma unroll
+      for (int j = 0; j < TNV; ++j) acc[i][j] = fma(av, bv[j], acc[i][j]);
+    }
+  }
+
+  __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
+#if HAS_BIAS
+  float16 bias_v[TNV];
+#pragma unroll
+  for (int j = 0; j < TNV; ++j) {
+    const int n = n0 + 16 * j;
+    // Only the last column tile can be partial; it reads bias one value at a time.
+    if (n + 16 <= N) {
+      bias_v[j] = vload16(0, bias + bias_off + n);
+    } else {
+      float tmp[16];
+      for (int x = 0; x < 16; ++x) tmp[x] = n + x < N ? bias[bias_off + n + x] : 0.0f;
+      bias_v[j] = vload16(0, tmp);
+    }
+  }
+#endif
+#pragma unroll
+  for (int i = 0; i < TM; ++i) {
+    const int m = m0 + i;
+    if (m >= M) break;
+    __global float* c_row = c + m * ldc;
+#pragma unroll
+    for (int j = 0; j < TNV; ++j) {
+      const int n = n0 + 16 * j;
+      const bool full = n + 16 <= N;
+      float16 out = alpha * acc[i][j];
+      if (beta != 0.0f) {
+        if (full) {
+          out = fma((float16)beta, vload16(0, c_row + n), out);
+        } else {
+          for (int x = 0; x < 16 && n + x < N; ++x) ((float*)&out)[x] = fma(beta, c_row[n + x], ((float*)&out)[x]);
+        }
+      }
+#if HAS_BIAS
+      out += bias_v[j];
+#endif
+#if RELU
+      out = fmax(out, (float16)0.0f);
+#endif
+      if (full) {
+        vstore16(out, 0, c_row + n);
+      } else {
+        for (int x = 0; x < 16 && n + x < N; ++x) c_row[n + x] = ((float*)&out)[x];
+      }
+    }
+  }
+}
+
+// Copies op(B) of every batch into panels: panel p holds columns [p * TN, (p + 1) * TN) as
+// K rows of TN floats, zero past N, so gemm_tiled reads TN contiguous floats per k step.
+__kernel void gemm_pack_b(const int N, const int K, __global const float* B, const int b_off, const int ldb,
+                          const int stride_b, __global float* P, const int panel_stride, const int stride_p) {
+  const int n = get_global_id(0);
+  const int k = get_global_id(1);
+  const int batch = get_global_id(2);
+  if (k >= K) return;
+  float v = 0.0f;
+  if (n < N) {
+#if TRANS_B
+    v = B[b_off + batch * stride_b + n * ldb + k];
+#else
+    v = B[b_off + batch * stride_b + k * ldb + n];
+#endif
+  }
+  P[batch * stride_p + (n / TN) * panel_stride + k * TN + n % TN] = v;
+}
+
+// Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C), summing the
+// partials in order s = 0, 1, ... so results are bitwise reproducible.
+__kernel void gemm_reduce(const int M, const int N, const int splits, const float alpha, const float beta,
+                          __global const float* P, const int split_stride, const int stride_p,
                           __global float* C, const int c_off, const int ldc, const int stride_c,
                           __global const float* bias, const int bias_off) {
   const int n = get_global_id(0);
   const int m = get_global_id(1);
   const int batch = get_global_id(2);
   if (n >= N || m >= M) return;
-  A += a_off + batch * stride_a;
-  B += b_off + batch * stride_b;
-  C += c_off + batch * stride_c;
+  __global const float* p = P + batch * stride_p + m * N + n;
   float acc = 0.0f;
-  for (int k = 0; k < K; ++k) {
-#if TRANS_A
-    const float a = A[k * lda + m];
-#else
-    const float a = A[m * lda + k];
-#endif
-#if TRANS_B
-    const float b = B[n * ldb + k];
-#else
-    const float b = B[k * ldb + n];
-#endif
-    acc = fma(a, b, acc);
-  }
+  for (int s = 0; s < splits; ++s) acc += p[s * split_stride];
+  __global float* c = C + c_off + batch * stride_c + m * ldc + n;
   float out = alpha * acc;
-  if (beta != 0.0f) out = fma(beta, C[m * ldc + n], out);
+  if (beta != 0.0f) out = fma(beta, *c, out);
 #if HAS_BIAS
   out += bias[bias_off + n];
 #endif
 #if RELU
   out = fmax(out, 0.0f);
 #endif
-  C[m * ldc + n] = out;
+  *c = out;
 }

@@ -1,5 +1,8 @@
 #include "core/ops/gemm.hpp"
 
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
 #include <string>
 
 namespace rayonet {
@@ -19,11 +22,34 @@ void check_ref(const MatrixRef& r, const char* name, std::int64_t rows, std::int
                 std::to_string(r.buffer->size()) + " floats");
 }
 
-std::string options(const GemmShape& s, const GemmEpilogue& e) {
+// Tile of C per work-item in gemm_tiled (TM rows, kTileN = 16 * TNV columns).
+constexpr int kTileM = 8;
+constexpr int kTileVecs = 2;
+constexpr int kTileN = 16 * kTileVecs;
+
+struct Tuning {
+  int tm = kTileM, tnv = kTileVecs, lx = 1, k_chunk = 1024, split_max_tiles = 1024, split_min_k = 4096;
+  bool pack = false;
+};
+
+Tuning tuning() {
+  Tuning t;
+  if (const char* env = std::getenv("RAYONET_GEMM_TUNE")) {
+    int pack = 0;
+    std::sscanf(env, "%d,%d,%d,%d,%d,%d,%d", &t.tm, &t.tnv, &t.lx, &t.k_chunk, &t.split_max_tiles, &t.split_min_k,
+                &pack);
+    t.pack = pack;
+  }
+  return t;
+}
+
+std::string options(const GemmShape& s, const GemmEpilogue& e, const Tuning& t) {
   return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
          std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu);
+         " -DRELU=" + std::to_string(e.relu) + " -DTM=" + std::to_string(t.tm) + " -DTNV=" + std::to_string(t.tnv);
 }
+
+std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 
 }  // namespace
 
@@ -40,13 +66,54 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   if (e.bias && e.bias->numel() != s.n)
     throw Error("gemm: bias has " + std::to_string(e.bias->numel()) + " values, expected N=" + std::to_string(s.n));
 
-  cl_kernel k = ctx.kernel("gemm.cl", "gemm_simple", options(s, e));
-  const Buffer<float> no_bias;
+  const Tuning t = tuning();
+  const int tile_n = 16 * t.tnv;
   const auto i = [](std::int64_t v) { return static_cast<int>(v); };
-  ctx.launch(k, {static_cast<size_t>(s.n), static_cast<size_t>(s.m), static_cast<size_t>(batch)}, {16, 4, 1},
-             i(s.m), i(s.n), i(s.k), s.alpha, s.beta, *a.buffer, i(a.offset), i(a.ld), i(stride_a), *b.buffer,
-             i(b.offset), i(b.ld), i(stride_b), *c.buffer, i(c.offset), i(c.ld), i(stride_c),
-             e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
+  const std::int64_t panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, t.tm);
+
+  // op(B) as K x N rows: the caller's B when it already is one and whole tiles fit.
+  Buffer<float> b_buf = *b.buffer;
+  std::int64_t b_off = b.offset, ldb = b.ld, b_tile_stride = tile_n, b_stride = stride_b;
+  if (tb || s.n % tile_n != 0 || t.pack) {
+    const std::int64_t panel_stride = s.k * tile_n, stride_p = panels * panel_stride;
+    b_buf = ctx.alloc<float>(static_cast<std::size_t>(std::max<std::int64_t>(1, batch * stride_p)));
+    cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, e, t));
+    ctx.launch(pack, {static_cast<size_t>(panels * tile_n), static_cast<size_t>(s.k), static_cast<size_t>(batch)},
+               {static_cast<size_t>(tile_n), 1, 1}, i(s.n), i(s.k), *b.buffer, i(b.offset), i(b.ld), i(stride_b),
+               b_buf, i(panel_stride), i(stride_p));
+    b_off = 0;
+    ldb = tile_n;
+    b_tile_stride = panel_stride;
+    b_stride = stride_p;
+  }
+
+  // Few tiles and a long K: split K so both cores get work and each chunk stays in cache.
+  std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
+  if (s.k >= t.split_min_k && panels * row_tiles * batch < t.split_max_tiles) {
+    k_chunk = t.k_chunk;
+    splits = ceil_div(s.k, k_chunk);
+  }
+
+  const Buffer<float> no_bias;
+  const std::size_t gx = static_cast<size_t>(panels), gy = static_cast<size_t>(row_tiles),
+                    gz = static_cast<size_t>(batch * splits), lx = static_cast<size_t>(t.lx);
+  if (splits == 1) {
+    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, t));
+    ctx.launch(k, {gx, gy, gz}, {lx, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer,
+               i(a.offset), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), *c.buffer,
+               i(c.offset), i(c.ld), i(stride_c), 0, e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
+    return;
+  }
+  const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
+  Buffer<float> partial = ctx.alloc<float>(static_cast<std::size_t>(batch * stride_p));
+  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, t));
+  ctx.launch(k, {gx, gy, gz}, {lx, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
+             i(a.offset), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), partial, 0,
+             i(s.n), i(stride_p), i(split_stride), no_bias, 0);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, t));
+  ctx.launch(reduce, {static_cast<size_t>(s.n), static_cast<size_t>(s.m), static_cast<size_t>(batch)}, {16, 1, 1},
+             i(s.m), i(s.n), i(splits), s.alpha, s.beta, partial, i(split_stride), i(stride_p), *c.buffer,
+             i(c.offset), i(c.ld), i(stride_c), e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
 }
 
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,
