@@ -6,7 +6,8 @@
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
 // PoCL local-memory tiling with barriers only serialises the work-items). Each k step loads
-// TNV vectors of B and TM scalars of A for TM * TNV vector FMAs.
+// TNV vectors of B and TM scalars of A for TM * TNV vector FMAs. 8 x 32 tiles (16
+// accumulators) were the fastest of those tried (4/6/8/12/16 rows, 1/2/4 vectors).
 #ifndef TRANS_A
 #define TRANS_A 0
 #endif

@@ -1,8 +1,8 @@
 #include "core/ops/gemm.hpp"
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
+#include <climits>
+#include <initializer_list>
 #include <string>
 
 namespace rayonet {
@@ -20,33 +20,27 @@ void check_ref(const MatrixRef& r, const char* name, std::int64_t rows, std::int
     throw Error(std::string("gemm: matrix ") + name + " (" + std::to_string(rows) + " x " + std::to_string(cols) +
                 ", ld " + std::to_string(r.ld) + ") runs past the end of its buffer of " +
                 std::to_string(r.buffer->size()) + " floats");
+  // Kernels index with int.
+  if (static_cast<std::int64_t>(r.buffer->offset()) + last > INT_MAX)
+    throw Error(std::string("gemm: matrix ") + name + " reaches past element 2^31 of its memory block");
 }
 
-// Tile of C per work-item in gemm_tiled (TM rows, kTileN = 16 * TNV columns).
+// gemm_tiled computes a kTileM x (16 * vecs) tile of C per work-item; vecs is 2 unless N
+// fits one float16. Groups of kGroupX work-items share their rows of A, which stay in L1.
 constexpr int kTileM = 8;
-constexpr int kTileVecs = 2;
-constexpr int kTileN = 16 * kTileVecs;
+constexpr int kGroupX = 8;
+// Split K when there are fewer tiles than this (both cores need many tiles to share) and
+// K is long; each split covers about kSplitChunk values of K, and there are at most
+// kMaxSplits (the partial sums take splits * M * N floats per batch).
+constexpr std::int64_t kSplitMaxTiles = 1024;
+constexpr std::int64_t kSplitMinK = 4096;
+constexpr std::int64_t kSplitChunk = 1024;
+constexpr std::int64_t kMaxSplits = 64;
 
-struct Tuning {
-  int tm = kTileM, tnv = kTileVecs, lx = 1, k_chunk = 1024, split_max_tiles = 1024, split_min_k = 4096;
-  bool pack = false;
-};
-
-Tuning tuning() {
-  Tuning t;
-  if (const char* env = std::getenv("RAYONET_GEMM_TUNE")) {
-    int pack = 0;
-    std::sscanf(env, "%d,%d,%d,%d,%d,%d,%d", &t.tm, &t.tnv, &t.lx, &t.k_chunk, &t.split_max_tiles, &t.split_min_k,
-                &pack);
-    t.pack = pack;
-  }
-  return t;
-}
-
-std::string options(const GemmShape& s, const GemmEpilogue& e, const Tuning& t) {
+std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs) {
   return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
          std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu) + " -DTM=" + std::to_string(t.tm) + " -DTNV=" + std::to_string(t.tnv);
+         " -DRELU=" + std::to_string(e.relu) + " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(vecs);
 }
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
@@ -66,54 +60,60 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   if (e.bias && e.bias->numel() != s.n)
     throw Error("gemm: bias has " + std::to_string(e.bias->numel()) + " values, expected N=" + std::to_string(s.n));
 
-  const Tuning t = tuning();
-  const int tile_n = 16 * t.tnv;
+  const int vecs = s.n <= 16 ? 1 : 2;
+  const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
   const auto i = [](std::int64_t v) { return static_cast<int>(v); };
-  const std::int64_t panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, t.tm);
+  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  // Kernels address the whole block, so views add their buffer's own offset.
+  const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
+  const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
 
-  // op(B) as K x N rows: the caller's B when it already is one and whole tiles fit.
+  // gemm_tiled reads op(B) as K rows of whole tiles: the caller's B when it is one, else
+  // panels of tile_n columns (zero-padded past N) copied by gemm_pack_b.
   Buffer<float> b_buf = *b.buffer;
-  std::int64_t b_off = b.offset, ldb = b.ld, b_tile_stride = tile_n, b_stride = stride_b;
-  if (tb || s.n % tile_n != 0 || t.pack) {
+  std::int64_t b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset, ldb = b.ld, b_tile_stride = tile_n,
+               b_stride = stride_b;
+  if (tb || s.n % tile_n != 0) {
     const std::int64_t panel_stride = s.k * tile_n, stride_p = panels * panel_stride;
-    b_buf = ctx.alloc<float>(static_cast<std::size_t>(std::max<std::int64_t>(1, batch * stride_p)));
-    cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, e, t));
-    ctx.launch(pack, {static_cast<size_t>(panels * tile_n), static_cast<size_t>(s.k), static_cast<size_t>(batch)},
-               {static_cast<size_t>(tile_n), 1, 1}, i(s.n), i(s.k), *b.buffer, i(b.offset), i(b.ld), i(stride_b),
-               b_buf, i(panel_stride), i(stride_p));
+    if (batch * stride_p > INT_MAX) throw Error("gemm: packed B would have more than 2^31 floats");
+    b_buf = ctx.alloc<float>(z(std::max<std::int64_t>(1, batch * stride_p)));
+    cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, e, vecs));
+    ctx.launch(pack, {z(panels * tile_n), z(s.k), z(batch)}, {z(tile_n), 1, 1}, i(s.n), i(s.k), *b.buffer, i(b_off),
+               i(b.ld), i(stride_b), b_buf, i(panel_stride), i(stride_p));
     b_off = 0;
     ldb = tile_n;
     b_tile_stride = panel_stride;
     b_stride = stride_p;
   }
 
-  // Few tiles and a long K: split K so both cores get work and each chunk stays in cache.
   std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
-  if (s.k >= t.split_min_k && panels * row_tiles * batch < t.split_max_tiles) {
-    k_chunk = t.k_chunk;
-    splits = ceil_div(s.k, k_chunk);
+  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles) {
+    splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
+    k_chunk = ceil_div(s.k, splits);
+    splits = ceil_div(s.k, k_chunk);  // no empty last split
   }
 
   const Buffer<float> no_bias;
-  const std::size_t gx = static_cast<size_t>(panels), gy = static_cast<size_t>(row_tiles),
-                    gz = static_cast<size_t>(batch * splits), lx = static_cast<size_t>(t.lx);
+  const Buffer<float>& bias = e.bias ? e.bias->buffer() : no_bias;
+  const int bias_off = e.bias ? e.bias->offset() : 0;
+  const std::initializer_list<std::size_t> global = {z(panels), z(row_tiles), z(batch * splits)};
   if (splits == 1) {
-    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, t));
-    ctx.launch(k, {gx, gy, gz}, {lx, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer,
-               i(a.offset), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), *c.buffer,
-               i(c.offset), i(c.ld), i(stride_c), 0, e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
+    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs));
+    ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer, i(a_off),
+               i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), *c.buffer, i(c_off),
+               i(c.ld), i(stride_c), 0, bias, bias_off);
     return;
   }
+  // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
   const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
-  Buffer<float> partial = ctx.alloc<float>(static_cast<std::size_t>(batch * stride_p));
-  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, t));
-  ctx.launch(k, {gx, gy, gz}, {lx, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
-             i(a.offset), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), partial, 0,
+  Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
+  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, vecs));
+  ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
+             i(a_off), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), partial, 0,
              i(s.n), i(stride_p), i(split_stride), no_bias, 0);
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, t));
-  ctx.launch(reduce, {static_cast<size_t>(s.n), static_cast<size_t>(s.m), static_cast<size_t>(batch)}, {16, 1, 1},
-             i(s.m), i(s.n), i(splits), s.alpha, s.beta, partial, i(split_stride), i(stride_p), *c.buffer,
-             i(c.offset), i(c.ld), i(stride_c), e.bias ? e.bias->buffer() : no_bias, e.bias ? e.bias->offset() : 0);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
+  ctx.launch(reduce, {z(s.n), z(s.m), z(batch)}, {16, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha, s.beta, partial,
+             i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), bias, bias_off);
 }
 
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,
@@ -139,8 +139,7 @@ void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const
   s.trans_b = trans_b;
   s.alpha = alpha;
   s.beta = beta;
-  gemm(ctx, s, {&a.buffer(), a.offset(), a.dim(1)}, {&b.buffer(), b.offset(), b.dim(1)},
-       {&c.buffer(), c.offset(), c.dim(1)}, epilogue);
+  gemm(ctx, s, {&a.buffer(), 0, a.dim(1)}, {&b.buffer(), 0, b.dim(1)}, {&c.buffer(), 0, c.dim(1)}, epilogue);
 }
 
 }  // namespace rayonet

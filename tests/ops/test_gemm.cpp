@@ -1,6 +1,9 @@
 #include <Eigen/Dense>
 
+#include <cstring>
+
 #include "core/ops/gemm.hpp"
+#include "tests/reference/gemm.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
@@ -21,8 +24,13 @@ struct GemmCase {
 
 class GemmTest : public ::testing::TestWithParam<GemmCase> {};
 
-// fp32 accumulation over K terms of size ~1: error grows like sqrt(K) * eps; 1e-4 * (1 + K/64)
-// leaves room for any summation order.
+// Error bound: with inputs uniform in [-1, 1), fp32 accumulation over K terms errs by about
+// eps * sqrt(K) * |partial sums| ~ 6e-8 * K / 5 for sequential sums, so an absolute
+// 1e-4 * (1 + K / 64) plus 1e-4 relative leaves room for any summation order (split-K
+// included), while a wrong tile or a lost K chunk (off by ~sqrt(chunk / 9) >= 10) fails.
+static double gemm_atol(int k) { return 1e-4 * (1 + k / 64.0); }
+constexpr double kGemmRtol = 1e-4;
+
 TEST_P(GemmTest, MatchesEigenDouble) {
   const GemmCase p = GetParam();
   Context& ctx = testing::device();
@@ -46,7 +54,7 @@ TEST_P(GemmTest, MatchesEigenDouble) {
   if (p.bias) C.rowwise() += to_mat(biasv, 1, p.n).row(0);
   if (p.relu) C = C.cwiseMax(0.0);
   std::vector<double> want(C.data(), C.data() + C.size());
-  EXPECT_TRUE(testing::all_close(c.to_host(ctx), want, 1e-4 * (1 + p.k / 64.0), 1e-4));
+  EXPECT_TRUE(testing::all_close(c.to_host(ctx), want, gemm_atol(p.k), kGemmRtol));
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -54,7 +62,18 @@ INSTANTIATE_TEST_SUITE_P(
     ::testing::Values(GemmCase{1, 1, 1, false, false, false, false, 1, 0}, GemmCase{7, 33, 257, false, false, false, false, 1, 0},
                       GemmCase{33, 7, 1, true, false, false, false, 1, 0}, GemmCase{257, 33, 7, false, true, false, false, 0.5f, 1},
                       GemmCase{33, 257, 65, true, true, true, false, 1, 0}, GemmCase{3, 258, 256, false, false, true, true, 1, 0},
-                      GemmCase{130, 64, 258, false, true, true, true, 1.5f, -0.5f}),
+                      GemmCase{130, 64, 258, false, true, true, true, 1.5f, -0.5f},
+                      // Tiles are 8 x 32 (8 x 16 when N <= 16); B is packed when transposed or N % 32 != 0.
+                      GemmCase{7, 7, 7, true, true, false, false, 1, 0},                   // one partial 8 x 16 tile
+                      GemmCase{257, 258, 33, false, false, false, false, 1, 0},            // N ragged: packed B
+                      GemmCase{258, 64, 257, false, false, true, true, 1, 0.5f},           // direct B, M ragged
+                      GemmCase{33, 96, 258, true, false, false, false, -1, 0},             // TN, direct B
+                      GemmCase{65, 16, 300, false, true, false, true, 1, -0.25f},          // 8 x 16 tiles, N whole
+                      GemmCase{300, 1, 258, false, false, true, false, 1, 0},              // N = 1
+                      GemmCase{1, 258, 257, false, true, true, true, 1, 0},                // one row
+                      GemmCase{16, 64, 4096, false, false, false, false, 1, 0},            // split K, direct B
+                      GemmCase{40, 33, 5000, true, false, true, true, 0.75f, -0.5f},       // split K, packed B
+                      GemmCase{9, 16, 70000, true, true, false, false, 1, 0}),             // split K at its cap
     [](const ::testing::TestParamInfo<GemmCase>& param_info) {
       const GemmCase& p = param_info.param;
       return std::to_string(p.m) + "x" + std::to_string(p.n) + "x" + std::to_string(p.k) + (p.ta ? "_TA" : "") +
@@ -80,6 +99,112 @@ TEST(Gemm, RejectsMismatchedAndEmptyShapesBeforeEnqueueing) {
   s.k = 5;
   EXPECT_THROW(gemm(ctx, s, {&a.buffer(), 0, 4}, {&b5.buffer(), 0, 3}, {&c.buffer(), 0, 3}), Error);
   EXPECT_THROW(gemm(ctx, s, {&a.buffer(), 1, 5}, {&b5.buffer(), 0, 3}, {&c.buffer(), 0, 3}), Error);
+}
+
+// Strided and batched views: every matrix sits at a nonzero offset inside a buffer that is
+// itself a slice of a larger block, with leading dimensions above the widths and gaps
+// between batch matrices. C's elements outside the views must be left alone.
+struct StridedCase {
+  const char* name;
+  int m, n, k;
+  bool ta, tb, bias, relu;
+  float alpha, beta;
+  int batch;
+};
+
+class GemmStridedTest : public ::testing::TestWithParam<StridedCase> {};
+
+TEST_P(GemmStridedTest, MatchesReferenceAndKeepsOutsideOfViews) {
+  const StridedCase p = GetParam();
+  Context& ctx = testing::device();
+  GemmShape s;
+  s.m = p.m;
+  s.n = p.n;
+  s.k = p.k;
+  s.trans_a = p.ta ? Transpose::Yes : Transpose::No;
+  s.trans_b = p.tb ? Transpose::Yes : Transpose::No;
+  s.alpha = p.alpha;
+  s.beta = p.beta;
+
+  struct Stored {
+    std::vector<float> host;
+    Buffer<float> device;
+    reference::HostMatrix view;
+  };
+  // rows x cols stored with ld = cols + pad, starting `offset` floats into a buffer that
+  // begins 5 floats into its block.
+  const auto make = [&](std::int64_t rows, std::int64_t cols, int pad, int offset, int gap, std::uint32_t seed) {
+    Stored st;
+    st.view.ld = cols + pad;
+    st.view.offset = offset;
+    st.view.stride = rows * st.view.ld + gap;
+    const std::int64_t total = offset + p.batch * st.view.stride;
+    st.host = testing::random_vector(static_cast<std::size_t>(total), seed);
+    st.view.data = &st.host;
+    st.device = ctx.alloc<float>(static_cast<std::size_t>(total) + 5).slice(5, static_cast<std::size_t>(total));
+    ctx.write(st.device, st.host.data());
+    return st;
+  };
+  Stored a = p.ta ? make(p.k, p.m, 3, 11, 2, 1) : make(p.m, p.k, 3, 11, 2, 1);
+  Stored b = p.tb ? make(p.n, p.k, 5, 13, 1, 2) : make(p.k, p.n, 5, 13, 1, 2);
+  Stored c = make(p.m, p.n, 7, 17, 3, 3);
+  const auto bias_host = testing::random_vector(static_cast<std::size_t>(p.n) + 3, 4);
+  const Tensor bias = Tensor::from_host(ctx, {p.n + 3}, bias_host).slice_rows(3, p.n);
+  const std::vector<float> bias_values(bias_host.begin() + 3, bias_host.end());
+  GemmEpilogue ep;
+  ep.bias = p.bias ? &bias : nullptr;
+  ep.relu = p.relu;
+
+  gemm_strided_batched(ctx, s, {&a.device, a.view.offset, a.view.ld}, a.view.stride,
+                       {&b.device, b.view.offset, b.view.ld}, b.view.stride, {&c.device, c.view.offset, c.view.ld},
+                       c.view.stride, p.batch, ep);
+  const auto want = reference::gemm_strided_batched(s, a.view, b.view, c.host, c.view, p.batch,
+                                                    p.bias ? &bias_values : nullptr, p.relu);
+  EXPECT_TRUE(testing::all_close(ctx.download(c.device), want, gemm_atol(p.k), kGemmRtol));
+}
+
+INSTANTIATE_TEST_SUITE_P(
+    Views, GemmStridedTest,
+    ::testing::Values(StridedCase{"NN_direct", 33, 64, 40, false, false, false, false, 1, 0, 1},
+                      StridedCase{"TT_packed", 20, 33, 19, true, true, false, false, 1, 0, 1},
+                      StridedCase{"NT_batch3_bias_relu_beta", 37, 48, 70, false, true, true, true, 1, 0.75f, 3},
+                      StridedCase{"TN_batch3_bias_relu_beta", 17, 32, 50, true, false, true, true, -0.5f, 1.5f, 3},
+                      StridedCase{"NN_batch3_split_k_bias_relu_beta", 10, 40, 4500, false, false, true, true, 1, -1, 3},
+                      StridedCase{"TN_split_k", 24, 32, 8192, true, false, false, false, 1, 0, 1},
+                      StridedCase{"K0_beta_bias", 5, 20, 0, false, false, true, false, 1, 2, 1}),
+    [](const ::testing::TestParamInfo<StridedCase>& param_info) { return std::string(param_info.param.name); });
+
+// Tensors that are row slices of larger ones start at nonzero offsets in their blocks.
+TEST(Gemm, TensorRowSlices) {
+  Context& ctx = testing::device();
+  const int m = 19, n = 40, k = 23;
+  const auto av = testing::random_vector(static_cast<std::size_t>(m + 2) * k, 1);
+  const auto bv = testing::random_vector(static_cast<std::size_t>(n + 1) * k, 2);
+  Tensor a = Tensor::from_host(ctx, {m + 2, k}, av).slice_rows(2, m);
+  Tensor b = Tensor::from_host(ctx, {n + 1, k}, bv).slice_rows(1, n);
+  Tensor c_full = Tensor::zeros(ctx, {m + 3, n});
+  Tensor c = c_full.slice_rows(3, m);
+  gemm(ctx, Transpose::No, Transpose::Yes, 1, a, b, 0, c);
+
+  const Mat A = to_mat(std::vector<float>(av.begin() + 2 * k, av.end()), m, k);
+  const Mat B = to_mat(std::vector<float>(bv.begin() + k, bv.end()), n, k);
+  const Mat C = A * B.transpose();
+  std::vector<double> want(static_cast<std::size_t>(3 * n), 0.0);
+  want.insert(want.end(), C.data(), C.data() + C.size());
+  EXPECT_TRUE(testing::all_close(c_full.to_host(ctx), want, gemm_atol(k), kGemmRtol));
+}
+
+// The split-K path sums its partials in a fixed order: two runs agree bit for bit.
+TEST(Gemm, SplitKIsBitwiseDeterministic) {
+  Context& ctx = testing::device();
+  const int m = 256, n = 256, k = 8192;  // the weight-gradient form: 256 tiles, 8 splits
+  Tensor a = Tensor::from_host(ctx, {k, m}, testing::random_vector(static_cast<std::size_t>(k) * m, 1));
+  Tensor b = Tensor::from_host(ctx, {k, n}, testing::random_vector(static_cast<std::size_t>(k) * n, 2));
+  Tensor c1 = Tensor::zeros(ctx, {m, n}), c2 = Tensor::zeros(ctx, {m, n});
+  gemm(ctx, Transpose::Yes, Transpose::No, 1, a, b, 0, c1);
+  gemm(ctx, Transpose::Yes, Transpose::No, 1, a, b, 0, c2);
+  const auto r1 = c1.to_host(ctx), r2 = c2.to_host(ctx);
+  EXPECT_EQ(std::memcmp(r1.data(), r2.data(), r1.size() * sizeof(float)), 0);
 }
 
 }  // namespace rayonet
