@@ -68,6 +68,8 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
   const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
 
+  // Temporaries (packed B, partial sums) return to the allocator when this function
+  // returns; the in-order queue runs their next user after the kernels enqueued here.
   // gemm_tiled reads op(B) as K rows of whole tiles: the caller's B when it is one, else
   // panels of tile_n columns (zero-padded past N) copied by gemm_pack_b.
   Buffer<float> b_buf = *b.buffer;

@@ -13,7 +13,8 @@ struct GemmEpilogue {
   bool relu = false;
 };
 
-// A row-major matrix inside a buffer: element (r, c) is at offset + r * ld + c.
+// A row-major matrix inside a buffer: element (r, c) is element offset + r * ld + c of the
+// view *buffer (so a sliced buffer's own offset is added on top).
 struct MatrixRef {
   const Buffer<float>* buffer = nullptr;
   std::int64_t offset = 0;  // in floats
