@@ -36,6 +36,10 @@ constexpr std::int64_t kSplitMaxTiles = 1024;
 constexpr std::int64_t kSplitMinK = 4096;
 constexpr std::int64_t kSplitChunk = 1024;
 constexpr std::int64_t kMaxSplits = 64;
+// B is packed into panels when transposed, when N is no multiple of the tile width, and
+// when it is small enough that the copy is cheap: panels read 32 contiguous floats per k,
+// where rows of B a power of two apart land in few cache sets (NN 65536x256x256: ~7% faster).
+constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 
 std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs) {
   return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
@@ -70,12 +74,13 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
 
   // Temporaries (packed B, partial sums) return to the allocator when this function
   // returns; the in-order queue runs their next user after the kernels enqueued here.
-  // gemm_tiled reads op(B) as K rows of whole tiles: the caller's B when it is one, else
-  // panels of tile_n columns (zero-padded past N) copied by gemm_pack_b.
+  // gemm_tiled reads op(B) as K rows of whole tiles: panels of tile_n columns (zero-padded
+  // past N) copied by gemm_pack_b, or the caller's B when it is large, not transposed and
+  // of whole tiles.
   Buffer<float> b_buf = *b.buffer;
   std::int64_t b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset, ldb = b.ld, b_tile_stride = tile_n,
                b_stride = stride_b;
-  if (tb || s.n % tile_n != 0) {
+  if (tb || s.n % tile_n != 0 || s.k * s.n <= kPackMaxFloats) {
     const std::int64_t panel_stride = s.k * tile_n, stride_p = panels * panel_stride;
     if (batch * stride_p > INT_MAX) throw Error("gemm: packed B would have more than 2^31 floats");
     b_buf = ctx.alloc<float>(z(std::max<std::int64_t>(1, batch * stride_p)));

@@ -63,15 +63,18 @@ INSTANTIATE_TEST_SUITE_P(
                       GemmCase{33, 7, 1, true, false, false, false, 1, 0}, GemmCase{257, 33, 7, false, true, false, false, 0.5f, 1},
                       GemmCase{33, 257, 65, true, true, true, false, 1, 0}, GemmCase{3, 258, 256, false, false, true, true, 1, 0},
                       GemmCase{130, 64, 258, false, true, true, true, 1.5f, -0.5f},
-                      // Tiles are 8 x 32 (8 x 16 when N <= 16); B is packed when transposed or N % 32 != 0.
+                      // Tiles are 8 x 32 (8 x 16 when N <= 16); B is packed unless it is not transposed, N % 32 == 0
+                      // and K * N > 2^20.
                       GemmCase{7, 7, 7, true, true, false, false, 1, 0},                   // one partial 8 x 16 tile
                       GemmCase{257, 258, 33, false, false, false, false, 1, 0},            // N ragged: packed B
-                      GemmCase{258, 64, 257, false, false, true, true, 1, 0.5f},           // direct B, M ragged
-                      GemmCase{33, 96, 258, true, false, false, false, -1, 0},             // TN, direct B
+                      GemmCase{258, 64, 257, false, false, true, true, 1, 0.5f},           // M ragged
+                      GemmCase{33, 96, 258, true, false, false, false, -1, 0},             // TN
                       GemmCase{65, 16, 300, false, true, false, true, 1, -0.25f},          // 8 x 16 tiles, N whole
                       GemmCase{300, 1, 258, false, false, true, false, 1, 0},              // N = 1
                       GemmCase{1, 258, 257, false, true, true, true, 1, 0},                // one row
-                      GemmCase{16, 64, 4096, false, false, false, false, 1, 0},            // split K, direct B
+                      GemmCase{16, 64, 4096, false, false, false, false, 1, 0},            // split K, packed B
+                      GemmCase{33, 288, 4000, true, false, true, true, 1, -1},            // TN, direct B
+                      GemmCase{9, 32, 40000, false, false, true, true, 1, 0.5f},         // split K, direct B
                       GemmCase{40, 33, 5000, true, false, true, true, 0.75f, -0.5f},       // split K, packed B
                       GemmCase{9, 16, 70000, true, true, false, false, 1, 0}),             // split K at its cap
     [](const ::testing::TestParamInfo<GemmCase>& param_info) {
@@ -165,12 +168,13 @@ TEST_P(GemmStridedTest, MatchesReferenceAndKeepsOutsideOfViews) {
 
 INSTANTIATE_TEST_SUITE_P(
     Views, GemmStridedTest,
-    ::testing::Values(StridedCase{"NN_direct", 33, 64, 40, false, false, false, false, 1, 0, 1},
+    ::testing::Values(StridedCase{"NN_packed", 33, 64, 40, false, false, false, false, 1, 0, 1},
                       StridedCase{"TT_packed", 20, 33, 19, true, true, false, false, 1, 0, 1},
                       StridedCase{"NT_batch3_bias_relu_beta", 37, 48, 70, false, true, true, true, 1, 0.75f, 3},
                       StridedCase{"TN_batch3_bias_relu_beta", 17, 32, 50, true, false, true, true, -0.5f, 1.5f, 3},
                       StridedCase{"NN_batch3_split_k_bias_relu_beta", 10, 40, 4500, false, false, true, true, 1, -1, 3},
-                      StridedCase{"TN_split_k", 24, 32, 8192, true, false, false, false, 1, 0, 1},
+                      StridedCase{"TN_split_k_direct_b", 24, 32, 40000, true, false, false, false, 1, 0, 1},
+                      StridedCase{"NN_batch3_direct_b", 9, 288, 4000, false, false, true, true, 1, 0.5f, 3},
                       StridedCase{"K0_beta_bias", 5, 20, 0, false, false, true, false, 1, 2, 1}),
     [](const ::testing::TestParamInfo<StridedCase>& param_info) { return std::string(param_info.param.name); });
 
@@ -197,7 +201,7 @@ TEST(Gemm, TensorRowSlices) {
 // The split-K path sums its partials in a fixed order: two runs agree bit for bit.
 TEST(Gemm, SplitKIsBitwiseDeterministic) {
   Context& ctx = testing::device();
-  const int m = 256, n = 256, k = 8192;  // the weight-gradient form: 256 tiles, 8 splits
+  const int m = 256, n = 256, k = 8192;  // the weight-gradient form: 256 tiles, 8 splits, B read in place
   Tensor a = Tensor::from_host(ctx, {k, m}, testing::random_vector(static_cast<std::size_t>(k) * m, 1));
   Tensor b = Tensor::from_host(ctx, {k, n}, testing::random_vector(static_cast<std::size_t>(k) * n, 2));
   Tensor c1 = Tensor::zeros(ctx, {m, n}), c2 = Tensor::zeros(ctx, {m, n});
