@@ -151,27 +151,44 @@ __kernel void gemm_pack_b(const int N, const int K, __global const float* B, con
   P[batch * stride_p + (n / TN) * panel_stride + k * TN + n % TN] = v;
 }
 
-// Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C), summing the
+// Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C) for 16 columns
+// per work-item (explicit vectors: PoCL does not vectorise the loop over s), summing the
 // partials in order s = 0, 1, ... so results are bitwise reproducible.
 __kernel void gemm_reduce(const int M, const int N, const int splits, const float alpha, const float beta,
                           __global const float* P, const int split_stride, const int stride_p,
                           __global float* C, const int c_off, const int ldc, const int stride_c,
                           __global const float* bias, const int bias_off) {
-  const int n = get_global_id(0);
+  const int n0 = get_global_id(0) * 16;
   const int m = get_global_id(1);
   const int batch = get_global_id(2);
-  if (n >= N || m >= M) return;
-  __global const float* p = P + batch * stride_p + m * N + n;
-  float acc = 0.0f;
-  for (int s = 0; s < splits; ++s) acc += p[s * split_stride];
-  __global float* c = C + c_off + batch * stride_c + m * ldc + n;
-  float out = alpha * acc;
-  if (beta != 0.0f) out = fma(beta, *c, out);
+  if (n0 >= N || m >= M) return;
+  __global const float* p = P + batch * stride_p + m * N;
+  __global float* c = C + c_off + batch * stride_c + m * ldc;
+  if (n0 + 16 <= N) {
+    float16 acc = vload16(0, p + n0);
+    for (int s = 1; s < splits; ++s) acc += vload16(0, p + s * split_stride + n0);
+    float16 out = alpha * acc;
+    if (beta != 0.0f) out = fma((float16)beta, vload16(0, c + n0), out);
 #if HAS_BIAS
-  out += bias[bias_off + n];
+    out += vload16(0, bias + bias_off + n0);
 #endif
 #if RELU
-  out = fmax(out, 0.0f);
+    out = fmax(out, (float16)0.0f);
 #endif
-  *c = out;
+    vstore16(out, 0, c + n0);
+    return;
+  }
+  for (int n = n0; n < N; ++n) {
+    float acc = p[n];
+    for (int s = 1; s < splits; ++s) acc += p[s * split_stride + n];
+    float out = alpha * acc;
+    if (beta != 0.0f) out = fma(beta, c[n], out);
+#if HAS_BIAS
+    out += bias[bias_off + n];
+#endif
+#if RELU
+    out = fmax(out, 0.0f);
+#endif
+    c[n] = out;
+  }
 }

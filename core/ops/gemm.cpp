@@ -119,8 +119,8 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
              i(a_off), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), partial, 0,
              i(s.n), i(stride_p), i(split_stride), no_bias, 0);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
-  ctx.launch(reduce, {z(s.n), z(s.m), z(batch)}, {16, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha, s.beta, partial,
-             i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), bias, bias_off);
+  ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
+             s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), bias, bias_off);
 }
 
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,
