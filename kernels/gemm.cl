@@ -1,13 +1,15 @@
 // GEMM, row-major: C = epilogue(alpha * op(A) * op(B) + beta * C) for `batch` matrices.
-// TRANS_A selects op(A); op(B) is read as a K x N row-major operand, either the caller's B
-// (when it is not transposed) or a copy made by gemm_pack_b. HAS_BIAS adds bias[n]; RELU
+// TRANS_A selects op(A); op(B) is read as K rows of whole tiles, either the caller's B (the
+// host uses it only when it is not transposed and N is a multiple of TN) or the panels that
+// gemm_pack_b writes. HAS_BIAS adds bias[n]; RELU
 // clamps at zero.
 //
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
 // PoCL local-memory tiling with barriers only serialises the work-items). Each k step loads
 // TNV vectors of B and TM scalars of A for TM * TNV vector FMAs. 8 x 32 tiles (16
-// accumulators) were the fastest of those tried (4/6/8/12/16 rows, 1/2/4 vectors).
+// accumulators) were as fast as any tried (4/6/8/12/16 rows, 1/2/4 vectors; see
+// docs/BENCHMARKS.md).
 #ifndef TRANS_A
 #define TRANS_A 0
 #endif
