@@ -58,13 +58,27 @@ def main():
         out["out.eval.local"] = local
         out["out.eval.local_sampled"] = sample_local(local, p.double())
         out["out.eval.logits"] = model(image.double(), p.double(), s.double())
-    # Train mode: batch statistics, one running-statistics update, loss and gradients.
+    # Train mode: batch statistics, one running-statistics update, loss and gradients. The
+    # intermediates and their gradients let the encoder and the decoder be tested on their own.
     model.train()
-    logits = model(image.double(), p.double(), s.double())
+    z, local = model.encoder(image.double())
+    local.retain_grad()
+    local_sampled = sample_local(local, p.double())
+    local_sampled.retain_grad()
+    z.retain_grad()
+    logits = model.decoder(p.double(), local_sampled, z, s.double())
+    logits.retain_grad()
     loss = ray_loss(logits, occupancy.double())
     loss.backward()
+    out["out.train.z"] = z.detach()
+    out["out.train.local"] = local.detach()
+    out["out.train.local_sampled"] = local_sampled.detach()
     out["out.train.logits"] = logits.detach()
     out["out.train.loss"] = loss.detach().reshape(1)
+    out["grad.out.z"] = z.grad
+    out["grad.out.local"] = local.grad
+    out["grad.out.local_sampled"] = local_sampled.grad
+    out["grad.out.logits"] = logits.grad
     for name, param in model.named_parameters():
         out["grad." + name] = param.grad
     for name, buf in model.named_buffers():
