@@ -42,11 +42,20 @@ std::int64_t rays_per_image(const char* op, const Tensor& x, const Tensor& gamma
 void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, BatchNormState& state,
                  BatchNormMode mode, bool relu, Tensor& out, BatchNormSaved& saved) {
   const char* op = "cbn_forward";
-  const std::int64_t T = rays_per_image(op, x, gamma, beta);
+  rays_per_image(op, x, gamma, beta);
   check_shape(op, "out", out, x.shape());
   batchnorm_statistics(ctx, x, rows_layout(x), state, mode, saved);
+  cbn_apply(ctx, x, gamma, beta, saved, relu, out);
+}
 
+void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
+               bool relu, Tensor& out) {
+  const char* op = "cbn_apply";
+  const std::int64_t T = rays_per_image(op, x, gamma, beta);
   const std::int64_t R = x.dim(0), C = x.dim(1);
+  check_shape(op, "out", out, x.shape());
+  check_shape(op, "saved mean", saved.mean, {C});
+  check_shape(op, "saved inv_std", saved.inv_std, {C});
   ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
              {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
              saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(),

@@ -16,6 +16,11 @@ namespace rayonet {
 void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, BatchNormState& state,
                  BatchNormMode mode, bool relu, Tensor& out, BatchNormSaved& saved);
 
+// cbn_forward's output from statistics it already took (saved), bitwise the same: lets a layer
+// recompute its normalised activations in backward instead of keeping them.
+void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
+               bool relu, Tensor& out);
+
 // dx ([B * T, C]), dgamma[b, c] = sum_t g * xhat and dbeta[b, c] = sum_t g ([B, C]), where g is
 // dout through the ReLU when relu (the mask is recomputed from x, gamma and beta, so they must
 // be the tensors forward saw). In train mode dx includes the path through the batch statistics.

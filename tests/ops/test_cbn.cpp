@@ -170,6 +170,30 @@ TEST(Cbn, DecoderBatchIsBitwiseDeterministic) {
   }
 }
 
+// cbn_apply with forward's saved statistics gives forward's output bitwise (the decoder
+// recomputes its CBN activations in backward from it), in both modes.
+TEST(Cbn, ApplyReproducesForwardBitwise) {
+  Context& ctx = testing::device();
+  const std::int64_t B = 3, T = 70, C = 37, R = B * T;
+  const CbnInputs in = make_inputs(B, T, C, 40);
+  Tensor x = Tensor::from_host(ctx, {R, C}, in.x), out = Tensor::empty(ctx, {R, C}), again = Tensor::empty(ctx, {R, C});
+  Tensor gamma = Tensor::from_host(ctx, {B, C}, in.gamma), beta = Tensor::from_host(ctx, {B, C}, in.beta);
+  for (const auto mode : {BatchNormMode::Train, BatchNormMode::Eval}) {
+    for (const bool relu : {false, true}) {
+      BatchNormState state = BatchNormState::create(ctx, C);
+      BatchNormSaved saved;
+      cbn_forward(ctx, x, gamma, beta, state, mode, relu, out, saved);
+      cbn_apply(ctx, x, gamma, beta, saved, relu, again);
+      EXPECT_EQ(again.to_host(ctx), out.to_host(ctx));
+    }
+  }
+  BatchNormSaved other;
+  BatchNormState state = BatchNormState::create(ctx, C + 1);
+  Tensor wide = Tensor::zeros(ctx, {R, C + 1}), gw = Tensor::zeros(ctx, {B, C + 1});
+  cbn_forward(ctx, wide, gw, gw, state, BatchNormMode::Eval, true, wide, other);
+  EXPECT_THROW(cbn_apply(ctx, x, gamma, beta, other, true, again), Error);  // statistics of another width
+}
+
 TEST(Cbn, RejectsBadArgumentsBeforeEnqueueing) {
   Context& ctx = testing::device();
   Tensor x = Tensor::zeros(ctx, {6, 4}), out = Tensor::zeros(ctx, {6, 4}), g = Tensor::zeros(ctx, {2, 4});
