@@ -33,3 +33,9 @@ add_test(NAME cli.selftest COMMAND rayonet selftest)
 set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")
+
+# tools/convert_torchvision_resnet18.py against a PyTorch-written state dict; needs torch
+# (RAYONET_PYTHON=/path/to/python with torch), reported as skipped without it.
+add_test(NAME converter.torchvision_resnet18
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet_tests>)
+set_tests_properties(converter.torchvision_resnet18 PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")

@@ -115,3 +115,15 @@ CheckpointContents load_checkpoint(Context& ctx, const std::string& path, ModelW
 }
 
 }  // namespace rayonet
+
+namespace rayonet {
+
+void load_encoder_init(Context& ctx, const std::string& path, ModelWeights& weights) {
+  try {
+    weights.load_tensor_file(ctx, load_safetensors(path), "encoder.features.");
+  } catch (const Error& e) {
+    throw Error("cannot initialise the encoder from '" + path + "': " + e.what());
+  }
+}
+
+}  // namespace rayonet

@@ -47,3 +47,12 @@ CheckpointContents load_checkpoint(Context& ctx, const std::string& path, ModelW
                                    OptimizerState* optimizer = nullptr);
 
 }  // namespace rayonet
+
+namespace rayonet {
+
+// Loads the ResNet-18 trunk (encoder.features.*) from a file written by
+// tools/convert_torchvision_resnet18.py, for `rayonet train --init-encoder`. The model's
+// widths must be ResNet-18's (the default config).
+void load_encoder_init(Context& ctx, const std::string& path, ModelWeights& weights);
+
+}  // namespace rayonet

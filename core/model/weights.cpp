@@ -126,12 +126,14 @@ TensorFile ModelWeights::to_tensor_file(Context& ctx, DType float_dtype) const {
   return file;
 }
 
-void ModelWeights::load_tensor_file(Context& ctx, const TensorFile& file) {
+void ModelWeights::load_tensor_file(Context& ctx, const TensorFile& file, const std::string& prefix) {
+  const auto wanted = [&](const std::string& name) { return name.rfind(prefix, 0) == 0; };
   // Validate everything before writing anything, so a bad file leaves the weights unchanged.
   std::map<std::string, const HostTensor*> by_name;
   for (const auto& t : file.tensors) by_name[t.name] = &t;
   std::vector<std::string> problems;
   for (const auto& s : specs_) {
+    if (!wanted(s.name)) continue;
     const auto it = by_name.find(s.name);
     if (it == by_name.end()) {
       problems.push_back("missing tensor " + s.name);
@@ -162,6 +164,7 @@ void ModelWeights::load_tensor_file(Context& ctx, const TensorFile& file) {
     throw Error(msg);
   }
   for (const auto& s : specs_) {
+    if (!wanted(s.name)) continue;
     const HostTensor& t = *file.find(s.name);
     if (s.kind == ParamKind::NumBatchesTracked)
       batchnorms_.at(bn_name_of(s.name)).num_batches_tracked = t.ints.at(0);

@@ -47,9 +47,11 @@ class ModelWeights {
 
   // The state_dict as host tensors (F32, or F16 for compact shipping; counters are I64).
   TensorFile to_tensor_file(Context& ctx, DType float_dtype = DType::F32) const;
-  // Loads every tensor of the state_dict. Missing or extra names, wrong shapes or dtypes,
-  // and non-finite values are Errors that name the tensor; nothing is changed on error.
-  void load_tensor_file(Context& ctx, const TensorFile& file);
+  // Loads every tensor of the state_dict whose name starts with `prefix` (all of them by
+  // default; "encoder.features." loads a converted ImageNet ResNet-18). Missing names, names
+  // outside the model or the prefix, wrong shapes or dtypes, and non-finite values are Errors
+  // that name the tensor; nothing is changed on error.
+  void load_tensor_file(Context& ctx, const TensorFile& file, const std::string& prefix = "");
 
  private:
   ModelConfig config_;
