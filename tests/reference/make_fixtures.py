@@ -17,6 +17,56 @@ from safetensors.torch import save_file
 from rayonet_reference import Config, RayONet, ray_loss, sample_local
 
 OUT = pathlib.Path(__file__).resolve().parents[1] / "fixtures" / "tiny_model_parity.safetensors"
+OUT_FULL = pathlib.Path(__file__).resolve().parents[1] / "fixtures" / "full_model_forward.safetensors"
+
+
+def fnv1a64(text):
+    h = 1469598103934665603
+    for c in text.encode():
+        h ^= c
+        h = (h * 1099511628211) % (1 << 64)
+    return h
+
+
+def formula_weights(model):
+    """Weights from a formula that tests/model/test_rayonet.cpp computes the same way, so the
+    full-size network (14 M parameters) can be checked without shipping its weights:
+    value[i] = amplitude * sin(0.7 * i + phase), phase = (fnv1a64(name) % 1000) / 100,
+    amplitude = 1 / sqrt(fan_in) (0.5 for vectors); running_var = 1 + 0.5 * sin(...)^2."""
+    with torch.no_grad():
+        for name, t in model.state_dict().items():
+            if name.endswith("num_batches_tracked"):
+                t.fill_(0)
+                continue
+            i = torch.arange(t.numel(), dtype=torch.float64)
+            wave = torch.sin(0.7 * i + (fnv1a64(name) % 1000) / 100.0)
+            if name.endswith("running_var"):
+                values = 1.0 + 0.5 * wave * wave
+            else:
+                amplitude = t[0].numel() ** -0.5 if t.dim() > 1 else 0.5
+                values = amplitude * wave
+            t.copy_(values.reshape(t.shape).to(t.dtype))
+
+
+def full_forward_fixture():
+    """Eval-mode forward of the default (full-width) network at 224x224 on formula weights."""
+    torch.manual_seed(7)
+    cfg = Config()
+    model = RayONet(cfg)
+    formula_weights(model)
+    model = model.double().eval()
+    image = torch.rand(1, 3, cfg.image_size, cfg.image_size).float()
+    p = torch.rand(1, 32, 2).float()
+    s = torch.tensor([1.5]).float()
+    with torch.no_grad():
+        z, local = model.encoder(image.double())
+        logits = model(image.double(), p.double(), s.double())
+    tensors = {"in.image": image, "in.p": p, "in.s": s, "out.eval.z": z.float(),
+               "out.eval.local_sampled": sample_local(local, p.double()).float(), "out.eval.logits": logits.float()}
+    metadata = {"config": json.dumps(dataclasses.asdict(cfg)), "generator": "tests/reference/make_fixtures.py",
+                "weights": "formula_weights", "torch_version": torch.__version__}
+    save_file({k: v.contiguous() for k, v in tensors.items()}, str(OUT_FULL), metadata=metadata)
+    print(f"wrote {OUT_FULL} ({OUT_FULL.stat().st_size} bytes)")
 
 
 def main():
@@ -106,3 +156,4 @@ def main():
 
 if __name__ == "__main__":
     main()
+    full_forward_fixture()
