@@ -1,0 +1,177 @@
+#include "core/ops/conv2d.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "core/ops/gemm.hpp"
+#include "core/ops/nchw_checks.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using detail::check_nchw;
+using detail::check_shape;
+
+constexpr std::size_t kLocal = 64;  // work-group size along dimension 0 of every conv2d.cl kernel
+const std::string kOptions = "-DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
+
+// Every size of one convolution, checked.
+struct Geometry {
+  std::int64_t n, cin, h, w, cout, kh, kw, oh, ow;
+  int stride, pad;
+  std::int64_t k() const { return cin * kh * kw; }  // GEMM depth of the forward pass
+  std::int64_t p() const { return oh * ow; }        // output pixels per image
+  // A 1x1 stride-1 unpadded conv reads x as the column matrix itself.
+  bool needs_im2col() const { return !(kh == 1 && kw == 1 && stride == 1 && pad == 0); }
+  Shape x_shape() const { return {n, cin, h, w}; }
+  Shape y_shape() const { return {n, cout, oh, ow}; }
+  Shape w_shape() const { return {cout, cin, kh, kw}; }
+};
+
+Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dParams& p) {
+  check_nchw(op, "input", x);
+  check_nchw(op, "weight", w);
+  if (x[1] != w[1])
+    throw Error(std::string(op) + ": input " + shape_string(x) + " has " + std::to_string(x[1]) +
+                " channels but weight " + shape_string(w) + " expects " + std::to_string(w[1]));
+  if (p.stride < 1) throw Error(std::string(op) + ": stride must be >= 1, got " + std::to_string(p.stride));
+  if (p.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(p.padding));
+  Geometry g{x[0], x[1], x[2], x[3], w[0], w[2], w[3], 0, 0, p.stride, p.padding};
+  g.oh = conv2d_output_size(g.h, g.kh, p.stride, p.padding);
+  g.ow = conv2d_output_size(g.w, g.kw, p.stride, p.padding);
+  if (g.oh < 1 || g.ow < 1)
+    throw Error(std::string(op) + ": kernel " + std::to_string(g.kh) + "x" + std::to_string(g.kw) +
+                " does not fit input " + std::to_string(g.h) + "x" + std::to_string(g.w) + " with padding " +
+                std::to_string(p.padding));
+  return g;
+}
+
+int i32(std::int64_t v) { return static_cast<int>(v); }
+std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
+
+// Images per im2col chunk, within the workspace limit but at least one.
+std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
+  return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
+}
+
+// col[0 .. count) = im2col of images [first, first + count) of x.
+void im2col(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
+            const Tensor& col) {
+  ctx.launch(ctx.kernel("conv2d.cl", "im2col", kOptions), {sz(g.p()), sz(g.k()), sz(count)}, {kLocal, 1, 1}, i32(g.cin),
+             i32(g.h), i32(g.w), i32(g.kh), i32(g.kw), g.stride, g.pad, i32(g.oh), i32(g.ow), x.buffer(),
+             i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+}
+
+}  // namespace
+
+std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding) {
+  const std::int64_t span = size + 2 * padding - kernel;
+  return span < 0 ? 0 : span / stride + 1;
+}
+
+Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
+                      const Conv2dParams& params) {
+  constexpr const char* op = "conv2d_forward";
+  const Geometry g = geometry(op, x.shape(), weight.shape(), params);
+  if (bias) check_shape(op, "bias", bias->shape(), {g.cout});
+
+  Tensor y = Tensor::empty(ctx, g.y_shape());
+  const std::int64_t chunk = chunk_images(g, params);
+  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, g.k(), g.p()}) : Tensor();
+  GemmShape s;  // y_n [Cout, P] = W [Cout, K] x col_n [K, P] (+ y_n, which holds the bias)
+  s.m = g.cout;
+  s.n = g.p();
+  s.k = g.k();
+  if (bias) {
+    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_fill", kOptions), {sz(g.p()), sz(g.cout), sz(g.n)}, {kLocal, 1, 1},
+               i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
+    s.beta = 1.0f;
+  }
+  const MatrixRef w_ref{&weight.buffer(), weight.offset(), g.k()};
+  const std::int64_t y_stride = g.cout * g.p();
+  if (!g.needs_im2col()) {
+    gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), x.offset(), g.p()}, g.cin * g.p(),
+                         {&y.buffer(), y.offset(), g.p()}, y_stride, g.n);
+    return y;
+  }
+  for (std::int64_t first = 0; first < g.n; first += chunk) {
+    const std::int64_t count = std::min(chunk, g.n - first);
+    im2col(ctx, g, x, first, count, col);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&col.buffer(), col.offset(), g.p()}, g.k() * g.p(),
+                         {&y.buffer(), y.offset() + first * y_stride, g.p()}, y_stride, count);
+  }
+  return y;
+}
+
+Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight, const Shape& x_shape,
+                            const Conv2dParams& params) {
+  constexpr const char* op = "conv2d_backward_data";
+  const Geometry g = geometry(op, x_shape, weight.shape(), params);
+  check_shape(op, "dy", dy.shape(), g.y_shape());
+
+  Tensor dx = Tensor::empty(ctx, g.x_shape());
+  GemmShape s;  // dcol_n [K, P] = W^T [K, Cout] x dy_n [Cout, P]
+  s.m = g.k();
+  s.n = g.p();
+  s.k = g.cout;
+  s.trans_a = Transpose::Yes;
+  const MatrixRef w_ref{&weight.buffer(), weight.offset(), g.k()};
+  const std::int64_t dy_stride = g.cout * g.p();
+  if (!g.needs_im2col()) {
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), dy.offset(), g.p()}, dy_stride,
+                         {&dx.buffer(), dx.offset(), g.p()}, g.cin * g.p(), g.n);
+    return dx;
+  }
+  const std::int64_t chunk = chunk_images(g, params);
+  const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
+  cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", kOptions);
+  for (std::int64_t first = 0; first < g.n; first += chunk) {
+    const std::int64_t count = std::min(chunk, g.n - first);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), dy.offset() + first * dy_stride, g.p()}, dy_stride,
+                         {&col.buffer(), col.offset(), g.p()}, g.k() * g.p(), count);
+    ctx.launch(col2im, {sz(g.h * g.w), sz(g.cin), sz(count)}, {kLocal, 1, 1}, i32(g.cin), i32(g.h), i32(g.w),
+               i32(g.kh), i32(g.kw), g.stride, g.pad, i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
+               i32(dx.offset() + first * g.cin * g.h * g.w));
+  }
+  return dx;
+}
+
+Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
+                                          bool with_bias, const Conv2dParams& params) {
+  constexpr const char* op = "conv2d_backward_weights";
+  const Geometry g = geometry(op, x.shape(), weight_shape, params);
+  check_shape(op, "dy", dy.shape(), g.y_shape());
+
+  Conv2dWeightGrads grads;
+  grads.weight = Tensor::empty(ctx, g.w_shape());
+  if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
+  GemmShape s;  // dW [Cout, K] (+)= dy_n [Cout, P] x col_n^T [P, K], one image at a time
+  s.m = g.cout;
+  s.n = g.k();
+  s.k = g.p();
+  s.trans_b = Transpose::Yes;
+  const MatrixRef dw_ref{&grads.weight.buffer(), grads.weight.offset(), g.k()};
+  const auto accumulate = [&](std::int64_t image, const Buffer<float>& cols, std::int64_t col_offset) {
+    s.beta = image == 0 ? 0.0f : 1.0f;
+    gemm(ctx, s, {&dy.buffer(), dy.offset() + image * g.cout * g.p(), g.p()}, {&cols, col_offset, g.p()}, dw_ref);
+  };
+  if (!g.needs_im2col()) {
+    for (std::int64_t image = 0; image < g.n; ++image)
+      accumulate(image, x.buffer(), x.offset() + image * g.cin * g.p());
+  } else {
+    const std::int64_t chunk = chunk_images(g, params);
+    const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
+    for (std::int64_t first = 0; first < g.n; first += chunk) {
+      const std::int64_t count = std::min(chunk, g.n - first);
+      im2col(ctx, g, x, first, count, col);
+      for (std::int64_t i = 0; i < count; ++i) accumulate(first + i, col.buffer(), col.offset() + i * g.k() * g.p());
+    }
+  }
+  if (with_bias)
+    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_grad", kOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
+               i32(g.cout), i32(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(), grads.bias.offset());
+  return grads;
+}
+
+}  // namespace rayonet

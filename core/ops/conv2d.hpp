@@ -1,0 +1,46 @@
+// 2-D convolution, NCHW, fp32: y = conv(x, weight) + bias, with zero padding.
+// x is [N, Cin, H, W], weight [Cout, Cin, KH, KW] (PyTorch layout), bias [Cout] (optional),
+// y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
+// Implemented as im2col + gemm() per image (a 1x1 stride-1 unpadded conv is a plain GEMM);
+// the backward passes use the same GEMMs transposed and a gather col2im, so every result is
+// bitwise reproducible. Each function throws Error on invalid shapes or parameters before
+// anything is enqueued.
+#pragma once
+
+#include <cstdint>
+
+#include "core/tensor.hpp"
+
+namespace rayonet {
+
+struct Conv2dParams {
+  int stride = 1;
+  int padding = 0;
+  // Largest im2col workspace in floats (128 MiB by default): images are processed in chunks
+  // that fit, at least one image per chunk.
+  std::int64_t max_workspace_floats = std::int64_t{1} << 25;
+};
+
+// (size + 2 * padding - kernel) / stride + 1, the output size along one dimension.
+std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding);
+
+// bias may be null.
+Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
+                      const Conv2dParams& params);
+
+// dx [N, Cin, H, W] from dy [N, Cout, OH, OW]; x_shape gives H and W, which the output size
+// alone does not determine when stride > 1.
+Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight, const Shape& x_shape,
+                            const Conv2dParams& params);
+
+struct Conv2dWeightGrads {
+  Tensor weight;  // [Cout, Cin, KH, KW], summed over the batch
+  Tensor bias;    // [Cout]; empty unless requested
+};
+
+// Gradients of the weight (and of the bias when with_bias) from x and dy. Images are summed
+// in order 0, 1, ..., N - 1.
+Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
+                                          bool with_bias, const Conv2dParams& params);
+
+}  // namespace rayonet

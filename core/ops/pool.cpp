@@ -1,0 +1,81 @@
+#include "core/ops/pool.hpp"
+
+#include <string>
+
+#include "core/ops/nchw_checks.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using detail::check_nchw;
+using detail::check_shape;
+
+constexpr std::size_t kLocal = 64;  // work-group size along dimension 0 of every pool.cl kernel
+
+int i32(std::int64_t v) { return static_cast<int>(v); }
+std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
+
+// The output shape of a max pool over x_shape, after checking both.
+Shape maxpool_output_shape(const char* op, const Shape& x_shape, const MaxPool2dParams& p) {
+  check_nchw(op, "input", x_shape);
+  if (p.kernel < 1 || p.stride < 1 || p.padding < 0 || p.padding > p.kernel / 2)
+    throw Error(std::string(op) + ": invalid parameters kernel " + std::to_string(p.kernel) + ", stride " +
+                std::to_string(p.stride) + ", padding " + std::to_string(p.padding) +
+                " (need kernel >= 1, stride >= 1, 0 <= padding <= kernel / 2)");
+  const std::int64_t span_h = x_shape[2] + 2 * p.padding - p.kernel, span_w = x_shape[3] + 2 * p.padding - p.kernel;
+  if (span_h < 0 || span_w < 0)
+    throw Error(std::string(op) + ": kernel " + std::to_string(p.kernel) + " does not fit input " +
+                shape_string(x_shape) + " with padding " + std::to_string(p.padding));
+  return {x_shape[0], x_shape[1], span_h / p.stride + 1, span_w / p.stride + 1};
+}
+
+}  // namespace
+
+MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2dParams& params) {
+  const Shape ys = maxpool_output_shape("maxpool2d_forward", x.shape(), params);
+  MaxPool2dResult r;
+  r.output = Tensor::empty(ctx, ys);
+  r.indices = ctx.alloc<int>(sz(shape_numel(ys)));
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward"), {sz(ys[2] * ys[3]), sz(ys[0] * ys[1])}, {kLocal, 1},
+             i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), params.kernel, params.stride, params.padding,
+             x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices, i32(r.indices.offset()));
+  return r;
+}
+
+Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& indices, const Shape& x_shape,
+                          const MaxPool2dParams& params) {
+  constexpr const char* op = "maxpool2d_backward";
+  const Shape ys = maxpool_output_shape(op, x_shape, params);
+  check_shape(op, "dy", dy.shape(), ys);
+  if (static_cast<std::int64_t>(indices.size()) != dy.numel())
+    throw Error(std::string(op) + ": " + std::to_string(indices.size()) + " indices for dy " +
+                shape_string(dy.shape()));
+  Tensor dx = Tensor::empty(ctx, x_shape);
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward"), {sz(x_shape[2] * x_shape[3]), sz(ys[0] * ys[1])},
+             {kLocal, 1}, i32(x_shape[2]), i32(x_shape[3]), i32(ys[2]), i32(ys[3]), params.kernel, params.stride,
+             params.padding, dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(), dx.offset());
+  return dx;
+}
+
+Tensor global_avgpool_forward(Context& ctx, const Tensor& x) {
+  check_nchw("global_avgpool_forward", "input", x.shape());
+  const std::int64_t planes = x.dim(0) * x.dim(1);
+  Tensor y = Tensor::empty(ctx, {x.dim(0), x.dim(1)});
+  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_forward"), {sz(planes)}, {kLocal}, i32(planes),
+             i32(x.dim(2) * x.dim(3)), x.buffer(), x.offset(), y.buffer(), y.offset());
+  return y;
+}
+
+Tensor global_avgpool_backward(Context& ctx, const Tensor& dy, const Shape& x_shape) {
+  constexpr const char* op = "global_avgpool_backward";
+  check_nchw(op, "input", x_shape);
+  check_shape(op, "dy", dy.shape(), {x_shape[0], x_shape[1]});
+  const std::int64_t planes = x_shape[0] * x_shape[1], hw = x_shape[2] * x_shape[3];
+  Tensor dx = Tensor::empty(ctx, x_shape);
+  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {sz(hw), sz(planes)}, {kLocal, 1}, i32(planes),
+             i32(hw), dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
+  return dx;
+}
+
+}  // namespace rayonet

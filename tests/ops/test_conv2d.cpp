@@ -1,0 +1,212 @@
+#include <cstdint>
+#include <functional>
+#include <utility>
+
+#include "core/ops/conv2d.hpp"
+#include "tests/reference/conv2d.hpp"
+#include "tests/testing.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using reference::Conv2dDims;
+
+struct ConvCase {
+  Conv2dDims d;
+  bool bias;
+  std::int64_t workspace = Conv2dParams{}.max_workspace_floats;  // 1: one image per im2col chunk
+};
+
+Shape x_shape(const Conv2dDims& d) { return {d.n, d.cin, d.h, d.w}; }
+Shape w_shape(const Conv2dDims& d) { return {d.cout, d.cin, d.kh, d.kw}; }
+Shape y_shape(const Conv2dDims& d) { return {d.n, d.cout, d.oh(), d.ow()}; }
+
+Conv2dParams params_of(const ConvCase& c) {
+  Conv2dParams p;
+  p.stride = c.d.stride;
+  p.padding = c.d.pad;
+  p.max_workspace_floats = c.workspace;
+  return p;
+}
+
+// Values in [-1, 1) sum `terms` products in fp32. Recursive summation errs by at most
+// terms * u * sum|product| (u = 6e-8), but the rounding errors are random in practice and
+// grow like sqrt(terms); the bound 1e-4 * (1 + terms / 64) (as for gemm) holds any summation
+// order with a wide margin while still catching a missing or doubled term.
+double atol_for(int terms) { return 1e-4 * (1 + terms / 64.0); }
+constexpr double kRtol = 1e-4;
+
+// Random inputs and upstream gradient for one case, on the host and on the device.
+struct ConvData {
+  std::vector<float> x, w, b, dy;
+  Tensor tx, tw, tb, tdy;
+  ConvData(Context& ctx, const Conv2dDims& d)
+      : x(testing::random_vector(d.x_size(), 11)),
+        w(testing::random_vector(d.w_size(), 12)),
+        b(testing::random_vector(static_cast<std::size_t>(d.cout), 13)),
+        dy(testing::random_vector(d.y_size(), 14)),
+        tx(Tensor::from_host(ctx, x_shape(d), x)),
+        tw(Tensor::from_host(ctx, w_shape(d), w)),
+        tb(Tensor::from_host(ctx, {d.cout}, b)),
+        tdy(Tensor::from_host(ctx, y_shape(d), dy)) {}
+};
+
+class Conv2dTest : public ::testing::TestWithParam<ConvCase> {};
+
+TEST_P(Conv2dTest, ForwardMatchesReference) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  const Tensor y = conv2d_forward(ctx, data.tx, data.tw, c.bias ? &data.tb : nullptr, params_of(c));
+  ASSERT_EQ(y.shape(), y_shape(c.d));
+  const auto want = reference::conv2d_forward(c.d, data.x, data.w, c.bias ? &data.b : nullptr);
+  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, atol_for(c.d.cin * c.d.kh * c.d.kw), kRtol));
+}
+
+TEST_P(Conv2dTest, BackwardDataMatchesReference) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  const Tensor dx = conv2d_backward_data(ctx, data.tdy, data.tw, x_shape(c.d), params_of(c));
+  ASSERT_EQ(dx.shape(), x_shape(c.d));
+  const auto want = reference::conv2d_backward_data(c.d, data.dy, data.w);
+  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, atol_for(c.d.cout * c.d.kh * c.d.kw), kRtol));
+}
+
+TEST_P(Conv2dTest, BackwardWeightsMatchesReference) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  const Conv2dWeightGrads g = conv2d_backward_weights(ctx, data.tx, data.tdy, w_shape(c.d), c.bias, params_of(c));
+  ASSERT_EQ(g.weight.shape(), w_shape(c.d));
+  const int terms = c.d.n * c.d.oh() * c.d.ow();
+  EXPECT_TRUE(testing::all_close(g.weight.to_host(ctx), reference::conv2d_backward_weights(c.d, data.x, data.dy),
+                                 atol_for(terms), kRtol));
+  if (c.bias)
+    EXPECT_TRUE(testing::all_close(g.bias.to_host(ctx), reference::conv2d_backward_bias(c.d, data.dy),
+                                   atol_for(terms), kRtol));
+  else
+    EXPECT_TRUE(g.bias.empty());
+}
+
+TEST_P(Conv2dTest, RunsAreBitwiseIdentical) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  const auto run = [&] {
+    std::vector<std::vector<float>> out;
+    out.push_back(conv2d_forward(ctx, data.tx, data.tw, c.bias ? &data.tb : nullptr, params_of(c)).to_host(ctx));
+    out.push_back(conv2d_backward_data(ctx, data.tdy, data.tw, x_shape(c.d), params_of(c)).to_host(ctx));
+    const Conv2dWeightGrads g = conv2d_backward_weights(ctx, data.tx, data.tdy, w_shape(c.d), c.bias, params_of(c));
+    out.push_back(g.weight.to_host(ctx));
+    if (c.bias) out.push_back(g.bias.to_host(ctx));
+    return out;
+  };
+  EXPECT_EQ(run(), run());
+}
+
+// Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
+// batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
+// with and without bias, and with a workspace so small that every image is its own chunk.
+INSTANTIATE_TEST_SUITE_P(
+    ResNetShapes, Conv2dTest,
+    ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
+                      ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true}, ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false},
+                      ConvCase{{3, 1, 13, 7, 3, 3, 3, 1, 1}, false, 1}, ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 1},
+                      ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true}, ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false}, ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true}, ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
+    [](const ::testing::TestParamInfo<ConvCase>& param_info) {
+      const ConvCase& c = param_info.param;
+      const Conv2dDims& d = c.d;
+      return "k" + std::to_string(d.kh) + "s" + std::to_string(d.stride) + "p" + std::to_string(d.pad) + "_n" +
+             std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
+             "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") + (c.workspace == 1 ? "_chunked" : "");
+    });
+
+// Central differences of L = sum(forward(x, w, b) * g), all in double. L is linear in each of
+// x, w and b, so the differences are exact up to rounding (~1e-13 here).
+TEST(Conv2dReference, BackwardMatchesFiniteDifferences) {
+  const Conv2dDims cases[] = {{2, 2, 9, 8, 3, 7, 7, 2, 3}, {2, 3, 5, 6, 2, 3, 3, 1, 1}, {2, 2, 7, 6, 3, 3, 3, 2, 1},
+                              {2, 3, 5, 5, 2, 1, 1, 2, 0}, {2, 3, 4, 5, 2, 1, 1, 1, 0}};
+  for (const Conv2dDims& d : cases) {
+    SCOPED_TRACE("kernel " + std::to_string(d.kh) + "x" + std::to_string(d.kw) + " stride " +
+                 std::to_string(d.stride) + " pad " + std::to_string(d.pad));
+    const auto to_double = [](const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); };
+    std::vector<double> x = to_double(testing::random_vector(d.x_size(), 21));
+    std::vector<double> w = to_double(testing::random_vector(d.w_size(), 22));
+    std::vector<double> b = to_double(testing::random_vector(static_cast<std::size_t>(d.cout), 23));
+    const std::vector<double> g = to_double(testing::random_vector(d.y_size(), 24));
+    const auto loss = [&] {
+      const auto y = reference::conv2d_forward(d, x, w, &b);
+      double l = 0;
+      for (std::size_t i = 0; i < y.size(); ++i) l += y[i] * g[i];
+      return l;
+    };
+    const auto numeric = [&](std::vector<double>& v) {
+      constexpr double h = 1e-3;
+      std::vector<double> grad(v.size());
+      for (std::size_t i = 0; i < v.size(); ++i) {
+        const double saved = v[i];
+        v[i] = saved + h;
+        const double up = loss();
+        v[i] = saved - h;
+        grad[i] = (up - loss()) / (2 * h);
+        v[i] = saved;
+      }
+      return grad;
+    };
+    const auto close = [](const std::vector<double>& a, const std::vector<double>& e) {
+      return testing::all_close(std::vector<float>(a.begin(), a.end()), e, 1e-5, 1e-5);
+    };
+    EXPECT_TRUE(close(numeric(x), reference::conv2d_backward_data(d, g, w)));
+    EXPECT_TRUE(close(numeric(w), reference::conv2d_backward_weights(d, x, g)));
+    EXPECT_TRUE(close(numeric(b), reference::conv2d_backward_bias(d, g)));
+  }
+}
+
+TEST(Conv2d, RejectsInvalidArgumentsBeforeEnqueueing) {
+  Context& ctx = testing::device();
+  const Tensor x = Tensor::zeros(ctx, {2, 3, 8, 8});
+  const Tensor w = Tensor::zeros(ctx, {4, 3, 3, 3});
+  const Tensor bias = Tensor::zeros(ctx, {4});
+  Conv2dParams p;
+  p.padding = 1;
+  const Tensor dy = Tensor::zeros(ctx, {2, 4, 8, 8});
+  const auto rejects = [](const std::function<void()>& f) {
+    EXPECT_THROW(f(), Error);
+  };
+
+  // Shape mismatches: channels, ranks, bias, dy, x_shape.
+  rejects([&] { conv2d_forward(ctx, x, Tensor::zeros(ctx, {4, 2, 3, 3}), nullptr, p); });
+  rejects([&] { conv2d_forward(ctx, x.view({6, 8, 8}), w, nullptr, p); });
+  rejects([&] { conv2d_forward(ctx, x, w.view({4, 27}), nullptr, p); });
+  const Tensor bad_bias = Tensor::zeros(ctx, {3});
+  rejects([&] { conv2d_forward(ctx, x, w, &bad_bias, p); });
+  rejects([&] { conv2d_backward_data(ctx, Tensor::zeros(ctx, {2, 4, 7, 8}), w, x.shape(), p); });
+  rejects([&] { conv2d_backward_data(ctx, dy, w, {2, 4, 8, 8}, p); });
+  rejects([&] { conv2d_backward_weights(ctx, x, Tensor::zeros(ctx, {1, 4, 8, 8}), w.shape(), true, p); });
+  rejects([&] { conv2d_backward_weights(ctx, x, dy, {4, 3, 3}, false, p); });
+
+  // Empty tensors.
+  rejects([&] { conv2d_forward(ctx, Tensor::zeros(ctx, {0, 3, 8, 8}), w, nullptr, p); });
+  rejects([&] { conv2d_forward(ctx, x, Tensor::zeros(ctx, {0, 3, 3, 3}), nullptr, p); });
+  rejects([&] { conv2d_backward_data(ctx, dy, w, {2, 3, 0, 8}, p); });
+
+  // Bad parameters: stride 0, negative padding, a kernel larger than the padded input.
+  for (const auto& [stride, padding] : {std::pair{0, 1}, std::pair{-1, 1}, std::pair{1, -1}}) {
+    Conv2dParams bad;
+    bad.stride = stride;
+    bad.padding = padding;
+    rejects([&] { conv2d_forward(ctx, x, w, nullptr, bad); });
+    rejects([&] { conv2d_backward_data(ctx, dy, w, x.shape(), bad); });
+    rejects([&] { conv2d_backward_weights(ctx, x, dy, w.shape(), false, bad); });
+  }
+  rejects([&] { conv2d_forward(ctx, Tensor::zeros(ctx, {1, 3, 2, 8}), w, nullptr, Conv2dParams{}); });
+  ctx.finish();
+}
+
+}  // namespace
+
+}  // namespace rayonet
