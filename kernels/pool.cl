@@ -10,10 +10,11 @@
 __kernel void maxpool2d_forward(const int H, const int W, const int OH, const int OW, const int K, const int stride,
                                 const int pad, __global const float* x, const int x_off, __global float* y,
                                 const int y_off, __global int* idx, const int idx_off) {
-  const int p = get_global_id(0);
-  const int plane = get_global_id(1);  // n * C + c
-  if (p >= OH * OW) return;
-  const int h0 = (p / OW) * stride - pad, w0 = (p % OW) * stride - pad;
+  const int ow = get_global_id(0);
+  const int oh = get_global_id(1);
+  const int plane = get_global_id(2);  // n * C + c
+  if (ow >= OW || oh >= OH) return;
+  const int h0 = oh * stride - pad, w0 = ow * stride - pad;
   __global const float* src = x + x_off + plane * H * W;
   float best = 0.0f;
   int arg = -1;
@@ -25,17 +26,19 @@ __kernel void maxpool2d_forward(const int H, const int W, const int OH, const in
         arg = h * W + w;
       }
     }
-  y[y_off + plane * OH * OW + p] = best;
-  idx[idx_off + plane * OH * OW + p] = arg;
+  const int out = (plane * OH + oh) * OW + ow;
+  y[y_off + out] = best;
+  idx[idx_off + out] = arg;
 }
 
 __kernel void maxpool2d_backward(const int H, const int W, const int OH, const int OW, const int K, const int stride,
                                  const int pad, __global const float* dy, const int dy_off, __global const int* idx,
                                  const int idx_off, __global float* dx, const int dx_off) {
-  const int hw = get_global_id(0);
-  const int plane = get_global_id(1);
-  if (hw >= H * W) return;
-  const int h = hw / W, w = hw % W;
+  const int w = get_global_id(0);
+  const int h = get_global_id(1);
+  const int plane = get_global_id(2);
+  if (w >= W || h >= H) return;
+  const int hw = h * W + w;
   // Windows oh with oh * stride - pad <= h <= oh * stride - pad + K - 1 contain row h.
   const int oh_lo = max(0, (h + pad - K + stride) / stride), oh_hi = min(OH - 1, (h + pad) / stride);
   const int ow_lo = max(0, (w + pad - K + stride) / stride), ow_hi = min(OW - 1, (w + pad) / stride);

@@ -13,8 +13,9 @@ namespace {
 using detail::check_nchw;
 using detail::check_shape;
 
-constexpr std::size_t kLocal = 64;  // work-group size along dimension 0 of every conv2d.cl kernel
-const std::string kOptions = "-DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
+// Work-groups: 64 work-items along the pixels of one image plane, as 16 x 4 (columns x rows)
+// where the kernel indexes a plane in 2-D, so that no index needs a division.
+constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
 // Every size of one convolution, checked.
 struct Geometry {
@@ -27,6 +28,11 @@ struct Geometry {
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
   Shape w_shape() const { return {cout, cin, kh, kw}; }
+  // conv2d.cl is compiled for each kernel size and stride.
+  std::string options() const {
+    return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride) +
+           " -DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
+  }
 };
 
 Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dParams& p) {
@@ -58,8 +64,8 @@ std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
 // col[0 .. count) = im2col of images [first, first + count) of x.
 void im2col(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
             const Tensor& col) {
-  ctx.launch(ctx.kernel("conv2d.cl", "im2col", kOptions), {sz(g.p()), sz(g.k()), sz(count)}, {kLocal, 1, 1}, i32(g.cin),
-             i32(g.h), i32(g.w), i32(g.kh), i32(g.kw), g.stride, g.pad, i32(g.oh), i32(g.ow), x.buffer(),
+  ctx.launch(ctx.kernel("conv2d.cl", "im2col", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+             {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
              i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
 }
 
@@ -84,8 +90,8 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
   s.n = g.p();
   s.k = g.k();
   if (bias) {
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_fill", kOptions), {sz(g.p()), sz(g.cout), sz(g.n)}, {kLocal, 1, 1},
-               i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
+    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_fill", g.options()), {sz(g.p()), sz(g.cout), sz(g.n)},
+               {kLocal, 1, 1}, i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
     s.beta = 1.0f;
   }
   const MatrixRef w_ref{&weight.buffer(), weight.offset(), g.k()};
@@ -125,13 +131,13 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   }
   const std::int64_t chunk = chunk_images(g, params);
   const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
-  cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", kOptions);
+  cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), dy.offset() + first * dy_stride, g.p()}, dy_stride,
                          {&col.buffer(), col.offset(), g.p()}, g.k() * g.p(), count);
-    ctx.launch(col2im, {sz(g.h * g.w), sz(g.cin), sz(count)}, {kLocal, 1, 1}, i32(g.cin), i32(g.h), i32(g.w),
-               i32(g.kh), i32(g.kw), g.stride, g.pad, i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
+    ctx.launch(col2im, {sz(g.w), sz(g.h), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad,
+               i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
                i32(dx.offset() + first * g.cin * g.h * g.w));
   }
   return dx;
@@ -169,7 +175,7 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     }
   }
   if (with_bias)
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_grad", kOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
+    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_grad", g.options()), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
                i32(g.cout), i32(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(), grads.bias.offset());
   return grads;
 }

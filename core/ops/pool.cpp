@@ -11,7 +11,9 @@ namespace {
 using detail::check_nchw;
 using detail::check_shape;
 
-constexpr std::size_t kLocal = 64;  // work-group size along dimension 0 of every pool.cl kernel
+// Work-groups of 64 work-items: 16 x 4 (columns x rows) where a kernel indexes an image plane in
+// 2-D, so that no index needs a division; 64 x 1 otherwise.
+constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
 int i32(std::int64_t v) { return static_cast<int>(v); }
 std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
@@ -37,9 +39,10 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
   MaxPool2dResult r;
   r.output = Tensor::empty(ctx, ys);
   r.indices = ctx.alloc<int>(sz(shape_numel(ys)));
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward"), {sz(ys[2] * ys[3]), sz(ys[0] * ys[1])}, {kLocal, 1},
-             i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), params.kernel, params.stride, params.padding,
-             x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices, i32(r.indices.offset()));
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward"), {sz(ys[3]), sz(ys[2]), sz(ys[0] * ys[1])},
+             {kLocalX, kLocalY, 1}, i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), params.kernel, params.stride,
+             params.padding, x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
+             i32(r.indices.offset()));
   return r;
 }
 
@@ -52,9 +55,10 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
     throw Error(std::string(op) + ": " + std::to_string(indices.size()) + " indices for dy " +
                 shape_string(dy.shape()));
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward"), {sz(x_shape[2] * x_shape[3]), sz(ys[0] * ys[1])},
-             {kLocal, 1}, i32(x_shape[2]), i32(x_shape[3]), i32(ys[2]), i32(ys[3]), params.kernel, params.stride,
-             params.padding, dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(), dx.offset());
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward"), {sz(x_shape[3]), sz(x_shape[2]), sz(ys[0] * ys[1])},
+             {kLocalX, kLocalY, 1}, i32(x_shape[2]), i32(x_shape[3]), i32(ys[2]), i32(ys[3]), params.kernel,
+             params.stride, params.padding, dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(),
+             dx.offset());
   return dx;
 }
 
@@ -73,8 +77,8 @@ Tensor global_avgpool_backward(Context& ctx, const Tensor& dy, const Shape& x_sh
   check_shape(op, "dy", dy.shape(), {x_shape[0], x_shape[1]});
   const std::int64_t planes = x_shape[0] * x_shape[1], hw = x_shape[2] * x_shape[3];
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {sz(hw), sz(planes)}, {kLocal, 1}, i32(planes),
-             i32(hw), dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
+  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {sz(hw), sz(planes)}, {kLocal, 1}, i32(planes), i32(hw),
+             dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
   return dx;
 }
 

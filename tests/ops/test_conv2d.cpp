@@ -84,8 +84,8 @@ TEST_P(Conv2dTest, BackwardWeightsMatchesReference) {
   EXPECT_TRUE(testing::all_close(g.weight.to_host(ctx), reference::conv2d_backward_weights(c.d, data.x, data.dy),
                                  atol_for(terms), kRtol));
   if (c.bias)
-    EXPECT_TRUE(testing::all_close(g.bias.to_host(ctx), reference::conv2d_backward_bias(c.d, data.dy),
-                                   atol_for(terms), kRtol));
+    EXPECT_TRUE(
+        testing::all_close(g.bias.to_host(ctx), reference::conv2d_backward_bias(c.d, data.dy), atol_for(terms), kRtol));
   else
     EXPECT_TRUE(g.bias.empty());
 }
@@ -113,10 +113,11 @@ INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
                       ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true}, ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false},
-                      ConvCase{{3, 1, 13, 7, 3, 3, 3, 1, 1}, false, 1}, ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 1},
-                      ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true}, ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false},
-                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false}, ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true},
-                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true}, ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
+                      ConvCase{{3, 1, 13, 7, 3, 3, 3, 1, 1}, false, 1},
+                      ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 1}, ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true},
+                      ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false}, ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false},
+                      ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true}, ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true},
+                      ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
     [](const ::testing::TestParamInfo<ConvCase>& param_info) {
       const ConvCase& c = param_info.param;
       const Conv2dDims& d = c.d;
@@ -128,11 +129,14 @@ INSTANTIATE_TEST_SUITE_P(
 // Central differences of L = sum(forward(x, w, b) * g), all in double. L is linear in each of
 // x, w and b, so the differences are exact up to rounding (~1e-13 here).
 TEST(Conv2dReference, BackwardMatchesFiniteDifferences) {
-  const Conv2dDims cases[] = {{2, 2, 9, 8, 3, 7, 7, 2, 3}, {2, 3, 5, 6, 2, 3, 3, 1, 1}, {2, 2, 7, 6, 3, 3, 3, 2, 1},
-                              {2, 3, 5, 5, 2, 1, 1, 2, 0}, {2, 3, 4, 5, 2, 1, 1, 1, 0}};
+  const Conv2dDims cases[] = {{2, 2, 9, 8, 3, 7, 7, 2, 3},
+                              {2, 3, 5, 6, 2, 3, 3, 1, 1},
+                              {2, 2, 7, 6, 3, 3, 3, 2, 1},
+                              {2, 3, 5, 5, 2, 1, 1, 2, 0},
+                              {2, 3, 4, 5, 2, 1, 1, 1, 0}};
   for (const Conv2dDims& d : cases) {
-    SCOPED_TRACE("kernel " + std::to_string(d.kh) + "x" + std::to_string(d.kw) + " stride " +
-                 std::to_string(d.stride) + " pad " + std::to_string(d.pad));
+    SCOPED_TRACE("kernel " + std::to_string(d.kh) + "x" + std::to_string(d.kw) + " stride " + std::to_string(d.stride) +
+                 " pad " + std::to_string(d.pad));
     const auto to_double = [](const std::vector<float>& v) { return std::vector<double>(v.begin(), v.end()); };
     std::vector<double> x = to_double(testing::random_vector(d.x_size(), 21));
     std::vector<double> w = to_double(testing::random_vector(d.w_size(), 22));
@@ -174,9 +178,7 @@ TEST(Conv2d, RejectsInvalidArgumentsBeforeEnqueueing) {
   Conv2dParams p;
   p.padding = 1;
   const Tensor dy = Tensor::zeros(ctx, {2, 4, 8, 8});
-  const auto rejects = [](const std::function<void()>& f) {
-    EXPECT_THROW(f(), Error);
-  };
+  const auto rejects = [](const std::function<void()>& f) { EXPECT_THROW(f(), Error); };
 
   // Shape mismatches: channels, ranks, bias, dy, x_shape.
   rejects([&] { conv2d_forward(ctx, x, Tensor::zeros(ctx, {4, 2, 3, 3}), nullptr, p); });

@@ -79,8 +79,8 @@ INSTANTIATE_TEST_SUITE_P(Shapes, MaxPool2dTest,
                          [](const ::testing::TestParamInfo<PoolDims>& param_info) {
                            const PoolDims& d = param_info.param;
                            return "k" + std::to_string(d.kernel) + "s" + std::to_string(d.stride) + "p" +
-                                  std::to_string(d.pad) + "_n" + std::to_string(d.n) + "c" + std::to_string(d.c) +
-                                  "_" + std::to_string(d.h) + "x" + std::to_string(d.w);
+                                  std::to_string(d.pad) + "_n" + std::to_string(d.n) + "c" + std::to_string(d.c) + "_" +
+                                  std::to_string(d.h) + "x" + std::to_string(d.w);
                          });
 
 // Distinct input values 0.01 apart, so that a step of 1e-4 never changes a window's winner
@@ -107,8 +107,8 @@ TEST(MaxPool2dReference, BackwardMatchesFiniteDifferences) {
     numeric[i] = static_cast<float>((up - loss()) / (2 * h));
     x[i] = saved;
   }
-  EXPECT_TRUE(testing::all_close(numeric, reference::maxpool2d_backward(d, g, reference::maxpool2d_forward(d, x).indices),
-                                 1e-5, 1e-5));
+  EXPECT_TRUE(testing::all_close(
+      numeric, reference::maxpool2d_backward(d, g, reference::maxpool2d_forward(d, x).indices), 1e-5, 1e-5));
 }
 
 TEST(MaxPool2d, RejectsInvalidArgumentsBeforeEnqueueing) {
@@ -132,15 +132,16 @@ TEST(MaxPool2d, RejectsInvalidArgumentsBeforeEnqueueing) {
 
 TEST(GlobalAvgPool, ForwardAndBackwardMatchReference) {
   Context& ctx = testing::device();
-  for (const PoolDims d : {PoolDims{1, 1, 1, 1, 0, 0, 0}, PoolDims{3, 33, 7, 7, 0, 0, 0}, PoolDims{2, 7, 13, 33, 0, 0, 0}}) {
+  for (const PoolDims d :
+       {PoolDims{1, 1, 1, 1, 0, 0, 0}, PoolDims{3, 33, 7, 7, 0, 0, 0}, PoolDims{2, 7, 13, 33, 0, 0, 0}}) {
     SCOPED_TRACE(shape_string(x_shape(d)));
     const auto x = testing::random_vector(d.x_size(), 51);
     const auto dy = testing::random_vector(d.planes(), 52);
     const Tensor y = global_avgpool_forward(ctx, Tensor::from_host(ctx, x_shape(d), x));
     ASSERT_EQ(y.shape(), (Shape{d.n, d.c}));
     // A mean of H * W fp32 values in [-1, 1): the running sum errs by at most H * W * u each step.
-    EXPECT_TRUE(testing::all_close(y.to_host(ctx), reference::global_avgpool_forward(d, x), 1e-6 * (1 + d.hw() / 64.0),
-                                   1e-6));
+    EXPECT_TRUE(
+        testing::all_close(y.to_host(ctx), reference::global_avgpool_forward(d, x), 1e-6 * (1 + d.hw() / 64.0), 1e-6));
     const Tensor dx = global_avgpool_backward(ctx, Tensor::from_host(ctx, {d.n, d.c}, dy), x_shape(d));
     ASSERT_EQ(dx.shape(), x_shape(d));
     EXPECT_TRUE(testing::all_close(dx.to_host(ctx), reference::global_avgpool_backward(d, dy), 0, 1e-6));
