@@ -32,18 +32,28 @@ struct HostConv {
   std::size_t x_image() const { return static_cast<std::size_t>(s.cin) * s.size * s.size; }
   std::size_t y_image() const { return static_cast<std::size_t>(s.cout) * p; }
 
+  // Output columns [lo, hi) of tap kw read inside the input row; the others read padding.
+  void valid_columns(int kw, int& lo, int& hi) const {
+    lo = std::clamp((s.pad - kw + s.stride - 1) / s.stride, 0, out);
+    hi = s.size - 1 + s.pad - kw < 0 ? 0 : std::clamp((s.size - 1 + s.pad - kw) / s.stride + 1, lo, out);
+  }
+  // Row by row, with the padding split off, so the inner copy has no branches.
   void im2col(const float* x, float* col) const {
     for (int r = 0; r < k; ++r) {
       const int kw = r % s.kernel, kh = (r / s.kernel) % s.kernel, c = r / (s.kernel * s.kernel);
+      int lo, hi;
+      valid_columns(kw, lo, hi);
       for (int oh = 0; oh < out; ++oh) {
         const int h = oh * s.stride - s.pad + kh;
         float* dst = col + (static_cast<std::size_t>(r) * out + oh) * out;
-        for (int ow = 0; ow < out; ++ow) {
-          const int w = ow * s.stride - s.pad + kw;
-          dst[ow] = h >= 0 && h < s.size && w >= 0 && w < s.size
-                        ? x[(static_cast<std::size_t>(c) * s.size + h) * s.size + w]
-                        : 0.0f;
+        if (h < 0 || h >= s.size) {
+          std::fill(dst, dst + out, 0.0f);
+          continue;
         }
+        const float* src = x + (static_cast<std::size_t>(c) * s.size + h) * s.size - s.pad + kw;
+        std::fill(dst, dst + lo, 0.0f);
+        for (int ow = lo; ow < hi; ++ow) dst[ow] = src[ow * s.stride];
+        std::fill(dst + hi, dst + out, 0.0f);
       }
     }
   }
@@ -52,14 +62,14 @@ struct HostConv {
     std::fill(dx, dx + x_image(), 0.0f);
     for (int r = 0; r < k; ++r) {
       const int kw = r % s.kernel, kh = (r / s.kernel) % s.kernel, c = r / (s.kernel * s.kernel);
+      int lo, hi;
+      valid_columns(kw, lo, hi);
       for (int oh = 0; oh < out; ++oh) {
         const int h = oh * s.stride - s.pad + kh;
         if (h < 0 || h >= s.size) continue;
         const float* src = col + (static_cast<std::size_t>(r) * out + oh) * out;
-        for (int ow = 0; ow < out; ++ow) {
-          const int w = ow * s.stride - s.pad + kw;
-          if (w >= 0 && w < s.size) dx[(static_cast<std::size_t>(c) * s.size + h) * s.size + w] += src[ow];
-        }
+        float* dst = dx + (static_cast<std::size_t>(c) * s.size + h) * s.size - s.pad + kw;
+        for (int ow = lo; ow < hi; ++ow) dst[ow * s.stride] += src[ow];
       }
     }
   }

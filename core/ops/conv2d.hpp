@@ -16,9 +16,10 @@ namespace rayonet {
 struct Conv2dParams {
   int stride = 1;
   int padding = 0;
-  // Largest im2col workspace in floats (128 MiB by default): images are processed in chunks
-  // that fit, at least one image per chunk.
-  std::int64_t max_workspace_floats = std::int64_t{1} << 25;
+  // Largest im2col workspace in floats: images are processed in chunks that fit, at least one
+  // image per chunk. The default, 16 MiB, is half the last-level cache of the CPU this was
+  // tuned on, so the GEMM reads the columns from cache right after im2col wrote them.
+  std::int64_t max_workspace_floats = std::int64_t{1} << 22;
 };
 
 // (size + 2 * padding - kernel) / stride + 1, the output size along one dimension.
