@@ -15,7 +15,7 @@ using reference::Conv2dDims;
 struct ConvCase {
   Conv2dDims d;
   bool bias;
-  std::int64_t workspace = Conv2dParams{}.max_workspace_floats;  // 1: one image per im2col chunk
+  std::int64_t workspace = Conv2dParams{}.max_workspace_floats;  // smaller: several im2col chunks
 };
 
 Shape x_shape(const Conv2dDims& d) { return {d.n, d.cin, d.h, d.w}; }
@@ -108,22 +108,23 @@ TEST_P(Conv2dTest, RunsAreBitwiseIdentical) {
 
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
-// with and without bias, and with a workspace so small that every image is its own chunk.
+// with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1.
 INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
                       ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true}, ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false},
                       ConvCase{{3, 1, 13, 7, 3, 3, 3, 1, 1}, false, 1},
-                      ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 1}, ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true},
-                      ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false}, ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false},
-                      ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true}, ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true},
-                      ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
+                      ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 2 * 63 * 49},
+                      ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true}, ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false}, ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true}, ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
     [](const ::testing::TestParamInfo<ConvCase>& param_info) {
       const ConvCase& c = param_info.param;
       const Conv2dDims& d = c.d;
       return "k" + std::to_string(d.kh) + "s" + std::to_string(d.stride) + "p" + std::to_string(d.pad) + "_n" +
              std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
-             "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") + (c.workspace == 1 ? "_chunked" : "");
+             "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") +
+             (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "");
     });
 
 // Central differences of L = sum(forward(x, w, b) * g), all in double. L is linear in each of
