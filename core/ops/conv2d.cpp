@@ -72,6 +72,7 @@ void im2col(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first
 }  // namespace
 
 std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding) {
+  if (stride < 1) throw Error("conv2d_output_size: stride must be >= 1, got " + std::to_string(stride));
   const std::int64_t span = size + 2 * padding - kernel;
   return span < 0 ? 0 : span / stride + 1;
 }

@@ -22,7 +22,8 @@ struct Conv2dParams {
   std::int64_t max_workspace_floats = std::int64_t{1} << 22;
 };
 
-// (size + 2 * padding - kernel) / stride + 1, the output size along one dimension.
+// (size + 2 * padding - kernel) / stride + 1, the output size along one dimension (0 when the
+// kernel does not fit); throws Error when stride < 1.
 std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding);
 
 // bias may be null.
