@@ -1,0 +1,94 @@
+// Conv2d helpers around GEMM, NCHW, fp32. The convolution itself is a GEMM over the column
+// matrix col[n][r][p], r = (c * KH + kh) * KW + kw, p = oh * OW + ow, which holds the input
+// pixel under kernel tap (kh, kw) of output pixel p (zero where it falls into the padding).
+//   im2col:           x -> col
+//   col2im:           col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
+//   conv2d_bias_fill: y[n][c][p] = bias[c] (the GEMM then accumulates onto it)
+//   conv2d_bias_grad: db[c] = sum over n, p of dy[n][c][p], one work-group per channel
+// All sums run in a fixed order: no atomics, bitwise-reproducible results.
+
+// The kernel size and stride are compile-time constants, so that the tap loops unroll and the
+// stride arithmetic folds away (one program per conv geometry).
+#ifndef KH
+#define KH 3
+#endif
+#ifndef KW
+#define KW 3
+#endif
+#ifndef STRIDE
+#define STRIDE 1
+#endif
+#ifndef BIAS_GRAD_LOCAL
+#define BIAS_GRAD_LOCAL 64  // work-group size of conv2d_bias_grad; a power of two
+#endif
+
+// Work-item (ow, oh, n * C + c) writes the KH * KW column entries of input channel c for
+// output pixel (oh, ow): neighbouring work-items write neighbouring floats, and no index needs
+// a division.
+__kernel void im2col(const int H, const int W, const int pad, const int OH, const int OW, __global const float* x,
+                     const int x_off, __global float* col, const int col_off) {
+  const int ow = get_global_id(0);
+  const int oh = get_global_id(1);
+  const int nc = get_global_id(2);
+  if (ow >= OW || oh >= OH) return;
+  const int P = OH * OW;
+  __global const float* src = x + x_off + nc * H * W;
+  __global float* dst = col + col_off + nc * KH * KW * P + oh * OW + ow;
+  for (int kh = 0; kh < KH; ++kh) {
+    const int h = oh * STRIDE - pad + kh;
+    for (int kw = 0; kw < KW; ++kw) {
+      const int w = ow * STRIDE - pad + kw;
+      dst[(kh * KW + kw) * P] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+    }
+  }
+}
+
+// Work-item (w, h, n * C + c) sums the column entries that im2col copied from input pixel
+// (h, w), taps in (kh, kw) order. Tap kh reads row h for output row oh = (h + pad - kh) / STRIDE
+// when that divides exactly, so the taps step by the stride and oh steps down by one.
+__kernel void col2im(const int H, const int W, const int pad, const int OH, const int OW, __global const float* col,
+                     const int col_off, __global float* dx, const int dx_off) {
+  const int w = get_global_id(0);
+  const int h = get_global_id(1);
+  const int nc = get_global_id(2);
+  if (w >= W || h >= H) return;
+  const int P = OH * OW;
+  __global const float* src = col + col_off + nc * KH * KW * P;
+  const int kh0 = (h + pad) % STRIDE, kw0 = (w + pad) % STRIDE;
+  const int oh0 = (h + pad) / STRIDE, ow0 = (w + pad) / STRIDE;
+  float acc = 0.0f;
+  for (int kh = kh0, oh = oh0; kh < KH; kh += STRIDE, --oh) {
+    if (oh < 0 || oh >= OH) continue;
+    for (int kw = kw0, ow = ow0; kw < KW; kw += STRIDE, --ow)
+      if (ow >= 0 && ow < OW) acc += src[(kh * KW + kw) * P + oh * OW + ow];
+  }
+  dx[dx_off + (nc * H + h) * W + w] = acc;
+}
+
+__kernel void conv2d_bias_fill(const int C, const int P, __global const float* bias, const int bias_off,
+                               __global float* y, const int y_off) {
+  const int p = get_global_id(0);
+  const int c = get_global_id(1);
+  const int n = get_global_id(2);
+  if (p >= P || c >= C) return;
+  y[y_off + (n * C + c) * P + p] = bias[bias_off + c];
+}
+
+// Each lane sums a STRIDEd slice of the channel, then a tree reduction in local memory.
+__kernel __attribute__((reqd_work_group_size(BIAS_GRAD_LOCAL, 1, 1))) void conv2d_bias_grad(
+    const int N, const int C, const int P, __global const float* dy, const int dy_off, __global float* db,
+    const int db_off) {
+  __local float partial[BIAS_GRAD_LOCAL];
+  const int lane = get_local_id(0);
+  const int c = get_group_id(1);
+  float acc = 0.0f;
+  for (int n = 0; n < N; ++n)
+    for (int p = lane; p < P; p += BIAS_GRAD_LOCAL) acc += dy[dy_off + (n * C + c) * P + p];
+  partial[lane] = acc;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int s = BIAS_GRAD_LOCAL / 2; s > 0; s >>= 1) {
+    if (lane < s) partial[lane] += partial[lane + s];
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (lane == 0) db[db_off + c] = partial[0];
+}
