@@ -94,18 +94,18 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
                {kLocal, 1, 1}, i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
     s.beta = 1.0f;
   }
-  const MatrixRef w_ref{&weight.buffer(), weight.offset(), g.k()};
+  const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
   if (!g.needs_im2col()) {
-    gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), x.offset(), g.p()}, g.cin * g.p(),
-                         {&y.buffer(), y.offset(), g.p()}, y_stride, g.n);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), 0, g.p()}, g.cin * g.p(),
+                         {&y.buffer(), 0, g.p()}, y_stride, g.n);
     return y;
   }
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     im2col(ctx, g, x, first, count, col);
-    gemm_strided_batched(ctx, s, w_ref, 0, {&col.buffer(), col.offset(), g.p()}, g.k() * g.p(),
-                         {&y.buffer(), y.offset() + first * y_stride, g.p()}, y_stride, count);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&col.buffer(), 0, g.p()}, g.k() * g.p(),
+                         {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
   }
   return y;
 }
@@ -122,11 +122,11 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   s.n = g.p();
   s.k = g.cout;
   s.trans_a = Transpose::Yes;
-  const MatrixRef w_ref{&weight.buffer(), weight.offset(), g.k()};
+  const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t dy_stride = g.cout * g.p();
   if (!g.needs_im2col()) {
-    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), dy.offset(), g.p()}, dy_stride,
-                         {&dx.buffer(), dx.offset(), g.p()}, g.cin * g.p(), g.n);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), 0, g.p()}, dy_stride,
+                         {&dx.buffer(), 0, g.p()}, g.cin * g.p(), g.n);
     return dx;
   }
   const std::int64_t chunk = chunk_images(g, params);
@@ -134,8 +134,8 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), dy.offset() + first * dy_stride, g.p()}, dy_stride,
-                         {&col.buffer(), col.offset(), g.p()}, g.k() * g.p(), count);
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
+                         {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
     ctx.launch(col2im, {sz(g.w), sz(g.h), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad,
                i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
                i32(dx.offset() + first * g.cin * g.h * g.w));
@@ -157,21 +157,21 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   s.n = g.k();
   s.k = g.p();
   s.trans_b = Transpose::Yes;
-  const MatrixRef dw_ref{&grads.weight.buffer(), grads.weight.offset(), g.k()};
+  const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
   const auto accumulate = [&](std::int64_t image, const Buffer<float>& cols, std::int64_t col_offset) {
     s.beta = image == 0 ? 0.0f : 1.0f;
-    gemm(ctx, s, {&dy.buffer(), dy.offset() + image * g.cout * g.p(), g.p()}, {&cols, col_offset, g.p()}, dw_ref);
+    gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&cols, col_offset, g.p()}, dw_ref);
   };
   if (!g.needs_im2col()) {
     for (std::int64_t image = 0; image < g.n; ++image)
-      accumulate(image, x.buffer(), x.offset() + image * g.cin * g.p());
+      accumulate(image, x.buffer(), image * g.cin * g.p());
   } else {
     const std::int64_t chunk = chunk_images(g, params);
     const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
       im2col(ctx, g, x, first, count, col);
-      for (std::int64_t i = 0; i < count; ++i) accumulate(first + i, col.buffer(), col.offset() + i * g.k() * g.p());
+      for (std::int64_t i = 0; i < count; ++i) accumulate(first + i, col.buffer(), i * g.k() * g.p());
     }
   }
   if (with_bias)

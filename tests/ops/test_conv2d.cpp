@@ -106,6 +106,35 @@ TEST_P(Conv2dTest, RunsAreBitwiseIdentical) {
   EXPECT_EQ(run(), run());
 }
 
+// The same values as a view that starts 5 floats into a larger buffer (as a parameter inside
+// ModelWeights' flat buffer, or one image of a batch).
+Tensor offset_view(Context& ctx, const Shape& shape, const std::vector<float>& values) {
+  std::vector<float> padded(5, 0.0f);
+  padded.insert(padded.end(), values.begin(), values.end());
+  padded.push_back(0.0f);
+  const Tensor whole = Tensor::from_host(ctx, {static_cast<std::int64_t>(padded.size())}, padded);
+  return Tensor(shape, whole.buffer().slice(5, values.size()));
+}
+
+TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  const Tensor x = offset_view(ctx, x_shape(c.d), data.x), w = offset_view(ctx, w_shape(c.d), data.w),
+               b = offset_view(ctx, {c.d.cout}, data.b), dy = offset_view(ctx, y_shape(c.d), data.dy);
+  const Conv2dParams p = params_of(c);
+  EXPECT_EQ(conv2d_forward(ctx, x, w, c.bias ? &b : nullptr, p).to_host(ctx),
+            conv2d_forward(ctx, data.tx, data.tw, c.bias ? &data.tb : nullptr, p).to_host(ctx));
+  EXPECT_EQ(conv2d_backward_data(ctx, dy, w, x_shape(c.d), p).to_host(ctx),
+            conv2d_backward_data(ctx, data.tdy, data.tw, x_shape(c.d), p).to_host(ctx));
+  const Conv2dWeightGrads got = conv2d_backward_weights(ctx, x, dy, w_shape(c.d), c.bias, p);
+  const Conv2dWeightGrads want = conv2d_backward_weights(ctx, data.tx, data.tdy, w_shape(c.d), c.bias, p);
+  EXPECT_EQ(got.weight.to_host(ctx), want.weight.to_host(ctx));
+  if (c.bias) {
+    EXPECT_EQ(got.bias.to_host(ctx), want.bias.to_host(ctx));
+  }
+}
+
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
 // with and without bias, and with a workspace so small that every image is its own chunk.
