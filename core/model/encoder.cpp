@@ -1,0 +1,294 @@
+#include "core/model/encoder.hpp"
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "core/ops/conv2d.hpp"
+#include "core/ops/gemm.hpp"
+#include "core/ops/pointwise.hpp"
+#include "core/ops/pool.hpp"
+#include "core/ops/reduce.hpp"
+#include "core/ops/upsample.hpp"
+
+namespace rayonet {
+
+namespace {
+
+constexpr int kStages = 4, kBlocksPerStage = 2;
+
+void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
+  if (t.shape() != want)
+    throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
+}
+
+std::string block_name(int stage, int block) {
+  return "encoder.features.layer" + std::to_string(stage + 1) + "." + std::to_string(block);
+}
+// As in core/model/parameters.cpp: the first block of layers 2-4 halves the resolution and
+// changes the width, so its shortcut is downsample (1x1/2 conv + BN).
+int block_stride(int stage, int block) { return stage > 0 && block == 0 ? 2 : 1; }
+
+// Image n of an NCHW tensor, as a [1, C, H, W] view.
+Tensor image_of(const Tensor& t, std::int64_t n) { return t.slice_rows(n, 1); }
+
+// Channels [first, first + count) of a one-image NCHW tensor (contiguous), as a view.
+Tensor channels_of(const Tensor& t, std::int64_t first, std::int64_t count) {
+  const std::int64_t plane = t.dim(2) * t.dim(3);
+  return Tensor({1, count, t.dim(2), t.dim(3)},
+                t.buffer().slice(static_cast<std::size_t>(first * plane), static_cast<std::size_t>(count * plane)));
+}
+
+// (image - mean) / std per channel, as a 1x1 conv with the diagonal weight 1 / std and the
+// bias -mean / std (no elementwise op takes per-channel constants). It cannot be folded into
+// conv1: conv1 zero-pads the normalised image, not the raw one.
+Tensor imagenet_normalize(Context& ctx, const Tensor& image) {
+  constexpr double kMean[3] = {0.485, 0.456, 0.406}, kStd[3] = {0.229, 0.224, 0.225};
+  std::vector<float> weight(9, 0.0f), bias(3);
+  for (int c = 0; c < 3; ++c) {
+    weight[static_cast<std::size_t>(c * 4)] = static_cast<float>(1.0 / kStd[c]);
+    bias[static_cast<std::size_t>(c)] = static_cast<float>(-kMean[c] / kStd[c]);
+  }
+  const Tensor w = Tensor::from_host(ctx, {3, 3, 1, 1}, weight), b = Tensor::from_host(ctx, {3}, bias);
+  return conv2d_forward(ctx, image, w, &b, {});
+}
+
+// ResNet's convs pad by kernel / 2 (7x7: 3, 3x3: 1, 1x1: 0).
+Conv2dParams conv_params(const Tensor& weight, int stride) {
+  Conv2dParams p;
+  p.stride = stride;
+  p.padding = static_cast<int>(weight.dim(2) / 2);
+  return p;
+}
+
+// BatchNorm2d `bn` of conv `conv` (no bias) of x. Keeps the conv output (BN's input) and BN's
+// statistics for backward.
+Tensor conv_bn_forward(Context& ctx, ModelWeights& w, const std::string& conv, const std::string& bn, const Tensor& x,
+                       int stride, BatchNormMode mode, Tensor& conv_out, BatchNormSaved& saved) {
+  const Tensor& weight = w.tensor(conv + ".weight");
+  conv_out = conv2d_forward(ctx, x, weight, nullptr, conv_params(weight, stride));
+  Tensor out = Tensor::empty(ctx, conv_out.shape());
+  batchnorm2d_forward(ctx, conv_out, &w.tensor(bn + ".weight"), &w.tensor(bn + ".bias"), w.batchnorm(bn), mode, out,
+                      saved);
+  return out;
+}
+
+// Backward of conv_bn_forward from dout: writes the gradients of the conv weight and of BN's
+// gamma and beta; returns dx, unless need_dx is false (conv1 of the stem: the image gets none).
+Tensor conv_bn_backward(Context& ctx, const ModelWeights& w, const std::string& conv, const std::string& bn,
+                        const Tensor& x, const Tensor& conv_out, const BatchNormSaved& saved, int stride,
+                        const Tensor& dout, bool need_dx = true) {
+  Tensor dconv = Tensor::empty(ctx, conv_out.shape());
+  Tensor dgamma = w.grad(bn + ".weight"), dbeta = w.grad(bn + ".bias");
+  batchnorm2d_backward(ctx, dout, conv_out, &w.tensor(bn + ".weight"), saved, dconv, &dgamma, &dbeta);
+  const Tensor& weight = w.tensor(conv + ".weight");
+  const Conv2dParams p = conv_params(weight, stride);
+  const Conv2dWeightGrads g = conv2d_backward_weights(ctx, x, dconv, weight.shape(), false, p);
+  ctx.copy(g.weight.buffer(), w.grad(conv + ".weight").buffer());
+  if (!need_dx) return {};
+  return conv2d_backward_data(ctx, dconv, weight, x.shape(), p);
+}
+
+// BasicBlock: y = relu(bn2(conv2(relu(bn1(conv1(x))))) + shortcut(x)).
+Tensor block_forward(Context& ctx, ModelWeights& w, const std::string& name, const Tensor& x, int stride,
+                     BatchNormMode mode, EncoderCache::Block& c) {
+  c.stride = stride;
+  c.x = x;
+  c.a1 = conv_bn_forward(ctx, w, name + ".conv1", name + ".bn1", x, stride, mode, c.c1, c.bn1);
+  relu_forward(ctx, c.a1, c.a1);
+  Tensor y = conv_bn_forward(ctx, w, name + ".conv2", name + ".bn2", c.a1, 1, mode, c.c2, c.bn2);
+  if (stride != 1) {
+    add_inplace(ctx, y,
+                conv_bn_forward(ctx, w, name + ".downsample.0", name + ".downsample.1", x, stride, mode, c.down,
+                                c.bn_down));
+  } else {
+    add_inplace(ctx, y, x);
+  }
+  relu_forward(ctx, y, y);
+  c.y = y;
+  return y;
+}
+
+// Backward of block_forward from dy (overwritten: it becomes the gradient before the final
+// ReLU); returns dx, the sum of the main path's and the shortcut's gradients.
+Tensor block_backward(Context& ctx, const ModelWeights& w, const std::string& name, const EncoderCache::Block& c,
+                      Tensor& dy) {
+  relu_backward(ctx, c.y, dy, dy);
+  Tensor da1 = conv_bn_backward(ctx, w, name + ".conv2", name + ".bn2", c.a1, c.c2, c.bn2, 1, dy);
+  relu_backward(ctx, c.a1, da1, da1);
+  Tensor dx = conv_bn_backward(ctx, w, name + ".conv1", name + ".bn1", c.x, c.c1, c.bn1, c.stride, da1);
+  if (c.down.empty()) {
+    add_inplace(ctx, dx, dy);
+  } else {
+    add_inplace(ctx, dx,
+                conv_bn_backward(ctx, w, name + ".downsample.0", name + ".downsample.1", c.x, c.down, c.bn_down,
+                                 c.stride, dy));
+  }
+  return dx;
+}
+
+// y = x W^T + b (nn.Linear on rows).
+void linear_forward(Context& ctx, const ModelWeights& w, const std::string& name, const Tensor& x, Tensor& y) {
+  GemmEpilogue e;
+  e.bias = &w.tensor(name + ".bias");
+  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, x, w.tensor(name + ".weight"), 0.0f, y, e);
+}
+
+// Backward of linear_forward: writes dW = dy^T x and db = the column sums of dy (channel_sums'
+// fixed order; its second output is not needed) into the gradients; returns dx = dy W.
+Tensor linear_backward(Context& ctx, const ModelWeights& w, const std::string& name, const Tensor& x,
+                       const Tensor& dy) {
+  Tensor dweight = w.grad(name + ".weight"), dbias = w.grad(name + ".bias");
+  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
+  const std::int64_t n = dy.dim(1);
+  const Tensor zero = Tensor::zeros(ctx, {n});
+  Tensor unused = Tensor::empty(ctx, {n});
+  channel_sums(ctx, dy, dy, zero, rows_layout(dy), dbias, unused);
+  Tensor dx = Tensor::empty(ctx, x.shape());
+  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dy, w.tensor(name + ".weight"), 0.0f, dx);
+  return dx;
+}
+
+// The maps the local feature comes from: f0 and the outputs of layer1, layer2 and layer3.
+std::array<Tensor, 4> local_sources(const EncoderCache& c) {
+  return {c.f0, c.blocks[1].y, c.blocks[3].y, c.blocks[5].y};
+}
+
+// conv_local's input for image n into cat [1, local_concat_channels, S/2, S/2]: f0 as it is,
+// the others upsampled to S/2, concatenated along channels. One image at a time, so the
+// full-batch concatenation (the largest tensor of the encoder) never exists.
+void build_local_input(Context& ctx, const std::array<Tensor, 4>& sources, std::int64_t n, Tensor& cat) {
+  std::int64_t first = 0;
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    const Tensor src = image_of(sources[i], n);
+    Tensor part = channels_of(cat, first, src.dim(1));
+    if (i == 0)
+      ctx.copy(src.buffer(), part.buffer());
+    else
+      upsample_bilinear_forward(ctx, src, part);
+    first += src.dim(1);
+  }
+}
+
+// The gradients of the four local sources from dlocal, and conv_local's weight and bias
+// gradients (summed over images 0, 1, ..., B - 1).
+std::array<Tensor, 4> local_backward(Context& ctx, const ModelWeights& w, const EncoderCache& cache,
+                                     const Tensor& dlocal) {
+  const std::array<Tensor, 4> sources = local_sources(cache);
+  std::array<Tensor, 4> dsources;
+  for (std::size_t i = 0; i < sources.size(); ++i) dsources[i] = Tensor::empty(ctx, sources[i].shape());
+  const Tensor& weight = w.tensor("encoder.conv_local.weight");
+  Tensor dweight = w.grad("encoder.conv_local.weight"), dbias = w.grad("encoder.conv_local.bias");
+  Tensor cat = Tensor::empty(ctx, {1, weight.dim(1), cache.f0.dim(2), cache.f0.dim(3)});
+  for (std::int64_t n = 0; n < dlocal.dim(0); ++n) {
+    build_local_input(ctx, sources, n, cat);
+    const Tensor dl = image_of(dlocal, n);
+    const Conv2dWeightGrads g = conv2d_backward_weights(ctx, cat, dl, weight.shape(), true, {});
+    if (n == 0) {
+      ctx.copy(g.weight.buffer(), dweight.buffer());
+      ctx.copy(g.bias.buffer(), dbias.buffer());
+    } else {
+      add_inplace(ctx, dweight, g.weight);
+      add_inplace(ctx, dbias, g.bias);
+    }
+    const Tensor dcat = conv2d_backward_data(ctx, dl, weight, cat.shape(), {});
+    std::int64_t first = 0;
+    for (std::size_t i = 0; i < sources.size(); ++i) {
+      Tensor dst = image_of(dsources[i], n);
+      const Tensor part = channels_of(dcat, first, dst.dim(1));
+      if (i == 0)
+        ctx.copy(part.buffer(), dst.buffer());
+      else
+        upsample_bilinear_backward(ctx, part, dst);
+      first += dst.dim(1);
+    }
+  }
+  return dsources;
+}
+
+}  // namespace
+
+void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, BatchNormMode mode, Tensor& z,
+                     Tensor& local, EncoderCache& cache) {
+  const char* op = "encoder_forward";
+  const ModelConfig& cfg = weights.config();
+  const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
+  if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
+  check_shape(op, "image", image, {B, 3, S, S});
+  check_shape(op, "z", z, {B, cfg.global_dim});
+  check_shape(op, "local", local, {B, cfg.local_dim, S / 2, S / 2});
+  // layer4 is S/32 square; its batch statistics need more than one value per channel.
+  if (mode == BatchNormMode::Train && B * (S / 32) * (S / 32) < 2)
+    throw Error("encoder_forward: train mode needs more than one value per channel in layer4 (B = " +
+                std::to_string(B) + ", S = " + std::to_string(S) + ")");
+
+  cache = EncoderCache{};
+  cache.input = imagenet_normalize(ctx, image);
+
+  // Stem: f0 = relu(bn1(conv1(x))), then the 3x3/2 max pool.
+  cache.f0 = conv_bn_forward(ctx, weights, "encoder.features.conv1", "encoder.features.bn1", cache.input, 2, mode,
+                             cache.c0, cache.bn0);
+  relu_forward(ctx, cache.f0, cache.f0);
+  MaxPool2dResult pool = maxpool2d_forward(ctx, cache.f0);
+  cache.pool_indices = pool.indices;
+
+  // layer1..layer4.
+  Tensor x = pool.output;
+  for (int stage = 0; stage < kStages; ++stage)
+    for (int block = 0; block < kBlocksPerStage; ++block)
+      x = block_forward(ctx, weights, block_name(stage, block), x, block_stride(stage, block), mode,
+                        cache.blocks.emplace_back());
+
+  // Global feature: z = fc_global(fc(avgpool(f4))), no activation between.
+  cache.pooled = global_avgpool_forward(ctx, x);
+  cache.h = Tensor::empty(ctx, {B, cfg.global_dim});
+  linear_forward(ctx, weights, "encoder.fc", cache.pooled, cache.h);
+  linear_forward(ctx, weights, "encoder.fc_global", cache.h, z);
+
+  // Local feature map: conv_local of the multi-scale concatenation, one image at a time.
+  const std::array<Tensor, 4> sources = local_sources(cache);
+  const Tensor& weight = weights.tensor("encoder.conv_local.weight");
+  const Tensor& bias = weights.tensor("encoder.conv_local.bias");
+  Tensor cat = Tensor::empty(ctx, {1, cfg.local_concat_channels(), S / 2, S / 2});
+  for (std::int64_t n = 0; n < B; ++n) {
+    build_local_input(ctx, sources, n, cat);
+    const Tensor out = conv2d_forward(ctx, cat, weight, &bias, {});
+    ctx.copy(out.buffer(), image_of(local, n).buffer());
+  }
+}
+
+void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                      const Tensor& dlocal) {
+  const char* op = "encoder_backward";
+  const ModelConfig& cfg = weights.config();
+  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
+    throw Error("encoder_backward: the cache is not from a forward pass");
+  const std::int64_t B = cache.f0.dim(0), half = cfg.image_size / 2;
+  check_shape(op, "dz", dz, {B, cfg.global_dim});
+  check_shape(op, "dlocal", dlocal, {B, cfg.local_dim, half, half});
+
+  // Global branch, back to the gradient of f4.
+  const Tensor dh = linear_backward(ctx, weights, "encoder.fc_global", cache.h, dz);
+  const Tensor dpooled = linear_backward(ctx, weights, "encoder.fc", cache.pooled, dh);
+  Tensor g = global_avgpool_backward(ctx, dpooled, cache.blocks.back().y.shape());
+
+  // Local branch, to the gradients of f0..f3.
+  std::array<Tensor, 4> dsources = local_backward(ctx, weights, cache, dlocal);
+
+  // layer4..layer1, last block first; the outputs of layer1..3 also feed the local map.
+  for (int stage = kStages - 1; stage >= 0; --stage) {
+    if (stage < kStages - 1) add_inplace(ctx, g, dsources[static_cast<std::size_t>(stage + 1)]);
+    for (int block = kBlocksPerStage - 1; block >= 0; --block)
+      g = block_backward(ctx, weights, block_name(stage, block),
+                         cache.blocks[static_cast<std::size_t>(stage * kBlocksPerStage + block)], g);
+  }
+
+  // Stem: f0 feeds the max pool and the local map.
+  Tensor df0 = maxpool2d_backward(ctx, g, cache.pool_indices, cache.f0.shape());
+  add_inplace(ctx, df0, dsources[0]);
+  relu_backward(ctx, cache.f0, df0, df0);
+  conv_bn_backward(ctx, weights, "encoder.features.conv1", "encoder.features.bn1", cache.input, cache.c0, cache.bn0, 2,
+                   df0, false);
+}
+
+}  // namespace rayonet

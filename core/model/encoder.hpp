@@ -1,0 +1,55 @@
+// The image encoder H of Ray-ONet (SPEC section 1): image -> (z, C), forward in train or eval
+// mode and backward, on the parameters "encoder.*" of ModelWeights.
+//   x = ImageNet-normalised image; f0 = relu(bn1(conv1(x))) ("Conv64", S/2);
+//   f1..f4 = layer1..layer4(maxpool(f0)) (torchvision ResNet-18 BasicBlocks);
+//   z = fc_global(fc(avgpool(f4)));
+//   C = conv_local(concat(f0, up(f1), up(f2), up(f3))), up = bilinear to S/2, align_corners=True.
+#pragma once
+
+#include <vector>
+
+#include "core/model/weights.hpp"
+#include "core/ops/batchnorm.hpp"
+#include "core/tensor.hpp"
+
+namespace rayonet {
+
+// What backward needs: every conv's input and output (BN's input), the ReLU outputs, the BN
+// statistics. The concatenated multi-scale map (512 channels at S/2, the largest tensor of the
+// encoder) is not kept; backward rebuilds it one image at a time.
+struct EncoderCache {
+  Tensor input;  // the normalised image, conv1's input [B, 3, S, S]
+  Tensor c0;     // conv1's output
+  Tensor f0;     // relu(bn1(c0)) [B, widths[0], S/2, S/2]
+  BatchNormSaved bn0;
+  Buffer<int> pool_indices;  // maxpool's argmax per output
+  struct Block {
+    int stride = 1;
+    Tensor x;       // block input (the previous block's y, or the maxpool output)
+    Tensor c1, a1;  // conv1's output and relu(bn1(c1)), conv2's input
+    Tensor c2;      // conv2's output
+    Tensor down;    // downsample conv's output; empty when the shortcut is the identity
+    Tensor y;       // block output, after the final ReLU
+    BatchNormSaved bn1, bn2, bn_down;
+  };
+  std::vector<Block> blocks;  // layer1.0, layer1.1, ..., layer4.1
+  Tensor pooled;              // avgpool(f4) [B, widths[3]], fc's input
+  Tensor h;                   // fc's output [B, global_dim], fc_global's input
+};
+
+// image [B, 3, S, S] with values in [0, 1] (S = config().image_size); the ImageNet
+// normalisation happens inside. z must be [B, global_dim], local [B, local_dim, S/2, S/2].
+// Train mode normalises with batch statistics and updates the running statistics in weights
+// (weights.batchnorm("encoder.features.bn1"), "encoder.features.layer1.0.bn1", ...); Eval uses
+// them. Fills cache for encoder_backward. Throws Error on mismatched shapes before anything is
+// enqueued.
+void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, BatchNormMode mode, Tensor& z,
+                     Tensor& local, EncoderCache& cache);
+
+// From dz [B, global_dim] and dlocal [B, local_dim, S/2, S/2]: writes (overwrites) the
+// gradient of every encoder.* parameter into weights.grad(name). cache must be from the
+// forward pass (weights unchanged since). The image gets no gradient.
+void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                      const Tensor& dlocal);
+
+}  // namespace rayonet
