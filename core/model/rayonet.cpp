@@ -1,0 +1,75 @@
+#include "core/model/rayonet.hpp"
+
+#include "core/ops/normalize.hpp"
+
+namespace rayonet {
+
+std::int64_t RayBatch::rays_per_image() const {
+  const std::int64_t b = images();
+  return b == 0 ? 0 : points.dim(0) / b;
+}
+
+RayBatch RayBatch::from_host(Context& ctx, std::int64_t image_size, const std::vector<float>& image,
+                             const std::vector<float>& points, const std::vector<float>& scales) {
+  const auto b = static_cast<std::int64_t>(scales.size());
+  if (b == 0) throw Error("RayBatch: no images");
+  if (static_cast<std::int64_t>(image.size()) != b * 3 * image_size * image_size)
+    throw Error("RayBatch: " + std::to_string(image.size()) + " image values for " + std::to_string(b) + " images of " +
+                std::to_string(image_size) + "x" + std::to_string(image_size));
+  if (points.empty() || points.size() % (2 * static_cast<std::size_t>(b)) != 0)
+    throw Error("RayBatch: " + std::to_string(points.size()) + " point coordinates do not split into " +
+                std::to_string(b) + " images of (u, v) pairs");
+  RayBatch batch;
+  batch.image = Tensor::from_host(ctx, {b, 3, image_size, image_size}, image);
+  batch.points_host = points;
+  batch.points = Tensor::from_host(ctx, {static_cast<std::int64_t>(points.size() / 2), 2}, points);
+  batch.scale = Tensor::from_host(ctx, {b}, scales);
+  return batch;
+}
+
+RayONet::RayONet(Context& ctx, const ModelConfig& config) : ctx_(ctx), weights_(ctx, config) {}
+
+Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
+  const std::int64_t b = batch.images(), t = batch.rays_per_image();
+  if (b == 0 || t == 0 || batch.points.dim(0) != b * t || batch.scale.numel() != b)
+    throw Error("RayONet::forward: batch of " + shape_string(batch.image.shape()) + " images, " +
+                shape_string(batch.points.shape()) + " points and " + shape_string(batch.scale.shape()) +
+                " scales is inconsistent");
+  const ModelConfig& c = config();
+  const std::int64_t half = c.image_size / 2;
+  if (z_.shape() != Shape{b, c.global_dim}) z_ = Tensor::empty(ctx_, {b, c.global_dim});
+  if (local_.shape() != Shape{b, c.local_dim, half, half}) local_ = Tensor::empty(ctx_, {b, c.local_dim, half, half});
+  encoder_forward(ctx_, weights_, batch.image, mode, z_, local_, encoder_cache_);
+
+  // C_p: the local map sampled at each ray (border padding, align_corners), L2-normalised.
+  sampled_ = Tensor::empty(ctx_, {b * t, c.local_dim});
+  grid_sample_forward(ctx_, local_, batch.points.view({b, t, 2}), sampled_);
+  c_p_ = Tensor::empty(ctx_, {b * t, c.local_dim});
+  l2_normalize_forward(ctx_, sampled_, c_p_);
+
+  decoder_in_ = DecoderInputs{batch.points, c_p_, z_, batch.scale};
+  Tensor logits = Tensor::empty(ctx_, {b * t, c.samples});
+  decoder_forward(ctx_, weights_, decoder_in_, mode, logits, decoder_cache_);
+  trained_forward_ = mode == BatchNormMode::Train;
+  batch_ = &batch;
+  return logits;
+}
+
+void RayONet::backward(const Tensor& dlogits) {
+  if (!trained_forward_ || !batch_) throw Error("RayONet::backward needs a Train-mode forward first");
+  const RayBatch& batch = *batch_;
+  const std::int64_t b = batch.images(), t = batch.rays_per_image();
+  Tensor dc_p = Tensor::empty(ctx_, c_p_.shape());
+  Tensor dz = Tensor::empty(ctx_, z_.shape());
+  decoder_backward(ctx_, weights_, decoder_in_, decoder_cache_, dlogits, dc_p, dz);
+
+  Tensor dsampled = Tensor::empty(ctx_, sampled_.shape());
+  l2_normalize_backward(ctx_, sampled_, dc_p, dsampled);
+  sample_index_ = grid_sample_index(ctx_, batch.points_host, b, t, local_.dim(2), local_.dim(3));
+  Tensor dlocal = Tensor::empty(ctx_, local_.shape());
+  grid_sample_backward(ctx_, sample_index_, dsampled, dlocal);
+
+  encoder_backward(ctx_, weights_, encoder_cache_, dz, dlocal);
+}
+
+}  // namespace rayonet
