@@ -3,16 +3,21 @@ every tensor randomised (zero-initialised layers too, so every path carries sign
 inputs, and the reference outputs and gradients computed in float64 by rayonet_reference.py.
 
     python3 -m venv venv && venv/bin/pip install torch safetensors numpy
-    venv/bin/python tests/reference/make_fixtures.py
+    venv/bin/python tests/reference/make_fixtures.py [--weights CHECKPOINT.safetensors]
+
+With --weights, the tiny fixture starts from a rayonet checkpoint of the tiny config (its
+state_dict; "optimizer.*" tensors are ignored) instead of random weights, so the reference
+runs exactly the weights rayonet saved.
 
 CI needs no PyTorch: the fixture file is committed and replayed by tests/model/.
 """
+import argparse
 import dataclasses
 import json
 import pathlib
 
 import torch
-from safetensors.torch import save_file
+from safetensors.torch import load_file, save_file
 
 from rayonet_reference import Config, RayONet, ray_loss, sample_local
 
@@ -69,12 +74,20 @@ def full_forward_fixture():
     print(f"wrote {OUT_FULL} ({OUT_FULL.stat().st_size} bytes)")
 
 
-def main():
+def load_rayonet_checkpoint(model, path):
+    state = {k: v for k, v in load_file(path).items() if not k.startswith("optimizer.")}
+    model.load_state_dict({k: v.to(torch.int64) if k.endswith("num_batches_tracked") else v.float()
+                           for k, v in state.items()}, strict=True)
+
+
+def main(weights=None, out=OUT):
     torch.manual_seed(20261213)
     cfg = Config.tiny()
     model = RayONet(cfg)
+    if weights:
+        load_rayonet_checkpoint(model, weights)
     with torch.no_grad():
-        for name, t in model.state_dict().items():
+        for name, t in ([] if weights else model.state_dict().items()):
             if name.endswith("num_batches_tracked"):
                 t.fill_(3)
             elif name.endswith("running_var"):
@@ -149,11 +162,17 @@ def main():
         "batch": str(B),
         "rays_per_image": str(T),
     }
-    OUT.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(OUT), metadata=metadata)
-    print(f"wrote {OUT} ({OUT.stat().st_size} bytes, {len(tensors)} tensors), train loss {loss.item():.6f}")
+    out = pathlib.Path(out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(out), metadata=metadata)
+    print(f"wrote {out} ({out.stat().st_size} bytes, {len(tensors)} tensors), train loss {loss.item():.6f}")
 
 
 if __name__ == "__main__":
-    main()
-    full_forward_fixture()
+    parser = argparse.ArgumentParser(description="Write rayonet's parity fixtures from the PyTorch reference.")
+    parser.add_argument("--weights", help="start the tiny fixture from this rayonet checkpoint (tiny config)")
+    parser.add_argument("--out", default=str(OUT), help="where to write the tiny fixture")
+    args = parser.parse_args()
+    main(args.weights, args.out)
+    if not args.weights:
+        full_forward_fixture()
