@@ -80,7 +80,7 @@ def load_rayonet_checkpoint(model, path):
                            for k, v in state.items()}, strict=True)
 
 
-def main(weights=None, out=OUT):
+def main(weights=None, out_path=OUT):
     torch.manual_seed(20261213)
     cfg = Config.tiny()
     model = RayONet(cfg)
@@ -162,10 +162,10 @@ def main(weights=None, out=OUT):
         "batch": str(B),
         "rays_per_image": str(T),
     }
-    out = pathlib.Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    save_file(tensors, str(out), metadata=metadata)
-    print(f"wrote {out} ({out.stat().st_size} bytes, {len(tensors)} tensors), train loss {loss.item():.6f}")
+    out_path = pathlib.Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    save_file(tensors, str(out_path), metadata=metadata)
+    print(f"wrote {out_path} ({out_path.stat().st_size} bytes, {len(tensors)} tensors), train loss {loss.item():.6f}")
 
 
 if __name__ == "__main__":
