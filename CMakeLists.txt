@@ -24,6 +24,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
+find_package(OpenMesh REQUIRED)
 
 # Generated files: the version header and the embedded kernel sources.
 set(RAYONET_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
@@ -51,7 +53,9 @@ target_include_directories(rayonet_lib PUBLIC
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>"
   "$<BUILD_INTERFACE:${RAYONET_GENERATED_DIR}>")
 target_compile_definitions(rayonet_lib PUBLIC CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads)
+target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
+                                          ${OpenCV_LIBS} OpenMeshCore)
+target_include_directories(rayonet_lib SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.
