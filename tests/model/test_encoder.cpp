@@ -9,35 +9,16 @@
 #include <iostream>
 
 #include "core/model/encoder.hpp"
+#include "tests/model/parity_fixture.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
 
 namespace {
 
-const std::string kFixture = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/tiny_model_parity.safetensors";
+using testing::fixture_tensor;
 
-const TensorFile& fixture() {
-  static const TensorFile* file = new TensorFile(load_safetensors(kFixture));
-  return *file;
-}
-
-const HostTensor& fixture_tensor(const std::string& name) {
-  const HostTensor* t = fixture().find(name);
-  if (!t) throw Error("the fixture has no tensor " + name);
-  return *t;
-}
-
-// The reference model's initial state_dict ("param.*").
-void load_initial_state(Context& ctx, ModelWeights& w) {
-  TensorFile state;
-  for (const auto& t : fixture().tensors)
-    if (t.name.rfind("param.", 0) == 0) {
-      state.tensors.push_back(t);
-      state.tensors.back().name = t.name.substr(6);
-    }
-  w.load_tensor_file(ctx, state);
-}
+void load_initial_state(Context& ctx, ModelWeights& w) { testing::load_fixture_state(ctx, w); }
 
 Tensor upload(Context& ctx, const std::string& name) {
   const HostTensor& t = fixture_tensor(name);

@@ -9,35 +9,14 @@
 #include "core/model/rayonet.hpp"
 #include "core/ops/loss.hpp"
 #include "runtime/hash.hpp"
+#include "tests/model/parity_fixture.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
 
 namespace {
 
-const std::string kFixture = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/tiny_model_parity.safetensors";
-
-const TensorFile& fixture() {
-  static const TensorFile f = load_safetensors(kFixture);
-  return f;
-}
-
-const std::vector<float>& values(const std::string& name) {
-  const HostTensor* t = fixture().find(name);
-  if (!t) throw Error("fixture has no tensor " + name);
-  return t->values;
-}
-
-TensorFile state_dict() {
-  TensorFile out;
-  for (const auto& t : fixture().tensors)
-    if (t.name.rfind("param.", 0) == 0) {
-      HostTensor copy = t;
-      copy.name = t.name.substr(6);
-      out.tensors.push_back(std::move(copy));
-    }
-  return out;
-}
+const std::vector<float>& values(const std::string& name) { return testing::fixture_tensor(name).values; }
 
 struct Loaded {
   RayONet net;
@@ -46,7 +25,7 @@ struct Loaded {
       : net(ctx, ModelConfig::tiny()),
         batch(RayBatch::from_host(ctx, ModelConfig::tiny().image_size, values("in.image"), values("in.p"),
                                   values("in.s"))) {
-    net.weights().load_tensor_file(ctx, state_dict());
+    testing::load_fixture_state(ctx, net.weights());
   }
 };
 

@@ -7,13 +7,12 @@
 
 #include "core/io/safetensors.hpp"
 #include "core/model/parameters.hpp"
+#include "tests/model/parity_fixture.hpp"
 
 namespace rayonet {
 
-static const std::string kFixture = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/tiny_model_parity.safetensors";
-
 TEST(ReferenceFixture, StateDictMatchesOurParameterTable) {
-  const TensorFile file = load_safetensors(kFixture);
+  const TensorFile& file = testing::parity_fixture();
   const ModelConfig config = nlohmann::json::parse(file.metadata.at("config")).get<ModelConfig>();
   EXPECT_EQ(nlohmann::json(config), nlohmann::json(ModelConfig::tiny()));
 

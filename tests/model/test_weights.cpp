@@ -2,22 +2,12 @@
 #include <numeric>
 
 #include "core/model/weights.hpp"
+#include "tests/model/parity_fixture.hpp"
 #include "tests/testing.hpp"
 
 namespace rayonet {
 
-static const std::string kFixture = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/tiny_model_parity.safetensors";
-
-// The fixture's "param.*" tensors as a plain state_dict.
-static TensorFile fixture_state_dict() {
-  TensorFile in = load_safetensors(kFixture), out;
-  for (auto& t : in.tensors)
-    if (t.name.rfind("param.", 0) == 0) {
-      t.name = t.name.substr(6);
-      out.tensors.push_back(t);
-    }
-  return out;
-}
+using testing::fixture_state_dict;
 
 TEST(ModelWeights, ViewsTileTheFlatBuffers) {
   Context& ctx = testing::device();
