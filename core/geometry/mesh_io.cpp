@@ -1,0 +1,174 @@
+#include "core/geometry/mesh_io.hpp"
+
+// OpenMesh's vectors are deliberately left uninitialised by their default constructor, which
+// GCC reports (as maybe-uninitialized) where OpenMesh's property arrays grow.
+#pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+
+#include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
+#include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
+
+#include <Eigen/Geometry>
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <optional>
+#include <set>
+
+#include "core/io/atomic_file.hpp"
+#include "runtime/error.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using PolyMesh = OpenMesh::PolyMesh_ArrayKernelT<>;
+using TriMesh = OpenMesh::TriMesh_ArrayKernelT<>;
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+
+// OpenMesh's importer silently drops faces with invalid indices and moves non-manifold ones
+// onto copies of their vertices; this one also records every face as the file gives it (in
+// file vertex numbers), so that read_mesh can reject bad indices and keep the connectivity.
+class RecordingImporter : public OpenMesh::IO::ImporterT<PolyMesh> {
+ public:
+  explicit RecordingImporter(PolyMesh& mesh) : ImporterT(mesh) {}
+  using ImporterT::add_face;
+  using ImporterT::add_vertex;
+
+  OpenMesh::VertexHandle add_vertex(const OpenMesh::Vec3f& p) override { return record(ImporterT::add_vertex(p)); }
+  OpenMesh::VertexHandle add_vertex(const OpenMesh::Vec3d& p) override { return record(ImporterT::add_vertex(p)); }
+  OpenMesh::VertexHandle add_vertex() override { return record(ImporterT::add_vertex()); }
+
+  OpenMesh::FaceHandle add_face(const VHandles& handles) override {
+    std::vector<int>& face = faces.emplace_back();
+    for (const OpenMesh::VertexHandle& h : handles) {
+      const bool known = h.idx() >= 0 && static_cast<std::size_t>(h.idx()) < file_index.size() &&
+                         file_index[static_cast<std::size_t>(h.idx())] >= 0;
+      if (!known) {
+        bad_index = h.idx();
+        return OpenMesh::FaceHandle();
+      }
+      face.push_back(file_index[static_cast<std::size_t>(h.idx())]);
+    }
+    // OpenMesh builds its face too: readers set attributes on the handle it returns.
+    return ImporterT::add_face(handles);
+  }
+
+  std::vector<OpenMesh::VertexHandle> file_vertices;  // in file order
+  std::vector<int> file_index;                        // by handle: index in file_vertices, or -1
+  std::vector<std::vector<int>> faces;
+  std::optional<int> bad_index;
+
+ private:
+  OpenMesh::VertexHandle record(OpenMesh::VertexHandle h) {
+    // Copies OpenMesh made for non-manifold faces sit between file vertices: map them to -1.
+    file_index.resize(static_cast<std::size_t>(h.idx()) + 1, -1);
+    file_index.back() = static_cast<int>(file_vertices.size());
+    file_vertices.push_back(h);
+    return h;
+  }
+};
+
+double triangle_area(const TriangleMesh& m, const Eigen::Vector3i& f) {
+  const Eigen::Vector3d a = m.vertices[static_cast<std::size_t>(f[0])].cast<double>();
+  const Eigen::Vector3d b = m.vertices[static_cast<std::size_t>(f[1])].cast<double>();
+  const Eigen::Vector3d c = m.vertices[static_cast<std::size_t>(f[2])].cast<double>();
+  return 0.5 * (b - a).cross(c - a).norm();
+}
+
+void check_indices(const std::string& where, const TriangleMesh& mesh) {
+  const int n = static_cast<int>(mesh.vertices.size());
+  for (std::size_t i = 0; i < mesh.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k)
+      if (mesh.faces[i][k] < 0 || mesh.faces[i][k] >= n)
+        throw Error(where + ": face " + std::to_string(i) + " indexes vertex " + std::to_string(mesh.faces[i][k]) +
+                    " of " + std::to_string(n));
+}
+
+}  // namespace
+
+TriangleMesh read_mesh(const std::string& path) {
+  const std::string where = "read_mesh: " + path;
+  const std::string ext = lower_extension(path);
+  if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
+    throw Error(where + ": unsupported format '" + ext + "' (need .obj, .off, .ply or .stl)");
+  if (!std::filesystem::is_regular_file(path)) throw Error(where + ": no such file");
+
+  PolyMesh poly;
+  RecordingImporter importer(poly);
+  OpenMesh::IO::Options options;
+  if (!OpenMesh::IO::IOManager().read(path, importer, options))
+    throw Error(where + ": OpenMesh could not read or parse it");
+  if (importer.bad_index)
+    throw Error(where + ": a face indexes vertex " + std::to_string(*importer.bad_index) + " of " +
+                std::to_string(importer.file_vertices.size()) + " (out of range)");
+
+  TriangleMesh mesh;
+  mesh.vertices.reserve(importer.file_vertices.size());
+  for (const OpenMesh::VertexHandle& h : importer.file_vertices) {
+    const PolyMesh::Point& p = poly.point(h);
+    const Eigen::Vector3f v(p[0], p[1], p[2]);
+    if (!v.allFinite())
+      throw Error(where + ": vertex " + std::to_string(mesh.vertices.size()) + " is not finite");
+    mesh.vertices.push_back(v);
+  }
+  for (const std::vector<int>& face : importer.faces) {
+    const std::size_t n = face.size();
+    const bool repeats = std::set<int>(face.begin(), face.end()).size() != n;
+    if (n < 3 || repeats) continue;
+    for (std::size_t k = 1; k + 1 < n; ++k) mesh.faces.emplace_back(face[0], face[k], face[k + 1]);
+  }
+  if (mesh.faces.empty()) throw Error(where + ": no faces");
+  const bool any_area = std::any_of(mesh.faces.begin(), mesh.faces.end(),
+                                    [&](const Eigen::Vector3i& f) { return triangle_area(mesh, f) > 0; });
+  if (!any_area) throw Error(where + ": every face is degenerate (zero area)");
+  return mesh;
+}
+
+void write_mesh(const std::string& path, const TriangleMesh& mesh) {
+  const std::string where = "write_mesh: " + path;
+  const std::string ext = lower_extension(path);
+  OpenMesh::IO::Options options;
+  if (ext == ".ply")
+    options = OpenMesh::IO::Options(OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::LSB);
+  else if (ext != ".obj" && ext != ".off")
+    throw Error(where + ": unsupported format '" + ext + "' (need .obj, .off or .ply)");
+  check_indices(where, mesh);
+
+  TriMesh tri;
+  std::vector<OpenMesh::VertexHandle> handles;
+  handles.reserve(mesh.vertices.size());
+  for (const Eigen::Vector3f& v : mesh.vertices) handles.push_back(tri.add_vertex(TriMesh::Point(v.x(), v.y(), v.z())));
+  for (const Eigen::Vector3i& f : mesh.faces) {
+    if (f[0] == f[1] || f[1] == f[2] || f[0] == f[2]) continue;  // OpenMesh cannot store these
+    const OpenMesh::VertexHandle a = handles[static_cast<std::size_t>(f[0])], b = handles[static_cast<std::size_t>(f[1])],
+                                 c = handles[static_cast<std::size_t>(f[2])];
+    if (tri.add_face(a, b, c).is_valid()) continue;
+    // Non-manifold here: give the triangle its own vertices (what OpenMesh's importer does).
+    tri.add_face(tri.add_vertex(tri.point(a)), tri.add_vertex(tri.point(b)), tri.add_vertex(tri.point(c)));
+  }
+  write_file_atomically(path, [&](std::ostream& out) {
+    if (!OpenMesh::IO::write_mesh(tri, out, ext, options, 9)) throw Error(where + ": OpenMesh could not write it");
+  });
+}
+
+Normalization normalize_mesh(TriangleMesh& mesh) {
+  if (mesh.vertices.empty()) throw Error("normalize_mesh: the mesh has no vertices");
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& v : mesh.vertices) box.extend(v);
+  Normalization n;
+  n.loc = box.center();
+  n.scale = box.sizes().maxCoeff();
+  if (!(n.scale > 0) || !std::isfinite(n.scale))
+    throw Error("normalize_mesh: the bounding box has size " + std::to_string(n.scale));
+  for (Eigen::Vector3f& v : mesh.vertices) v = (v - n.loc) / n.scale;
+  return n;
+}
+
+}  // namespace rayonet

@@ -1,0 +1,159 @@
+#include <gtest/gtest.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <filesystem>
+#include <cmath>
+#include <fstream>
+#include <iterator>
+
+#include "core/geometry/mesh_io.hpp"
+#include "runtime/error.hpp"
+#include "tests/geometry/shapes.hpp"
+
+namespace rayonet {
+
+namespace fs = std::filesystem;
+
+class MeshIoTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rayonet-mesh-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+  std::string write_text(const std::string& name, const std::string& text) const {
+    std::ofstream(path(name)) << text;
+    return path(name);
+  }
+
+  // Faces rotated to start at their smallest index: writers may start a face anywhere.
+  static std::vector<Eigen::Vector3i> canonical(const std::vector<Eigen::Vector3i>& faces) {
+    std::vector<Eigen::Vector3i> out;
+    for (Eigen::Vector3i f : faces) {
+      while (f[0] != f.minCoeff()) f = Eigen::Vector3i(f[1], f[2], f[0]);
+      out.push_back(f);
+    }
+    return out;
+  }
+
+  // read_mesh throws an Error whose message names the file and contains `what`.
+  static void expect_error(const std::string& file, const std::string& what) {
+    try {
+      read_mesh(file);
+      ADD_FAILURE() << "no error for " << file;
+    } catch (const Error& e) {
+      const std::string msg = e.what();
+      EXPECT_NE(msg.find(file), std::string::npos) << msg;
+      EXPECT_NE(msg.find(what), std::string::npos) << msg;
+    }
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(MeshIoTest, RoundTripsThroughEveryWritableFormat) {
+  for (const TriangleMesh& mesh : {testing::make_cube(0.4f), testing::make_icosphere(2, 0.7f)})
+    for (const std::string ext : {".obj", ".ply", ".off", ".OBJ"}) {
+      const std::string file = path("m" + ext);
+      write_mesh(file, mesh);
+      const TriangleMesh back = read_mesh(file);
+      EXPECT_EQ(back.vertices, mesh.vertices) << ext;  // 9 digits: floats come back exactly
+      EXPECT_EQ(canonical(back.faces), canonical(mesh.faces)) << ext;
+    }
+}
+
+TEST_F(MeshIoTest, ReadsAsciiStlWithMergedVertices) {
+  const TriangleMesh cube = testing::make_cube();
+  std::string stl = "solid cube\n";
+  for (const Eigen::Vector3i& f : cube.faces) {
+    stl += "facet normal 0 0 0\nouter loop\n";
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3f& v = cube.vertices[static_cast<std::size_t>(f[k])];
+      stl += "vertex " + std::to_string(v.x()) + " " + std::to_string(v.y()) + " " + std::to_string(v.z()) + "\n";
+    }
+    stl += "endloop\nendfacet\n";
+  }
+  stl += "endsolid cube\n";
+  const TriangleMesh m = read_mesh(write_text("cube.stl", stl));
+  EXPECT_EQ(m.faces.size(), 12u);
+  EXPECT_EQ(m.vertices.size(), 8u);
+}
+
+TEST_F(MeshIoTest, TriangulatesPolygons) {
+  const TriangleMesh obj = read_mesh(write_text("quad.obj", "v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nv 0.5 1.5 0\nf 1 2 3 5 4\n"));
+  ASSERT_EQ(obj.faces.size(), 3u);
+  EXPECT_EQ(obj.faces[0], Eigen::Vector3i(0, 1, 2));
+  EXPECT_EQ(obj.faces[2], Eigen::Vector3i(0, 4, 3));
+  const TriangleMesh off = read_mesh(write_text("quad.off", "OFF\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n"));
+  EXPECT_EQ(off.faces.size(), 2u);
+}
+
+TEST_F(MeshIoTest, BadFilesGiveErrorsNamingTheFile) {
+  expect_error(path("missing.obj"), "no such file");
+  expect_error(write_text("empty.obj", ""), "no faces");
+  expect_error(write_text("points.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"), "no faces");
+  expect_error(write_text("garbage.ply", "this is not a ply file\n"), "could not read");
+  // OpenMesh's text readers do not parse "nan" or "inf": the OBJ reader skips the vertex line
+  // (the face then misses its vertex), the OFF reader stops (no faces).
+  expect_error(write_text("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n"), "out of range");
+  expect_error(write_text("inf.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 inf 0\n3 0 1 2\n"), "no faces");
+  expect_error(write_text("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"), "out of range");
+  expect_error(write_text("range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n"), "out of range");
+  expect_error(write_text("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n"), "degenerate");
+  expect_error(write_text("mesh.xyz", "1 2 3\n"), "unsupported");
+}
+
+TEST_F(MeshIoTest, NanVertexInBinaryPlyIsRejected) {
+  write_mesh(path("nan.ply"), testing::make_cube());
+  std::fstream f(path("nan.ply"), std::ios::in | std::ios::out | std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(f)), std::istreambuf_iterator<char>());
+  const std::size_t body = text.find("end_header\n");
+  ASSERT_NE(body, std::string::npos);
+  const float nan = std::nanf("");
+  f.seekp(static_cast<std::streamoff>(body + 11 + 4));  // y of vertex 0
+  f.write(reinterpret_cast<const char*>(&nan), sizeof nan);
+  f.close();
+  expect_error(path("nan.ply"), "vertex 0 is not finite");
+}
+
+TEST_F(MeshIoTest, WriterRejectsBadIndicesAndFormats) {
+  TriangleMesh m = testing::make_cube();
+  EXPECT_THROW(write_mesh(path("m.stl"), m), Error);
+  m.faces.emplace_back(0, 1, 8);
+  EXPECT_THROW(write_mesh(path("m.obj"), m), Error);
+  EXPECT_FALSE(fs::exists(path("m.obj")));
+}
+
+TEST_F(MeshIoTest, WritesNonManifoldMeshesWithoutLosingTriangles) {
+  // Three triangles on one edge: OpenMesh's half-edges cannot hold this directly.
+  TriangleMesh m;
+  m.vertices = {{0, 0, 0}, {1, 0, 0}, {0, 1, 0}, {0, -1, 0}, {0, 0, 1}};
+  m.faces = {{0, 1, 2}, {1, 0, 3}, {0, 1, 4}};
+  write_mesh(path("fan.obj"), m);
+  const TriangleMesh back = read_mesh(path("fan.obj"));
+  EXPECT_EQ(back.faces.size(), 3u);
+}
+
+TEST_F(MeshIoTest, NormalizeCentresTheBoxAndScalesTheLongestEdgeToOne) {
+  TriangleMesh m = testing::make_cube(0.5f);
+  for (Eigen::Vector3f& v : m.vertices) v = Eigen::Vector3f(4 * v.x() + 3, v.y() - 1, 2 * v.z());
+  const TriangleMesh original = m;
+  const Normalization n = normalize_mesh(m);
+  EXPECT_LT((n.loc - Eigen::Vector3f(3, -1, 0)).norm(), 1e-6f);
+  EXPECT_FLOAT_EQ(n.scale, 4.0f);
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& v : m.vertices) box.extend(v);
+  EXPECT_LT(box.center().norm(), 1e-6f);
+  EXPECT_FLOAT_EQ(box.sizes().maxCoeff(), 1.0f);
+  for (std::size_t i = 0; i < m.vertices.size(); ++i)
+    EXPECT_LT((m.vertices[i] * n.scale + n.loc - original.vertices[i]).norm(), 1e-5f);
+  TriangleMesh point;
+  point.vertices = {{1, 1, 1}};
+  EXPECT_THROW(normalize_mesh(point), Error);
+}
+
+}  // namespace rayonet
