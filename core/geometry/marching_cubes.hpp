@@ -37,7 +37,7 @@ struct MarchingCubesOptions {
 TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& options = {});
 
 // Grid index -> camera frame of the input image (SPEC.md section 3, step 3) for an
-// nx x ny x nz grid: x = (i / (nx-1) - 0.5) * d_max * 2 / f, y likewise with j and ny,
+// nx x ny x nz grid (each >= 2): x = (i / (nx-1) - 0.5) * d_max * 2 / f, y likewise with j and ny,
 // z = k / (nz-1) * (d_max - d_min) + d_min.
 struct GridToCamera {
   int nx = 256, ny = 256, nz = 128;

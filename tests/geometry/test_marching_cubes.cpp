@@ -2,6 +2,7 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "core/geometry/marching_cubes.hpp"
@@ -153,6 +154,34 @@ TEST(MarchingCubes, GridCornersMapToTheSpecCameraFrame) {
   EXPECT_NEAR(mid.x(), 0.0f, 1e-6f);
   EXPECT_NEAR(mid.y(), 0.0f, 1e-6f);
   EXPECT_NEAR(mid.z(), (0.63f + 2.16f) / 2, 1e-6f);
+}
+
+}  // namespace rayonet
+
+namespace rayonet {
+
+// Manual timing at the reference resolution (not part of the suite):
+//   build/bin/rayonet_tests --gtest_also_run_disabled_tests --gtest_filter='*TimeReferenceGrid*'
+TEST(MarchingCubes, DISABLED_TimeReferenceGrid) {
+  ScalarGrid g(256, 256, 128);
+  for (int k = 0; k < 128; ++k)  // a bumpy blob filling much of the grid
+    for (int j = 0; j < 256; ++j)
+      for (int i = 0; i < 256; ++i) {
+        const float x = (i - 127.5f) / 100, y = (j - 127.5f) / 100, z = (k - 63.5f) / 50;
+        const float r = std::sqrt(x * x + y * y + z * z);
+        g(i, j, k) = 1.0f / (1.0f + std::exp(20 * (r - 1 - 0.1f * std::sin(9 * x) * std::cos(7 * y))));
+      }
+  for (int threads : {1, 0}) {
+    MarchingCubesOptions o;
+    o.num_threads = threads;
+    marching_cubes(g, o);  // warm-up (tables, pages)
+    const auto t0 = std::chrono::steady_clock::now();
+    const TriangleMesh mesh = marching_cubes(g, o);
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+    std::printf("256x256x128, %s threads: %.1f ms, %zu vertices, %zu faces\n", threads ? "1" : "all", ms,
+                mesh.vertices.size(), mesh.faces.size());
+    EXPECT_TRUE(testing::closed_oriented_manifold(mesh));
+  }
 }
 
 }  // namespace rayonet
