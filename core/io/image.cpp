@@ -1,0 +1,152 @@
+#include "core/io/image.hpp"
+
+#include <algorithm>
+#include <cctype>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iterator>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+
+#include "core/io/atomic_file.hpp"
+#include "runtime/error.hpp"
+
+namespace rayonet {
+
+Image::Image(int w, int h, float value) : width(w), height(h), rgb(3 * static_cast<std::size_t>(w) * h, value) {}
+
+namespace {
+
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
+  return ext;
+}
+
+void check_size(const Image& image, const std::string& what) {
+  if (image.width <= 0 || image.height <= 0 || image.rgb.size() != 3 * static_cast<std::size_t>(image.width) * image.height)
+    throw Error(what + ": image is empty or its pixel count does not match " + std::to_string(image.width) + " x " +
+                std::to_string(image.height));
+}
+
+// A CV_32FC3 view (no copy) of the image's RGB floats.
+cv::Mat as_mat(const Image& image) {
+  return cv::Mat(image.height, image.width, CV_32FC3, const_cast<float*>(image.rgb.data()));
+}
+
+Image from_mat(const cv::Mat& rgb32) {
+  Image out(rgb32.cols, rgb32.rows);
+  cv::Mat view(out.height, out.width, CV_32FC3, out.rgb.data());
+  rgb32.copyTo(view);
+  return out;
+}
+
+}  // namespace
+
+void write_image(const std::string& path, const Image& image) {
+  check_size(image, "cannot write '" + path + "'");
+  const std::string ext = lower_extension(path);
+  std::vector<int> params;
+  if (ext == ".jpg" || ext == ".jpeg")
+    params = {cv::IMWRITE_JPEG_QUALITY, 95};
+  else if (ext != ".png")
+    throw Error("cannot write '" + path + "': unknown image format '" + ext + "' (use .png, .jpg or .jpeg)");
+
+  // convertTo rounds to nearest and saturates, i.e. round(clamp(v, 0, 1) * 255).
+  cv::Mat bgr8;
+  cv::Mat bgr;
+  cv::cvtColor(as_mat(image), bgr, cv::COLOR_RGB2BGR);
+  bgr.convertTo(bgr8, CV_8UC3, 255.0);
+  std::vector<unsigned char> bytes;
+  try {
+    if (!cv::imencode(ext, bgr8, bytes, params)) throw Error("cannot write '" + path + "': encoding failed");
+  } catch (const cv::Exception& e) {
+    throw Error("cannot write '" + path + "': " + e.what());
+  }
+  write_file_atomically(path, [&](std::ostream& out) {
+    out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
+  });
+}
+
+Image read_image(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in || std::filesystem::is_directory(path)) throw Error("cannot open image '" + path + "'");
+  const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  cv::Mat raw;
+  try {
+    // A 1-row Mat over the bytes; imdecode returns an empty Mat for anything it cannot decode.
+    if (!bytes.empty()) raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U,
+                                                   const_cast<char*>(bytes.data())),
+                                           cv::IMREAD_UNCHANGED);
+  } catch (const cv::Exception& e) {
+    throw Error("'" + path + "' is not a readable image: " + e.what());
+  }
+  if (raw.empty()) throw Error("'" + path + "' is not a readable image (corrupt, truncated or not an image file)");
+
+  double scale;
+  if (raw.depth() == CV_8U)
+    scale = 1.0 / 255;
+  else if (raw.depth() == CV_16U)
+    scale = 1.0 / 65535;
+  else
+    throw Error("'" + path + "': unsupported pixel type (only 8- and 16-bit images are read)");
+  cv::Mat f;
+  raw.convertTo(f, CV_MAKETYPE(CV_32F, raw.channels()), scale);
+
+  cv::Mat rgb, alpha;
+  switch (f.channels()) {
+    case 1: cv::cvtColor(f, rgb, cv::COLOR_GRAY2RGB); break;
+    case 2: {
+      std::vector<cv::Mat> planes;
+      cv::split(f, planes);
+      cv::cvtColor(planes[0], rgb, cv::COLOR_GRAY2RGB);
+      alpha = planes[1];
+      break;
+    }
+    case 3: cv::cvtColor(f, rgb, cv::COLOR_BGR2RGB); break;
+    case 4: {
+      cv::cvtColor(f, rgb, cv::COLOR_BGRA2RGB);
+      cv::extractChannel(f, alpha, 3);
+      break;
+    }
+    default: throw Error("'" + path + "': unsupported channel count " + std::to_string(f.channels()));
+  }
+  if (!alpha.empty()) {
+    // Composite onto white: c * a + (1 - a).
+    cv::Mat a3;
+    cv::cvtColor(alpha, a3, cv::COLOR_GRAY2RGB);
+    rgb = rgb.mul(a3) + (cv::Scalar::all(1.0) - a3);
+  }
+  return from_mat(rgb);
+}
+
+Image read_image(const std::string& path, int size) {
+  if (size <= 0) throw Error("reading '" + path + "': resize target " + std::to_string(size) + " must be positive");
+  const Image image = read_image(path);
+  return resize_image(image, size, size);
+}
+
+Image resize_image(const Image& image, int width, int height) {
+  check_size(image, "resize_image");
+  if (width <= 0 || height <= 0)
+    throw Error("resize_image: target size " + std::to_string(width) + " x " + std::to_string(height) +
+                " must be positive");
+  if (width == image.width && height == image.height) return image;
+  const bool shrinking = width < image.width || height < image.height;
+  cv::Mat out;
+  cv::resize(as_mat(image), out, cv::Size(width, height), 0, 0, shrinking ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return from_mat(out);
+}
+
+std::vector<float> to_planar_rgb(const Image& image) {
+  check_size(image, "to_planar_rgb");
+  const std::size_t n = static_cast<std::size_t>(image.width) * image.height;
+  std::vector<float> planar(3 * n);
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t c = 0; c < 3; ++c) planar[c * n + i] = image.rgb[3 * i + c];
+  return planar;
+}
+
+}  // namespace rayonet
