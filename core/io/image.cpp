@@ -85,15 +85,19 @@ Image read_image(const std::string& path) {
   }
   if (raw.empty()) throw Error("'" + path + "' is not a readable image (corrupt, truncated or not an image file)");
 
-  double scale;
+  float full_scale;
   if (raw.depth() == CV_8U)
-    scale = 1.0 / 255;
+    full_scale = 255.0f;
   else if (raw.depth() == CV_16U)
-    scale = 1.0 / 65535;
+    full_scale = 65535.0f;
   else
     throw Error("'" + path + "': unsupported pixel type (only 8- and 16-bit images are read)");
+  // Divide rather than let convertTo multiply by 1 / 255: k / 255.0f is the float nearest to
+  // k / 255, so 8-bit values written by write_image read back bit for bit.
   cv::Mat f;
-  raw.convertTo(f, CV_MAKETYPE(CV_32F, raw.channels()), scale);
+  raw.convertTo(f, CV_MAKETYPE(CV_32F, raw.channels()));
+  float* values = f.ptr<float>();  // convertTo's output is continuous
+  for (std::size_t i = 0; i < f.total() * f.channels(); ++i) values[i] /= full_scale;
 
   cv::Mat rgb, alpha;
   switch (f.channels()) {
