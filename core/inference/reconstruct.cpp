@@ -1,0 +1,80 @@
+#include "core/inference/reconstruct.hpp"
+
+#include <chrono>
+#include <cmath>
+
+#include "core/geometry/camera.hpp"
+#include "core/geometry/marching_cubes.hpp"
+#include "core/ops/normalize.hpp"
+
+namespace rayonet {
+
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+}  // namespace
+
+Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+                           const ReconstructOptions& options,
+                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  const ModelConfig& c = net.config();
+  const std::int64_t size = c.image_size, half = size / 2;
+  if (static_cast<std::int64_t>(image.size()) != 3 * size * size)
+    throw Error("reconstruct: the image has " + std::to_string(image.size()) + " values, the model takes 3 x " +
+                std::to_string(size) + " x " + std::to_string(size));
+  if (options.resolution < 2 || options.grid_size < 2 || options.ray_batch < 1)
+    throw Error("reconstruct: resolution and grid size must be at least 2, the ray batch at least 1");
+  if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
+  const auto t0 = std::chrono::steady_clock::now();
+  ModelWeights& w = net.weights();
+
+  // The encoder runs once; every ray batch reuses z and the local map.
+  Tensor img = Tensor::from_host(ctx, {1, 3, size, size}, image);
+  Tensor z = Tensor::empty(ctx, {1, c.global_dim});
+  Tensor local = Tensor::empty(ctx, {1, c.local_dim, half, half});
+  {
+    EncoderCache cache;
+    encoder_forward(ctx, w, img, BatchNormMode::Eval, z, local, cache);
+  }
+  const float s = options.scale > 0 ? options.scale : c.default_scale;
+  const Tensor scale = Tensor::from_host(ctx, {1}, {s});
+
+  const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
+  Reconstruction out;
+  out.probabilities.resize(static_cast<std::size_t>(rays * M));
+  for (std::int64_t begin = 0; begin < rays; begin += options.ray_batch) {
+    const std::int64_t n = std::min<std::int64_t>(options.ray_batch, rays - begin);
+    std::vector<float> uv(static_cast<std::size_t>(2 * n));
+    for (std::int64_t r = 0; r < n; ++r) {
+      const std::int64_t ray = begin + r;
+      uv[static_cast<std::size_t>(2 * r)] = static_cast<float>(ray % S) / static_cast<float>(S - 1);
+      uv[static_cast<std::size_t>(2 * r + 1)] = static_cast<float>(ray / S) / static_cast<float>(S - 1);
+    }
+    const Tensor points = Tensor::from_host(ctx, {n, 2}, uv);
+    Tensor sampled = Tensor::empty(ctx, {n, c.local_dim}), c_p = Tensor::empty(ctx, {n, c.local_dim});
+    grid_sample_forward(ctx, local, points.view({1, n, 2}), sampled);
+    l2_normalize_forward(ctx, sampled, c_p);
+    Tensor logits = Tensor::empty(ctx, {n, M});
+    DecoderCache cache;
+    decoder_forward(ctx, w, DecoderInputs{points, c_p, z, scale}, BatchNormMode::Eval, logits, cache);
+    const std::vector<float> host = logits.to_host(ctx);
+    for (std::size_t i = 0; i < host.size(); ++i)
+      out.probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
+    if (progress) progress(begin + n, rays);
+  }
+  out.network_ms = ms_since(t0);
+
+  const auto t1 = std::chrono::steady_clock::now();
+  FrustumDepths depths;
+  depths.d_min = c.depth_min;
+  depths.d_max = c.depth_max;
+  out.mesh = occupancy_to_mesh(out.probabilities, static_cast<int>(S), static_cast<int>(M), options.grid_size,
+                               options.threshold, depths, static_cast<float>(2.0 * Camera::kFocalPixels / Camera::kImageSize));
+  out.meshing_ms = ms_since(t1);
+  return out;
+}
+
+}  // namespace rayonet

@@ -1,0 +1,35 @@
+// Image to mesh (SPEC.md section 3): the network queried on an S x S grid of rays, streamed
+// through the device in fixed-size ray batches in eval mode; the frustum of occupancy
+// probabilities resampled to a regular grid; marching cubes at the threshold. The mesh is in
+// the camera frame of the input image.
+#pragma once
+
+#include <functional>
+#include <vector>
+
+#include "core/geometry/mesh.hpp"
+#include "core/model/rayonet.hpp"
+
+namespace rayonet {
+
+struct ReconstructOptions {
+  int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
+  int grid_size = 256;     // the regular grid is grid_size x grid_size x M
+  float threshold = 0.2f;  // on probabilities
+  int ray_batch = 1024;    // rays per network pass
+  float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
+};
+
+struct Reconstruction {
+  std::vector<float> probabilities;  // [S * S rays (v * S + u), M]
+  TriangleMesh mesh;
+  double network_ms = 0, meshing_ms = 0;
+};
+
+// image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
+// progress(done, total) is called after each ray batch when given.
+Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+                           const ReconstructOptions& options = {},
+                           const std::function<void(std::int64_t, std::int64_t)>& progress = {});
+
+}  // namespace rayonet

@@ -1,0 +1,117 @@
+// rayonet reconstruct IMAGE|FOLDER... -o OUT --model M [--resolution S] [--threshold T]
+//   [--format obj|ply|off] [--preview PNG] [--scale s]: single-image 3D reconstruction.
+#include <cstdio>
+#include <filesystem>
+#include <set>
+
+#include "core/geometry/camera.hpp"
+#include "core/geometry/mesh_io.hpp"
+#include "core/geometry/preview.hpp"
+#include "core/inference/reconstruct.hpp"
+#include "core/io/image.hpp"
+#include "core/model/checkpoint.hpp"
+#include "tools/commands.hpp"
+#include "tools/progress.hpp"
+
+namespace rayonet::tools {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+struct ReconstructArgs {
+  std::vector<std::string> inputs;
+  std::string output;
+  std::string model;
+  std::string format;
+  std::string preview;
+  ReconstructOptions options;
+};
+
+const std::set<std::string> kImageExtensions = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"};
+
+std::string lower(std::string s) {
+  for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+  return s;
+}
+
+// Files named on the command line, and the images inside folders (sorted).
+std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
+  std::vector<fs::path> files;
+  for (const auto& in : inputs) {
+    if (fs::is_directory(in)) {
+      std::vector<fs::path> found;
+      for (const auto& e : fs::directory_iterator(in))
+        if (e.is_regular_file() && kImageExtensions.count(lower(e.path().extension().string()))) found.push_back(e.path());
+      std::sort(found.begin(), found.end());
+      if (found.empty()) throw Error("no images in folder '" + in + "'");
+      files.insert(files.end(), found.begin(), found.end());
+    } else {
+      files.emplace_back(in);
+    }
+  }
+  return files;
+}
+
+void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
+  if (args.model.empty()) throw Error("no model given: pass --model CHECKPOINT.safetensors");
+  const std::vector<fs::path> images = expand_inputs(args.inputs);
+  const bool many = images.size() > 1;
+  const std::string format = args.format.empty()
+                                 ? (many ? "obj" : lower(fs::path(args.output).extension().string()).substr(1))
+                                 : args.format;
+  if (format != "obj" && format != "ply" && format != "off")
+    throw Error("unknown mesh format '" + format + "' (use obj, ply or off)");
+  if (many) fs::create_directories(args.output);
+  if (many && !args.preview.empty()) fs::create_directories(args.preview);
+
+  Context ctx(global.device);
+  RayONet net(ctx, checkpoint_config(args.model));
+  load_checkpoint(ctx, args.model, net.weights());
+  std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), ctx.device().name.c_str());
+
+  int failed = 0;
+  for (std::size_t i = 0; i < images.size(); ++i) {
+    const fs::path& image = images[i];
+    const std::string stem = image.stem().string();
+    const std::string mesh_path = many ? (fs::path(args.output) / (stem + "." + format)).string() : args.output;
+    try {
+      const Image picture = read_image(image.string(), net.config().image_size);
+      const std::int64_t rays = std::int64_t{args.options.resolution} * args.options.resolution;
+      ProgressBar bar("[" + std::to_string(i + 1) + "/" + std::to_string(images.size()) + "] " + stem + " rays", rays);
+      const Reconstruction r = reconstruct(ctx, net, to_planar_rgb(picture), args.options,
+                                           [&](std::int64_t done, std::int64_t) { bar.update(done); });
+      write_mesh(mesh_path, r.mesh);
+      if (!args.preview.empty()) {
+        const std::string png = many ? (fs::path(args.preview) / (stem + ".png")).string() : args.preview;
+        write_preview(png, r.mesh, Camera::shapenet(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()));
+      }
+      std::printf("%s -> %s: %zu vertices, %zu faces (network %.0f ms, meshing %.0f ms)%s\n", image.string().c_str(),
+                  mesh_path.c_str(), r.mesh.vertices.size(), r.mesh.faces.size(), r.network_ms, r.meshing_ms,
+                  r.mesh.empty() ? " [empty: nothing above the threshold]" : "");
+    } catch (const Error& e) {
+      ++failed;
+      std::fprintf(stderr, "rayonet: error: %s: %s\n", image.string().c_str(), e.what());
+    }
+  }
+  if (failed) throw Error(std::to_string(failed) + " of " + std::to_string(images.size()) + " images failed");
+}
+
+}  // namespace
+
+void add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
+  CLI::App* cmd = app.add_subcommand("reconstruct", "Reconstruct a mesh from each image (a folder: every image in it)");
+  auto args = std::make_shared<ReconstructArgs>();
+  cmd->add_option("images", args->inputs, "Image files or folders of images")->required();
+  cmd->add_option("-o,--output", args->output, "Mesh file (one image) or folder (several)")->required();
+  cmd->add_option("--model", args->model, "Model checkpoint (.safetensors)")->check(CLI::ExistingFile);
+  cmd->add_option("--resolution", args->options.resolution, "S: S x S rays")->check(CLI::Range(2, 1024));
+  cmd->add_option("--grid", args->options.grid_size, "Regular grid size for marching cubes")->check(CLI::Range(2, 1024));
+  cmd->add_option("--threshold", args->options.threshold, "Occupancy probability threshold")->check(CLI::Range(0.0, 1.0));
+  cmd->add_option("--scale", args->options.scale, "s, camera distance over focal length (default: the model's)");
+  cmd->add_option("--format", args->format, "obj, ply or off (default: from the output name; obj for folders)");
+  cmd->add_option("--preview", args->preview, "PNG preview of the mesh (a folder for several images)");
+  cmd->callback([&global, args] { run_reconstruct(global, *args); });
+}
+
+}  // namespace rayonet::tools
