@@ -34,7 +34,8 @@ class RayONet {
   const ModelConfig& config() const { return weights_.config(); }
 
   // logits [B * T, M], rows image-major. Train mode uses batch statistics, updates the
-  // running statistics and keeps what backward() needs; Eval mode uses the running ones.
+  // running statistics and keeps what backward() needs (batch must stay alive until then);
+  // Eval mode uses the running ones.
   Tensor forward(const RayBatch& batch, BatchNormMode mode);
 
   // From dlogits [B * T, M] of the last Train forward, overwrites every parameter gradient
