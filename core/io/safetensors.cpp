@@ -25,6 +25,8 @@ std::size_t dtype_size(DType d) {
       return 2;
     case DType::I64:
       return 8;
+    case DType::U8:
+      return 1;
   }
   return 0;
 }
@@ -33,6 +35,7 @@ bool parse_dtype(const std::string& s, DType& d) {
   if (s == "F32") d = DType::F32;
   else if (s == "F16") d = DType::F16;
   else if (s == "I64") d = DType::I64;
+  else if (s == "U8") d = DType::U8;
   else return false;
   return true;
 }
@@ -57,6 +60,9 @@ void encode(const HostTensor& t, std::string& out) {
     case DType::I64:
       std::memcpy(dst, t.ints.data(), n * 8);
       break;
+    case DType::U8:
+      std::memcpy(dst, t.bytes.data(), n);
+      break;
   }
 }
 
@@ -80,6 +86,10 @@ void decode(const char* src, HostTensor& t) {
       t.ints.resize(n);
       std::memcpy(t.ints.data(), src, n * 8);
       break;
+    case DType::U8:
+      t.bytes.resize(n);
+      std::memcpy(t.bytes.data(), src, n);
+      break;
   }
 }
 
@@ -93,6 +103,8 @@ std::string dtype_name(DType d) {
       return "F16";
     case DType::I64:
       return "I64";
+    case DType::U8:
+      return "U8";
   }
   return "?";
 }
@@ -111,7 +123,9 @@ void save_safetensors(const std::string& path, const TensorFile& file) {
   for (const auto& t : file.tensors) {
     if (t.name.empty() || t.name == "__metadata__") throw Error("safetensors: invalid tensor name '" + t.name + "'");
     if (!names.insert(t.name).second) throw Error("safetensors: duplicate tensor name '" + t.name + "'");
-    const std::size_t have = t.dtype == DType::I64 ? t.ints.size() : t.values.size();
+    const std::size_t have = t.dtype == DType::I64  ? t.ints.size()
+                             : t.dtype == DType::U8 ? t.bytes.size()
+                                                    : t.values.size();
     if (static_cast<std::int64_t>(have) != t.numel())
       throw Error("safetensors: tensor '" + t.name + "' has " + std::to_string(have) + " values for shape " +
                   shape_string(t.shape));
@@ -172,7 +186,7 @@ TensorFile load_safetensors(const std::string& path) {
       throw fail("entry '" + name + "' needs dtype, shape and data_offsets");
     const auto& dt = entry["dtype"];
     if (!dt.is_string() || !parse_dtype(dt.get<std::string>(), t.dtype))
-      throw fail("tensor '" + name + "' has unsupported dtype " + dt.dump() + " (rayonet reads F32, F16, I64)");
+      throw fail("tensor '" + name + "' has unsupported dtype " + dt.dump() + " (rayonet reads F32, F16, I64, U8)");
     const auto& shape = entry["shape"];
     if (!shape.is_array()) throw fail("shape of '" + name + "' is not an array");
     for (const auto& d : shape) {

@@ -12,18 +12,20 @@
 
 namespace rayonet {
 
-enum class DType { F32, F16, I64 };
+enum class DType { F32, F16, I64, U8 };
 
-std::string dtype_name(DType d);  // "F32", "F16", "I64"
+std::string dtype_name(DType d);  // "F32", "F16", "I64", "U8"
 
 // A tensor on the host. Floating tensors keep their values in `values` (F16 is converted to
-// and from float on load and save); I64 tensors keep theirs in `ints`.
+// and from float on load and save); I64 tensors keep theirs in `ints`, U8 tensors (raw bytes,
+// e.g. bit-packed occupancies) in `bytes`.
 struct HostTensor {
   std::string name;
   DType dtype = DType::F32;
   Shape shape;
   std::vector<float> values;
   std::vector<std::int64_t> ints;
+  std::vector<std::uint8_t> bytes = {};  // the initialiser keeps 5-member aggregate inits warning-free
 
   std::int64_t numel() const { return shape_numel(shape); }
 };

@@ -145,7 +145,10 @@ void ModelWeights::load_tensor_file(Context& ctx, const TensorFile& file, const 
       continue;
     }
     const bool want_int = s.kind == ParamKind::NumBatchesTracked;
-    if (want_int != (t.dtype == DType::I64)) {
+    // Exactly the dtypes whose values land where the copy below reads them (a U8 tensor has
+    // no `values`).
+    const bool float_dtype = t.dtype == DType::F32 || t.dtype == DType::F16;
+    if (want_int ? t.dtype != DType::I64 : !float_dtype) {
       problems.push_back(s.name + " has dtype " + dtype_name(t.dtype) + ", expected " + (want_int ? "I64" : "F32 or F16"));
       continue;
     }

@@ -65,6 +65,40 @@ TEST_F(SafetensorsTest, RoundTripsDtypesShapesAndMetadata) {
   EXPECT_EQ(f.find("missing"), nullptr);
 }
 
+TEST_F(SafetensorsTest, RoundTripsU8BesideOtherDtypes) {
+  TensorFile f = sample();
+  HostTensor bits;
+  bits.name = "bits";
+  bits.dtype = DType::U8;
+  bits.shape = {2, 3};
+  bits.bytes = {0, 1, 127, 128, 200, 255};
+  f.tensors.push_back(bits);
+  HostTensor odd = bits;  // an odd byte count: the next file's data must stay consistent
+  odd.name = "odd";
+  odd.shape = {3};
+  odd.bytes = {7, 8, 9};
+  f.tensors.push_back(odd);
+  save_safetensors(path("u8.safetensors"), f);
+  const TensorFile g = load_safetensors(path("u8.safetensors"));
+  ASSERT_EQ(g.tensors.size(), 6u);
+  const HostTensor* b = g.find("bits");
+  ASSERT_NE(b, nullptr);
+  EXPECT_EQ(b->dtype, DType::U8);
+  EXPECT_EQ(dtype_name(b->dtype), "U8");
+  EXPECT_EQ(b->shape, (Shape{2, 3}));
+  EXPECT_EQ(b->bytes, bits.bytes);
+  EXPECT_TRUE(b->values.empty());
+  EXPECT_EQ(g.find("odd")->bytes, odd.bytes);
+  EXPECT_EQ(g.find("a.weight")->values, f.find("a.weight")->values);  // others unaffected
+
+  bits.bytes.pop_back();  // fewer bytes than the shape needs
+  TensorFile h;
+  h.tensors.push_back(bits);
+  EXPECT_THROW(save_safetensors(path("short-u8.safetensors"), h), Error);
+  write_raw(path("u8-mismatch"), R"({"x":{"dtype":"U8","shape":[3],"data_offsets":[0,8]}})", std::string(8, '\0'));
+  EXPECT_THROW(load_safetensors(path("u8-mismatch")), Error);
+}
+
 TEST_F(SafetensorsTest, HeaderIsAlignedJsonThatOtherReadersAccept) {
   save_safetensors(path("m.safetensors"), sample());
   std::ifstream in(path("m.safetensors"), std::ios::binary);
