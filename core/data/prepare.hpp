@@ -1,0 +1,66 @@
+// `rayonet prepare`: a mesh collection to Ray-ONet training and evaluation data (SPEC.md
+// sections 2 and 4; the file format is docs/DATASET_FORMAT.md). Each object is normalised
+// (SPEC 4), rendered from random viewpoints that mimic 3D-R2N2, and given per-view ray
+// occupancies, uniform evaluation points with occupancy and area-weighted surface samples.
+#pragma once
+
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <vector>
+
+#include "core/geometry/mesh.hpp"
+
+namespace rayonet::data {
+
+// Viewpoints: azimuth U[0, 360), elevation U[25, 30] degrees as 3D-R2N2; distance
+// U[0.65, 0.85] * 1.9 = U[1.235, 1.615] (3D-R2N2's distance ratio range with our own factor):
+// then a sphere of radius 0.5 around the origin (what a normalised object mostly fills) is
+// wholly in the image (distance >= 0.5 / sin(half field of view 24.6 deg) = 1.203) and in the
+// SPEC depth range [0.63, 2.16] (1.235 - 0.5 >= 0.63, 1.615 + 0.5 <= 2.16).
+struct ViewRanges {
+  double azimuth_min = 0, azimuth_max = 360;
+  double elevation_min = 25, elevation_max = 30;
+  double distance_min = 0.65 * 1.9, distance_max = 0.85 * 1.9;
+};
+
+struct PrepareOptions {
+  int views = 24;
+  int rays = 5000;            // per view
+  int eval_points = 100000;   // uniform points, and as many surface points
+  std::uint64_t seed = 0;
+  int threads = 0;            // 0: every hardware thread
+  ViewRanges ranges;
+};
+
+// Writes one object's folder (images/, cameras, rays, points, surface, meta.json, then the
+// `done` marker). `mesh` is normalised here; `seed` drives every random choice.
+void prepare_object(const TriangleMesh& mesh, const std::string& out_dir, const PrepareOptions& options,
+                    std::uint64_t seed, const std::string& source = "", int threads = 1);
+
+struct ObjectResult {
+  std::string category, model, source;
+  enum class Status { Prepared, Skipped, Failed } status = Status::Prepared;
+  std::string error;  // for Failed
+};
+
+struct PrepareSummary {
+  int prepared = 0, skipped = 0, failed = 0;
+};
+
+// MESH_DIR/<category>/<model>.{obj,off,ply,stl} (any case) -> OUT_DIR/<category>/<model>/.
+// Objects whose folder has the `done` marker are skipped; objects run in parallel on
+// options.threads workers; a mesh that cannot be read or prepared is reported through
+// on_result (status Failed, with the error) and the others go on. on_result is called once per
+// object, from one thread at a time. Writes OUT_DIR/<category>/{train,val,test}.lst (80/10/10
+// of the category's models, shuffled by options.seed; only finished objects are listed).
+// Error when MESH_DIR holds no meshes.
+PrepareSummary prepare_dataset(const std::string& mesh_dir, const std::string& out_dir, const PrepareOptions& options,
+                               const std::function<void(const ObjectResult&, int done, int total)>& on_result = {});
+
+// numpy.packbits order (bitorder="big"): bit i of the input goes to byte i / 8, bit 7 - i % 8
+// (the first sample is the most significant bit); a partial last byte is zero-padded.
+std::vector<std::uint8_t> pack_bits(const std::vector<std::uint8_t>& bits);
+std::vector<std::uint8_t> unpack_bits(const std::vector<std::uint8_t>& packed, std::size_t count);
+
+}  // namespace rayonet::data
