@@ -3,9 +3,8 @@
 
 #include <Eigen/Geometry>
 #include <cmath>
-#include <map>
-#include <utility>
 
+#include "core/geometry/icosphere.hpp"
 #include "core/geometry/mesh.hpp"
 
 namespace rayonet::testing {
@@ -22,36 +21,9 @@ inline TriangleMesh make_cube(float h = 0.5f) {
   return m;
 }
 
-// An icosahedron subdivided `levels` times with vertices pushed onto the sphere of `radius`:
-// 20 * 4^levels triangles (5120 at level 4, 20480 at level 5).
-inline TriangleMesh make_icosphere(int levels, float radius = 0.5f) {
-  const float t = (1.0f + std::sqrt(5.0f)) / 2;
-  TriangleMesh m;
-  m.vertices = {{-1, t, 0}, {1, t, 0}, {-1, -t, 0}, {1, -t, 0}, {0, -1, t}, {0, 1, t},
-                {0, -1, -t}, {0, 1, -t}, {t, 0, -1}, {t, 0, 1}, {-t, 0, -1}, {-t, 0, 1}};
-  m.faces = {{0, 11, 5}, {0, 5, 1},  {0, 1, 7},   {0, 7, 10}, {0, 10, 11}, {1, 5, 9}, {5, 11, 4},
-             {11, 10, 2}, {10, 7, 6}, {7, 1, 8},  {3, 9, 4},  {3, 4, 2},   {3, 2, 6}, {3, 6, 8},
-             {3, 8, 9},  {4, 9, 5},  {2, 4, 11}, {6, 2, 10}, {8, 6, 7},   {9, 8, 1}};
-  for (Eigen::Vector3f& v : m.vertices) v.normalize();
-  for (int level = 0; level < levels; ++level) {
-    std::map<std::pair<int, int>, int> midpoint;
-    auto mid = [&](int a, int b) {
-      const auto key = std::minmax(a, b);
-      const auto it = midpoint.find(key);
-      if (it != midpoint.end()) return it->second;
-      m.vertices.push_back((m.vertices[static_cast<std::size_t>(a)] + m.vertices[static_cast<std::size_t>(b)]).normalized());
-      return midpoint[key] = static_cast<int>(m.vertices.size()) - 1;
-    };
-    std::vector<Eigen::Vector3i> faces;
-    for (const Eigen::Vector3i& f : m.faces) {
-      const int ab = mid(f[0], f[1]), bc = mid(f[1], f[2]), ca = mid(f[2], f[0]);
-      faces.insert(faces.end(), {{f[0], ab, ca}, {f[1], bc, ab}, {f[2], ca, bc}, {ab, bc, ca}});
-    }
-    m.faces = std::move(faces);
-  }
-  for (Eigen::Vector3f& v : m.vertices) v *= radius;
-  return m;
-}
+// An icosahedron subdivided `levels` times on the sphere of `radius`: 20 * 4^levels
+// triangles (5120 at level 4, 20480 at level 5).
+inline TriangleMesh make_icosphere(int levels, float radius = 0.5f) { return icosphere(levels, radius); }
 
 // A torus around the y axis: ring radius R, tube radius r, n x n quads split in two.
 inline TriangleMesh make_torus(float R, float r, int n) {
