@@ -9,6 +9,7 @@
 #include "core/ops/pointwise.hpp"
 #include "core/ops/pool.hpp"
 #include "core/ops/reduce.hpp"
+#include "core/ops/sample.hpp"
 #include "core/ops/upsample.hpp"
 
 namespace rayonet {
@@ -170,6 +171,21 @@ void build_local_input(Context& ctx, const std::array<Tensor, 4>& sources, std::
   }
 }
 
+// Backward of build_local_input: the gradient of image n's concatenated map dcat
+// [1, local_concat_channels, S/2, S/2] into image n of each source's gradient (overwritten).
+void scatter_local_input(Context& ctx, const Tensor& dcat, std::int64_t n, std::array<Tensor, 4>& dsources) {
+  std::int64_t first = 0;
+  for (Tensor& dsource : dsources) {
+    Tensor dst = image_of(dsource, n);
+    const Tensor part = channels_of(dcat, first, dst.dim(1));
+    if (first == 0)
+      ctx.copy(part.buffer(), dst.buffer());
+    else
+      upsample_bilinear_backward(ctx, part, dst);
+    first += dst.dim(1);
+  }
+}
+
 // The gradients of the four local sources from dlocal, and conv_local's weight and bias
 // gradients (summed over images 0, 1, ..., B - 1).
 std::array<Tensor, 4> local_backward(Context& ctx, const ModelWeights& w, const EncoderCache& cache,
@@ -191,17 +207,7 @@ std::array<Tensor, 4> local_backward(Context& ctx, const ModelWeights& w, const 
       add_inplace(ctx, dweight, g.weight);
       add_inplace(ctx, dbias, g.bias);
     }
-    const Tensor dcat = conv2d_backward_data(ctx, dl, weight, cat.shape(), {});
-    std::int64_t first = 0;
-    for (std::size_t i = 0; i < sources.size(); ++i) {
-      Tensor dst = image_of(dsources[i], n);
-      const Tensor part = channels_of(dcat, first, dst.dim(1));
-      if (i == 0)
-        ctx.copy(part.buffer(), dst.buffer());
-      else
-        upsample_bilinear_backward(ctx, part, dst);
-      first += dst.dim(1);
-    }
+    scatter_local_input(ctx, conv2d_backward_data(ctx, dl, weight, cat.shape(), {}), n, dsources);
   }
   return dsources;
 }
@@ -216,7 +222,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
   check_shape(op, "image", image, {B, 3, S, S});
   check_shape(op, "z", z, {B, cfg.global_dim});
-  check_shape(op, "local", local, {B, cfg.local_dim, S / 2, S / 2});
+  if (!local.empty()) check_shape(op, "local", local, {B, cfg.local_dim, S / 2, S / 2});
   // layer4 is S/32 square; its batch statistics need more than one value per channel.
   if (mode == BatchNormMode::Train && B * (S / 32) * (S / 32) < 2)
     throw Error("encoder_forward: train mode needs more than one value per channel in layer4 (B = " +
@@ -246,6 +252,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   linear_forward(ctx, weights, "encoder.fc_global", cache.h, z);
 
   // Local feature map: conv_local of the multi-scale concatenation, one image at a time.
+  if (local.empty()) return;
   const std::array<Tensor, 4> sources = local_sources(cache);
   const Tensor& weight = weights.tensor("encoder.conv_local.weight");
   const Tensor& bias = weights.tensor("encoder.conv_local.bias");
@@ -257,23 +264,15 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   }
 }
 
-void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
-                      const Tensor& dlocal) {
-  const char* op = "encoder_backward";
-  const ModelConfig& cfg = weights.config();
-  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
-    throw Error("encoder_backward: the cache is not from a forward pass");
-  const std::int64_t B = cache.f0.dim(0), half = cfg.image_size / 2;
-  check_shape(op, "dz", dz, {B, cfg.global_dim});
-  check_shape(op, "dlocal", dlocal, {B, cfg.local_dim, half, half});
+namespace {
 
+// The trunk's backward from dz and the gradients of the four local sources (f0, layer1..3).
+void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                    const std::array<Tensor, 4>& dsources) {
   // Global branch, back to the gradient of f4.
   const Tensor dh = linear_backward(ctx, weights, "encoder.fc_global", cache.h, dz);
   const Tensor dpooled = linear_backward(ctx, weights, "encoder.fc", cache.pooled, dh);
   Tensor g = global_avgpool_backward(ctx, dpooled, cache.blocks.back().y.shape());
-
-  // Local branch, to the gradients of f0..f3.
-  std::array<Tensor, 4> dsources = local_backward(ctx, weights, cache, dlocal);
 
   // layer4..layer1, last block first; the outputs of layer1..3 also feed the local map.
   for (int stage = kStages - 1; stage >= 0; --stage) {
@@ -289,6 +288,88 @@ void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& c
   relu_backward(ctx, cache.f0, df0, df0);
   conv_bn_backward(ctx, weights, "encoder.features.conv1", "encoder.features.bn1", cache.input, cache.c0, cache.bn0, 2,
                    df0, false);
+}
+
+void check_backward_cache(const ModelConfig& cfg, const EncoderCache& cache, const Tensor& dz) {
+  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
+    throw Error("encoder_backward: the cache is not from a forward pass");
+  check_shape("encoder_backward", "dz", dz, {cache.f0.dim(0), cfg.global_dim});
+}
+
+}  // namespace
+
+void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                      const Tensor& dlocal) {
+  const ModelConfig& cfg = weights.config();
+  check_backward_cache(cfg, cache, dz);
+  const std::int64_t half = cfg.image_size / 2;
+  check_shape("encoder_backward", "dlocal", dlocal, {cache.f0.dim(0), cfg.local_dim, half, half});
+  trunk_backward(ctx, weights, cache, dz, local_backward(ctx, weights, cache, dlocal));
+}
+
+void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const Tensor& coords, EncoderCache& cache,
+                           Tensor& out) {
+  const char* op = "encoder_local_at_rays";
+  const ModelConfig& cfg = weights.config();
+  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
+    throw Error(std::string(op) + ": the cache is not from a forward pass");
+  const std::int64_t B = cache.f0.dim(0), T = coords.rank() == 3 ? coords.dim(1) : 0;
+  check_shape(op, "coords", coords, {B, T, 2});
+  check_shape(op, "out", out, {B * T, cfg.local_dim});
+  const std::int64_t K = cfg.local_concat_channels();
+  cache.rays_input = Tensor::empty(ctx, {B * T, K});
+  const std::array<Tensor, 4> sources = local_sources(cache);
+  Tensor cat = Tensor::empty(ctx, {1, K, cache.f0.dim(2), cache.f0.dim(3)});
+  for (std::int64_t n = 0; n < B; ++n) {
+    build_local_input(ctx, sources, n, cat);
+    Tensor rows = cache.rays_input.slice_rows(n * T, T);
+    grid_sample_forward(ctx, cat, coords.slice_rows(n, 1), rows);
+  }
+  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
+  GemmEpilogue e;
+  e.bias = &weights.tensor("encoder.conv_local.bias");
+  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, cache.rays_input, weight, 0.0f, out, e);
+}
+
+void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                              const Tensor& dout, const std::vector<float>& coords) {
+  const char* op = "encoder_backward_at_rays";
+  const ModelConfig& cfg = weights.config();
+  check_backward_cache(cfg, cache, dz);
+  const std::int64_t B = cache.f0.dim(0), K = cfg.local_concat_channels();
+  if (cache.rays_input.empty() || cache.rays_input.dim(1) != K)
+    throw Error(std::string(op) + ": the cache holds no ray samples (run encoder_local_at_rays first)");
+  const std::int64_t T = cache.rays_input.dim(0) / B;
+  check_shape(op, "dout", dout, {B * T, cfg.local_dim});
+  if (static_cast<std::int64_t>(coords.size()) != B * T * 2)
+    throw Error(std::string(op) + ": " + std::to_string(coords.size()) + " coordinates for " + std::to_string(B * T) +
+                " rays");
+
+  // conv_local as a linear map on the sampled rows: dW = dout^T X, db = column sums, dX = dout W.
+  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
+  Tensor dweight = weights.grad("encoder.conv_local.weight").view({cfg.local_dim, K});
+  Tensor dbias = weights.grad("encoder.conv_local.bias");
+  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dout, cache.rays_input, 0.0f, dweight);
+  const Tensor zero = Tensor::zeros(ctx, {cfg.local_dim});
+  Tensor unused = Tensor::empty(ctx, {cfg.local_dim});
+  channel_sums(ctx, dout, dout, zero, rows_layout(dout), dbias, unused);
+  Tensor drows = Tensor::empty(ctx, {B * T, K});
+  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dout, weight, 0.0f, drows);
+
+  // Each image's rows scatter onto its concatenated map, which splits into the sources' gradients.
+  const std::array<Tensor, 4> sources = local_sources(cache);
+  std::array<Tensor, 4> dsources;
+  for (std::size_t i = 0; i < sources.size(); ++i) dsources[i] = Tensor::empty(ctx, sources[i].shape());
+  const std::int64_t H = cache.f0.dim(2), W = cache.f0.dim(3);
+  Tensor dcat = Tensor::empty(ctx, {1, K, H, W});
+  for (std::int64_t n = 0; n < B; ++n) {
+    const auto first = coords.begin() + static_cast<std::ptrdiff_t>(n * T * 2);
+    const GridSampleIndex index =
+        grid_sample_index(ctx, std::vector<float>(first, first + static_cast<std::ptrdiff_t>(T * 2)), 1, T, H, W);
+    grid_sample_backward(ctx, index, drows.slice_rows(n * T, T), dcat);
+    scatter_local_input(ctx, dcat, n, dsources);
+  }
+  trunk_backward(ctx, weights, cache, dz, dsources);
 }
 
 }  // namespace rayonet

@@ -35,10 +35,12 @@ struct EncoderCache {
   std::vector<Block> blocks;  // layer1.0, layer1.1, ..., layer4.1
   Tensor pooled;              // avgpool(f4) [B, widths[3]], fc's input
   Tensor h;                   // fc's output [B, global_dim], fc_global's input
+  Tensor rays_input;          // encoder_local_at_rays: the concatenated map sampled at the rays [B * T, 512]
 };
 
 // image [B, 3, S, S] with values in [0, 1] (S = config().image_size); the ImageNet
-// normalisation happens inside. z must be [B, global_dim], local [B, local_dim, S/2, S/2].
+// normalisation happens inside. z must be [B, global_dim], local [B, local_dim, S/2, S/2] or
+// empty (the map is then not built: encoder_local_at_rays gives C at the rays instead).
 // Train mode normalises with batch statistics and updates the running statistics in weights
 // (weights.batchnorm("encoder.features.bn1"), "encoder.features.layer1.0.bn1", ...); Eval uses
 // them. Fills cache for encoder_backward. Throws Error on mismatched shapes before anything is
@@ -51,5 +53,19 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
 // forward pass (weights unchanged since). The image gets no gradient.
 void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
                       const Tensor& dlocal);
+
+// C sampled at rays without the full map: bilinear sampling (grid_sample, border,
+// align_corners) and the bilinear upsampling are linear and conv_local is a 1x1 conv, so
+//   sample(conv_local(concat(f0, up(f1), up(f2), up(f3))), p) = conv_local(sample(concat(...), p)).
+// Training samples 1024 rays of a 12544-pixel map, so conv_local runs on 12x fewer rows.
+// coords [B, T, 2] (u, v) in [0, 1]^2; out [B * T, local_dim], before the L2 normalisation.
+// Keeps the sampled concatenation in cache.rays_input for encoder_backward_at_rays.
+void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const Tensor& coords, EncoderCache& cache,
+                           Tensor& out);
+
+// encoder_backward for the ray path: dout [B * T, local_dim] is the gradient of
+// encoder_local_at_rays' out; coords are its coordinates on the host ([B, T, 2] values).
+void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
+                              const Tensor& dout, const std::vector<float>& coords);
 
 }  // namespace rayonet

@@ -36,14 +36,13 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
                 shape_string(batch.points.shape()) + " points and " + shape_string(batch.scale.shape()) +
                 " scales is inconsistent");
   const ModelConfig& c = config();
-  const std::int64_t half = c.image_size / 2;
   if (z_.shape() != Shape{b, c.global_dim}) z_ = Tensor::empty(ctx_, {b, c.global_dim});
-  if (local_.shape() != Shape{b, c.local_dim, half, half}) local_ = Tensor::empty(ctx_, {b, c.local_dim, half, half});
-  encoder_forward(ctx_, weights_, batch.image, mode, z_, local_, encoder_cache_);
+  Tensor no_map;  // C is computed at the rays only (encoder_local_at_rays)
+  encoder_forward(ctx_, weights_, batch.image, mode, z_, no_map, encoder_cache_);
 
-  // C_p: the local map sampled at each ray (border padding, align_corners), L2-normalised.
+  // C_p: the local map at each ray (border padding, align_corners), L2-normalised.
   sampled_ = Tensor::empty(ctx_, {b * t, c.local_dim});
-  grid_sample_forward(ctx_, local_, batch.points.view({b, t, 2}), sampled_);
+  encoder_local_at_rays(ctx_, weights_, batch.points.view({b, t, 2}), encoder_cache_, sampled_);
   c_p_ = Tensor::empty(ctx_, {b * t, c.local_dim});
   l2_normalize_forward(ctx_, sampled_, c_p_);
 
@@ -58,18 +57,13 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
 void RayONet::backward(const Tensor& dlogits) {
   if (!trained_forward_ || !batch_) throw Error("RayONet::backward needs a Train-mode forward first");
   const RayBatch& batch = *batch_;
-  const std::int64_t b = batch.images(), t = batch.rays_per_image();
   Tensor dc_p = Tensor::empty(ctx_, c_p_.shape());
   Tensor dz = Tensor::empty(ctx_, z_.shape());
   decoder_backward(ctx_, weights_, decoder_in_, decoder_cache_, dlogits, dc_p, dz);
 
   Tensor dsampled = Tensor::empty(ctx_, sampled_.shape());
   l2_normalize_backward(ctx_, sampled_, dc_p, dsampled);
-  sample_index_ = grid_sample_index(ctx_, batch.points_host, b, t, local_.dim(2), local_.dim(3));
-  Tensor dlocal = Tensor::empty(ctx_, local_.shape());
-  grid_sample_backward(ctx_, sample_index_, dsampled, dlocal);
-
-  encoder_backward(ctx_, weights_, encoder_cache_, dz, dlocal);
+  encoder_backward_at_rays(ctx_, weights_, encoder_cache_, dz, dsampled, batch.points_host);
 }
 
 }  // namespace rayonet

@@ -44,7 +44,6 @@ class RayONet {
 
   // Intermediates of the last forward, for tests and tools.
   const Tensor& global_feature() const { return z_; }     // z [B, D_global]
-  const Tensor& local_map() const { return local_; }      // C [B, D_local, S/2, S/2]
   const Tensor& sampled_local() const { return c_p_; }    // C_p [B * T, D_local], normalised
 
  private:
@@ -55,8 +54,7 @@ class RayONet {
   EncoderCache encoder_cache_;
   DecoderCache decoder_cache_;
   DecoderInputs decoder_in_;
-  Tensor z_, local_, sampled_, c_p_;
-  GridSampleIndex sample_index_;
+  Tensor z_, sampled_, c_p_;
 };
 
 }  // namespace rayonet
