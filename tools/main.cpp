@@ -22,6 +22,7 @@ int main(int argc, char** argv) {
   rayonet::tools::add_reconstruct_command(app, global);
   rayonet::tools::add_synth_command(app, global);
   rayonet::tools::add_prepare_command(app, global);
+  rayonet::tools::add_train_command(app, global);
   rayonet::tools::add_bench_command(app, global);
   for (CLI::App* sub : app.get_subcommands({})) sub->fallthrough();
 

@@ -11,6 +11,7 @@
 #include <set>
 #include <thread>
 
+#include "core/data/dataset.hpp"
 #include "core/data/random.hpp"
 #include "core/geometry/inside.hpp"
 #include "core/geometry/mesh_io.hpp"
@@ -179,6 +180,7 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
 
   const bool parity = tester.resolve(InsideMethod::Automatic) == InsideMethod::RayParity;
   const nlohmann::json meta = {
+      {"format_version", kDatasetFormatVersion},
       {"rayonet_version", RAYONET_VERSION},
       {"source", source},
       {"seed", seed},

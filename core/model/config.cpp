@@ -14,6 +14,9 @@ void ModelConfig::validate() const {
   require(image_size >= 32 && image_size % 32 == 0, "image_size must be a positive multiple of 32");
   for (int w : widths) require(w > 0, "widths must be positive");
   require(global_dim > 0 && local_dim > 0 && hidden_dim > 0, "global_dim, local_dim and hidden_dim must be positive");
+  // The first mixer block is ResnetBlockFC(2 + local_dim -> hidden_dim) with hidden width
+  // min(in, out); the decoder implements the reference's case, in >= out (258 -> 256).
+  require(mixer_in() >= hidden_dim, "hidden_dim must not exceed local_dim + 2 (the mixer's input width)");
   require(mixer_blocks >= 1, "mixer_blocks must be at least 1");
   require(decoder_blocks >= 1, "decoder_blocks must be at least 1");
   require(samples >= 1, "samples must be at least 1");

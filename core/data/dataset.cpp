@@ -1,0 +1,131 @@
+#include "core/data/dataset.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "core/io/safetensors.hpp"
+#include "runtime/error.hpp"
+
+namespace rayonet::data {
+
+namespace fs = std::filesystem;
+
+namespace {
+
+std::vector<std::string> read_lines(const fs::path& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("dataset: cannot read split list '" + path.string() + "'");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) {
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    if (!line.empty()) lines.push_back(line);
+  }
+  return lines;
+}
+
+const HostTensor& require(const TensorFile& file, const std::string& path, const std::string& name, DType dtype,
+                          const Shape& shape) {
+  const HostTensor* t = file.find(name);
+  if (!t) throw Error("dataset: '" + path + "' has no tensor '" + name + "'");
+  if (t->dtype != dtype || t->shape != shape)
+    throw Error("dataset: '" + path + "': tensor '" + name + "' is " + dtype_name(t->dtype) + " " +
+                shape_string(t->shape) + ", expected " + dtype_name(dtype) + " " + shape_string(shape));
+  return *t;
+}
+
+int json_int(const nlohmann::json& meta, const std::string& path, const char* key) {
+  if (!meta.contains(key) || !meta[key].is_number_integer())
+    throw Error("dataset: '" + path + "' has no integer '" + key + "'");
+  return meta[key].get<int>();
+}
+
+}  // namespace
+
+std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
+                                      const std::vector<std::string>& categories) {
+  if (!fs::is_directory(root)) throw Error("dataset: '" + root + "' is not a folder");
+  std::vector<std::string> names = categories;
+  if (names.empty()) {
+    for (const auto& e : fs::directory_iterator(root))
+      if (e.is_directory() && fs::exists(e.path() / (split + ".lst"))) names.push_back(e.path().filename().string());
+    std::sort(names.begin(), names.end());
+    if (names.empty())
+      throw Error("dataset: no category folder of '" + root + "' has a " + split + ".lst (is it a prepared dataset?)");
+  }
+  std::vector<DatasetObject> objects;
+  for (const std::string& category : names) {
+    for (const std::string& model : read_lines(fs::path(root) / category / (split + ".lst"))) {
+      DatasetObject o{category, model, (fs::path(root) / category / model).string()};
+      if (!fs::exists(fs::path(o.dir) / "done"))
+        throw Error("dataset: object " + category + "/" + model + " is listed in " + split + ".lst but '" + o.dir +
+                    "/done' is missing (unfinished or deleted; run prepare again)");
+      objects.push_back(std::move(o));
+    }
+  }
+  if (objects.empty()) throw Error("dataset: the " + split + " split of '" + root + "' lists no objects");
+  return objects;
+}
+
+float ObjectRays::scale(int view) const {
+  const float* tv = t.data() + 3 * static_cast<std::size_t>(view);
+  return std::sqrt(tv[0] * tv[0] + tv[1] * tv[1] + tv[2] * tv[2]);
+}
+
+int ObjectRays::occupied(int view, int ray, int k) const {
+  const std::size_t row = (static_cast<std::size_t>(view) * rays + ray) * bytes_per_ray();
+  return (occupancy[row + k / 8] >> (7 - k % 8)) & 1;
+}
+
+ObjectRays load_object_rays(const DatasetObject& object) {
+  const std::string meta_path = object.dir + "/meta.json";
+  nlohmann::json meta;
+  {
+    std::ifstream in(meta_path);
+    if (!in) throw Error("dataset: cannot read '" + meta_path + "'");
+    try {
+      meta = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      throw Error("dataset: '" + meta_path + "' is not valid JSON: " + e.what());
+    }
+  }
+  if (!meta.is_object() || !meta.contains("format_version"))
+    throw Error("dataset: '" + meta_path + "' has no format_version (made by an older rayonet? run prepare again)");
+  const int version = json_int(meta, meta_path, "format_version");
+  if (version != kDatasetFormatVersion)
+    throw Error("dataset: '" + meta_path + "' has format version " + std::to_string(version) + ", this rayonet reads " +
+                std::to_string(kDatasetFormatVersion));
+  ObjectRays o;
+  o.views = json_int(meta, meta_path, "views");
+  o.rays = json_int(meta, meta_path, "rays_per_view");
+  o.samples = json_int(meta, meta_path, "samples_per_ray");
+  if (o.views < 1 || o.rays < 1 || o.samples < 1)
+    throw Error("dataset: '" + meta_path + "' has a non-positive view, ray or sample count");
+  const std::int64_t V = o.views, T = o.rays;
+
+  const std::string cam_path = object.dir + "/cameras.safetensors";
+  const TensorFile cams = load_safetensors(cam_path);
+  o.R = require(cams, cam_path, "R", DType::F32, {V, 3, 3}).values;
+  o.t = require(cams, cam_path, "t", DType::F32, {V, 3}).values;
+  for (float x : o.t)
+    if (!std::isfinite(x)) throw Error("dataset: '" + cam_path + "' has a non-finite camera translation");
+
+  const std::string ray_path = object.dir + "/rays.safetensors";
+  TensorFile rays = load_safetensors(ray_path);
+  o.uv = require(rays, ray_path, "uv", DType::F32, {V, T, 2}).values;
+  o.occupancy = require(rays, ray_path, "occupancy", DType::U8, {V, T, o.bytes_per_ray()}).bytes;
+  for (float x : o.uv)
+    if (!(x >= 0.0f && x <= 1.0f)) throw Error("dataset: '" + ray_path + "' has a ray coordinate outside [0, 1]");
+  return o;
+}
+
+std::string view_image_path(const DatasetObject& object, int view) {
+  char name[32];
+  std::snprintf(name, sizeof name, "images/%02d.png", view);
+  return object.dir + "/" + name;
+}
+
+}  // namespace rayonet::data

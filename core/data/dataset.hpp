@@ -1,0 +1,52 @@
+// Reading a prepared dataset (docs/DATASET_FORMAT.md, written by core/data/prepare): the
+// objects of a split and, per object, its cameras, ray ground truth and view images. Every
+// file is validated on load; a missing or corrupt one is an Error that names it.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "core/io/image.hpp"
+
+namespace rayonet::data {
+
+// The `format_version` prepare writes into every object's meta.json; the loader accepts
+// exactly this one.
+constexpr int kDatasetFormatVersion = 1;
+
+struct DatasetObject {
+  std::string category, model;
+  std::string dir;  // ROOT/<category>/<model>
+};
+
+// The objects of `split` ("train", "val", "test"): the models listed in
+// ROOT/<category>/<split>.lst for every category folder (sorted by name), or only the given
+// categories. Each listed object must be complete (its `done` marker), else an Error names
+// the object and the missing file. An empty result is an Error too.
+std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
+                                      const std::vector<std::string>& categories = {});
+
+// One object's views: cameras (X_cam = R X_obj + t) and per view T rays with their packed
+// occupancy rows.
+struct ObjectRays {
+  int views = 0, rays = 0, samples = 0;
+  std::vector<float> uv;                // [V, T, 2]
+  std::vector<std::uint8_t> occupancy;  // [V, T, bytes_per_ray()], numpy packbits order
+  std::vector<float> R, t;              // [V, 3, 3], [V, 3]
+
+  int bytes_per_ray() const { return (samples + 7) / 8; }
+  // s = |t| of the view (SPEC 1: the camera-object distance).
+  float scale(int view) const;
+  // Occupancy of sample k of ray r of view v, 0 or 1.
+  int occupied(int view, int ray, int k) const;
+};
+
+// Reads meta.json (format version), cameras.safetensors and rays.safetensors of an object and
+// checks names, dtypes, shapes and that they agree with each other.
+ObjectRays load_object_rays(const DatasetObject& object);
+
+// ROOT/<category>/<model>/images/NN.png for view NN.
+std::string view_image_path(const DatasetObject& object, int view);
+
+}  // namespace rayonet::data

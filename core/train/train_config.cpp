@@ -1,0 +1,137 @@
+#include "core/train/train_config.hpp"
+
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+
+#include "runtime/error.hpp"
+
+namespace rayonet {
+
+namespace {
+
+nlohmann::json options_to_json(const TrainOptions& t) {
+  return {{"batch_images", t.batch_images},
+          {"rays_per_image", t.rays_per_image},
+          {"lr", t.lr},
+          {"steps", t.steps},
+          {"val_every", t.val_every},
+          {"val_rays_per_image", t.val_rays_per_image},
+          {"val_images", t.val_images},
+          {"val_batch_images", t.val_batch_images},
+          {"checkpoint_every", t.checkpoint_every},
+          {"log_every", t.log_every},
+          {"threshold", t.threshold},
+          {"seed", t.seed},
+          {"workers", t.workers}};
+}
+
+TrainOptions options_from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw Error("the \"train\" section must be a JSON object");
+  TrainOptions t;
+  const nlohmann::json known = options_to_json(t);
+  for (const auto& [key, value] : j.items())
+    if (!known.contains(key)) throw Error("unknown train config key '" + key + "'");
+  t.batch_images = j.value("batch_images", t.batch_images);
+  t.rays_per_image = j.value("rays_per_image", t.rays_per_image);
+  t.lr = j.value("lr", t.lr);
+  t.steps = j.value("steps", t.steps);
+  t.val_every = j.value("val_every", t.val_every);
+  t.val_rays_per_image = j.value("val_rays_per_image", t.val_rays_per_image);
+  t.val_images = j.value("val_images", t.val_images);
+  t.val_batch_images = j.value("val_batch_images", t.val_batch_images);
+  t.checkpoint_every = j.value("checkpoint_every", t.checkpoint_every);
+  t.log_every = j.value("log_every", t.log_every);
+  t.threshold = j.value("threshold", t.threshold);
+  t.seed = j.value("seed", t.seed);
+  t.workers = j.value("workers", t.workers);
+  return t;
+}
+
+TrainConfig from_json(const nlohmann::json& j) {
+  if (!j.is_object()) throw Error("a training config must be a JSON object with \"model\" and \"train\" sections");
+  for (const auto& [key, value] : j.items())
+    if (key != "model" && key != "train") throw Error("unknown config section '" + key + "' (use \"model\", \"train\")");
+  TrainConfig c;
+  try {
+    if (j.contains("model")) c.model = j["model"].get<ModelConfig>();
+    if (j.contains("train")) c.train = options_from_json(j["train"]);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(std::string("config: ") + e.what());
+  }
+  c.validate();
+  return c;
+}
+
+nlohmann::json to_json(const TrainConfig& c) { return {{"model", c.model}, {"train", options_to_json(c.train)}}; }
+
+}  // namespace
+
+void TrainConfig::validate() const {
+  model.validate();
+  const TrainOptions& t = train;
+  const auto positive = [](const char* name, double v) {
+    if (!(v > 0)) throw Error(std::string("train.") + name + " must be positive, got " + std::to_string(v));
+  };
+  positive("batch_images", t.batch_images);
+  positive("rays_per_image", t.rays_per_image);
+  positive("lr", t.lr);
+  positive("steps", static_cast<double>(t.steps));
+  positive("val_every", t.val_every);
+  positive("val_rays_per_image", t.val_rays_per_image);
+  positive("val_batch_images", t.val_batch_images);
+  positive("checkpoint_every", t.checkpoint_every);
+  positive("log_every", t.log_every);
+  positive("workers", t.workers);
+  if (t.val_images < 0) throw Error("train.val_images must be 0 (all) or positive");
+  if (!(t.threshold > 0 && t.threshold < 1)) throw Error("train.threshold must lie in (0, 1)");
+}
+
+std::string to_json_text(const TrainConfig& config) { return to_json(config).dump(2) + "\n"; }
+
+TrainConfig train_config_from_json_text(const std::string& text, const std::string& source) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const std::exception& e) {
+    throw Error("config '" + source + "' is not valid JSON: " + e.what());
+  }
+  try {
+    return from_json(j);
+  } catch (const Error& e) {
+    throw Error("config '" + source + "': " + e.what());
+  }
+}
+
+TrainConfig load_train_config(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("cannot read config '" + path + "'");
+  std::stringstream text;
+  text << in.rdbuf();
+  return train_config_from_json_text(text.str(), path);
+}
+
+void apply_override(TrainConfig& config, const std::string& assignment) {
+  const std::size_t eq = assignment.find('='), dot = assignment.find('.');
+  if (eq == std::string::npos || dot == std::string::npos || dot > eq)
+    throw Error("override '" + assignment + "' must look like section.key=value (e.g. train.lr=3e-4)");
+  const std::string section = assignment.substr(0, dot), key = assignment.substr(dot + 1, eq - dot - 1);
+  nlohmann::json value;
+  try {
+    value = nlohmann::json::parse(assignment.substr(eq + 1));
+  } catch (const std::exception&) {
+    value = assignment.substr(eq + 1);  // a bare string
+  }
+  nlohmann::json j = to_json(config);
+  if (!j.contains(section)) throw Error("override '" + assignment + "': unknown section '" + section + "'");
+  if (!j[section].contains(key)) throw Error("override '" + assignment + "': unknown key '" + section + "." + key + "'");
+  j[section][key] = value;
+  try {
+    config = from_json(j);
+  } catch (const Error& e) {
+    throw Error("override '" + assignment + "': " + e.what());
+  }
+}
+
+}  // namespace rayonet

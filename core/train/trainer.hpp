@@ -1,0 +1,88 @@
+// Training Ray-ONet (SPEC.md section 2) on one OpenCL device: ray batches streamed by the
+// BatchScheduler, BCE on logits, Adam; validation on the val split (ray IoU at the threshold
+// and loss); atomic checkpoints in the run folder; exact resume.
+//
+// Run folder: config.json (the config used), last.safetensors (weights, BN statistics, Adam
+// state, step; written every checkpoint_every steps, at each validation and at the end),
+// best.safetensors (the weights with the best validation IoU so far), log.jsonl (metrics),
+// curves.png (redrawn at each validation).
+//
+// Exact resume: everything a step depends on is in last.safetensors (weights, BN running
+// statistics and counters, Adam moments and step) or is a pure function of the seed and the
+// step (the data stream, see core/data/scheduler.hpp), and every kernel is deterministic, so N
+// steps straight and N/2 + resume + N/2 give bitwise-identical weights.
+#pragma once
+
+#include <atomic>
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "core/train/train_config.hpp"
+#include "runtime/context.hpp"
+
+namespace rayonet {
+
+// A non-finite loss or gradient: the step is not applied and nothing is written.
+class NonFiniteError : public Error {
+ public:
+  using Error::Error;
+};
+
+struct TrainStart {
+  bool resume = false;         // continue from run/last.safetensors
+  std::string init_encoder;    // a converted torchvision ResNet-18 (new runs only)
+};
+
+struct StepReport {
+  std::int64_t step = 0, steps = 0;
+  double loss = 0, grad_norm = 0;
+  double images_per_s = 0, rays_per_s = 0;  // over the steps since the last report
+  double data_wait_share = 0;               // share of step time spent waiting for batches
+  double eta_s = 0;
+  bool validated = false;
+  double val_loss = 0, val_iou = 0, best_iou = 0;
+};
+
+// Phase times of the steps run so far, in seconds (the breakdown of a step).
+struct StepTimes {
+  double data_wait = 0, upload = 0, forward = 0, loss = 0, backward = 0, check = 0, optimizer = 0;
+  std::int64_t steps = 0;
+};
+
+struct TrainSummary {
+  std::int64_t first_step = 0, last_step = 0;
+  bool stopped = false;  // interrupted by the stop flag
+  double best_iou = -1;
+  std::int64_t best_step = 0;
+  double last_val_iou = -1;
+  StepTimes times;
+};
+
+class Trainer {
+ public:
+  // Checks the data (train and val splits load, sample counts match the model) and prepares
+  // the run folder: a new run writes config.json and refuses a folder that holds a
+  // checkpoint already; a resumed run loads last.safetensors and cuts the log back to it.
+  Trainer(Context& ctx, TrainConfig config, std::string data_dir, std::string run_dir, TrainStart start = {});
+  ~Trainer();
+
+  // Trains until config.train.steps, or until *stop becomes true (then last.safetensors is
+  // written for the step reached). report is called after every step.
+  TrainSummary run(const std::function<void(const StepReport&)>& report = {}, const std::atomic<bool>* stop = nullptr);
+
+  // Validation of the current weights: mean per-image ray IoU and mean loss.
+  struct Validation {
+    double loss = 0, iou = 0;
+  };
+  Validation validate();
+
+  std::int64_t step() const;
+  const TrainConfig& config() const;
+
+ private:
+  struct State;
+  std::unique_ptr<State> state_;
+};
+
+}  // namespace rayonet

@@ -1,0 +1,118 @@
+// rayonet train --data DIR --out RUN_DIR [--config FILE] [--resume] [--init-encoder FILE]
+//   [--steps N] [--batch B] [--rays T] [--lr LR] [--val-every N] [--val-images N] [--seed S]
+//   [--workers N] [--set section.key=value ...]: trains Ray-ONet (core/train/trainer.hpp).
+#include <csignal>
+#include <cstdio>
+#include <filesystem>
+#include <optional>
+
+#include "core/train/trainer.hpp"
+#include "tools/commands.hpp"
+#include "tools/progress.hpp"
+
+namespace rayonet::tools {
+
+namespace {
+
+struct TrainArgs {
+  std::string data, out, config, init_encoder;
+  bool resume = false;
+  std::optional<std::int64_t> steps;
+  std::optional<int> batch, rays, val_every, val_images, workers;
+  std::optional<double> lr;
+  std::optional<std::uint64_t> seed;
+  std::vector<std::string> overrides;
+};
+
+std::atomic<bool> g_stop{false};
+
+extern "C" void request_stop(int) {
+  g_stop = true;
+  std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
+}
+
+TrainConfig resolve_config(const TrainArgs& a) {
+  const std::string saved = (std::filesystem::path(a.out) / "config.json").string();
+  if (a.resume && !a.config.empty()) throw Error("--resume continues with the run's own config.json; drop --config");
+  TrainConfig c = a.resume ? load_train_config(saved) : a.config.empty() ? TrainConfig{} : load_train_config(a.config);
+  TrainOptions& t = c.train;
+  if (a.steps) t.steps = *a.steps;
+  if (a.batch) t.batch_images = *a.batch;
+  if (a.rays) t.rays_per_image = *a.rays;
+  if (a.val_every) t.val_every = *a.val_every;
+  if (a.val_images) t.val_images = *a.val_images;
+  if (a.workers) t.workers = *a.workers;
+  if (a.lr) t.lr = *a.lr;
+  if (a.seed) t.seed = *a.seed;
+  for (const std::string& o : a.overrides) apply_override(c, o);
+  c.validate();
+  return c;
+}
+
+void run_train(const GlobalOptions& global, const TrainArgs& args) {
+  const TrainConfig config = resolve_config(args);
+  Context ctx(global.device);
+  TrainStart start;
+  start.resume = args.resume;
+  start.init_encoder = args.init_encoder;
+  Trainer trainer(ctx, config, args.data, args.out, start);
+  const std::int64_t first = trainer.step(), steps = config.train.steps;
+  std::fprintf(stderr, "%s %s on %s: steps %lld..%lld, batch %d x %d rays, lr %g; run folder %s\n",
+               args.resume ? "resuming" : "training", "Ray-ONet", ctx.device().name.c_str(),
+               static_cast<long long>(first + 1), static_cast<long long>(steps), config.train.batch_images,
+               config.train.rays_per_image, config.train.lr, args.out.c_str());
+  std::signal(SIGINT, request_stop);
+  ProgressBar bar("train", steps - first);
+  const TrainSummary summary = trainer.run(
+      [&](const StepReport& r) {
+        char status[256];
+        std::snprintf(status, sizeof status, "step %lld loss %.4f  %.2f img/s %.0f rays/s  data wait %.0f%%%s",
+                      static_cast<long long>(r.step), r.loss, r.images_per_s, r.rays_per_s, 100 * r.data_wait_share,
+                      r.best_iou >= 0 ? ("  best val IoU " + std::to_string(r.best_iou).substr(0, 5)).c_str() : "");
+        bar.update(r.step - first, status);
+        if (r.validated)
+          std::fprintf(stderr, "\nstep %lld: val loss %.4f, val IoU %.4f (best %.4f)\n", static_cast<long long>(r.step),
+                       r.val_loss, r.val_iou, r.best_iou);
+      },
+      &g_stop);
+  std::signal(SIGINT, SIG_DFL);
+  const StepTimes& t = summary.times;
+  if (t.steps > 0) {
+    const double n = static_cast<double>(t.steps);
+    std::fprintf(stderr,
+                 "per step: data wait %.3fs, upload %.3fs, forward %.3fs, loss %.3fs, backward %.3fs, checks %.3fs, "
+                 "Adam %.3fs\n",
+                 t.data_wait / n, t.upload / n, t.forward / n, t.loss / n, t.backward / n, t.check / n,
+                 t.optimizer / n);
+  }
+  std::printf("%s at step %lld; best val IoU %.4f at step %lld; checkpoints in %s\n",
+              summary.stopped ? "stopped" : "finished", static_cast<long long>(summary.last_step), summary.best_iou,
+              static_cast<long long>(summary.best_step), args.out.c_str());
+  if (summary.stopped) throw Error("interrupted at step " + std::to_string(summary.last_step) +
+                                   "; last.safetensors holds it: continue with --resume");
+}
+
+}  // namespace
+
+void add_train_command(CLI::App& app, const GlobalOptions& global) {
+  CLI::App* cmd = app.add_subcommand("train", "Train Ray-ONet on a prepared dataset (see `rayonet prepare`)");
+  auto a = std::make_shared<TrainArgs>();
+  cmd->add_option("--data", a->data, "Prepared dataset folder")->required();
+  cmd->add_option("--out", a->out, "Run folder: config, checkpoints, log, curves")->required();
+  cmd->add_option("--config", a->config, "JSON config {\"model\": {...}, \"train\": {...}} (default: SPEC values)");
+  cmd->add_flag("--resume", a->resume, "Continue the run in --out from its last.safetensors, exactly");
+  cmd->add_option("--init-encoder", a->init_encoder,
+                  "ResNet-18 weights converted by tools/convert_torchvision_resnet18.py");
+  cmd->add_option("--steps", a->steps, "Total optimiser steps (train.steps)");
+  cmd->add_option("--batch", a->batch, "Images per step (train.batch_images)");
+  cmd->add_option("--rays", a->rays, "Rays per image (train.rays_per_image)");
+  cmd->add_option("--lr", a->lr, "Adam learning rate (train.lr)");
+  cmd->add_option("--val-every", a->val_every, "Validate every N steps (train.val_every)");
+  cmd->add_option("--val-images", a->val_images, "Validate on the first N val objects, 0 = all (train.val_images)");
+  cmd->add_option("--seed", a->seed, "Seed of the initialisation and the data stream (train.seed)");
+  cmd->add_option("--workers", a->workers, "Data loader threads (train.workers)");
+  cmd->add_option("--set", a->overrides, "Override any config value: section.key=value, e.g. model.image_size=128");
+  cmd->callback([&global, a] { run_train(global, *a); });
+}
+
+}  // namespace rayonet::tools
