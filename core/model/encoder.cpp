@@ -9,7 +9,7 @@
 #include "core/ops/pointwise.hpp"
 #include "core/ops/pool.hpp"
 #include "core/ops/reduce.hpp"
-#include "core/ops/sample.hpp"
+#include "core/ops/sparse_sample.hpp"
 #include "core/ops/upsample.hpp"
 
 namespace rayonet {
@@ -307,23 +307,27 @@ void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& c
   trunk_backward(ctx, weights, cache, dz, local_backward(ctx, weights, cache, dlocal));
 }
 
-void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const Tensor& coords, EncoderCache& cache,
-                           Tensor& out) {
+void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std::vector<float>& coords,
+                           EncoderCache& cache, Tensor& out) {
   const char* op = "encoder_local_at_rays";
   const ModelConfig& cfg = weights.config();
   if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
     throw Error(std::string(op) + ": the cache is not from a forward pass");
-  const std::int64_t B = cache.f0.dim(0), T = coords.rank() == 3 ? coords.dim(1) : 0;
-  check_shape(op, "coords", coords, {B, T, 2});
+  const std::int64_t B = cache.f0.dim(0), K = cfg.local_concat_channels();
+  if (coords.empty() || coords.size() % static_cast<std::size_t>(2 * B) != 0)
+    throw Error(std::string(op) + ": " + std::to_string(coords.size()) + " coordinates do not split into " +
+                std::to_string(B) + " images of (u, v) pairs");
+  const auto T = static_cast<std::int64_t>(coords.size()) / (2 * B);
   check_shape(op, "out", out, {B * T, cfg.local_dim});
-  const std::int64_t K = cfg.local_concat_channels();
+  // Each source sampled at the rays as if upsampled to S/2, into its columns of the concatenation.
   cache.rays_input = Tensor::empty(ctx, {B * T, K});
   const std::array<Tensor, 4> sources = local_sources(cache);
-  Tensor cat = Tensor::empty(ctx, {1, K, cache.f0.dim(2), cache.f0.dim(3)});
-  for (std::int64_t n = 0; n < B; ++n) {
-    build_local_input(ctx, sources, n, cat);
-    Tensor rows = cache.rays_input.slice_rows(n * T, T);
-    grid_sample_forward(ctx, cat, coords.slice_rows(n, 1), rows);
+  const std::int64_t H = cache.f0.dim(2), W = cache.f0.dim(3);
+  std::int64_t first = 0;
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    cache.rays_index[i] = sparse_sample_index(ctx, coords, B, T, sources[i].dim(2), sources[i].dim(3), H, W);
+    sparse_sample_forward(ctx, cache.rays_index[i], sources[i], cache.rays_input, first);
+    first += sources[i].dim(1);
   }
   const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
   GemmEpilogue e;
@@ -332,7 +336,7 @@ void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const Tens
 }
 
 void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
-                              const Tensor& dout, const std::vector<float>& coords) {
+                              const Tensor& dout) {
   const char* op = "encoder_backward_at_rays";
   const ModelConfig& cfg = weights.config();
   check_backward_cache(cfg, cache, dz);
@@ -341,9 +345,6 @@ void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const Encoder
     throw Error(std::string(op) + ": the cache holds no ray samples (run encoder_local_at_rays first)");
   const std::int64_t T = cache.rays_input.dim(0) / B;
   check_shape(op, "dout", dout, {B * T, cfg.local_dim});
-  if (static_cast<std::int64_t>(coords.size()) != B * T * 2)
-    throw Error(std::string(op) + ": " + std::to_string(coords.size()) + " coordinates for " + std::to_string(B * T) +
-                " rays");
 
   // conv_local as a linear map on the sampled rows: dW = dout^T X, db = column sums, dX = dout W.
   const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
@@ -356,18 +357,14 @@ void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const Encoder
   Tensor drows = Tensor::empty(ctx, {B * T, K});
   gemm(ctx, Transpose::No, Transpose::No, 1.0f, dout, weight, 0.0f, drows);
 
-  // Each image's rows scatter onto its concatenated map, which splits into the sources' gradients.
+  // Each source's columns of drows, through the transposed sampling, to the source's gradient.
   const std::array<Tensor, 4> sources = local_sources(cache);
   std::array<Tensor, 4> dsources;
-  for (std::size_t i = 0; i < sources.size(); ++i) dsources[i] = Tensor::empty(ctx, sources[i].shape());
-  const std::int64_t H = cache.f0.dim(2), W = cache.f0.dim(3);
-  Tensor dcat = Tensor::empty(ctx, {1, K, H, W});
-  for (std::int64_t n = 0; n < B; ++n) {
-    const auto first = coords.begin() + static_cast<std::ptrdiff_t>(n * T * 2);
-    const GridSampleIndex index =
-        grid_sample_index(ctx, std::vector<float>(first, first + static_cast<std::ptrdiff_t>(T * 2)), 1, T, H, W);
-    grid_sample_backward(ctx, index, drows.slice_rows(n * T, T), dcat);
-    scatter_local_input(ctx, dcat, n, dsources);
+  std::int64_t first = 0;
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    dsources[i] = Tensor::empty(ctx, sources[i].shape());
+    sparse_sample_backward(ctx, cache.rays_index[i], drows, dsources[i], first);
+    first += sources[i].dim(1);
   }
   trunk_backward(ctx, weights, cache, dz, dsources);
 }

@@ -6,10 +6,12 @@
 //   C = conv_local(concat(f0, up(f1), up(f2), up(f3))), up = bilinear to S/2, align_corners=True.
 #pragma once
 
+#include <array>
 #include <vector>
 
 #include "core/model/weights.hpp"
 #include "core/ops/batchnorm.hpp"
+#include "core/ops/sparse_sample.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -35,7 +37,10 @@ struct EncoderCache {
   std::vector<Block> blocks;  // layer1.0, layer1.1, ..., layer4.1
   Tensor pooled;              // avgpool(f4) [B, widths[3]], fc's input
   Tensor h;                   // fc's output [B, global_dim], fc_global's input
-  Tensor rays_input;          // encoder_local_at_rays: the concatenated map sampled at the rays [B * T, 512]
+  // encoder_local_at_rays: the concatenated map sampled at the rays [B * T, 512], and the
+  // sampling operator of each source (f0, layer1..3).
+  Tensor rays_input;
+  std::array<SparseSampleIndex, 4> rays_index;
 };
 
 // image [B, 3, S, S] with values in [0, 1] (S = config().image_size); the ImageNet
@@ -54,18 +59,19 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
 void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
                       const Tensor& dlocal);
 
-// C sampled at rays without the full map: bilinear sampling (grid_sample, border,
-// align_corners) and the bilinear upsampling are linear and conv_local is a 1x1 conv, so
-//   sample(conv_local(concat(f0, up(f1), up(f2), up(f3))), p) = conv_local(sample(concat(...), p)).
-// Training samples 1024 rays of a 12544-pixel map, so conv_local runs on 12x fewer rows.
-// coords [B, T, 2] (u, v) in [0, 1]^2; out [B * T, local_dim], before the L2 normalisation.
-// Keeps the sampled concatenation in cache.rays_input for encoder_backward_at_rays.
-void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const Tensor& coords, EncoderCache& cache,
-                           Tensor& out);
+// C sampled at rays without the full map: the bilinear upsampling and the sampling at the rays
+// are linear and conv_local is a 1x1 conv, so
+//   sample(conv_local(concat(f0, up(f1), up(f2), up(f3))), p) = conv_local(concat(sample(up(f_i), p)))
+// and each sample(up(f_i), p) is a short weighted sum of f_i's pixels (core/ops/sparse_sample).
+// Training samples 1024 rays of a 12544-pixel map: conv_local runs on 12x fewer rows and the
+// 512-channel map is never built. coords: [B, T, 2] (u, v) host values; out [B * T, local_dim],
+// before the L2 normalisation. Keeps the sampled rows and operators in the cache.
+void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std::vector<float>& coords,
+                           EncoderCache& cache, Tensor& out);
 
-// encoder_backward for the ray path: dout [B * T, local_dim] is the gradient of
-// encoder_local_at_rays' out; coords are its coordinates on the host ([B, T, 2] values).
+// encoder_backward for the ray path, from dout [B * T, local_dim], the gradient of
+// encoder_local_at_rays' out.
 void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
-                              const Tensor& dout, const std::vector<float>& coords);
+                              const Tensor& dout);
 
 }  // namespace rayonet

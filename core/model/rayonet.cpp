@@ -42,7 +42,7 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
 
   // C_p: the local map at each ray (border padding, align_corners), L2-normalised.
   sampled_ = Tensor::empty(ctx_, {b * t, c.local_dim});
-  encoder_local_at_rays(ctx_, weights_, batch.points.view({b, t, 2}), encoder_cache_, sampled_);
+  encoder_local_at_rays(ctx_, weights_, batch.points_host, encoder_cache_, sampled_);
   c_p_ = Tensor::empty(ctx_, {b * t, c.local_dim});
   l2_normalize_forward(ctx_, sampled_, c_p_);
 
@@ -56,14 +56,13 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
 
 void RayONet::backward(const Tensor& dlogits) {
   if (!trained_forward_ || !batch_) throw Error("RayONet::backward needs a Train-mode forward first");
-  const RayBatch& batch = *batch_;
   Tensor dc_p = Tensor::empty(ctx_, c_p_.shape());
   Tensor dz = Tensor::empty(ctx_, z_.shape());
   decoder_backward(ctx_, weights_, decoder_in_, decoder_cache_, dlogits, dc_p, dz);
 
   Tensor dsampled = Tensor::empty(ctx_, sampled_.shape());
   l2_normalize_backward(ctx_, sampled_, dc_p, dsampled);
-  encoder_backward_at_rays(ctx_, weights_, encoder_cache_, dz, dsampled, batch.points_host);
+  encoder_backward_at_rays(ctx_, weights_, encoder_cache_, dz, dsampled);
 }
 
 }  // namespace rayonet

@@ -185,8 +185,12 @@ TrainSummary Trainer::run(const std::function<void(const StepReport&)>& report, 
   ModelWeights& w = s.net.weights();
   Tensor params = w.flat_params(), grads = w.flat_grads();
   const std::int64_t n_params = params.numel();
-  const Tensor grads_rows = grads.view({n_params, 1}), zero = Tensor::zeros(ctx, {1});
-  Tensor grad_sum = Tensor::empty(ctx, {1}), grad_sq = Tensor::empty(ctx, {1});
+  // The gradient seen as [n / width, width] rows, so the check's reduction runs in parallel
+  // over `width` columns (a power of two dividing n); the host adds the column sums.
+  std::int64_t width = 256;
+  while (n_params % width != 0) width /= 2;
+  const Tensor grads_rows = grads.view({n_params / width, width}), zero = Tensor::zeros(ctx, {width});
+  Tensor grad_sum = Tensor::empty(ctx, {width}), grad_sq = Tensor::empty(ctx, {width});
   Tensor loss = Tensor::empty(ctx, {1});
   AdamConfig adam;
   adam.lr = c.train.lr;
@@ -221,8 +225,10 @@ TrainSummary Trainer::run(const std::function<void(const StepReport&)>& report, 
     // A non-finite value anywhere in the gradient makes its sum or sum of squares non-finite.
     channel_sums(ctx, grads_rows, grads_rows, zero, rows_layout(grads_rows), grad_sum, grad_sq);
     const double loss_value = loss.to_host(ctx)[0];
-    const double grad_norm = std::sqrt(static_cast<double>(grad_sq.to_host(ctx)[0]));
-    const double grad_total = grad_sum.to_host(ctx)[0];
+    double grad_total = 0, grad_squares = 0;
+    for (float v : grad_sum.to_host(ctx)) grad_total += v;
+    for (float v : grad_sq.to_host(ctx)) grad_squares += v;
+    const double grad_norm = std::sqrt(grad_squares);
     summary.times.check += seconds_since(t);
     if (!std::isfinite(loss_value) || !std::isfinite(grad_norm) || !std::isfinite(grad_total)) {
       s.log.append({{"step", s.step + 1}, {"event", "non-finite"}, {"loss", std::isfinite(loss_value) ? loss_value : -1}});
