@@ -48,14 +48,17 @@ file(GLOB_RECURSE RAYONET_LIB_SOURCES CONFIGURE_DEPENDS
   "${CMAKE_CURRENT_SOURCE_DIR}/runtime/*.cpp" "${CMAKE_CURRENT_SOURCE_DIR}/core/*.cpp")
 add_library(rayonet_lib STATIC ${RAYONET_LIB_SOURCES} "${embedded_cpp}")
 add_library(rayonet::rayonet ALIAS rayonet_lib)
-set_target_properties(rayonet_lib PROPERTIES OUTPUT_NAME rayonet POSITION_INDEPENDENT_CODE ON)
+set_target_properties(rayonet_lib PROPERTIES OUTPUT_NAME rayonet EXPORT_NAME rayonet POSITION_INDEPENDENT_CODE ON)
+# include/ holds the public API; the rest (BUILD_INTERFACE) is for the tool, tests and benchmarks
+# only, so the installed package exports none of it (cmake/Install.cmake).
 target_include_directories(rayonet_lib PUBLIC
+  "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>"
   "$<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>"
   "$<BUILD_INTERFACE:${RAYONET_GENERATED_DIR}>")
-target_compile_definitions(rayonet_lib PUBLIC CL_TARGET_OPENCL_VERSION=120)
-target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Eigen3::Eigen nlohmann_json::nlohmann_json Threads::Threads
-                                          ${OpenCV_LIBS} OpenMeshCore)
-target_include_directories(rayonet_lib SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
+target_compile_definitions(rayonet_lib PUBLIC "$<BUILD_INTERFACE:CL_TARGET_OPENCL_VERSION=120>")
+target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Threads::Threads ${OpenCV_LIBS} OpenMeshCore
+                                         "$<BUILD_INTERFACE:Eigen3::Eigen>" "$<BUILD_INTERFACE:nlohmann_json::nlohmann_json>")
+target_include_directories(rayonet_lib SYSTEM PUBLIC "$<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>")
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.
@@ -64,6 +67,8 @@ add_executable(rayonet ${RAYONET_TOOL_SOURCES})
 target_link_libraries(rayonet PRIVATE rayonet_lib CLI11::CLI11 nlohmann_json::nlohmann_json)
 rayonet_set_warnings(rayonet)
 rayonet_sanitizer_defaults(rayonet)
+
+include(Install)
 
 if(RAYONET_BUILD_TESTS)
   enable_testing()

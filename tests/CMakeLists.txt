@@ -39,3 +39,14 @@ set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_
 add_test(NAME converter.torchvision_resnet18
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet_tests>)
 set_tests_properties(converter.torchvision_resnet18 PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")
+
+# cmake --install, then examples/reconstruct_image built against the installed package and
+# run. Not in the sanitizer build: its installed library is instrumented, and an outside
+# project does not get rayonet's -fsanitize flags, so it could not link; the Release build
+# covers installation.
+if(NOT RAYONET_SANITIZE)
+  add_test(NAME install.find_package
+    COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh" "${CMAKE_COMMAND}" "${CMAKE_BINARY_DIR}"
+            "${CMAKE_SOURCE_DIR}" "${CMAKE_CXX_COMPILER}")
+  set_tests_properties(install.find_package PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
+endif()

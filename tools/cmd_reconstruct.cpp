@@ -4,12 +4,11 @@
 #include <filesystem>
 #include <set>
 
+#include "core/api/mesh_conversion.hpp"
 #include "core/geometry/camera.hpp"
-#include "core/geometry/mesh_io.hpp"
 #include "core/geometry/preview.hpp"
-#include "core/inference/reconstruct.hpp"
-#include "core/io/image.hpp"
-#include "core/model/checkpoint.hpp"
+#include "rayonet/rayonet.hpp"
+#include "runtime/error.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress.hpp"
 
@@ -65,10 +64,8 @@ void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
   if (many) fs::create_directories(args.output);
   if (many && !args.preview.empty()) fs::create_directories(args.preview);
 
-  Context ctx(global.device);
-  RayONet net(ctx, checkpoint_config(args.model));
-  load_checkpoint(ctx, args.model, net.weights());
-  std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), ctx.device().name.c_str());
+  Reconstructor reconstructor(args.model, global.device);
+  std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), reconstructor.device_name().c_str());
 
   int failed = 0;
   for (std::size_t i = 0; i < images.size(); ++i) {
@@ -76,15 +73,15 @@ void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
     const std::string stem = image.stem().string();
     const std::string mesh_path = many ? (fs::path(args.output) / (stem + "." + format)).string() : args.output;
     try {
-      const Image picture = read_image(image.string(), net.config().image_size);
       const std::int64_t rays = std::int64_t{args.options.resolution} * args.options.resolution;
       ProgressBar bar("[" + std::to_string(i + 1) + "/" + std::to_string(images.size()) + "] " + stem + " rays", rays);
-      const Reconstruction r = reconstruct(ctx, net, to_planar_rgb(picture), args.options,
-                                           [&](std::int64_t done, std::int64_t) { bar.update(done); });
-      write_mesh(mesh_path, r.mesh);
+      const ReconstructionResult r = reconstructor.reconstruct(
+          image.string(), args.options, [&](std::int64_t done, std::int64_t) { bar.update(done); });
+      r.write_mesh(mesh_path);
       if (!args.preview.empty()) {
         const std::string png = many ? (fs::path(args.preview) / (stem + ".png")).string() : args.preview;
-        write_preview(png, r.mesh, Camera::shapenet(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()));
+        write_preview(png, to_triangle_mesh(r.mesh),
+                      Camera::shapenet(Eigen::Matrix3d::Identity(), Eigen::Vector3d::Zero()));
       }
       std::printf("%s -> %s: %zu vertices, %zu faces (network %.0f ms, meshing %.0f ms)%s\n", image.string().c_str(),
                   mesh_path.c_str(), r.mesh.vertices.size(), r.mesh.faces.size(), r.network_ms, r.meshing_ms,

@@ -9,16 +9,9 @@
 
 #include "core/geometry/mesh.hpp"
 #include "core/model/rayonet.hpp"
+#include "rayonet/reconstruct_options.hpp"
 
 namespace rayonet {
-
-struct ReconstructOptions {
-  int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
-  int grid_size = 256;     // the regular grid is grid_size x grid_size x M
-  float threshold = 0.2f;  // on probabilities
-  int ray_batch = 1024;    // rays per network pass
-  float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
-};
 
 struct Reconstruction {
   std::vector<float> probabilities;  // [S * S rays (v * S + u), M]

@@ -152,4 +152,15 @@ std::vector<float> to_planar_rgb(const Image& image) {
   return planar;
 }
 
+Image from_planar_rgb(const std::vector<float>& planar, int width, int height) {
+  if (width <= 0 || height <= 0 || planar.size() != 3 * static_cast<std::size_t>(width) * height)
+    throw Error("from_planar_rgb: " + std::to_string(planar.size()) + " values are not a planar RGB image of " +
+                std::to_string(width) + " x " + std::to_string(height));
+  Image image(width, height);
+  const std::size_t n = static_cast<std::size_t>(width) * height;
+  for (std::size_t i = 0; i < n; ++i)
+    for (std::size_t c = 0; c < 3; ++c) image.rgb[3 * i + c] = planar[c * n + i];
+  return image;
+}
+
 }  // namespace rayonet

@@ -45,5 +45,8 @@ Image resize_image(const Image& image, int width, int height);
 // The network's input layout: planar RGB [3, height, width], row-major, values unchanged
 // (the ImageNet normalisation happens inside the encoder).
 std::vector<float> to_planar_rgb(const Image& image);
+// The inverse: planar [3, height, width] to an Image; Error unless the sizes are positive and
+// planar holds 3 * width * height values.
+Image from_planar_rgb(const std::vector<float>& planar, int width, int height);
 
 }  // namespace rayonet

@@ -149,13 +149,19 @@ TEST_F(ImageTest, ResizeChecksSizesAndKeepsConstantsConstant) {
   for (int x = 0; x < 4; ++x) EXPECT_NEAR(wide.pixel(x, 0)[0], expected[x], 1e-6) << x;
 }
 
-TEST_F(ImageTest, PlanarLayoutIsChannelThenRowThenColumn) {
+TEST_F(ImageTest, PlanarLayoutIsChannelThenRowThenColumnAndConvertsBack) {
   const Image im = pattern(3, 2);
   const std::vector<float> p = to_planar_rgb(im);
   ASSERT_EQ(p.size(), 18u);
   for (int c = 0; c < 3; ++c)
     for (int y = 0; y < 2; ++y)
       for (int x = 0; x < 3; ++x) EXPECT_EQ(p[(c * 2 + y) * 3 + x], im.pixel(x, y)[c]);
+  const Image back = from_planar_rgb(p, 3, 2);
+  EXPECT_EQ(back.width, 3);
+  EXPECT_EQ(back.height, 2);
+  EXPECT_EQ(back.rgb, im.rgb);
+  EXPECT_THROW(from_planar_rgb(p, 2, 4), Error);
+  EXPECT_THROW(from_planar_rgb({}, 0, 0), Error);
 }
 
 }  // namespace rayonet

@@ -1,0 +1,81 @@
+// rayonet's public API: single-image 3D reconstruction with a Ray-ONet checkpoint on any
+// OpenCL device. An outside project needs only this header (and the two it includes):
+//
+//   find_package(rayonet REQUIRED)
+//   target_link_libraries(app PRIVATE rayonet::rayonet)
+//
+//   rayonet::Reconstructor reconstructor("model.safetensors");
+//   reconstructor.reconstruct("chair.png").write_mesh("chair.obj");
+//
+// The device, OpenCL and the network stay behind Reconstructor's pointer. Every failure
+// (unreadable model or image, no matching device, bad options) throws an exception derived
+// from std::runtime_error whose message names the cause.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "rayonet/reconstruct_options.hpp"
+#include "rayonet/version.hpp"
+
+namespace rayonet {
+
+// A triangle mesh; faces index vertices counter-clockwise seen from outside.
+struct Mesh {
+  std::vector<std::array<float, 3>> vertices;
+  std::vector<std::array<int, 3>> faces;
+
+  bool empty() const { return faces.empty(); }
+};
+
+// What one image gives.
+struct ReconstructionResult {
+  int resolution = 0;  // S: the network was queried on S x S rays, u, v = linspace(0, 1, S)
+  int samples = 0;     // M: samples per ray, at camera z-depths linspace(depth_min, depth_max, M)
+  float depth_min = 0, depth_max = 0;
+  std::vector<float> probabilities;  // occupancy probabilities [S * S rays (v * S + u), M]
+  Mesh mesh;  // camera frame of the input image (x right, y down, z forward); empty when
+              // no probability reaches the threshold
+  double network_ms = 0, meshing_ms = 0;
+
+  // Writes the mesh as .obj, .ply or .off (by the extension), atomically.
+  void write_mesh(const std::string& path) const;
+};
+
+// Called after each ray batch with the rays done so far and the rays in all.
+using ProgressCallback = std::function<void(std::int64_t done, std::int64_t total)>;
+
+// A checkpoint loaded onto one device. One thread at a time may use a Reconstructor; a
+// moved-from one may only be destroyed or assigned to.
+class Reconstructor {
+ public:
+  // model_path: a rayonet checkpoint (.safetensors; its config is read from the file).
+  // device: an index from `rayonet devices`, "cpu", "gpu", or part of the device or platform
+  // name (case-insensitive); empty takes $RAYONET_DEVICE, else the first GPU, else the first CPU.
+  explicit Reconstructor(const std::string& model_path, const std::string& device = "");
+  ~Reconstructor();
+  Reconstructor(Reconstructor&&) noexcept;
+  Reconstructor& operator=(Reconstructor&&) noexcept;
+  Reconstructor(const Reconstructor&) = delete;
+  Reconstructor& operator=(const Reconstructor&) = delete;
+
+  std::string device_name() const;
+  int image_size() const;  // the network's square input; other sizes are resized to it
+
+  // Any image OpenCV reads (alpha is composited onto white).
+  ReconstructionResult reconstruct(const std::string& image_path, const ReconstructOptions& options = {},
+                                   const ProgressCallback& progress = {});
+  // planar_rgb: [3, height, width] row-major, values in [0, 1], at any size.
+  ReconstructionResult reconstruct(const std::vector<float>& planar_rgb, int width, int height,
+                                   const ReconstructOptions& options = {}, const ProgressCallback& progress = {});
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace rayonet

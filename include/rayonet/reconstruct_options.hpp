@@ -1,0 +1,15 @@
+// The settings of one reconstruction (SPEC.md section 3), shared by the public API
+// (rayonet/rayonet.hpp) and the library's own core/inference/reconstruct.hpp.
+#pragma once
+
+namespace rayonet {
+
+struct ReconstructOptions {
+  int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
+  int grid_size = 256;     // the regular grid is grid_size x grid_size x M
+  float threshold = 0.2f;  // on probabilities
+  int ray_batch = 1024;    // rays per network pass
+  float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
+};
+
+}  // namespace rayonet

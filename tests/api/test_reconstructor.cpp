@@ -1,0 +1,102 @@
+// The public API (include/rayonet/rayonet.hpp) against the library it wraps.
+#include <filesystem>
+#include <unistd.h>
+
+#include "core/geometry/mesh_io.hpp"
+#include "core/inference/reconstruct.hpp"
+#include "core/io/image.hpp"
+#include "core/model/checkpoint.hpp"
+#include "rayonet/rayonet.hpp"
+#include "tests/model/parity_fixture.hpp"
+#include "tests/testing.hpp"
+
+namespace rayonet {
+
+namespace fs = std::filesystem;
+
+class ReconstructorTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("rayonet-api-" + std::to_string(::getpid()) + "-" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+    // A tiny-config checkpoint with the parity fixture's weights.
+    RayONet net(testing::device(), ModelConfig::tiny());
+    testing::load_fixture_state(testing::device(), net.weights());
+    save_checkpoint(testing::device(), path("model.safetensors"), net.weights());
+    options_.resolution = 9;
+    options_.grid_size = 12;
+    options_.threshold = 0.5f;
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string path(const std::string& name) const { return (dir_ / name).string(); }
+
+  // A width x height image whose values are multiples of 1/255, so a PNG keeps them exactly.
+  static Image test_image(int width, int height) {
+    Image image(width, height);
+    for (std::size_t i = 0; i < image.rgb.size(); ++i) image.rgb[i] = static_cast<float>((i * 37) % 256) / 255.0f;
+    return image;
+  }
+
+  fs::path dir_;
+  ReconstructOptions options_;
+};
+
+TEST_F(ReconstructorTest, GivesWhatTheLibraryGives) {
+  Reconstructor reconstructor(path("model.safetensors"));
+  EXPECT_EQ(reconstructor.image_size(), ModelConfig::tiny().image_size);
+  EXPECT_FALSE(reconstructor.device_name().empty());
+  const Image image = test_image(64, 64);
+  std::int64_t last = 0;
+  const ReconstructionResult r = reconstructor.reconstruct(to_planar_rgb(image), 64, 64, options_,
+                                                           [&](std::int64_t done, std::int64_t) { last = done; });
+  EXPECT_EQ(last, 81);
+
+  RayONet net(testing::device(), ModelConfig::tiny());
+  load_checkpoint(testing::device(), path("model.safetensors"), net.weights());
+  const Reconstruction want = reconstruct(testing::device(), net, to_planar_rgb(image), options_);
+  EXPECT_EQ(r.resolution, 9);
+  EXPECT_EQ(r.samples, net.config().samples);
+  EXPECT_EQ(r.depth_min, net.config().depth_min);
+  EXPECT_EQ(r.depth_max, net.config().depth_max);
+  EXPECT_EQ(r.probabilities, want.probabilities);
+  ASSERT_EQ(r.mesh.vertices.size(), want.mesh.vertices.size());
+  ASSERT_EQ(r.mesh.faces.size(), want.mesh.faces.size());
+  for (std::size_t i = 0; i < r.mesh.vertices.size(); ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(r.mesh.vertices[i][k], want.mesh.vertices[i][k]);
+  for (std::size_t i = 0; i < r.mesh.faces.size(); ++i)
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(r.mesh.faces[i][k], want.mesh.faces[i][k]);
+}
+
+TEST_F(ReconstructorTest, AFileAndItsPixelsGiveTheSameResultAtAnySize) {
+  Reconstructor reconstructor(path("model.safetensors"));
+  const Image image = test_image(90, 70);
+  write_image(path("image.png"), image);
+  const ReconstructionResult from_file = reconstructor.reconstruct(path("image.png"), options_);
+  const ReconstructionResult from_pixels = reconstructor.reconstruct(to_planar_rgb(image), 90, 70, options_);
+  EXPECT_EQ(from_file.probabilities, from_pixels.probabilities);
+  EXPECT_EQ(from_file.mesh.faces.size(), from_pixels.mesh.faces.size());
+}
+
+TEST_F(ReconstructorTest, WritesTheMeshAndSurvivesAMove) {
+  Reconstructor first(path("model.safetensors"));
+  Reconstructor reconstructor(std::move(first));
+  const ReconstructionResult r = reconstructor.reconstruct(to_planar_rgb(test_image(64, 64)), 64, 64, options_);
+  ASSERT_FALSE(r.mesh.empty());
+  r.write_mesh(path("mesh.obj"));
+  EXPECT_EQ(read_mesh(path("mesh.obj")).faces.size(), r.mesh.faces.size());
+}
+
+TEST_F(ReconstructorTest, FailuresAreRuntimeErrors) {
+  EXPECT_THROW(Reconstructor{path("missing.safetensors")}, std::runtime_error);
+  EXPECT_THROW(Reconstructor(path("model.safetensors"), "no such device"), std::runtime_error);
+  Reconstructor reconstructor(path("model.safetensors"));
+  EXPECT_THROW(reconstructor.reconstruct(std::vector<float>(10), 64, 64), std::runtime_error);
+  EXPECT_THROW(reconstructor.reconstruct(path("missing.png")), std::runtime_error);
+  ReconstructOptions bad = options_;
+  bad.threshold = 1.5f;
+  EXPECT_THROW(reconstructor.reconstruct(to_planar_rgb(test_image(64, 64)), 64, 64, bad), std::runtime_error);
+}
+
+}  // namespace rayonet
