@@ -1,6 +1,6 @@
-// rayonet synth OUT_DIR [--per-category N] [--seed S] [--categories box,chair,...]:
+// rayonet synth OUT_DIR [--per-category N] [--seed S] [--categories chair,mug,...]:
 // procedural watertight object meshes, OUT_DIR/<category>/<NNNN>.obj, for working without
-// ShapeNet.
+// ShapeNet (categories: core/data/synth.hpp).
 #include <cstdio>
 
 #include "core/data/synth.hpp"
@@ -22,10 +22,13 @@ void add_synth_command(CLI::App& app, const GlobalOptions&) {
   auto args = std::make_shared<SynthArgs>();
   std::string names;
   for (const std::string& c : data::synth_categories()) names += (names.empty() ? "" : ", ") + c;
+  std::string primitives;
+  for (const std::string& c : data::synth_primitive_categories()) primitives += (primitives.empty() ? "" : ", ") + c;
   cmd->add_option("out_dir", args->output, "Output folder")->required();
   cmd->add_option("--per-category", args->options.per_category, "Objects per category")->check(CLI::Range(1, 1000000));
   cmd->add_option("--seed", args->options.seed, "Random seed (the same seed gives the same meshes)");
-  cmd->add_option("--categories", args->options.categories, "Categories (default: all of " + names + ")")
+  cmd->add_option("--categories", args->options.categories,
+                  "Categories (default: all of " + names + "; also by name: " + primitives + ")")
       ->delimiter(',');
   cmd->callback([args] {
     const std::vector<std::string> paths = data::write_synth_dataset(args->output, args->options);

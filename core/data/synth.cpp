@@ -6,10 +6,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <functional>
 #include <map>
 
 #include "core/data/random.hpp"
+#include "core/geometry/grid.hpp"
 #include "core/geometry/icosphere.hpp"
+#include "core/geometry/marching_cubes.hpp"
 #include "core/geometry/mesh_io.hpp"
 #include "runtime/error.hpp"
 
@@ -46,8 +49,10 @@ TriangleMesh union_of_boxes(const std::vector<Box>& boxes) {
   for (const Box& b : boxes)
     for (int a = 0; a < 3; ++a) axis[a].insert(axis[a].end(), {b.lo[a], b.hi[a]});
   for (auto& c : axis) {
+    // Planes that differ only by rounding (parts computed to meet) are one plane: as floats
+    // they would weld into collapsed faces.
     std::sort(c.begin(), c.end());
-    c.erase(std::unique(c.begin(), c.end()), c.end());
+    c.erase(std::unique(c.begin(), c.end(), [](double a, double b) { return b - a < 1e-9; }), c.end());
   }
   const int n[3] = {static_cast<int>(axis[0].size()) - 1, static_cast<int>(axis[1].size()) - 1,
                     static_cast<int>(axis[2].size()) - 1};
@@ -115,22 +120,441 @@ TriangleMesh make_box(std::mt19937_64& rng) {
   return m;
 }
 
+// --- Signed distance fields -----------------------------------------------------------------
+// A rounded design is a union of primitive solids, each a signed distance function (negative
+// inside; exact or a close bound near its surface) with a bounding box. The union (the minimum
+// of the parts) is sampled on a regular grid and extracted by marching cubes.
+
+using Vec2 = Eigen::Vector2f;
+using Vec3 = Eigen::Vector3f;
+
+struct Part {
+  Eigen::AlignedBox3f bounds;  // contains the solid
+  std::function<float(const Vec3&)> sdf;
+};
+
+Vec3 v3(double x, double y, double z) {
+  return Vec3(static_cast<float>(x), static_cast<float>(y), static_cast<float>(z));
+}
+
+// Axis-aligned box lo..hi with edges rounded by r (r below half the smallest side).
+Part round_box(Vec3 lo, Vec3 hi, float r) {
+  const Vec3 c = (lo + hi) / 2, half = (hi - lo) / 2 - Vec3::Constant(r);
+  return {Eigen::AlignedBox3f(lo, hi), [c, half, r](const Vec3& p) {
+            const Vec3 q = (p - c).cwiseAbs() - half;
+            return q.cwiseMax(0.0f).norm() + std::min(q.maxCoeff(), 0.0f) - r;
+          }};
+}
+
+// Capped cone (a cylinder when ra == rb) on the segment a-b, radius ra at a and rb at b, with
+// its rim rounded by `round` (Quilez's exact capped-cone distance).
+Part cone(Vec3 a, Vec3 b, float ra, float rb, float round = 0) {
+  const Vec3 u = (b - a).normalized();
+  const Eigen::AlignedBox3f bounds(a.cwiseMin(b) - Vec3::Constant(std::max(ra, rb)),
+                                   a.cwiseMax(b) + Vec3::Constant(std::max(ra, rb)));
+  a += round * u;
+  b -= round * u;
+  ra -= round;
+  rb -= round;
+  return {bounds, [a, b, ra, rb, round](const Vec3& p) {
+            const Vec3 ba = b - a, pa = p - a;
+            const float rba = rb - ra, baba = ba.squaredNorm(), paba = pa.dot(ba) / baba;
+            const float x = std::sqrt(std::max(pa.squaredNorm() - paba * paba * baba, 0.0f));
+            const float cax = std::max(0.0f, x - (paba < 0.5f ? ra : rb)), cay = std::abs(paba - 0.5f) - 0.5f;
+            const float k = rba * rba + baba, f = std::clamp((rba * (x - ra) + paba * baba) / k, 0.0f, 1.0f);
+            const float cbx = x - ra - f * rba, cby = paba - f;
+            const float s = cbx < 0 && cay < 0 ? -1.0f : 1.0f;
+            return s * std::sqrt(std::min(cax * cax + cay * cay * baba, cbx * cbx + cby * cby * baba)) - round;
+          }};
+}
+
+// The convex hull of a sphere of radius ra at a and one of radius rb at b (a capsule when
+// ra == rb; Quilez's round cone).
+Part round_cone(Vec3 a, Vec3 b, float ra, float rb) {
+  const Eigen::AlignedBox3f bounds(a.cwiseMin(b) - Vec3::Constant(std::max(ra, rb)),
+                                   a.cwiseMax(b) + Vec3::Constant(std::max(ra, rb)));
+  return {bounds, [a, b, ra, rb](const Vec3& p) {
+            const Vec3 ba = b - a, pa = p - a;
+            const float l2 = ba.squaredNorm(), rr = ra - rb, a2 = l2 - rr * rr, il2 = 1 / l2;
+            const float y = pa.dot(ba), z = y - l2;
+            const float x2 = (pa * l2 - ba * y).squaredNorm(), y2 = y * y * l2, z2 = z * z * l2;
+            const float k = (rr > 0 ? 1.0f : rr < 0 ? -1.0f : 0.0f) * rr * rr * x2;
+            if ((z > 0 ? 1.0f : z < 0 ? -1.0f : 0.0f) * a2 * z2 > k) return std::sqrt(x2 + z2) * il2 - rb;
+            if ((y > 0 ? 1.0f : y < 0 ? -1.0f : 0.0f) * a2 * y2 < k) return std::sqrt(x2 + y2) * il2 - ra;
+            return (std::sqrt(x2 * a2 * il2) + y * rr) * il2 - ra;
+          }};
+}
+
+// A convex polygon in the plane of axes (u, v), extruded along the third axis w over
+// [w0, w1]. Outside it the distance to the polygon is bounded by the largest distance to an
+// edge's line (exact along the edges, which is all the surface extraction needs).
+Part prism(std::vector<Vec2> polygon, int u, int v, float w0, float w1) {
+  const int w = 3 - u - v;
+  double area = 0;
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Vec2 &a = polygon[i], &b = polygon[(i + 1) % polygon.size()];
+    area += a.x() * b.y() - b.x() * a.y();
+  }
+  if (area < 0) std::reverse(polygon.begin(), polygon.end());  // counter-clockwise
+  std::vector<Eigen::Vector3f> edges;                          // outward unit normal n, offset: n.p - offset
+  Eigen::AlignedBox3f bounds;
+  for (std::size_t i = 0; i < polygon.size(); ++i) {
+    const Vec2 &a = polygon[i], &b = polygon[(i + 1) % polygon.size()];
+    const Vec2 n = Vec2(b.y() - a.y(), a.x() - b.x()).normalized();
+    edges.emplace_back(n.x(), n.y(), n.dot(a));
+    Vec3 corner;
+    corner[u] = a.x();
+    corner[v] = a.y();
+    corner[w] = w0;
+    bounds.extend(corner);
+    corner[w] = w1;
+    bounds.extend(corner);
+  }
+  const float wc = (w0 + w1) / 2, wh = (w1 - w0) / 2;
+  return {bounds, [edges, u, v, w, wc, wh](const Vec3& p) {
+            float d = -1e30f;
+            for (const Eigen::Vector3f& e : edges) d = std::max(d, e.x() * p[u] + e.y() * p[v] - e.z());
+            const float dw = std::abs(p[w] - wc) - wh;
+            return Vec2(std::max(d, 0.0f), std::max(dw, 0.0f)).norm() + std::min(std::max(d, dw), 0.0f);
+          }};
+}
+
+// The boundary of the union of the parts, sampled with spacing h (over the parts' bounds with a
+// margin) and extracted by marching cubes: closed, manifold, outward counter-clockwise.
+TriangleMesh sdf_union_mesh(const std::vector<Part>& parts, float h) {
+  Eigen::AlignedBox3f bounds;
+  for (const Part& part : parts) bounds.extend(part.bounds);
+  const Vec3 lo = bounds.min() - Vec3::Constant(2 * h);
+  const Eigen::Vector3i n = ((bounds.max() - lo) / h).array().ceil().cast<int>() + 3;
+  // Far from every part the field only needs its sign: parts are evaluated within `margin`
+  // of their bounds, and every other sample keeps the value margin (outside).
+  const float margin = 3 * h;
+  ScalarGrid grid(n.x(), n.y(), n.z(), margin);
+  for (const Part& part : parts) {
+    const Eigen::Vector3i i0 = ((part.bounds.min() - lo).array() / h - margin / h).floor().cast<int>().cwiseMax(0);
+    const Eigen::Vector3i i1 =
+        ((part.bounds.max() - lo).array() / h + margin / h).ceil().cast<int>().cwiseMin(n.array() - 1);
+    for (int k = i0.z(); k <= i1.z(); ++k)
+      for (int j = i0.y(); j <= i1.y(); ++j)
+        for (int i = i0.x(); i <= i1.x(); ++i) {
+          float& value = grid(i, j, k);
+          value = std::min(
+              value, part.sdf(lo + h * Vec3(static_cast<float>(i), static_cast<float>(j), static_cast<float>(k))));
+        }
+  }
+  // Marching cubes takes value > iso as inside. A sample on the surface itself would put
+  // several vertices at one point; move it just outside.
+  for (float& value : grid.values) value = std::abs(value) < 1e-3f * h ? -1e-3f * h : -value;
+  MarchingCubesOptions options;
+  options.iso = 0;
+  TriangleMesh m = marching_cubes(grid, options);
+  for (Vec3& v : m.vertices) v = lo + h * v;
+  return m;
+}
+
+// The grid spacing: a third of the thinnest part's thickness (so thin parts neither vanish nor
+// break), but between min_cells and max_cells samples along the longest side. The designs keep
+// their thinnest parts thick enough that the upper bound leaves them at least ~2.5 samples.
+float spacing(const std::vector<Part>& parts, double thinnest, int min_cells = 64, int max_cells = 192) {
+  Eigen::AlignedBox3f bounds;
+  for (const Part& part : parts) bounds.extend(part.bounds);
+  const float longest = bounds.sizes().maxCoeff();
+  return std::clamp(static_cast<float>(thinnest) / 3, longest / max_cells, longest / min_cells);
+}
+
+bool chance(std::mt19937_64& rng, double p) { return uniform01(rng) < p; }
+
+// --- Object categories ------------------------------------------------------------------------
+// Units are roughly metres before normalisation; +y up, +z the front, the floor at y = 0.
+
+// Seat on four legs with a backrest (a slab, or two posts with a top rail); optional arm rests
+// and stretchers between the legs.
 TriangleMesh make_chair(std::mt19937_64& rng) {
-  const double hx = uniform(rng, 0.2, 0.3), hz = uniform(rng, 0.2, 0.3), height = uniform(rng, 0.35, 0.5);
-  const double seat = uniform(rng, 0.04, 0.08), leg = uniform(rng, 0.04, 0.08), back = uniform(rng, 0.04, 0.08);
-  const double back_height = uniform(rng, 0.3, 0.6);
-  std::vector<Box> parts = {box(-hx, hx, height, height + seat, -hz, hz),
-                            box(-hx, hx, height + seat, height + seat + back_height, -hz, -hz + back)};
-  add_legs(parts, hx, hz, 0, leg, height);
+  const double hx = uniform(rng, 0.2, 0.3), hz = uniform(rng, 0.2, 0.3), height = uniform(rng, 0.38, 0.5);
+  const double seat = uniform(rng, 0.03, 0.08), leg = uniform(rng, 0.03, 0.07), back = uniform(rng, 0.03, 0.08);
+  const double top = height + seat + uniform(rng, 0.25, 0.6), inset = chance(rng, 0.5) ? uniform(rng, 0, 0.04) : 0;
+  std::vector<Box> parts = {box(-hx, hx, height, height + seat, -hz, hz)};
+  if (chance(rng, 0.6)) {
+    parts.push_back(box(-hx, hx, height + seat, top, -hz, -hz + back));
+  } else {  // frame: posts at the sides and a rail across the top
+    const double post = uniform(rng, 0.03, 0.06), rail = uniform(rng, 0.05, 0.15);
+    parts.push_back(box(-hx, -hx + post, height + seat, top, -hz, -hz + back));
+    parts.push_back(box(hx - post, hx, height + seat, top, -hz, -hz + back));
+    parts.push_back(box(-hx, hx, top - rail, top, -hz, -hz + back));
+  }
+  add_legs(parts, hx, hz, inset, leg, height);
+  if (chance(rng, 0.3)) {  // side stretchers joining front and back legs
+    const double y = uniform(rng, 0.08, 0.2) * height, t = std::min(leg, 0.03);
+    for (double s : {-1.0, 1.0}) {
+      const double x = s * (hx - inset);
+      parts.push_back(box(std::min(x, x - s * leg), std::max(x, x - s * leg), y, y + t, -hz + inset, hz - inset));
+    }
+  }
+  if (chance(rng, 0.4)) {  // arm rests: a front support and a horizontal arm on each side
+    const double aw = uniform(rng, 0.03, 0.06), at = uniform(rng, 0.025, 0.05), front = uniform(rng, 0, 0.04);
+    const double arm = height + seat + uniform(rng, 0.15, std::min(0.25, top - height - seat - 0.05));
+    for (double s : {-1.0, 1.0}) {
+      const double x0 = std::min(s * hx, s * (hx - aw)), x1 = std::max(s * hx, s * (hx - aw));
+      parts.push_back(box(x0, x1, height + seat, arm, hz - front - aw, hz - front));
+      parts.push_back(box(x0, x1, arm - at, arm, -hz, hz - front));
+    }
+  }
   return union_of_boxes(parts);
 }
 
+// A rectangular or round top on four legs (with an optional lower shelf) or on a central
+// pedestal standing on a disc or a cross foot.
 TriangleMesh make_table(std::mt19937_64& rng) {
-  const double hx = uniform(rng, 0.4, 0.7), hz = uniform(rng, 0.25, 0.45), height = uniform(rng, 0.5, 0.8);
-  const double top = uniform(rng, 0.03, 0.07), leg = uniform(rng, 0.04, 0.1), inset = uniform(rng, 0, 0.1);
-  std::vector<Box> parts = {box(-hx, hx, height, height + top, -hz, hz)};
-  add_legs(parts, hx, hz, inset, leg, height);
+  const bool round_top = chance(rng, 0.4), pedestal = chance(rng, 0.35);
+  const double height = uniform(rng, 0.45, 0.8), leg = uniform(rng, 0.045, 0.1);
+  // Sampled tops are thicker, for a grid coarse enough to keep the triangle count moderate.
+  const double top = round_top || pedestal ? uniform(rng, 0.045, 0.08) : uniform(rng, 0.03, 0.07);
+  double hx = uniform(rng, 0.4, 0.8), hz = uniform(rng, 0.25, 0.5);
+  if (round_top) hz = hx = uniform(rng, 0.3, 0.6);
+  if (pedestal) hx = std::min(hx, 1.3 * hz);  // one central column: not too long
+  if (!round_top && !pedestal) {              // all boxes: exact
+    const double inset = uniform(rng, 0, 0.1);
+    std::vector<Box> parts = {box(-hx, hx, height, height + top, -hz, hz)};
+    add_legs(parts, hx, hz, inset, leg, height);
+    if (chance(rng, 0.3)) {
+      const double y = uniform(rng, 0.1, 0.3) * height;
+      parts.push_back(
+          box(-hx + inset + leg / 2, hx - inset - leg / 2, y, y + top, -hz + inset + leg / 2, hz - inset - leg / 2));
+    }
+    return union_of_boxes(parts);
+  }
+  std::vector<Part> parts;
+  if (round_top)
+    parts.push_back(
+        cone(v3(0, height, 0), v3(0, height + top, 0), static_cast<float>(hx), static_cast<float>(hx), 0.01f));
+  else
+    parts.push_back(round_box(v3(-hx, height, -hz), v3(hx, height + top, hz), 0.01f));
+  double thinnest = top;
+  if (pedestal) {
+    const double column = uniform(rng, 0.04, 0.09), foot = uniform(rng, 0.04, 0.07);
+    const double reach = uniform(rng, 0.35, 0.65) * std::min(hx, hz) + column;
+    parts.push_back(
+        cone(v3(0, foot / 2, 0), v3(0, height + top / 2, 0), static_cast<float>(column), static_cast<float>(column)));
+    if (chance(rng, 0.5)) {
+      parts.push_back(cone(v3(0, 0, 0), v3(0, foot, 0), static_cast<float>(reach),
+                           static_cast<float>(reach * uniform(rng, 0.6, 1)), static_cast<float>(foot / 3)));
+    } else {  // a cross of four feet
+      const double w = uniform(rng, 0.05, 0.09);
+      parts.push_back(round_box(v3(-reach, 0, -w / 2), v3(reach, foot, w / 2), 0.01f));
+      parts.push_back(round_box(v3(-w / 2, 0, -reach), v3(w / 2, foot, reach), 0.01f));
+      thinnest = std::min(thinnest, w);
+    }
+    thinnest = std::min(thinnest, foot);
+  } else {  // four legs on the diagonals of a round top
+    const double r = hx * uniform(rng, 0.45, 0.65);
+    for (double sx : {-1.0, 1.0})
+      for (double sz : {-1.0, 1.0})
+        parts.push_back(round_box(v3(sx * r - leg / 2, 0, sz * r - leg / 2),
+                                  v3(sx * r + leg / 2, height + top / 2, sz * r + leg / 2), 0.005f));
+    thinnest = std::min(thinnest, leg);
+  }
+  return sdf_union_mesh(parts, spacing(parts, thinnest));
+}
+
+// A base between two arm rests, a backrest, 1 to 3 seat cushions, optional feet.
+TriangleMesh make_sofa(std::mt19937_64& rng) {
+  const double hx = uniform(rng, 0.7, 1.2), hz = uniform(rng, 0.35, 0.5);
+  const double feet = chance(rng, 0.5) ? uniform(rng, 0.04, 0.12) : 0, seat = feet + uniform(rng, 0.25, 0.4);
+  const double back = uniform(rng, 0.12, 0.28), back_top = seat + uniform(rng, 0.3, 0.55);
+  const double arm = uniform(rng, 0.08, 0.25), arm_top = seat + uniform(rng, 0.12, 0.3);
+  const double cushion = uniform(rng, 0.06, 0.14), front = uniform(rng, 0, 0.04), gap = uniform(rng, 0.005, 0.02);
+  const int cushions = 1 + static_cast<int>(uniform_index(rng, 3));
+  std::vector<Box> parts = {box(-hx + arm, hx - arm, feet, seat, -hz + back, hz),
+                            box(-hx, hx, feet, back_top, -hz, -hz + back), box(-hx, -hx + arm, feet, arm_top, -hz, hz),
+                            box(hx - arm, hx, feet, arm_top, -hz, hz)};
+  const double x0 = -hx + arm, w = (2 * (hx - arm) - (cushions - 1) * gap) / cushions;
+  for (int i = 0; i < cushions; ++i)
+    parts.push_back(box(x0 + i * (w + gap), x0 + i * (w + gap) + w, seat, seat + cushion, -hz + back, hz - front));
+  if (feet > 0) {
+    const double f = uniform(rng, 0.04, 0.08), in = uniform(rng, 0.02, 0.08);
+    for (double sx : {-1.0, 1.0})
+      for (double sz : {-1.0, 1.0}) {
+        const double x = sx * (hx - in), z = sz * (hz - in);
+        parts.push_back(box(std::min(x, x - sx * f), std::max(x, x - sx * f), 0, feet, std::min(z, z - sz * f),
+                            std::max(z, z - sz * f)));
+      }
+  }
   return union_of_boxes(parts);
+}
+
+// Bookcase: two sides, top and bottom boards, 2 to 5 shelves between, optional back panel and
+// plinth.
+TriangleMesh make_shelf(std::mt19937_64& rng) {
+  const double hx = uniform(rng, 0.3, 0.65), hz = uniform(rng, 0.12, 0.25), height = uniform(rng, 0.6, 2.0);
+  const double t = uniform(rng, 0.018, 0.04), plinth = chance(rng, 0.5) ? uniform(rng, 0.03, 0.1) : 0;
+  const bool back = chance(rng, 0.6);
+  const double bt = back ? uniform(rng, 0.006, 0.015) : 0, front = uniform(rng, 0, 0.03);
+  const int shelves = 2 + static_cast<int>(uniform_index(rng, 4));
+  std::vector<Box> parts = {box(-hx, -hx + t, 0, height, -hz, hz), box(hx - t, hx, 0, height, -hz, hz),
+                            box(-hx, hx, height - t, height, -hz, hz),
+                            box(-hx + t, hx - t, plinth, plinth + t, -hz, hz)};
+  if (back) parts.push_back(box(-hx + t, hx - t, plinth + t, height - t, -hz, -hz + bt));
+  const double space = (height - 2 * t - plinth - shelves * t) / (shelves + 1);
+  for (int i = 1; i <= shelves; ++i) {
+    const double y = plinth + t + i * space + (i - 1) * t;
+    parts.push_back(box(-hx + t, hx - t, y, y + t, -hz + bt, hz - front));
+  }
+  return union_of_boxes(parts);
+}
+
+// Base disc, thin pole and a shade (a cone frustum or cylinder); a floor/table lamp with a
+// straight pole or a desk lamp with a two-segment arm and a tilted shade.
+TriangleMesh make_lamp(std::mt19937_64& rng) {
+  const bool desk = chance(rng, 0.3);
+  const double size = desk ? uniform(rng, 0.4, 0.9) : uniform(rng, 0.3, 1.6);  // about the height
+  const double pole = size * uniform(rng, 0.012, 0.02), base_r = size * uniform(rng, 0.1, 0.25);
+  const double base_h = size * uniform(rng, 0.025, 0.06), shade_h = size * uniform(rng, 0.15, 0.4);
+  const double shade_r = size * uniform(rng, 0.1, 0.25);
+  // Rims are rounded: the wide end of a flat cone is a sharp wedge that sampling would break.
+  const float rim = static_cast<float>(1.5 * pole);
+  const double shade_top = shade_r * (chance(rng, 0.25) ? 1.0 : uniform(rng, 0.4, 0.85));
+  const auto f = [](double x) { return static_cast<float>(x); };
+  std::vector<Part> parts = {
+      cone(v3(0, 0, 0), v3(0, base_h, 0), f(base_r), f(base_r * uniform(rng, 0.7, 1)), f(base_h / 3))};
+  if (!desk) {  // straight pole, shade on top
+    parts.push_back(cone(v3(0, base_h / 2, 0), v3(0, size - shade_h / 2, 0), f(pole), f(pole)));
+    parts.push_back(cone(v3(0, size - shade_h, 0), v3(0, size, 0), f(shade_r), f(shade_top), rim));
+  } else {  // arm up and back, forearm forward, shade pointing down and forward
+    const double a1 = size * uniform(rng, 0.35, 0.6), a2 = size * uniform(rng, 0.35, 0.6),
+                 lean = uniform(rng, 0.0, 0.6);
+    const Vec3 elbow = v3(0, base_h + a1 * std::cos(lean), -a1 * std::sin(lean));
+    const double drop = uniform(rng, -0.4, 0.15);
+    const Vec3 head = elbow + v3(0, -a2 * std::sin(drop), a2 * std::cos(drop));
+    const double tilt = uniform(rng, 0.5, 1.3);  // from straight down towards the front
+    const Vec3 axis = v3(0, -std::cos(tilt), std::sin(tilt));
+    parts.push_back(round_cone(v3(0, base_h / 2, 0), elbow, f(pole), f(pole)));
+    parts.push_back(round_cone(elbow, head, f(pole), f(pole)));
+    parts.push_back(cone(head - f(0.1 * shade_h) * axis, head + f(0.7 * shade_h) * axis,
+                         f(std::max(shade_top * 0.5, pole * 2)), f(shade_r), rim));
+  }
+  return sdf_union_mesh(parts, spacing(parts, std::min(2 * pole, base_h)));
+}
+
+// A hollow cylinder (possibly tapered) with a bottom and an open top, and a handle: part of a
+// torus, cut where it enters the wall.
+TriangleMesh make_mug(std::mt19937_64& rng) {
+  const double height = uniform(rng, 0.07, 0.13), r = uniform(rng, 0.03, 0.055), taper = uniform(rng, 0.8, 1.05);
+  const double wall = uniform(rng, 0.007, 0.011), bottom = uniform(rng, 0.007, 0.014);
+  const double rb = r * taper;  // bottom radius; r at the top
+  const auto outer_at = [&](double y) { return rb + (r - rb) * y / height; };
+  const float fr = static_cast<float>(r), frb = static_cast<float>(rb);
+  const Part outer = cone(v3(0, 0, 0), v3(0, height, 0), frb, fr, static_cast<float>(wall / 3));
+  // The cavity continues above the rim so the top is open.
+  const double above = height + 0.02, inner_top = outer_at(above) - wall;
+  const Part cavity = cone(v3(0, bottom, 0), v3(0, above, 0), static_cast<float>(outer_at(bottom) - wall),
+                           static_cast<float>(inner_top));
+  const Part body{outer.bounds, [outer, cavity](const Vec3& p) { return std::max(outer.sdf(p), -cavity.sdf(p)); }};
+  const double ring = uniform(rng, 0.25, 0.4) * height, tube = uniform(rng, 0.005, 0.009);
+  const double yc = uniform(rng, 0.45, 0.55) * height;
+  const double xc = outer_at(yc) + uniform(rng, -0.1, 0.3) * ring, ring_h = ring * uniform(rng, 1.0, 1.3);
+  const float fxc = static_cast<float>(xc), fyc = static_cast<float>(yc), fring = static_cast<float>(ring),
+              fring_h = static_cast<float>(std::min(ring_h, 0.45 * height - tube)), ftube = static_cast<float>(tube),
+              fhalf = static_cast<float>(wall / 2);
+  // An elliptical ring (semi-axes ring, ring_h) in the xy plane; its inner part is cut away
+  // inside the wall's outer half, so nothing reaches into the cavity.
+  const Part handle{Eigen::AlignedBox3f(v3(xc - ring - tube, yc - fring_h - tube, -tube),
+                                        v3(xc + ring + tube, yc + fring_h + tube, tube)),
+                    [=](const Vec3& p) {
+                      const float dx = (p.x() - fxc) / fring, dy = (p.y() - fyc) / fring_h;
+                      const float len = std::sqrt(dx * dx + dy * dy);
+                      const float radial = (len - 1) * std::min(fring, fring_h);
+                      const float torus = std::sqrt(radial * radial + p.z() * p.z()) - ftube;
+                      return std::max(torus, fhalf - cavity.sdf(p));
+                    }};
+  return sdf_union_mesh({body, handle}, spacing({body, handle}, std::min({wall, bottom, 2 * tube}), 48, 72));
+}
+
+// A rounded body, a cabin (trapezoid profile) and four wheels.
+TriangleMesh make_car(std::mt19937_64& rng) {
+  const double hl = uniform(rng, 1.8, 2.5), hw = uniform(rng, 0.8, 1.0);  // half length (x), half width (z)
+  const double wheel = uniform(rng, 0.3, 0.45), tyre = uniform(rng, 0.18, 0.3);
+  const double clearance = uniform(rng, 0.15, 0.45) * wheel + 0.05, body_top = clearance + uniform(rng, 0.45, 0.8);
+  const double cabin_h = uniform(rng, 0.35, 0.75), cabin_len = uniform(rng, 0.35, 0.85) * 2 * hl;
+  const double cabin_back = -hl + uniform(rng, 0.05, 0.3) * (2 * hl - cabin_len), cabin_front = cabin_back + cabin_len;
+  const double rake_front = uniform(rng, 0.1, 0.45) * cabin_len, rake_back = uniform(rng, 0.0, 0.3) * cabin_len;
+  const double overhang = uniform(rng, 0.2, 0.45);
+  const float round = static_cast<float>(uniform(rng, 0.05, 0.15));
+  std::vector<Part> parts = {round_box(v3(-hl, clearance, -hw), v3(hl, body_top, hw), round)};
+  const std::vector<Vec2> profile = {
+      Vec2(static_cast<float>(cabin_back), static_cast<float>(body_top - 0.05)),
+      Vec2(static_cast<float>(cabin_front), static_cast<float>(body_top - 0.05)),
+      Vec2(static_cast<float>(cabin_front - rake_front), static_cast<float>(body_top + cabin_h)),
+      Vec2(static_cast<float>(cabin_back + rake_back), static_cast<float>(body_top + cabin_h))};
+  const double cabin_w = hw * uniform(rng, 0.8, 0.95);
+  parts.push_back(prism(profile, 0, 1, static_cast<float>(-cabin_w), static_cast<float>(cabin_w)));
+  const double wz = hw - tyre / 2 + uniform(rng, 0, 0.05);
+  for (double sx : {-1.0, 1.0})
+    for (double sz : {-1.0, 1.0}) {
+      const double x = sx * (hl - overhang - wheel);
+      parts.push_back(cone(v3(x, wheel, sz * (wz - tyre / 2)), v3(x, wheel, sz * (wz + tyre / 2)),
+                           static_cast<float>(wheel), static_cast<float>(wheel), 0.04f));
+    }
+  return sdf_union_mesh(parts, spacing(parts, tyre));
+}
+
+// Fuselage (a capsule narrowing and rising to the tail), swept tapered wings, a tail fin and
+// horizontal stabilisers (low or on top of the fin), optional engines under the wings.
+TriangleMesh make_airplane(std::mt19937_64& rng) {
+  const double half = 0.5, r = uniform(rng, 0.035, 0.07);  // fuselage length 1, nose at +x
+  const double tail_r = r * uniform(rng, 0.3, 0.5), tail_up = uniform(rng, 0, 0.6) * (r - tail_r);
+  const double body_end = -half * uniform(rng, 0.1, 0.5);  // where the tail cone starts
+  std::vector<Part> parts = {
+      round_cone(v3(half - r, 0, 0), v3(body_end, 0, 0), static_cast<float>(r), static_cast<float>(r)),
+      round_cone(v3(body_end, 0, 0), v3(-half + tail_r, tail_up, 0), static_cast<float>(r),
+                 static_cast<float>(tail_r))};
+  // Wings: one trapezoid per side in the xz plane, root chord at z = 0 inside the fuselage.
+  const double span = uniform(rng, 0.35, 0.75), root = uniform(rng, 0.12, 0.3), tip = root * uniform(rng, 0.25, 0.8);
+  const double sweep = uniform(rng, 0, 0.7) * span, thick = uniform(rng, 0.028, 0.04);
+  const double wing_x = uniform(rng, -0.05, 0.2), wing_y = uniform(rng, -0.6, 0.6) * (r - thick);
+  const auto trapezoid = [](double x_root, double chord_root, double x_tip, double chord_tip, double s) {
+    return std::vector<Vec2>{Vec2(static_cast<float>(x_root), 0),
+                             Vec2(static_cast<float>(x_tip), static_cast<float>(s)),
+                             Vec2(static_cast<float>(x_tip - chord_tip), static_cast<float>(s)),
+                             Vec2(static_cast<float>(x_root - chord_root), 0)};
+  };
+  const float wy0 = static_cast<float>(wing_y - thick / 2), wy1 = static_cast<float>(wing_y + thick / 2);
+  for (double s : {-1.0, 1.0})
+    parts.push_back(
+        prism(trapezoid(wing_x + root / 2, root, wing_x + root / 2 - sweep, tip, s * span), 0, 2, wy0, wy1));
+  const int engines = static_cast<int>(uniform_index(rng, 3));  // 0, 1 or 2 per side
+  const double engine_r = uniform(rng, 0.6, 1.0) * r * 0.55, engine_len = uniform(rng, 0.1, 0.2);
+  for (int e = 0; e < engines; ++e) {
+    const double z = span * (engines == 1 ? 0.4 : e == 0 ? 0.3 : 0.6);
+    const double le = wing_x + root / 2 - sweep * z / span;  // the leading edge at z
+    for (double s : {-1.0, 1.0}) {
+      const Vec3 front = v3(le + 0.3 * engine_len, wing_y - thick / 2 - 0.6 * engine_r, s * z);
+      parts.push_back(round_cone(front, front - v3(engine_len, 0, 0), static_cast<float>(engine_r),
+                                 static_cast<float>(engine_r * 0.8)));
+    }
+  }
+  // Tail: a vertical fin in the xy plane and stabilisers in the xz plane.
+  const double fin_h = uniform(rng, 0.08, 0.2), fin_root = uniform(rng, 0.08, 0.18),
+               fin_tip = fin_root * uniform(rng, 0.3, 0.8);
+  const double fin_sweep = uniform(rng, 0.2, 0.8) * fin_h, fin_t = uniform(rng, 0.025, 0.035);
+  const double tail_x = -half + tail_r;  // trailing edge of the roots, over the tail sphere's centre
+  parts.push_back(
+      prism({Vec2(static_cast<float>(tail_x), static_cast<float>(tail_up)),
+             Vec2(static_cast<float>(tail_x + fin_root), static_cast<float>(tail_up)),
+             Vec2(static_cast<float>(tail_x + fin_root - fin_sweep), static_cast<float>(tail_up + fin_h)),
+             Vec2(static_cast<float>(tail_x + fin_root - fin_sweep - fin_tip), static_cast<float>(tail_up + fin_h))},
+            0, 1, static_cast<float>(-fin_t / 2), static_cast<float>(fin_t / 2)));
+  const double stab_span = uniform(rng, 0.12, 0.25), stab_t = uniform(rng, 0.025, 0.035);
+  double stab_y = tail_up, stab_x = tail_x + fin_root, stab_root = uniform(rng, 0.7, 1.0) * fin_root;
+  if (chance(rng, 0.3)) {  // T-tail: on top of the fin, within its tip chord
+    stab_y = tail_up + fin_h - stab_t / 2;
+    stab_x = tail_x + fin_root - fin_sweep;
+    stab_root = fin_tip;
+  }
+  const double stab_tip = stab_root * uniform(rng, 0.4, 0.8), stab_sweep = uniform(rng, 0.1, 0.6) * stab_span;
+  for (double s : {-1.0, 1.0})
+    parts.push_back(prism(trapezoid(stab_x, stab_root, stab_x - stab_sweep, stab_tip, s * stab_span), 0, 2,
+                          static_cast<float>(stab_y - stab_t / 2), static_cast<float>(stab_y + stab_t / 2)));
+  return sdf_union_mesh(parts, spacing(parts, std::min({thick, fin_t, stab_t})));
 }
 
 TriangleMesh make_ellipsoid(std::mt19937_64& rng) {
@@ -187,20 +611,25 @@ TriangleMesh make_torus(std::mt19937_64& rng) {
 }  // namespace
 
 const std::vector<std::string>& synth_categories() {
-  static const std::vector<std::string> names = {"box", "ellipsoid", "cylinder", "torus", "chair", "table"};
+  static const std::vector<std::string> names = {"chair", "table", "sofa", "shelf", "lamp", "mug", "car", "airplane"};
+  return names;
+}
+
+const std::vector<std::string>& synth_primitive_categories() {
+  static const std::vector<std::string> names = {"box", "ellipsoid", "cylinder", "torus"};
   return names;
 }
 
 TriangleMesh synth_mesh(const std::string& category, std::uint64_t seed) {
+  using Maker = TriangleMesh (*)(std::mt19937_64&);
+  static const std::map<std::string, Maker> makers = {
+      {"chair", make_chair}, {"table", make_table}, {"sofa", make_sofa},         {"shelf", make_shelf},
+      {"lamp", make_lamp},   {"mug", make_mug},     {"car", make_car},           {"airplane", make_airplane},
+      {"box", make_box},     {"ellipsoid", make_ellipsoid}, {"cylinder", make_cylinder}, {"torus", make_torus}};
+  const auto it = makers.find(category);
+  if (it == makers.end()) throw Error("synth: unknown category '" + category + "'");
   std::mt19937_64 rng(seed);
-  TriangleMesh m;
-  if (category == "box") m = make_box(rng);
-  else if (category == "ellipsoid") m = make_ellipsoid(rng);
-  else if (category == "cylinder") m = make_cylinder(rng);
-  else if (category == "torus") m = make_torus(rng);
-  else if (category == "chair") m = make_chair(rng);
-  else if (category == "table") m = make_table(rng);
-  else throw Error("synth: unknown category '" + category + "'");
+  TriangleMesh m = it->second(rng);
   normalize_mesh(m);
   return m;
 }
@@ -210,7 +639,9 @@ std::vector<std::string> write_synth_dataset(const std::string& out_dir, const S
     throw Error("synth: need at least one object per category, got " + std::to_string(options.per_category));
   const std::vector<std::string>& categories = options.categories.empty() ? synth_categories() : options.categories;
   for (const std::string& c : categories)
-    if (std::find(synth_categories().begin(), synth_categories().end(), c) == synth_categories().end())
+    if (std::find(synth_categories().begin(), synth_categories().end(), c) == synth_categories().end() &&
+        std::find(synth_primitive_categories().begin(), synth_primitive_categories().end(), c) ==
+            synth_primitive_categories().end())
       throw Error("synth: unknown category '" + c + "'");
   std::vector<std::string> written;
   for (const std::string& category : categories) {

@@ -1,15 +1,34 @@
-// Procedural object meshes for working without ShapeNet (`rayonet synth`): a few categories of
-// randomised watertight shapes, each normalised as SPEC.md section 4 (bounding-box centre at
-// the origin, longest edge 1), object +y up as in ShapeNet. Shapes depend only on the category
-// and the seed, identically on every platform (core/data/random.hpp).
+// Procedural object meshes for working without ShapeNet (`rayonet synth`): eight object
+// categories built from primitives, with randomised proportions and optional parts so that each
+// category varies within itself. Every mesh is watertight and outward (CCW) oriented, normalised
+// as SPEC.md section 4 (bounding-box centre at the origin, longest edge 1), object +y up as in
+// ShapeNet (furniture faces +z, car and airplane noses point to +x). Shapes depend only on the
+// category and the seed, identically on every platform (core/data/random.hpp).
+//   chair     seat on four legs, backrest (slab, or posts with a top rail); optional arm rests,
+//             leg stretchers, leg inset; random seat size, back height, leg thickness
+//   table     rectangular or round top on four legs (optional lower shelf) or on a central
+//             pedestal with a disc or cross foot
+//   sofa      base, backrest, two arm rests, 1-3 seat cushions, optional feet; random length/depth
+//   shelf     bookcase: two sides, top and bottom boards, 2-5 shelves, optional back panel/plinth
+//   lamp      base disc, thin pole, conical or cylindrical shade; straight (table/floor lamp
+//             heights) or a two-segment desk-lamp arm with a tilted shade
+//   mug       hollow (optionally tapered) cylinder with a real wall, a bottom and an open top,
+//             and a ring handle cut where it enters the wall
+//   car       rounded body, trapezoidal cabin, four wheels; random proportions
+//   airplane  fuselage (capsule narrowing and rising to the tail), swept tapered wings, tail
+//             fin, stabilisers (low or T-tail), 0-2 engines per wing
+// Box-only designs (chairs, rectangular four-legged tables, sofas, shelves) are the exact
+// boundary of a union of boxes on the grid of their planes, so touching parts make one closed,
+// consistently oriented surface (no inner faces). The others are the union (minimum) of the
+// parts' signed distance functions sampled on a grid, a third of the thinnest part's thickness
+// apart (64 to 192 samples along the longest side), and extracted with our marching cubes,
+// which closes every surface.
+// Four primitive categories are not in the default list but can be asked for by name (simple
+// shapes for tests and debugging):
 //   box       a box of random proportions, turned about +y
 //   ellipsoid a subdivided icosahedron with random semi-axes, randomly rotated
 //   cylinder  a 48-sided prism with caps, random radius and height, randomly rotated
 //   torus     random ring and tube radii, randomly rotated
-//   chair     seat on four legs with a backrest, random proportions
-//   table     top on four legs, random proportions and leg inset
-// Chairs and tables are the boundary of a union of boxes on the grid of their planes, so
-// touching parts make one closed, consistently oriented surface (no inner faces).
 #pragma once
 
 #include <cstdint>
@@ -20,7 +39,10 @@
 
 namespace rayonet::data {
 
+// The object categories above: what `rayonet synth` makes by default.
 const std::vector<std::string>& synth_categories();
+// box, ellipsoid, cylinder, torus: made only when named.
+const std::vector<std::string>& synth_primitive_categories();
 
 // One normalised, watertight mesh (CCW outward). Error for an unknown category.
 TriangleMesh synth_mesh(const std::string& category, std::uint64_t seed);
@@ -33,7 +55,7 @@ struct SynthOptions {
 
 // Writes out_dir/<category>/<NNNN>.obj for NNNN = 0000 .. per_category - 1; object NNNN of a
 // category uses derive_seed(seed, "<category>/<NNNN>"). Returns the paths written. Error for
-// an unknown category or per_category < 1.
+// an unknown category (neither list) or per_category < 1.
 std::vector<std::string> write_synth_dataset(const std::string& out_dir, const SynthOptions& options);
 
 }  // namespace rayonet::data

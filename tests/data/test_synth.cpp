@@ -3,7 +3,11 @@
 #include <unistd.h>
 
 #include <Eigen/Geometry>
+#include <algorithm>
 #include <filesystem>
+#include <map>
+#include <numeric>
+#include <set>
 
 #include "core/data/random.hpp"
 #include "core/data/synth.hpp"
@@ -28,28 +32,120 @@ double signed_volume6(const TriangleMesh& m) {
   return v;
 }
 
+// Connected pieces of the surface (faces joined through shared vertex ids).
+int pieces(const TriangleMesh& m) {
+  std::vector<int> parent(m.vertices.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  const auto root = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  for (const Eigen::Vector3i& f : m.faces) {
+    parent[root(f[1])] = root(f[0]);
+    parent[root(f[2])] = root(f[0]);
+  }
+  std::set<int> roots;
+  for (const Eigen::Vector3i& f : m.faces) roots.insert(root(f[0]));
+  return static_cast<int>(roots.size());
+}
+
+Eigen::AlignedBox3f bounds(const TriangleMesh& m) {
+  Eigen::AlignedBox3f box;
+  for (const Eigen::Vector3f& v : m.vertices) box.extend(v);
+  return box;
+}
+
+constexpr int kSeeds = 6;
+
+std::vector<std::string> all_categories() {
+  std::vector<std::string> all = synth_categories();
+  all.insert(all.end(), synth_primitive_categories().begin(), synth_primitive_categories().end());
+  return all;
+}
+
+// The meshes of seeds 0 .. kSeeds - 1, made once for all the tests here.
+const TriangleMesh& mesh(const std::string& category, std::uint64_t seed) {
+  static std::map<std::pair<std::string, std::uint64_t>, TriangleMesh> cache;
+  auto it = cache.find({category, seed});
+  if (it == cache.end()) it = cache.emplace(std::make_pair(category, seed), synth_mesh(category, seed)).first;
+  return it->second;
+}
+
 }  // namespace
 
-TEST(Synth, EveryCategoryIsWatertightOutwardAndNormalised) {
-  for (const std::string& category : synth_categories())
-    for (std::uint64_t seed = 0; seed < 8; ++seed) {
+TEST(Synth, DefaultCategoriesAreTheEightObjects) {
+  EXPECT_EQ(synth_categories(),
+            (std::vector<std::string>{"chair", "table", "sofa", "shelf", "lamp", "mug", "car", "airplane"}));
+  EXPECT_EQ(synth_primitive_categories(), (std::vector<std::string>{"box", "ellipsoid", "cylinder", "torus"}));
+}
+
+TEST(Synth, EveryCategoryIsOneWatertightOutwardNormalisedPiece) {
+  for (const std::string& category : all_categories())
+    for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
       SCOPED_TRACE(category + " seed " + std::to_string(seed));
-      const TriangleMesh m = synth_mesh(category, seed);
+      const TriangleMesh& m = mesh(category, seed);
       ASSERT_FALSE(m.empty());
       EXPECT_TRUE(is_watertight(m));
       EXPECT_GT(signed_volume6(m), 0);
-      Eigen::Vector3f lo = m.vertices[0], hi = m.vertices[0];
-      for (const Eigen::Vector3f& v : m.vertices) {
-        lo = lo.cwiseMin(v);
-        hi = hi.cwiseMax(v);
-      }
-      EXPECT_NEAR((hi - lo).maxCoeff(), 1.0f, 1e-5f);
-      EXPECT_LT(((hi + lo) / 2).norm(), 1e-5f);
+      EXPECT_EQ(pieces(m), 1);  // no part came loose or vanished into pieces (thin poles, legs)
+      const Eigen::AlignedBox3f box = bounds(m);
+      EXPECT_NEAR(box.sizes().maxCoeff(), 1.0f, 1e-5f);
+      EXPECT_LT(box.center().norm(), 1e-5f);
     }
 }
 
+TEST(Synth, SdfMeshesHaveModerateTriangleCounts) {
+  for (const std::string category : {"table", "lamp", "mug", "car", "airplane"})
+    for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
+      SCOPED_TRACE(category + " seed " + std::to_string(seed));
+      const std::size_t faces = mesh(category, seed).faces.size();
+      EXPECT_LT(faces, 60000u);
+      EXPECT_GT(faces, 12u);  // at least a box's worth (four-legged tables are exact boxes)
+    }
+  // A rounded design is sampled finely enough to be smooth.
+  EXPECT_GT(mesh("mug", 0).faces.size(), 2000u);
+  EXPECT_GT(mesh("airplane", 0).faces.size(), 2000u);
+}
+
+TEST(Synth, CategoriesVaryWithinThemselves) {
+  for (const std::string& category : synth_categories()) {
+    Eigen::Vector3f lo = Eigen::Vector3f::Constant(2), hi = Eigen::Vector3f::Constant(-1);
+    std::set<std::size_t> face_counts;
+    for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
+      const Eigen::Vector3f sizes = bounds(mesh(category, seed)).sizes();
+      lo = lo.cwiseMin(sizes);
+      hi = hi.cwiseMax(sizes);
+      face_counts.insert(mesh(category, seed).faces.size());
+    }
+    EXPECT_GT((hi - lo).maxCoeff(), 0.1f) << category << ": bounding-box proportions hardly change";
+    EXPECT_GE(face_counts.size(), 3u) << category;
+  }
+}
+
+TEST(Synth, MugIsHollowWithAHandleLoop) {
+  for (std::uint64_t seed = 0; seed < 3; ++seed) {
+    SCOPED_TRACE("seed " + std::to_string(seed));
+    const TriangleMesh& mug = mesh("mug", seed);
+    // One handle: genus 1, V - E + F = 0 (E = 3F / 2 on a closed surface).
+    EXPECT_EQ(static_cast<long>(mug.vertices.size()) - static_cast<long>(mug.faces.size()) / 2, 0);
+    const Eigen::AlignedBox3f box = bounds(mug);
+    const float axis_x = box.min().x() + box.sizes().z() / 2;  // the handle lies towards +x
+    const InsideTester tester(mug);
+    ASSERT_TRUE(tester.watertight());
+    // The axis at 60% height (the cavity), near the bottom (solid), and a line at that height
+    // from the side opposite the handle to the axis, which crosses the wall.
+    const float y = box.min().y() + 0.6f * box.sizes().y();
+    std::vector<Eigen::Vector3f> points = {{axis_x, y, 0}, {axis_x, box.min().y() + 0.01f, 0}};
+    for (int i = 0; i < 50; ++i) points.emplace_back(box.min().x() + (axis_x - box.min().x()) * i / 50, y, 0);
+    const auto inside = tester.contains(points, InsideMethod::RayParity, 1);
+    EXPECT_EQ(inside[0], 0);                                         // the cavity
+    EXPECT_EQ(inside[1], 1);                                         // the bottom
+    EXPECT_GT(std::count(inside.begin() + 2, inside.end(), 1), 0);  // the wall opposite the handle
+  }
+}
+
 TEST(Synth, ChairIsOneSolidThatTheInsideTestSees) {
-  const TriangleMesh chair = synth_mesh("chair", 3);
+  const TriangleMesh& chair = mesh("chair", 3);
   const InsideTester tester(chair);
   ASSERT_TRUE(tester.watertight());
   // Below the seat between the legs is empty; the middle of the seat is solid.
@@ -58,19 +154,23 @@ TEST(Synth, ChairIsOneSolidThatTheInsideTestSees) {
     lo = lo.cwiseMin(v);
     hi = hi.cwiseMax(v);
   }
-  const auto occupancy = tester.contains({{0, lo.y() + 0.05f, 0}, {hi.x() - 0.01f, lo.y() + 0.05f, hi.z() - 0.01f}}, InsideMethod::RayParity, 1);
+  // From the front corner inwards along the diagonal, just above the floor, some point is in
+  // a leg (legs may be inset from the seat's edges).
+  std::vector<Eigen::Vector3f> points = {{0, lo.y() + 0.05f, 0}};
+  for (int i = 1; i <= 20; ++i) points.emplace_back(hi.x() - 0.005f * i, lo.y() + 0.02f, hi.z() - 0.005f * i);
+  const auto occupancy = tester.contains(points, InsideMethod::RayParity, 1);
   EXPECT_EQ(occupancy[0], 0);  // between the legs
-  EXPECT_EQ(occupancy[1], 1);  // inside a front leg
+  EXPECT_GT(std::count(occupancy.begin() + 1, occupancy.end(), 1), 0);  // inside a front leg
 }
 
 TEST(Synth, SameSeedSameMeshOtherSeedOtherMesh) {
-  for (const std::string& category : synth_categories()) {
+  for (const std::string& category : all_categories()) {
     const TriangleMesh a = synth_mesh(category, 42), b = synth_mesh(category, 42), c = synth_mesh(category, 43);
     EXPECT_EQ(a.vertices, b.vertices) << category;
     EXPECT_EQ(a.faces, b.faces) << category;
     EXPECT_NE(a.vertices, c.vertices) << category;
   }
-  EXPECT_THROW(synth_mesh("sofa", 0), Error);
+  EXPECT_THROW(synth_mesh("spaceship", 0), Error);
 }
 
 TEST(Synth, WritesObjFilesPerCategoryThatReadBack) {
@@ -88,7 +188,7 @@ TEST(Synth, WritesObjFilesPerCategoryThatReadBack) {
   const TriangleMesh expected = synth_mesh("table", derive_seed(7, "table/0001"));
   EXPECT_EQ(back.faces.size(), expected.faces.size());
   EXPECT_TRUE(is_watertight(back));
-  options.categories = {"sofa"};
+  options.categories = {"spaceship"};
   EXPECT_THROW(write_synth_dataset(dir.string(), options), Error);
   fs::remove_all(dir);
 }
