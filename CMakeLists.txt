@@ -26,6 +26,13 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenMesh REQUIRED)
+# nanoflann (header-only k-d tree): its CMake package where installed, else the bare header.
+find_package(nanoflann CONFIG QUIET)
+if(NOT TARGET nanoflann::nanoflann)
+  find_path(NANOFLANN_INCLUDE_DIR nanoflann.hpp REQUIRED)
+  add_library(nanoflann::nanoflann INTERFACE IMPORTED)
+  target_include_directories(nanoflann::nanoflann INTERFACE "${NANOFLANN_INCLUDE_DIR}")
+endif()
 
 # Generated files: the version header and the embedded kernel sources.
 set(RAYONET_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
@@ -59,6 +66,8 @@ target_compile_definitions(rayonet_lib PUBLIC "$<BUILD_INTERFACE:CL_TARGET_OPENC
 target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Threads::Threads ${OpenCV_LIBS} OpenMeshCore
                                          "$<BUILD_INTERFACE:Eigen3::Eigen>" "$<BUILD_INTERFACE:nlohmann_json::nlohmann_json>")
 target_include_directories(rayonet_lib SYSTEM PUBLIC "$<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>")
+# nanoflann is header-only and used inside core/geometry/nearest.cpp only: not needed by users.
+target_link_libraries(rayonet_lib PRIVATE "$<BUILD_INTERFACE:nanoflann::nanoflann>")
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.

@@ -8,7 +8,7 @@ packages=(
   # OpenCL: the ICD loader, headers, and PoCL as the CPU device everywhere.
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   # Host math, images, meshes.
-  libeigen3-dev libopencv-dev libopenmesh-dev
+  libeigen3-dev libopencv-dev libopenmesh-dev libnanoflann-dev
   # Command line and JSON (instead of hand-written parsers).
   libcli11-dev nlohmann-json3-dev
   # Tests and benchmarks; OpenBLAS is the benchmark reference only.

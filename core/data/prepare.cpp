@@ -18,6 +18,7 @@
 #include "core/geometry/parallel.hpp"
 #include "core/geometry/rasterizer.hpp"
 #include "core/geometry/rays.hpp"
+#include "core/geometry/surface_sample.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/io/image.hpp"
 #include "core/io/safetensors.hpp"
@@ -52,38 +53,6 @@ HostTensor u8(const std::string& name, Shape shape, std::vector<std::uint8_t> by
 
 void append(std::vector<float>& out, const Eigen::Vector3d& v) {
   for (int c = 0; c < 3; ++c) out.push_back(static_cast<float>(v[c]));
-}
-
-// n points on the surface, each triangle chosen with probability proportional to its area,
-// uniform within it; normals are the unit face normals (outward for a CCW mesh).
-void sample_surface(const TriangleMesh& m, int n, std::mt19937_64& rng, std::vector<float>& points,
-                    std::vector<float>& normals) {
-  std::vector<int> faces;        // faces of positive area
-  std::vector<double> cumulative;  // running sum of their areas
-  double total = 0;
-  for (std::size_t f = 0; f < m.faces.size(); ++f) {
-    const Eigen::Vector3i& t = m.faces[f];
-    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
-                          c = m.vertices[t[2]].cast<double>();
-    const double area = 0.5 * (b - a).cross(c - a).norm();
-    if (!(area > 0)) continue;
-    total += area;
-    faces.push_back(static_cast<int>(f));
-    cumulative.push_back(total);
-  }
-  if (faces.empty()) throw Error("the mesh has no face of positive area to sample");
-  for (int i = 0; i < n; ++i) {
-    const std::size_t k = std::min<std::size_t>(
-        static_cast<std::size_t>(std::upper_bound(cumulative.begin(), cumulative.end(), uniform01(rng) * total) -
-                                 cumulative.begin()),
-        faces.size() - 1);
-    const Eigen::Vector3i& t = m.faces[static_cast<std::size_t>(faces[k])];
-    const Eigen::Vector3d a = m.vertices[t[0]].cast<double>(), b = m.vertices[t[1]].cast<double>(),
-                          c = m.vertices[t[2]].cast<double>();
-    const double s = std::sqrt(uniform01(rng)), w = uniform01(rng);  // uniform barycentrics
-    append(points, (1 - s) * a + s * (1 - w) * b + s * w * c);
-    append(normals, (b - a).cross(c - a).normalized());
-  }
 }
 
 void write_text(const std::string& path, const std::string& text) {
@@ -156,8 +125,7 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
     append(eval_xyz, p.cast<double>());
   }
   const std::vector<std::uint8_t> eval_occ = tester.contains(eval, InsideMethod::Automatic, threads);
-  std::vector<float> surface, normals;
-  sample_surface(mesh, o.eval_points, rng, surface, normals);
+  SurfaceSamples surface = sample_surface(mesh, o.eval_points, rng);
 
   const std::string dir = out_dir + "/";
   const std::int64_t V = o.views, T = o.rays, P = o.eval_points;
@@ -175,7 +143,7 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   points.tensors = {f32("points", {P, 3}, eval_xyz), u8("occupancy", {(P + 7) / 8}, pack_bits(eval_occ))};
   save_safetensors(dir + "points.safetensors", points);
   TensorFile surf;
-  surf.tensors = {f32("points", {P, 3}, surface), f32("normals", {P, 3}, normals)};
+  surf.tensors = {f32("points", {P, 3}, std::move(surface.points)), f32("normals", {P, 3}, std::move(surface.normals))};
   save_safetensors(dir + "surface.safetensors", surf);
 
   const bool parity = tester.resolve(InsideMethod::Automatic) == InsideMethod::RayParity;

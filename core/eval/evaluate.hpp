@@ -1,0 +1,40 @@
+// One prepared object evaluated (SPEC.md section 4): the image of one view reconstructed
+// (core/inference/reconstruct, a mesh in that view's camera frame), taken to the object frame
+// with the view's camera (X_obj = R^T (X_cam - t)), scored against the object's ground truth.
+#pragma once
+
+#include <functional>
+#include <string>
+
+#include "core/eval/metrics.hpp"
+#include "core/geometry/camera.hpp"
+#include "core/inference/reconstruct.hpp"
+
+namespace rayonet {
+
+struct EvalOptions {
+  int view = 0;
+  ReconstructOptions reconstruct;  // scale 0: the view's camera distance |t| (SPEC 1, s), known here
+  MetricsOptions metrics;
+};
+
+struct ObjectEvaluation {
+  Metrics metrics;
+  std::size_t vertices = 0, faces = 0;  // of the reconstruction
+  double network_ms = 0, meshing_ms = 0, metrics_ms = 0;
+};
+
+// Every vertex taken from the camera frame to the object frame; faces unchanged (a rotation
+// keeps their orientation).
+TriangleMesh camera_to_object(const TriangleMesh& mesh, const Camera& camera);
+
+// A mesh in view `view`'s camera frame scored against the ground truth in object_dir.
+Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const std::string& object_dir, int view,
+                             const MetricsOptions& options = {});
+
+// Reads the ground truth and camera first, then reconstructs the view's image and scores it.
+// progress(done, total) is reconstruct's, after each ray batch. Errors name the file.
+ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const std::string& object_dir, const EvalOptions& options,
+                                 const std::function<void(std::int64_t, std::int64_t)>& progress = {});
+
+}  // namespace rayonet
