@@ -3,11 +3,9 @@
 //   over the objects of DIR/<category>/<split>.lst of a prepared dataset.
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cstdio>
-#include <filesystem>
-#include <fstream>
+#include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
@@ -19,8 +17,6 @@
 
 namespace rayonet::tools {
 
-namespace fs = std::filesystem;
-
 namespace {
 
 struct EvalArgs {
@@ -29,30 +25,16 @@ struct EvalArgs {
   EvalOptions options;
 };
 
-// (category, model) of every object in DIR/<category>/<split>.lst, categories sorted, at most
-// limit per category.
+// The objects of the split (core/data/dataset), at most limit per category.
 std::vector<ObjectRecord> list_objects(const EvalArgs& args) {
-  std::vector<fs::path> categories;
-  for (const auto& e : fs::directory_iterator(args.data))
-    if (e.is_directory() && fs::is_regular_file(e.path() / (args.split + ".lst"))) categories.push_back(e.path());
-  std::sort(categories.begin(), categories.end());
-  std::vector<ObjectRecord> objects;
-  for (const fs::path& c : categories) {
-    std::ifstream list(c / (args.split + ".lst"));
-    int taken = 0;
-    for (std::string line; std::getline(list, line) && (args.limit == 0 || taken < args.limit);) {
-      if (!line.empty() && line.back() == '\r') line.pop_back();
-      if (line.empty()) continue;
-      ObjectRecord r;
-      r.category = c.filename().string();
-      r.model = line;
-      objects.push_back(r);
-      ++taken;
-    }
+  std::vector<ObjectRecord> records;
+  std::map<std::string, int> taken;  // per category
+  for (const data::DatasetObject& o : data::list_split(args.data, args.split)) {
+    if (args.limit > 0 && ++taken[o.category] > args.limit) continue;
+    records.emplace_back();
+    records.back().object = o;
   }
-  if (objects.empty())
-    throw Error("no objects in '" + args.data + "': expected <category>/" + args.split + ".lst listing prepared objects");
-  return objects;
+  return records;
 }
 
 nlohmann::json metrics_json(const Metrics& m) {
@@ -87,7 +69,10 @@ void write_json(const std::string& path, const EvalArgs& args, const std::vector
   for (const CategorySummary& c : s.categories) j["categories"][c.category] = summary_json(c);
   j["objects"] = nlohmann::json::array();
   for (const ObjectRecord& r : records) {
-    nlohmann::json o = {{"category", r.category}, {"model", r.model}, {"status", status(r)}, {"seconds", r.seconds}};
+    nlohmann::json o = {{"category", r.object.category},
+                        {"model", r.object.model},
+                        {"status", status(r)},
+                        {"seconds", r.seconds}};
     if (r.failed) {
       o["error"] = r.error;
     } else {
@@ -119,7 +104,7 @@ void write_csv(const std::string& path, const std::vector<ObjectRecord>& records
     out << ",chamfer_l1_x10,vertices,faces,seconds,error\n";
     char number[32];
     for (const ObjectRecord& r : records) {
-      out << csv_field(r.category) << "," << csv_field(r.model) << "," << status(r);
+      out << csv_field(r.object.category) << "," << csv_field(r.object.model) << "," << status(r);
       const Metrics& m = r.evaluation.metrics;
       for (const MetricField& f : metric_fields()) {
         std::snprintf(number, sizeof number, "%.9g", m.*f.member);
@@ -170,15 +155,14 @@ void run_eval(const GlobalOptions& global, const EvalArgs& args) {
   ProgressBar bar("eval", static_cast<std::int64_t>(records.size()));
   for (std::size_t i = 0; i < records.size(); ++i) {
     ObjectRecord& r = records[i];
-    const std::string dir = (fs::path(args.data) / r.category / r.model).string();
     const auto start = std::chrono::steady_clock::now();
     try {
-      r.evaluation = evaluate_object(ctx, net, dir, args.options);
+      r.evaluation = evaluate_object(ctx, net, r.object, args.options);
     } catch (const Error& e) {
       r.failed = true;
       r.error = e.what();
-      std::fprintf(stderr, "%srayonet: error: %s/%s: %s\n", tty ? "\n" : "", r.category.c_str(), r.model.c_str(),
-                   e.what());
+      std::fprintf(stderr, "%srayonet: error: %s/%s: %s\n", tty ? "\n" : "", r.object.category.c_str(),
+                   r.object.model.c_str(), e.what());
     }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     bar.update(static_cast<std::int64_t>(i + 1));

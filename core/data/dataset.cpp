@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/data/prepare.hpp"
 #include "core/io/safetensors.hpp"
 #include "runtime/error.hpp"
 
@@ -41,6 +42,27 @@ int json_int(const nlohmann::json& meta, const std::string& path, const char* ke
   if (!meta.contains(key) || !meta[key].is_number_integer())
     throw Error("dataset: '" + path + "' has no integer '" + key + "'");
   return meta[key].get<int>();
+}
+
+// meta.json of an object, after checking its format version.
+nlohmann::json read_meta(const std::string& meta_path) {
+  nlohmann::json meta;
+  {
+    std::ifstream in(meta_path);
+    if (!in) throw Error("dataset: cannot read '" + meta_path + "'");
+    try {
+      meta = nlohmann::json::parse(in);
+    } catch (const std::exception& e) {
+      throw Error("dataset: '" + meta_path + "' is not valid JSON: " + e.what());
+    }
+  }
+  if (!meta.is_object() || !meta.contains("format_version"))
+    throw Error("dataset: '" + meta_path + "' has no format_version (made by an older rayonet? run prepare again)");
+  const int version = json_int(meta, meta_path, "format_version");
+  if (version != kDatasetFormatVersion)
+    throw Error("dataset: '" + meta_path + "' has format version " + std::to_string(version) + ", this rayonet reads " +
+                std::to_string(kDatasetFormatVersion));
+  return meta;
 }
 
 }  // namespace
@@ -82,22 +104,7 @@ int ObjectRays::occupied(int view, int ray, int k) const {
 
 ObjectRays load_object_rays(const DatasetObject& object) {
   const std::string meta_path = object.dir + "/meta.json";
-  nlohmann::json meta;
-  {
-    std::ifstream in(meta_path);
-    if (!in) throw Error("dataset: cannot read '" + meta_path + "'");
-    try {
-      meta = nlohmann::json::parse(in);
-    } catch (const std::exception& e) {
-      throw Error("dataset: '" + meta_path + "' is not valid JSON: " + e.what());
-    }
-  }
-  if (!meta.is_object() || !meta.contains("format_version"))
-    throw Error("dataset: '" + meta_path + "' has no format_version (made by an older rayonet? run prepare again)");
-  const int version = json_int(meta, meta_path, "format_version");
-  if (version != kDatasetFormatVersion)
-    throw Error("dataset: '" + meta_path + "' has format version " + std::to_string(version) + ", this rayonet reads " +
-                std::to_string(kDatasetFormatVersion));
+  const nlohmann::json meta = read_meta(meta_path);
   ObjectRays o;
   o.views = json_int(meta, meta_path, "views");
   o.rays = json_int(meta, meta_path, "rays_per_view");
@@ -120,6 +127,25 @@ ObjectRays load_object_rays(const DatasetObject& object) {
   for (float x : o.uv)
     if (!(x >= 0.0f && x <= 1.0f)) throw Error("dataset: '" + ray_path + "' has a ray coordinate outside [0, 1]");
   return o;
+}
+
+EvalGroundTruth load_eval_ground_truth(const DatasetObject& object) {
+  const std::string meta_path = object.dir + "/meta.json";
+  const nlohmann::json meta = read_meta(meta_path);
+  const std::int64_t P = json_int(meta, meta_path, "eval_points"), Q = json_int(meta, meta_path, "surface_points");
+  if (P < 1 || Q < 1) throw Error("dataset: '" + meta_path + "' has a non-positive evaluation or surface point count");
+
+  EvalGroundTruth g;
+  const std::string points_path = object.dir + "/points.safetensors";
+  const TensorFile points = load_safetensors(points_path);
+  g.points = require(points, points_path, "points", DType::F32, {P, 3}).values;
+  g.occupancy = unpack_bits(require(points, points_path, "occupancy", DType::U8, {(P + 7) / 8}).bytes,
+                            static_cast<std::size_t>(P));
+  const std::string surface_path = object.dir + "/surface.safetensors";
+  const TensorFile surface = load_safetensors(surface_path);
+  g.surface_points = require(surface, surface_path, "points", DType::F32, {Q, 3}).values;
+  g.surface_normals = require(surface, surface_path, "normals", DType::F32, {Q, 3}).values;
+  return g;
 }
 
 std::string view_image_path(const DatasetObject& object, int view) {

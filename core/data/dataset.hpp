@@ -1,5 +1,6 @@
 // Reading a prepared dataset (docs/DATASET_FORMAT.md, written by core/data/prepare): the
-// objects of a split and, per object, its cameras, ray ground truth and view images. Every
+// objects of a split and, per object, its cameras, ray and evaluation ground truth and view
+// images. Every
 // file is validated on load; a missing or corrupt one is an Error that names it.
 #pragma once
 
@@ -45,6 +46,18 @@ struct ObjectRays {
 // Reads meta.json (format version), cameras.safetensors and rays.safetensors of an object and
 // checks names, dtypes, shapes and that they agree with each other.
 ObjectRays load_object_rays(const DatasetObject& object);
+
+// One object's evaluation ground truth (SPEC.md section 4) in the normalised object frame.
+struct EvalGroundTruth {
+  std::vector<float> points;            // [P, 3] uniform in [-0.55, 0.55]^3
+  std::vector<std::uint8_t> occupancy;  // [P], 1 inside (unpacked)
+  std::vector<float> surface_points;    // [Q, 3] area-weighted on the surface
+  std::vector<float> surface_normals;   // [Q, 3] unit face normals
+};
+
+// Reads meta.json (format version, eval_points P, surface_points Q), points.safetensors and
+// surface.safetensors of an object and checks names, dtypes and shapes.
+EvalGroundTruth load_eval_ground_truth(const DatasetObject& object);
 
 // ROOT/<category>/<model>/images/NN.png for view NN.
 std::string view_image_path(const DatasetObject& object, int view);

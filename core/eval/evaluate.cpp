@@ -2,8 +2,8 @@
 
 #include <chrono>
 
-#include "core/eval/prepared_object.hpp"
 #include "core/io/image.hpp"
+#include "runtime/error.hpp"
 
 namespace rayonet {
 
@@ -13,18 +13,34 @@ TriangleMesh camera_to_object(const TriangleMesh& mesh, const Camera& camera) {
   return out;
 }
 
-Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const std::string& object_dir, int view,
+Camera view_camera(const data::DatasetObject& object, const data::ObjectRays& rays, int view) {
+  if (view < 0 || view >= rays.views)
+    throw Error("'" + object.dir + "/cameras.safetensors' has " + std::to_string(rays.views) + " views, no view " +
+                std::to_string(view));
+  const std::size_t v = static_cast<std::size_t>(view);
+  Eigen::Matrix3d R;
+  Eigen::Vector3d t;
+  for (std::size_t i = 0; i < 3; ++i) {
+    for (std::size_t j = 0; j < 3; ++j)
+      R(static_cast<Eigen::Index>(i), static_cast<Eigen::Index>(j)) = rays.R[9 * v + 3 * i + j];
+    t[static_cast<Eigen::Index>(i)] = rays.t[3 * v + i];
+  }
+  return Camera::shapenet(R, t);
+}
+
+Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const data::DatasetObject& object, int view,
                              const MetricsOptions& options) {
-  const GroundTruth truth = load_ground_truth(object_dir);
-  const Camera camera = load_view_camera(object_dir, view);
+  const data::EvalGroundTruth truth = data::load_eval_ground_truth(object);
+  const Camera camera = view_camera(object, data::load_object_rays(object), view);
   return compute_metrics(camera_to_object(camera_mesh, camera), truth, options);
 }
 
-ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const std::string& object_dir, const EvalOptions& options,
+ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+                                 const EvalOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  const GroundTruth truth = load_ground_truth(object_dir);
-  const Camera camera = load_view_camera(object_dir, options.view);
-  const Image image = read_image(view_image_path(object_dir, options.view), net.config().image_size);
+  const data::EvalGroundTruth truth = data::load_eval_ground_truth(object);
+  const Camera camera = view_camera(object, data::load_object_rays(object), options.view);
+  const Image image = read_image(data::view_image_path(object, options.view), net.config().image_size);
 
   ReconstructOptions reconstruct_options = options.reconstruct;
   if (reconstruct_options.scale == 0) reconstruct_options.scale = static_cast<float>(camera.scale());

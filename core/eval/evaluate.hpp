@@ -1,11 +1,13 @@
 // One prepared object evaluated (SPEC.md section 4): the image of one view reconstructed
 // (core/inference/reconstruct, a mesh in that view's camera frame), taken to the object frame
-// with the view's camera (X_obj = R^T (X_cam - t)), scored against the object's ground truth.
+// with the view's camera (X_obj = R^T (X_cam - t)), scored against the object's ground truth
+// (core/data/dataset).
 #pragma once
 
 #include <functional>
 #include <string>
 
+#include "core/data/dataset.hpp"
 #include "core/eval/metrics.hpp"
 #include "core/geometry/camera.hpp"
 #include "core/inference/reconstruct.hpp"
@@ -28,13 +30,18 @@ struct ObjectEvaluation {
 // keeps their orientation).
 TriangleMesh camera_to_object(const TriangleMesh& mesh, const Camera& camera);
 
-// A mesh in view `view`'s camera frame scored against the ground truth in object_dir.
-Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const std::string& object_dir, int view,
+// The SPEC camera of view `view` of an object (Error naming its cameras file when it has
+// fewer views).
+Camera view_camera(const data::DatasetObject& object, const data::ObjectRays& rays, int view);
+
+// A mesh in view `view`'s camera frame scored against the object's ground truth.
+Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const data::DatasetObject& object, int view,
                              const MetricsOptions& options = {});
 
 // Reads the ground truth and camera first, then reconstructs the view's image and scores it.
 // progress(done, total) is reconstruct's, after each ray batch. Errors name the file.
-ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const std::string& object_dir, const EvalOptions& options,
+ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+                                 const EvalOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 
 }  // namespace rayonet

@@ -39,12 +39,13 @@ Direction compare(const std::vector<float>& from_normals, const NearestResult& n
   return {distance / count, agreement / count, within / count};
 }
 
-void check(const GroundTruth& t, const MetricsOptions& o) {
+void check(const data::EvalGroundTruth& t, const MetricsOptions& o) {
   if (t.points.size() % 3 != 0 || t.points.size() / 3 != t.occupancy.size())
     throw Error("metrics: ground truth has " + std::to_string(t.points.size()) + " point coordinates but " +
                 std::to_string(t.occupancy.size()) + " occupancies (expected [P, 3] and [P])");
   if (t.points.empty()) throw Error("metrics: ground truth has no evaluation points");
-  if (t.surface_points.empty() || t.surface_points.size() % 3 != 0 || t.surface_points.size() != t.surface_normals.size())
+  if (t.surface_points.empty() || t.surface_points.size() % 3 != 0 ||
+      t.surface_points.size() != t.surface_normals.size())
     throw Error("metrics: ground-truth surface has " + std::to_string(t.surface_points.size()) + " point and " +
                 std::to_string(t.surface_normals.size()) + " normal coordinates (expected [Q, 3] each, Q > 0)");
   if (o.surface_samples < 1) throw Error("metrics: need at least one surface sample");
@@ -80,7 +81,7 @@ Metrics empty_prediction_metrics() {
   return m;
 }
 
-Metrics compute_metrics(const TriangleMesh& prediction, const GroundTruth& truth, const MetricsOptions& o) {
+Metrics compute_metrics(const TriangleMesh& prediction, const data::EvalGroundTruth& truth, const MetricsOptions& o) {
   check(truth, o);
   if (!(surface_area(prediction) > 0)) return empty_prediction_metrics();  // also a NaN vertex
   Metrics m;

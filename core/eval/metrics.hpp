@@ -2,7 +2,7 @@
 // normalised object frame:
 //  - IoU of the occupancies of the uniform evaluation points: the ground truth's against the
 //    inside test of the predicted mesh (InsideTester, Automatic: ray parity for a watertight
-//    mesh, the generalised winding number otherwise);
+//    mesh, the generalised winding number otherwise); 0 when neither has an inside point;
 //  - Chamfer-L1: accuracy = mean Euclidean distance from points sampled on the prediction to
 //    their nearest ground-truth surface point, completeness = the reverse, Chamfer-L1 = their
 //    mean (papers report x10);
@@ -20,17 +20,10 @@
 #include <cstdint>
 #include <vector>
 
+#include "core/data/dataset.hpp"
 #include "core/geometry/mesh.hpp"
 
 namespace rayonet {
-
-// One object's ground truth (points.safetensors and surface.safetensors of a prepared object).
-struct GroundTruth {
-  std::vector<float> points;             // [P, 3] uniform in [-0.55, 0.55]^3
-  std::vector<std::uint8_t> occupancy;   // [P], 1 inside (unpacked)
-  std::vector<float> surface_points;     // [Q, 3]
-  std::vector<float> surface_normals;    // [Q, 3], unit
-};
 
 struct MetricsOptions {
   int surface_samples = 100000;  // points sampled on the predicted mesh
@@ -61,6 +54,7 @@ Metrics empty_prediction_metrics();
 
 // Throws Error when the ground truth is inconsistent (sizes not [P, 3] / [P], no surface
 // points) or options are out of range.
-Metrics compute_metrics(const TriangleMesh& prediction, const GroundTruth& truth, const MetricsOptions& options = {});
+Metrics compute_metrics(const TriangleMesh& prediction, const data::EvalGroundTruth& truth,
+                        const MetricsOptions& options = {});
 
 }  // namespace rayonet

@@ -20,10 +20,10 @@ EvalSummary summarize(const std::vector<ObjectRecord>& records) {
   s.overall.category = "mean";
   for (const ObjectRecord& r : records) {
     auto it = s.categories.begin();
-    while (it != s.categories.end() && it->category != r.category) ++it;
+    while (it != s.categories.end() && it->category != r.object.category) ++it;
     if (it == s.categories.end()) {
       s.categories.emplace_back();
-      s.categories.back().category = r.category;
+      s.categories.back().category = r.object.category;
       it = s.categories.end() - 1;
     }
     ++it->objects;

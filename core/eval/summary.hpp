@@ -10,7 +10,7 @@
 namespace rayonet {
 
 struct ObjectRecord {
-  std::string category, model;
+  data::DatasetObject object;
   bool failed = false;  // its data could not be read or evaluated; error says why
   std::string error;
   ObjectEvaluation evaluation;  // when not failed

@@ -50,7 +50,8 @@ std::size_t NearestNeighbors::size() const { return tree_->set.kdtree_get_point_
 
 NearestResult NearestNeighbors::nearest(const std::vector<float>& queries, int threads) const {
   if (queries.size() % 3 != 0)
-    throw Error("nearest neighbours: queries must be x, y, z triples, got " + std::to_string(queries.size()) + " values");
+    throw Error("nearest neighbours: queries must be x, y, z triples, got " + std::to_string(queries.size()) +
+                " values");
   const int n = static_cast<int>(queries.size() / 3);
   NearestResult r;
   r.index.resize(static_cast<std::size_t>(n));

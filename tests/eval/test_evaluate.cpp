@@ -1,4 +1,4 @@
-// Evaluation of a prepared object (core/eval/evaluate, prepared_object): the camera-frame mesh
+// Evaluation of a prepared object (core/eval/evaluate, core/data/dataset): the camera-frame mesh
 // is taken to the object frame with the right view's camera, errors name the file, and the
 // whole path image -> network -> mesh -> metrics runs with a tiny model.
 #include <gtest/gtest.h>
@@ -11,7 +11,6 @@
 #include "core/data/prepare.hpp"
 #include "core/data/synth.hpp"
 #include "core/eval/evaluate.hpp"
-#include "core/eval/prepared_object.hpp"
 #include "core/geometry/inside.hpp"
 #include "core/geometry/marching_cubes.hpp"
 #include "runtime/error.hpp"
@@ -35,13 +34,14 @@ class EvalPreparedObject : public ::testing::Test {
     o.rays = 16;
     o.eval_points = 20000;
     data::prepare_object(mesh_, dir_.string(), o, 7);
+    object_ = {"chair", "x", dir_.string()};
   }
   void TearDown() override { fs::remove_all(dir_); }
 
   // Marching cubes of the chair's occupancy on a 64^3 grid of view `view`'s camera frame, the
   // cube of side 1.2 about the object's origin: the kind of mesh a reconstruction is.
   TriangleMesh camera_frame_mesh(int view) const {
-    const Camera camera = load_view_camera(dir_.string(), view);
+    const Camera camera = view_camera(object_, data::load_object_rays(object_), view);
     const int n = 64;
     const double half = 0.6, step = 2 * half / (n - 1);
     const Eigen::Vector3d origin = camera.to_camera(Eigen::Vector3d::Zero()) - Eigen::Vector3d::Constant(half);
@@ -62,6 +62,7 @@ class EvalPreparedObject : public ::testing::Test {
 
   const TriangleMesh mesh_ = data::synth_mesh("chair", 4);
   fs::path dir_;
+  data::DatasetObject object_;
 };
 
 }  // namespace
@@ -76,13 +77,13 @@ TEST_F(EvalPreparedObject, CameraFrameMeshScoresWellOnlyWithItsOwnView) {
   ASSERT_FALSE(m.empty());
   MetricsOptions o;
   o.surface_samples = 20000;
-  const Metrics right = evaluate_camera_mesh(m, dir_.string(), 1, o);
+  const Metrics right = evaluate_camera_mesh(m, object_, 1, o);
   EXPECT_FALSE(right.empty);
   EXPECT_GT(right.iou, 0.8);
   EXPECT_LT(right.chamfer_l1, 0.01);
   EXPECT_GT(right.normal_consistency, 0.8);
   EXPECT_GT(right.fscore, 0.9);
-  const Metrics wrong = evaluate_camera_mesh(m, dir_.string(), 0, o);
+  const Metrics wrong = evaluate_camera_mesh(m, object_, 0, o);
   EXPECT_LT(wrong.iou, 0.5);
   EXPECT_GT(wrong.chamfer_l1, 2 * right.chamfer_l1);
 }
@@ -91,7 +92,7 @@ TEST_F(EvalPreparedObject, MissingOrCorruptFilesAreNamed) {
   const TriangleMesh m = camera_frame_mesh(0);
   const auto message = [&](int view) {
     try {
-      evaluate_camera_mesh(m, dir_.string(), view);
+      evaluate_camera_mesh(m, object_, view);
     } catch (const Error& e) {
       return std::string(e.what());
     }
@@ -116,13 +117,13 @@ TEST_F(EvalPreparedObject, TinyModelEndToEnd) {
   o.reconstruct.resolution = 8;
   o.reconstruct.grid_size = 16;
   o.metrics.surface_samples = 2000;
-  const ObjectEvaluation e = evaluate_object(ctx, net, dir_.string(), o);
+  const ObjectEvaluation e = evaluate_object(ctx, net, object_, o);
   EXPECT_EQ(e.metrics.empty, e.faces == 0);
   for (const MetricField& f : metric_fields()) EXPECT_TRUE(std::isfinite(e.metrics.*f.member)) << f.name;
   EXPECT_GE(e.metrics.iou, 0.0);
   EXPECT_LE(e.metrics.iou, 1.0);
   o.view = 5;
-  EXPECT_THROW(evaluate_object(ctx, net, dir_.string(), o), Error);
+  EXPECT_THROW(evaluate_object(ctx, net, object_, o), Error);
 }
 
 }  // namespace rayonet

@@ -33,11 +33,11 @@ std::vector<float> uniform_points(std::size_t n, std::uint64_t seed, double half
   return xyz;
 }
 
-// Ground truth as prepare writes it: occupancy of uniform points, surface samples of `mesh`;
-// occupancy from `inside(p)` when given (analytic), else from the inside test of the mesh.
+// Ground truth shaped as prepare writes it: uniform points with occupancy inside(p), and 100k
+// surface samples of `mesh`.
 template <class Inside>
-GroundTruth truth_of(const TriangleMesh& mesh, std::size_t points, Inside inside) {
-  GroundTruth t;
+data::EvalGroundTruth truth_of(const TriangleMesh& mesh, std::size_t points, Inside inside) {
+  data::EvalGroundTruth t;
   t.points = uniform_points(points, 11);
   for (std::size_t i = 0; i < points; ++i)
     t.occupancy.push_back(inside(Eigen::Vector3d(t.points[3 * i], t.points[3 * i + 1], t.points[3 * i + 2])) ? 1 : 0);
@@ -60,7 +60,8 @@ GroundTruth truth_of(const TriangleMesh& mesh, std::size_t points, Inside inside
 TEST(Metrics, IdenticalMeshesScorePerfectly) {
   const TriangleMesh sphere = icosphere(4, 0.4f);
   const InsideTester tester(sphere);
-  const GroundTruth truth = truth_of(sphere, 50000, [&](const Eigen::Vector3d& p) { return tester.parity_inside(p); });
+  const data::EvalGroundTruth truth =
+      truth_of(sphere, 50000, [&](const Eigen::Vector3d& p) { return tester.parity_inside(p); });
   const Metrics m = compute_metrics(sphere, truth);
   EXPECT_FALSE(m.empty);
   EXPECT_EQ(m.iou, 1.0);
@@ -86,7 +87,8 @@ TEST(Metrics, IdenticalMeshesScorePerfectly) {
 // tau = 0.01: F-score 0.
 TEST(Metrics, ConcentricSpheresChamferIsTheRadiusGap) {
   const float r1 = 0.3f, r2 = 0.4f;
-  const GroundTruth truth = truth_of(icosphere(5, r2), 100000, [&](const Eigen::Vector3d& p) { return p.norm() < r2; });
+  const data::EvalGroundTruth truth =
+      truth_of(icosphere(5, r2), 100000, [&](const Eigen::Vector3d& p) { return p.norm() < r2; });
   const Metrics m = compute_metrics(icosphere(5, r1), truth);
   EXPECT_NEAR(m.accuracy, r2 - r1, 1e-3);
   EXPECT_NEAR(m.completeness, r2 - r1, 1e-3);
@@ -102,7 +104,7 @@ TEST(Metrics, ConcentricSpheresChamferIsTheRadiusGap) {
 TEST(Metrics, ShiftedSphereIoUMatchesTheLensVolume) {
   const double r = 0.3, d = 0.2;
   const Eigen::Vector3d c_true(-d / 2, 0, 0), c_pred(d / 2, 0, 0);
-  const GroundTruth truth = truth_of(shifted(icosphere(5, float(r)), c_true.cast<float>()), 200000,
+  const data::EvalGroundTruth truth = truth_of(shifted(icosphere(5, float(r)), c_true.cast<float>()), 200000,
                                      [&](const Eigen::Vector3d& p) { return (p - c_true).norm() < r; });
   const Metrics m = compute_metrics(shifted(icosphere(5, float(r)), c_pred.cast<float>()), truth);
   const double lens = kPi * (4 * r + d) * (2 * r - d) * (2 * r - d) / 12, ball = 4.0 / 3.0 * kPi * r * r * r;
@@ -112,7 +114,7 @@ TEST(Metrics, ShiftedSphereIoUMatchesTheLensVolume) {
 // An empty prediction is scored with ONet's constants, whatever the ground truth.
 TEST(Metrics, EmptyPredictionScoresTheWorstConstants) {
   const TriangleMesh sphere = icosphere(2, 0.4f);
-  const GroundTruth truth = truth_of(sphere, 1000, [](const Eigen::Vector3d& p) { return p.norm() < 0.4; });
+  const data::EvalGroundTruth truth = truth_of(sphere, 1000, [](const Eigen::Vector3d& p) { return p.norm() < 0.4; });
   TriangleMesh degenerate;  // faces, but no area
   degenerate.vertices = {{0, 0, 0}, {1, 0, 0}, {2, 0, 0}};
   degenerate.faces = {{0, 1, 2}};
@@ -130,8 +132,8 @@ TEST(Metrics, EmptyPredictionScoresTheWorstConstants) {
 
 TEST(Metrics, RejectsInconsistentGroundTruth) {
   const TriangleMesh sphere = icosphere(1, 0.4f);
-  GroundTruth t = truth_of(sphere, 100, [](const Eigen::Vector3d&) { return false; });
-  GroundTruth bad = t;
+  data::EvalGroundTruth t = truth_of(sphere, 100, [](const Eigen::Vector3d&) { return false; });
+  data::EvalGroundTruth bad = t;
   bad.occupancy.pop_back();
   EXPECT_THROW(compute_metrics(sphere, bad), Error);
   bad = t;
@@ -146,8 +148,8 @@ TEST(Metrics, RejectsInconsistentGroundTruth) {
 // empty ones are averaged with their constants.
 TEST(MetricsSummary, AveragesPerCategoryThenAcrossCategories) {
   std::vector<ObjectRecord> records(4);
-  records[0].category = records[1].category = "a";
-  records[2].category = records[3].category = "b";
+  records[0].object.category = records[1].object.category = "a";
+  records[2].object.category = records[3].object.category = "b";
   records[0].evaluation.metrics.iou = 1.0;
   records[1].evaluation.metrics = empty_prediction_metrics();
   records[2].evaluation.metrics.iou = 0.2;
