@@ -1,10 +1,18 @@
 // rayonet bench kernels [--json] [--quick]: GFLOP/s of our kernels next to OpenBLAS on the
 // same shapes, as medians of repeated runs in this one process.
+// rayonet bench data --data DIR: how fast the scheduler delivers training batches (no device).
+// rayonet bench train --data DIR [--batch B]: training step time and its breakdown.
+#include <algorithm>
+#include <chrono>
 #include <cstdio>
+#include <filesystem>
 #include <iostream>
 #include <nlohmann/json.hpp>
+#include <unistd.h>
 
 #include "bench/harness.hpp"
+#include "core/data/scheduler.hpp"
+#include "core/train/trainer.hpp"
 #include "rayonet/version.hpp"
 #include "tools/commands.hpp"
 
@@ -67,6 +75,83 @@ void run_kernels(const GlobalOptions& global, const BenchArgs& args) {
                 r.ours_gflops(), 100 * r.ours_spread, r.reference_ms, r.reference_gflops(), 100 * r.ratio());
 }
 
+struct DataBenchArgs {
+  std::string data, config;
+  int batch = 64, rays = 1024, workers = 2, batches = 20, image_size = 224;
+  std::int64_t steps = 10;
+  std::vector<std::string> overrides;
+};
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v.empty() ? 0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
+}
+
+// The scheduler alone: batches of the train split as fast as the workers make them.
+void run_data(const DataBenchArgs& a) {
+  data::SchedulerOptions o;
+  o.batch_images = a.batch;
+  o.rays_per_image = a.rays;
+  o.image_size = a.image_size;
+  o.workers = a.workers;
+  o.queue_batches = std::max(2, a.workers);
+  data::BatchScheduler scheduler(data::list_split(a.data, "train"), o);
+  (void)scheduler.next();  // warm-up: threads started, files in the page cache
+  std::vector<double> per_batch;
+  auto t = std::chrono::steady_clock::now();
+  for (int b = 0; b < a.batches; ++b) {
+    (void)scheduler.next();
+    const auto now = std::chrono::steady_clock::now();
+    per_batch.push_back(std::chrono::duration<double>(now - t).count());
+    t = now;
+  }
+  const double s = median(per_batch);
+  std::printf("scheduler: %d batches of %d images x %d rays (images resized to %d), %d workers\n", a.batches, a.batch,
+              a.rays, a.image_size, a.workers);
+  std::printf("median %.3f s per batch: %.0f images/s, %.0f rays/s\n", s, a.batch / s,
+              static_cast<double>(a.batch) * a.rays / s);
+}
+
+// Training steps on the device in a scratch run folder: the median step time and the mean
+// time of each phase.
+void run_train_bench(const GlobalOptions& global, const DataBenchArgs& a) {
+  TrainConfig c = a.config.empty() ? TrainConfig{} : load_train_config(a.config);
+  c.train.batch_images = a.batch;
+  c.train.rays_per_image = a.rays;
+  c.train.workers = a.workers;
+  c.train.steps = a.steps;
+  c.train.val_every = c.train.checkpoint_every = static_cast<int>(a.steps + 1);  // neither happens
+  for (const std::string& o : a.overrides) apply_override(c, o);
+  const std::filesystem::path run =
+      std::filesystem::temp_directory_path() / ("rayonet-bench-train-" + std::to_string(::getpid()));
+  std::filesystem::remove_all(run);
+  Context ctx(global.device);
+  std::vector<double> steps;
+  TrainSummary summary;
+  {
+    Trainer trainer(ctx, c, a.data, run.string());
+    auto t = std::chrono::steady_clock::now();
+    summary = trainer.run([&](const StepReport&) {
+      const auto now = std::chrono::steady_clock::now();
+      steps.push_back(std::chrono::duration<double>(now - t).count());
+      t = now;
+    });
+  }
+  std::filesystem::remove_all(run);
+  const std::vector<double> timed(steps.begin() + std::min<std::ptrdiff_t>(2, static_cast<std::ptrdiff_t>(steps.size()) - 1), steps.end());
+  const double s = median(timed);
+  const StepTimes& t = summary.times;
+  const double n = static_cast<double>(t.steps);
+  std::printf("device: %s; B = %d images x %d rays; %zu timed steps after 2 warm-up steps\n", ctx.device().name.c_str(),
+              a.batch, a.rays, timed.size());
+  std::printf("median step %.3f s: %.2f images/s, %.0f rays/s\n", s, a.batch / s, static_cast<double>(a.batch) * a.rays / s);
+  std::printf("mean per step over all %lld steps: data wait %.3f, upload %.3f, forward %.3f, loss %.3f, backward %.3f, "
+              "checks %.3f, Adam %.3f s (data wait share %.1f%%)\n",
+              static_cast<long long>(t.steps), t.data_wait / n, t.upload / n, t.forward / n, t.loss / n,
+              t.backward / n, t.check / n, t.optimizer / n,
+              100 * t.data_wait / (t.data_wait + t.upload + t.forward + t.loss + t.backward + t.check + t.optimizer));
+}
+
 }  // namespace
 
 void add_bench_command(CLI::App& app, const GlobalOptions& global) {
@@ -80,6 +165,26 @@ void add_bench_command(CLI::App& app, const GlobalOptions& global) {
   kernels->add_option("--only", args->only, "Only these groups (gemm, conv2d)");
   kernels->callback([&global, args] { run_kernels(global, *args); });
   kernels->fallthrough();
+
+  auto d = std::make_shared<DataBenchArgs>();
+  CLI::App* data_cmd = cmd->add_subcommand("data", "Training batches per second from the scheduler alone (no device)");
+  data_cmd->add_option("--data", d->data, "Prepared dataset")->required();
+  data_cmd->add_option("--batch", d->batch, "Images per batch");
+  data_cmd->add_option("--rays", d->rays, "Rays per image");
+  data_cmd->add_option("--workers", d->workers, "Loader threads");
+  data_cmd->add_option("--batches", d->batches, "Timed batches");
+  data_cmd->add_option("--image-size", d->image_size, "Encoder input size");
+  data_cmd->callback([d] { run_data(*d); });
+
+  CLI::App* train_cmd = cmd->add_subcommand("train", "Training step time and its breakdown on the device");
+  train_cmd->add_option("--data", d->data, "Prepared dataset")->required();
+  train_cmd->add_option("--config", d->config, "Training config (default: SPEC values, full-size network)");
+  train_cmd->add_option("--batch", d->batch, "Images per step");
+  train_cmd->add_option("--rays", d->rays, "Rays per image");
+  train_cmd->add_option("--workers", d->workers, "Loader threads");
+  train_cmd->add_option("--steps", d->steps, "Steps (the first two are warm-up)");
+  train_cmd->add_option("--set", d->overrides, "Config overrides, section.key=value");
+  train_cmd->callback([&global, d] { run_train_bench(global, *d); });
 }
 
 }  // namespace rayonet::tools
