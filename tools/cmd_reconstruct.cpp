@@ -2,6 +2,7 @@
 //   [--format obj|ply|off] [--preview PNG] [--scale s]: single-image 3D reconstruction.
 #include <cstdio>
 #include <filesystem>
+#include <map>
 #include <set>
 
 #include "core/api/mesh_conversion.hpp"
@@ -106,6 +107,12 @@ void add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--grid", args->options.grid_size, "Regular grid size for marching cubes")->check(CLI::Range(2, 1024));
   cmd->add_option("--threshold", args->options.threshold, "Occupancy probability threshold")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--scale", args->options.scale, "s, camera distance over focal length (default: the model's)");
+  cmd->add_option("--cutout", args->options.cutout,
+                  "Cut the object out of a photo with GrabCut: none, rect (seeded by a rectangle 5% inside the "
+                  "image) or border (a 5% frame is background)")
+      ->transform(CLI::CheckedTransformer(
+          std::map<std::string, Cutout>{{"none", Cutout::None}, {"rect", Cutout::Rect}, {"border", Cutout::Border}},
+          CLI::ignore_case));
   cmd->add_option("--format", args->format, "obj, ply or off (default: from the output name; obj for folders)");
   cmd->add_option("--preview", args->preview, "PNG preview of the mesh (a folder for several images)");
   cmd->callback([&global, args] { run_reconstruct(global, *args); });

@@ -3,6 +3,7 @@
 
 #include "core/api/mesh_conversion.hpp"
 #include "core/geometry/mesh_io.hpp"
+#include "core/inference/cutout.hpp"
 #include "core/inference/reconstruct.hpp"
 #include "core/io/image.hpp"
 #include "core/model/checkpoint.hpp"
@@ -22,7 +23,8 @@ struct Reconstructor::Impl {
 
   ReconstructionResult run(const Image& image, const ReconstructOptions& options, const ProgressCallback& progress) {
     const ModelConfig& c = net.config();
-    Reconstruction r = rayonet::reconstruct(ctx, net, to_planar_rgb(resize_image(image, c.image_size, c.image_size)),
+    const Image input = cut_out_object(image, options.cutout);
+    Reconstruction r = rayonet::reconstruct(ctx, net, to_planar_rgb(resize_image(input, c.image_size, c.image_size)),
                                             options, progress);
     ReconstructionResult out;
     out.resolution = options.resolution;

@@ -4,12 +4,18 @@
 
 namespace rayonet {
 
+// How the object is separated from a photo's background before the network sees it (renders
+// on white need nothing): OpenCV GrabCut seeded by a rectangle 5% inside the image, or by a
+// 5% border frame taken as background.
+enum class Cutout { None, Rect, Border };
+
 struct ReconstructOptions {
   int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
   int grid_size = 256;     // the regular grid is grid_size x grid_size x M
   float threshold = 0.2f;  // on probabilities
   int ray_batch = 1024;    // rays per network pass
   float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
+  Cutout cutout = Cutout::None;
 };
 
 }  // namespace rayonet
