@@ -185,6 +185,8 @@ void add_bench_command(CLI::App& app, const GlobalOptions& global) {
   train_cmd->add_option("--steps", d->steps, "Steps (the first two are warm-up)");
   train_cmd->add_option("--set", d->overrides, "Config overrides, section.key=value");
   train_cmd->callback([&global, d] { run_train_bench(global, *d); });
+
+  add_bench_reconstruct_command(*cmd, global);
 }
 
 }  // namespace rayonet::tools

@@ -14,6 +14,7 @@ struct GlobalOptions {
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
 void add_selftest_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_command(CLI::App& app, const GlobalOptions& global);
+void add_bench_reconstruct_command(CLI::App& bench, const GlobalOptions& global);
 void add_info_command(CLI::App& app, const GlobalOptions& global);
 void add_reconstruct_command(CLI::App& app, const GlobalOptions& global);
 void add_synth_command(CLI::App& app, const GlobalOptions& global);

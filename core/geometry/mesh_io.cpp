@@ -5,6 +5,7 @@
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
+#include <OpenMesh/Core/System/omstream.hh>
 #include <OpenMesh/Core/Mesh/PolyMesh_ArrayKernelT.hh>
 #include <OpenMesh/Core/Mesh/TriMesh_ArrayKernelT.hh>
 
@@ -153,6 +154,10 @@ void write_mesh(const std::string& path, const TriangleMesh& mesh) {
     // Non-manifold here: give the triangle its own vertices (what OpenMesh's importer does).
     tri.add_face(tri.add_vertex(tri.point(a)), tri.add_vertex(tri.point(b)), tri.add_vertex(tri.point(c)));
   }
+  // OpenMesh's writers log "[OBJWriter] : write file" and the like to stdout through omlog();
+  // our tools print their own results there. Its errors (omerr) stay on.
+  static const bool quiet = (omlog().disable(), true);
+  (void)quiet;
   write_file_atomically(path, [&](std::ostream& out) {
     if (!OpenMesh::IO::write_mesh(tri, out, ext, options, 9)) throw Error(where + ": OpenMesh could not write it");
   });

@@ -30,6 +30,7 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
   if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
   const auto t0 = std::chrono::steady_clock::now();
   ModelWeights& w = net.weights();
+  Reconstruction out;
 
   // The encoder runs once; every ray batch reuses z and the local map.
   Tensor img = Tensor::from_host(ctx, {1, 3, size, size}, image);
@@ -38,12 +39,13 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
   {
     EncoderCache cache;
     encoder_forward(ctx, w, img, BatchNormMode::Eval, z, local, cache);
+    ctx.finish();
   }
+  out.encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
   const Tensor scale = Tensor::from_host(ctx, {1}, {s});
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
-  Reconstruction out;
   out.probabilities.resize(static_cast<std::size_t>(rays * M));
   for (std::int64_t begin = 0; begin < rays; begin += options.ray_batch) {
     const std::int64_t n = std::min<std::int64_t>(options.ray_batch, rays - begin);
@@ -66,13 +68,23 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
     if (progress) progress(begin + n, rays);
   }
   out.network_ms = ms_since(t0);
+  out.decoder_ms = out.network_ms - out.encoder_ms;
 
+  // SPEC 3: the frustum resampled to a regular grid, marching cubes, vertices to the camera frame.
   const auto t1 = std::chrono::steady_clock::now();
   FrustumDepths depths;
   depths.d_min = c.depth_min;
   depths.d_max = c.depth_max;
-  out.mesh = occupancy_to_mesh(out.probabilities, static_cast<int>(S), static_cast<int>(M), options.grid_size,
-                               options.threshold, depths, static_cast<float>(2.0 * Camera::kFocalPixels / Camera::kImageSize));
+  const ScalarGrid grid = frustum_to_grid(out.probabilities, static_cast<int>(S), static_cast<int>(M),
+                                          options.grid_size, options.grid_size, depths);
+  out.resample_ms = ms_since(t1);
+  const auto t2 = std::chrono::steady_clock::now();
+  MarchingCubesOptions mc;
+  mc.iso = options.threshold;
+  out.mesh = marching_cubes(grid, mc);
+  map_vertices(out.mesh, {options.grid_size, options.grid_size, static_cast<int>(M), depths,
+                          static_cast<float>(2.0 * Camera::kFocalPixels / Camera::kImageSize)});
+  out.marching_ms = ms_since(t2);
   out.meshing_ms = ms_since(t1);
   return out;
 }

@@ -16,7 +16,8 @@ namespace rayonet {
 struct Reconstruction {
   std::vector<float> probabilities;  // [S * S rays (v * S + u), M]
   TriangleMesh mesh;
-  double network_ms = 0, meshing_ms = 0;
+  double network_ms = 0, meshing_ms = 0;  // network = encoder + decoder, meshing = resample + marching
+  double encoder_ms = 0, decoder_ms = 0, resample_ms = 0, marching_ms = 0;
 };
 
 // image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
