@@ -4,7 +4,9 @@
 //   no object could be prepared.
 #include <unistd.h>
 
+#include <chrono>
 #include <cstdio>
+#include <memory>
 
 #include "core/data/prepare.hpp"
 #include "runtime/error.hpp"
@@ -20,22 +22,23 @@ struct PrepareArgs {
   data::PrepareOptions options;
 };
 
-void run_prepare(const PrepareArgs& args) {
+}  // namespace
+
+void run_prepare(const std::string& mesh_dir, const std::string& out_dir, const data::PrepareOptions& options) {
   const bool tty = isatty(fileno(stderr));
   std::unique_ptr<ProgressBar> bar;
+  const auto start = std::chrono::steady_clock::now();  // the bar exists from the first result on
   const data::PrepareSummary s = data::prepare_dataset(
-      args.mesh_dir, args.out_dir, args.options, [&](const data::ObjectResult& r, int done, int total) {
-        if (!bar) bar = std::make_unique<ProgressBar>("prepare", total);
+      mesh_dir, out_dir, options, [&](const data::ObjectResult& r, int done, int total) {
+        if (!bar) bar = std::make_unique<ProgressBar>("prepare", total, start);
         if (r.status == data::ObjectResult::Status::Failed)
           std::fprintf(stderr, "%srayonet: skipping %s/%s (%s): %s\n", tty ? "\n" : "", r.category.c_str(),
                        r.model.c_str(), r.source.c_str(), r.error.c_str());
         bar->update(done);
       });
-  std::printf("%d prepared, %d already done, %d failed -> %s\n", s.prepared, s.skipped, s.failed, args.out_dir.c_str());
+  std::printf("%d prepared, %d already done, %d failed -> %s\n", s.prepared, s.skipped, s.failed, out_dir.c_str());
   if (s.prepared + s.skipped == 0) throw Error("no object could be prepared");
 }
-
-}  // namespace
 
 void add_prepare_command(CLI::App& app, const GlobalOptions&) {
   CLI::App* cmd = app.add_subcommand("prepare", "Render views and compute ray occupancies and evaluation data for meshes");
@@ -49,7 +52,7 @@ void add_prepare_command(CLI::App& app, const GlobalOptions&) {
       ->check(CLI::Range(1, 100000000));
   cmd->add_option("--seed", o.seed, "Random seed (viewpoints, rays, points, splits)");
   cmd->add_option("--threads", o.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024));
-  cmd->callback([args] { run_prepare(*args); });
+  cmd->callback([args] { run_prepare(args->mesh_dir, args->out_dir, args->options); });
 }
 
 }  // namespace rayonet::tools

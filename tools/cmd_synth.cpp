@@ -1,6 +1,7 @@
-// rayonet synth OUT_DIR [--per-category N] [--seed S] [--categories chair,mug,...]:
+// rayonet synth OUT_DIR [--per-category N] [--seed S] [--categories chair,mug,...]
+//   [--prepare DATA_DIR [--views V] [--rays T] [--eval-points P] [--threads N]]:
 // procedural watertight object meshes, OUT_DIR/<category>/<NNNN>.obj, for working without
-// ShapeNet (categories: core/data/synth.hpp).
+// ShapeNet (categories: core/data/synth.hpp), optionally prepared into a dataset right away.
 #include <cstdio>
 
 #include "core/data/synth.hpp"
@@ -13,6 +14,8 @@ namespace {
 struct SynthArgs {
   std::string output;
   data::SynthOptions options;
+  std::string prepare_dir;  // when given, `rayonet prepare OUT_DIR PREPARE_DIR` follows
+  data::PrepareOptions prepare;
 };
 
 }  // namespace
@@ -30,9 +33,22 @@ void add_synth_command(CLI::App& app, const GlobalOptions&) {
   cmd->add_option("--categories", args->options.categories,
                   "Categories (default: all of " + names + "; also by name: " + primitives + ")")
       ->delimiter(',');
+  cmd->add_option("--prepare", args->prepare_dir,
+                  "Then prepare the meshes into this dataset folder (as `rayonet prepare`, same --seed)");
+  cmd->add_option("--views", args->prepare.views, "With --prepare: rendered views per object")->check(CLI::Range(1, 1000));
+  cmd->add_option("--rays", args->prepare.rays, "With --prepare: rays per view")->check(CLI::Range(1, 10000000));
+  cmd->add_option("--eval-points", args->prepare.eval_points, "With --prepare: evaluation points per object")
+      ->check(CLI::Range(1, 100000000));
+  cmd->add_option("--threads", args->prepare.threads, "With --prepare: worker threads (0: all cores)")
+      ->check(CLI::Range(0, 1024));
   cmd->callback([args] {
     const std::vector<std::string> paths = data::write_synth_dataset(args->output, args->options);
     std::printf("wrote %zu meshes to %s\n", paths.size(), args->output.c_str());
+    std::fflush(stdout);
+    if (args->prepare_dir.empty()) return;
+    data::PrepareOptions prepare = args->prepare;
+    prepare.seed = args->options.seed;
+    run_prepare(args->output, args->prepare_dir, prepare);
   });
 }
 

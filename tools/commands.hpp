@@ -4,6 +4,8 @@
 #include <CLI/CLI.hpp>
 #include <string>
 
+#include "core/data/prepare.hpp"
+
 namespace rayonet::tools {
 
 // Options every subcommand shares; filled by CLI11 before a subcommand runs.
@@ -19,6 +21,9 @@ void add_info_command(CLI::App& app, const GlobalOptions& global);
 void add_reconstruct_command(CLI::App& app, const GlobalOptions& global);
 void add_synth_command(CLI::App& app, const GlobalOptions& global);
 void add_prepare_command(CLI::App& app, const GlobalOptions& global);
+// `rayonet prepare` with its progress bar and failure report; `synth --prepare` runs it too.
+void run_prepare(const std::string& mesh_dir, const std::string& out_dir, const data::PrepareOptions& options);
+
 void add_train_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 

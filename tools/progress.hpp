@@ -13,8 +13,10 @@ namespace rayonet::tools {
 
 class ProgressBar {
  public:
-  ProgressBar(std::string label, std::int64_t total)
-      : label_(std::move(label)), total_(total), tty_(isatty(fileno(stderr))), start_(std::chrono::steady_clock::now()) {}
+  // `start`: when the work began, if before the bar (elapsed time and ETA count from it).
+  ProgressBar(std::string label, std::int64_t total,
+              std::chrono::steady_clock::time_point start = std::chrono::steady_clock::now())
+      : label_(std::move(label)), total_(total), tty_(isatty(fileno(stderr))), start_(start) {}
 
   // `status` follows the bar (e.g. the current loss).
   void update(std::int64_t done, const std::string& status = "") {
