@@ -25,6 +25,7 @@ void add_prepare_command(CLI::App& app, const GlobalOptions& global);
 void run_prepare(const std::string& mesh_dir, const std::string& out_dir, const data::PrepareOptions& options);
 
 void add_train_command(CLI::App& app, const GlobalOptions& global);
+void add_export_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace rayonet::tools
