@@ -2,6 +2,7 @@
 // same shapes, as medians of repeated runs in this one process.
 // rayonet bench data --data DIR: how fast the scheduler delivers training batches (no device).
 // rayonet bench train --data DIR [--batch B]: training step time and its breakdown.
+// rayonet bench model: whole-network time on synthetic inputs (tools/cmd_bench_model.cpp).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>
@@ -185,6 +186,8 @@ void add_bench_command(CLI::App& app, const GlobalOptions& global) {
   train_cmd->add_option("--steps", d->steps, "Steps (the first two are warm-up)");
   train_cmd->add_option("--set", d->overrides, "Config overrides, section.key=value");
   train_cmd->callback([&global, d] { run_train_bench(global, *d); });
+
+  add_bench_model_command(*cmd, global);
 }
 
 }  // namespace rayonet::tools

@@ -14,6 +14,8 @@ struct GlobalOptions {
 void add_devices_command(CLI::App& app, const GlobalOptions& global);
 void add_selftest_command(CLI::App& app, const GlobalOptions& global);
 void add_bench_command(CLI::App& app, const GlobalOptions& global);
+// `bench model`, registered on the bench subcommand by add_bench_command.
+void add_bench_model_command(CLI::App& bench, const GlobalOptions& global);
 void add_info_command(CLI::App& app, const GlobalOptions& global);
 void add_reconstruct_command(CLI::App& app, const GlobalOptions& global);
 void add_synth_command(CLI::App& app, const GlobalOptions& global);

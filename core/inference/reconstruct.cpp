@@ -17,9 +17,9 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
-                           const ReconstructOptions& options,
-                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
+std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+                                 const ReconstructOptions& options,
+                                 const std::function<void(std::int64_t, std::int64_t)>& progress) {
   const ModelConfig& c = net.config();
   const std::int64_t size = c.image_size, half = size / 2;
   if (static_cast<std::int64_t>(image.size()) != 3 * size * size)
@@ -28,7 +28,6 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
   if (options.resolution < 2 || options.grid_size < 2 || options.ray_batch < 1)
     throw Error("reconstruct: resolution and grid size must be at least 2, the ray batch at least 1");
   if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
-  const auto t0 = std::chrono::steady_clock::now();
   ModelWeights& w = net.weights();
 
   // The encoder runs once; every ray batch reuses z and the local map.
@@ -43,8 +42,7 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
   const Tensor scale = Tensor::from_host(ctx, {1}, {s});
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
-  Reconstruction out;
-  out.probabilities.resize(static_cast<std::size_t>(rays * M));
+  std::vector<float> probabilities(static_cast<std::size_t>(rays * M));
   for (std::int64_t begin = 0; begin < rays; begin += options.ray_batch) {
     const std::int64_t n = std::min<std::int64_t>(options.ray_batch, rays - begin);
     std::vector<float> uv(static_cast<std::size_t>(2 * n));
@@ -62,10 +60,21 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
     decoder_forward(ctx, w, DecoderInputs{points, c_p, z, scale}, BatchNormMode::Eval, logits, cache);
     const std::vector<float> host = logits.to_host(ctx);
     for (std::size_t i = 0; i < host.size(); ++i)
-      out.probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
+      probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
     if (progress) progress(begin + n, rays);
   }
+  return probabilities;
+}
+
+Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+                           const ReconstructOptions& options,
+                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  const ModelConfig& c = net.config();
+  const auto t0 = std::chrono::steady_clock::now();
+  Reconstruction out;
+  out.probabilities = query_frustum(ctx, net, image, options, progress);
   out.network_ms = ms_since(t0);
+  const std::int64_t S = options.resolution, M = c.samples;
 
   const auto t1 = std::chrono::steady_clock::now();
   FrustumDepths depths;

@@ -19,6 +19,14 @@ struct Reconstruction {
   double network_ms = 0, meshing_ms = 0;
 };
 
+// The network part of reconstruct(): the encoder once, then the S x S rays through the
+// mixer and decoder in options.ray_batch batches, eval mode. Returns the occupancy
+// probabilities [S * S rays (v * S + u), M]. image and progress as for reconstruct().
+// `rayonet bench model` times this function.
+std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+                                 const ReconstructOptions& options = {},
+                                 const std::function<void(std::int64_t, std::int64_t)>& progress = {});
+
 // image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
 // progress(done, total) is called after each ray batch when given.
 Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
