@@ -17,9 +17,10 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
-                           const ReconstructOptions& options,
-                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
+std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+                                 const ReconstructOptions& options,
+                                 const std::function<void(std::int64_t, std::int64_t)>& progress,
+                                 double* encoder_ms) {
   const ModelConfig& c = net.config();
   const std::int64_t size = c.image_size, half = size / 2;
   if (static_cast<std::int64_t>(image.size()) != 3 * size * size)
@@ -28,9 +29,8 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
   if (options.resolution < 2 || options.grid_size < 2 || options.ray_batch < 1)
     throw Error("reconstruct: resolution and grid size must be at least 2, the ray batch at least 1");
   if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
-  const auto t0 = std::chrono::steady_clock::now();
   ModelWeights& w = net.weights();
-  Reconstruction out;
+  const auto t0 = std::chrono::steady_clock::now();
 
   // The encoder runs once; every ray batch reuses z and the local map.
   Tensor img = Tensor::from_host(ctx, {1, 3, size, size}, image);
@@ -41,12 +41,12 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
     encoder_forward(ctx, w, img, BatchNormMode::Eval, z, local, cache);
     ctx.finish();
   }
-  out.encoder_ms = ms_since(t0);
+  if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
   const Tensor scale = Tensor::from_host(ctx, {1}, {s});
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
-  out.probabilities.resize(static_cast<std::size_t>(rays * M));
+  std::vector<float> probabilities(static_cast<std::size_t>(rays * M));
   for (std::int64_t begin = 0; begin < rays; begin += options.ray_batch) {
     const std::int64_t n = std::min<std::int64_t>(options.ray_batch, rays - begin);
     std::vector<float> uv(static_cast<std::size_t>(2 * n));
@@ -64,11 +64,22 @@ Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>&
     decoder_forward(ctx, w, DecoderInputs{points, c_p, z, scale}, BatchNormMode::Eval, logits, cache);
     const std::vector<float> host = logits.to_host(ctx);
     for (std::size_t i = 0; i < host.size(); ++i)
-      out.probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
+      probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
     if (progress) progress(begin + n, rays);
   }
+  return probabilities;
+}
+
+Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+                           const ReconstructOptions& options,
+                           const std::function<void(std::int64_t, std::int64_t)>& progress) {
+  const ModelConfig& c = net.config();
+  const auto t0 = std::chrono::steady_clock::now();
+  Reconstruction out;
+  out.probabilities = query_frustum(ctx, net, image, options, progress, &out.encoder_ms);
   out.network_ms = ms_since(t0);
   out.decoder_ms = out.network_ms - out.encoder_ms;
+  const std::int64_t S = options.resolution, M = c.samples;
 
   // SPEC 3: the frustum resampled to a regular grid, marching cubes, vertices to the camera frame.
   const auto t1 = std::chrono::steady_clock::now();

@@ -20,6 +20,15 @@ struct Reconstruction {
   double encoder_ms = 0, decoder_ms = 0, resample_ms = 0, marching_ms = 0;
 };
 
+// The network part of reconstruct(): the encoder once, then the S x S rays through the
+// mixer and decoder in options.ray_batch batches, eval mode. Returns the occupancy
+// probabilities [S * S rays (v * S + u), M]. image and progress as for reconstruct().
+// `rayonet bench model` times this function. encoder_ms, when given, receives the encoder's time.
+std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+                                 const ReconstructOptions& options = {},
+                                 const std::function<void(std::int64_t, std::int64_t)>& progress = {},
+                                 double* encoder_ms = nullptr);
+
 // image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
 // progress(done, total) is called after each ray batch when given.
 Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
