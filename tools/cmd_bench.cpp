@@ -151,6 +151,9 @@ void run_train_bench(const GlobalOptions& global, const DataBenchArgs& a) {
               static_cast<long long>(t.steps), t.data_wait / n, t.upload / n, t.forward / n, t.loss / n,
               t.backward / n, t.check / n, t.optimizer / n,
               100 * t.data_wait / (t.data_wait + t.upload + t.forward + t.loss + t.backward + t.check + t.optimizer));
+  std::printf("of which encoder forward %.3f, mixer+decoder forward %.3f, mixer+decoder backward %.3f, encoder "
+              "backward %.3f s\n",
+              t.encoder_forward / n, t.decoder_forward / n, t.decoder_backward / n, t.encoder_backward / n);
 }
 
 }  // namespace

@@ -84,6 +84,8 @@ void run_train(const GlobalOptions& global, const TrainArgs& args) {
                  "Adam %.3fs\n",
                  t.data_wait / n, t.upload / n, t.forward / n, t.loss / n, t.backward / n, t.check / n,
                  t.optimizer / n);
+    std::fprintf(stderr, "  forward = encoder %.3fs + mixer/decoder %.3fs; backward = mixer/decoder %.3fs + encoder %.3fs\n",
+                 t.encoder_forward / n, t.decoder_forward / n, t.decoder_backward / n, t.encoder_backward / n);
   }
   std::printf("%s at step %lld; best val IoU %.4f at step %lld; checkpoints in %s\n",
               summary.stopped ? "stopped" : "finished", static_cast<long long>(summary.last_step), summary.best_iou,

@@ -1,5 +1,7 @@
 #include "core/model/rayonet.hpp"
 
+#include <chrono>
+
 #include "core/ops/normalize.hpp"
 
 namespace rayonet {
@@ -29,6 +31,15 @@ RayBatch RayBatch::from_host(Context& ctx, std::int64_t image_size, const std::v
 
 RayONet::RayONet(Context& ctx, const ModelConfig& config) : ctx_(ctx), weights_(ctx, config) {}
 
+double RayONet::lap() {
+  if (!timing_) return 0;
+  ctx_.finish();
+  const auto now = std::chrono::steady_clock::now();
+  const double s = std::chrono::duration<double>(now - lap_start_).count();
+  lap_start_ = now;
+  return s;
+}
+
 Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
   const std::int64_t b = batch.images(), t = batch.rays_per_image();
   if (b == 0 || t == 0 || batch.points.dim(0) != b * t || batch.scale.numel() != b)
@@ -37,6 +48,7 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
                 " scales is inconsistent");
   const ModelConfig& c = config();
   if (z_.shape() != Shape{b, c.global_dim}) z_ = Tensor::empty(ctx_, {b, c.global_dim});
+  lap();
   Tensor no_map;  // C is computed at the rays only (encoder_local_at_rays)
   encoder_forward(ctx_, weights_, batch.image, mode, z_, no_map, encoder_cache_);
 
@@ -45,10 +57,14 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
   encoder_local_at_rays(ctx_, weights_, batch.points_host, encoder_cache_, sampled_);
   c_p_ = Tensor::empty(ctx_, {b * t, c.local_dim});
   l2_normalize_forward(ctx_, sampled_, c_p_);
+  const double encoder_s = lap();
+  if (mode == BatchNormMode::Train) times_.encoder_forward += encoder_s;
 
   decoder_in_ = DecoderInputs{batch.points, c_p_, z_, batch.scale};
   Tensor logits = Tensor::empty(ctx_, {b * t, c.samples});
   decoder_forward(ctx_, weights_, decoder_in_, mode, logits, decoder_cache_);
+  const double decoder_s = lap();
+  if (mode == BatchNormMode::Train) times_.decoder_forward += decoder_s;
   trained_forward_ = mode == BatchNormMode::Train;
   batch_ = &batch;
   return logits;
@@ -56,13 +72,16 @@ Tensor RayONet::forward(const RayBatch& batch, BatchNormMode mode) {
 
 void RayONet::backward(const Tensor& dlogits) {
   if (!trained_forward_ || !batch_) throw Error("RayONet::backward needs a Train-mode forward first");
+  lap();
   Tensor dc_p = Tensor::empty(ctx_, c_p_.shape());
   Tensor dz = Tensor::empty(ctx_, z_.shape());
   decoder_backward(ctx_, weights_, decoder_in_, decoder_cache_, dlogits, dc_p, dz);
+  times_.decoder_backward += lap();
 
   Tensor dsampled = Tensor::empty(ctx_, sampled_.shape());
   l2_normalize_backward(ctx_, sampled_, dc_p, dsampled);
   encoder_backward_at_rays(ctx_, weights_, encoder_cache_, dz, dsampled);
+  times_.encoder_backward += lap();
 }
 
 }  // namespace rayonet

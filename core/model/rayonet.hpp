@@ -2,6 +2,7 @@
 // at the rays, mixer and decoder, forward and backward (SPEC.md section 1).
 #pragma once
 
+#include <chrono>
 #include <vector>
 
 #include "core/model/decoder.hpp"
@@ -42,6 +43,14 @@ class RayONet {
   // in weights().grad(name).
   void backward(const Tensor& dlogits);
 
+  // Seconds spent in each part of Train-mode passes, summed since timing was switched on. With timing
+  // on, the queue is drained between the parts (a little slower), so each time is its own.
+  struct PartTimes {
+    double encoder_forward = 0, decoder_forward = 0, decoder_backward = 0, encoder_backward = 0;
+  };
+  void set_timing(bool on) { timing_ = on, times_ = {}; }
+  const PartTimes& part_times() const { return times_; }
+
   // Intermediates of the last forward, for tests and tools.
   const Tensor& global_feature() const { return z_; }     // z [B, D_global]
   const Tensor& sampled_local() const { return c_p_; }    // C_p [B * T, D_local], normalised
@@ -55,6 +64,10 @@ class RayONet {
   DecoderCache decoder_cache_;
   DecoderInputs decoder_in_;
   Tensor z_, sampled_, c_p_;
+  bool timing_ = false;
+  PartTimes times_;
+  std::chrono::steady_clock::time_point lap_start_;
+  double lap();  // with timing on: drains the queue, returns seconds since the previous lap
 };
 
 }  // namespace rayonet

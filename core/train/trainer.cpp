@@ -195,6 +195,7 @@ TrainSummary Trainer::run(const std::function<void(const StepReport&)>& report, 
   AdamConfig adam;
   adam.lr = c.train.lr;
 
+  s.net.set_timing(true);  // the queue is drained between phases anyway (ctx.finish below)
   double window_loss = 0, window_time = 0, window_wait = 0, smoothed_step = 0;
   std::int64_t window_steps = 0;
   bool saved = false;
@@ -296,6 +297,12 @@ TrainSummary Trainer::run(const std::function<void(const StepReport&)>& report, 
     }
     if (report) report(r);
   }
+  const RayONet::PartTimes& parts = s.net.part_times();
+  summary.times.encoder_forward = parts.encoder_forward;
+  summary.times.decoder_forward = parts.decoder_forward;
+  summary.times.decoder_backward = parts.decoder_backward;
+  summary.times.encoder_backward = parts.encoder_backward;
+  s.net.set_timing(false);
   if (!saved && s.step > summary.first_step) {  // stopped between checkpoints
     s.save_last();
     plot_training_curves(s.log.read(), s.path("curves.png"));

@@ -47,6 +47,8 @@ struct StepReport {
 // Phase times of the steps run so far, in seconds (the breakdown of a step).
 struct StepTimes {
   double data_wait = 0, upload = 0, forward = 0, loss = 0, backward = 0, check = 0, optimizer = 0;
+  // forward and backward split into the encoder (with C at the rays) and the mixer + decoder
+  double encoder_forward = 0, decoder_forward = 0, decoder_backward = 0, encoder_backward = 0;
   std::int64_t steps = 0;
 };
 
