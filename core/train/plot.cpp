@@ -36,8 +36,17 @@ std::string number(double v) {
 }
 
 // One panel in `area`: axes with min/max tick labels, a line per series, a legend.
-void draw_panel(cv::Mat& canvas, cv::Rect area, const std::string& title, const std::vector<Series>& series,
-                bool from_zero) {
+void draw_panel(cv::Mat& canvas, cv::Rect area, const std::string& title, std::vector<Series> series,
+                bool from_zero, bool log_y = false) {
+  // A log axis plots log10 of the (positive) values and labels its ends with the values.
+  if (log_y)
+    for (Series& s : series) {
+      std::vector<cv::Point2d> kept;
+      for (const cv::Point2d& p : s.points)
+        if (p.y > 0) kept.emplace_back(p.x, std::log10(p.y));
+      s.points = std::move(kept);
+    }
+  const auto shown = [&](double y) { return log_y ? std::pow(10.0, y) : y; };
   const cv::Scalar black(0, 0, 0), grey(200, 200, 200);
   const cv::Rect plot(area.x + 60, area.y + 30, area.width - 80, area.height - 70);
   cv::putText(canvas, title, {area.x + 60, area.y + 20}, cv::FONT_HERSHEY_SIMPLEX, 0.55, black, 1, cv::LINE_AA);
@@ -66,8 +75,8 @@ void draw_panel(cv::Mat& canvas, cv::Rect area, const std::string& title, const 
   const auto label = [&](const std::string& text, cv::Point p) {
     cv::putText(canvas, text, p, cv::FONT_HERSHEY_SIMPLEX, 0.4, black, 1, cv::LINE_AA);
   };
-  label(number(y1), {area.x + 5, plot.y + 5});
-  label(number(y0), {area.x + 5, plot.y + plot.height});
+  label(number(shown(y1)), {area.x + 5, plot.y + 5});
+  label(number(shown(y0)), {area.x + 5, plot.y + plot.height});
   label(number(x0), {plot.x, plot.y + plot.height + 15});
   label(number(x1) + " steps", {plot.x + plot.width - 70, plot.y + plot.height + 15});
   int legend_y = plot.y + plot.height + 35;
@@ -78,7 +87,7 @@ void draw_panel(cv::Mat& canvas, cv::Rect area, const std::string& title, const 
     if (s.points.size() == 1) cv::circle(canvas, at(s.points[0]), 3, s.colour, cv::FILLED);
     cv::line(canvas, {legend_x, legend_y - 4}, {legend_x + 20, legend_y - 4}, s.colour, 2);
     std::string text = s.label;
-    if (!s.points.empty()) text += " (last " + number(s.points.back().y) + ")";
+    if (!s.points.empty()) text += " (last " + number(shown(s.points.back().y)) + ")";
     label(text, {legend_x + 25, legend_y});
     legend_x += 230;
   }
@@ -88,9 +97,9 @@ void draw_panel(cv::Mat& canvas, cv::Rect area, const std::string& title, const 
 
 void plot_training_curves(const std::vector<nlohmann::json>& records, const std::string& png_path) {
   cv::Mat canvas(360, 1000, CV_8UC3, cv::Scalar(255, 255, 255));
-  draw_panel(canvas, {0, 0, 500, 360}, "loss (BCE summed over 128 samples)",
+  draw_panel(canvas, {0, 0, 500, 360}, "loss (BCE summed over 128 samples, log scale)",
              {collect(records, "loss", "train", {200, 100, 30}), collect(records, "val_loss", "val", {30, 30, 220})},
-             true);
+             false, true);
   draw_panel(canvas, {500, 0, 500, 360}, "validation ray IoU at threshold",
              {collect(records, "val_iou", "val IoU", {40, 160, 40})}, true);
   std::vector<unsigned char> png;

@@ -1,5 +1,6 @@
 // Training curves as a PNG (run/curves.png): the training loss (per logged record) and the
-// validation loss against the step on the left, the validation ray IoU on the right. OpenCV
+// validation loss against the step on the left (log scale: the first steps' loss is many
+// times the rest), the validation ray IoU on the right. OpenCV
 // draws; the file is written atomically.
 #pragma once
 
