@@ -26,6 +26,9 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenMesh REQUIRED)
+# libzip reads .npz archives (core/io/npz.cpp only).
+find_package(PkgConfig REQUIRED)
+pkg_check_modules(LIBZIP REQUIRED IMPORTED_TARGET libzip)
 # nanoflann (header-only k-d tree): its CMake package where installed, else the bare header.
 find_package(nanoflann CONFIG QUIET)
 if(NOT TARGET nanoflann::nanoflann)
@@ -68,6 +71,7 @@ target_link_libraries(rayonet_lib PUBLIC OpenCL::OpenCL Threads::Threads ${OpenC
 target_include_directories(rayonet_lib SYSTEM PUBLIC "$<BUILD_INTERFACE:${OpenCV_INCLUDE_DIRS}>")
 # nanoflann is header-only and used inside core/geometry/nearest.cpp only: not needed by users.
 target_link_libraries(rayonet_lib PRIVATE "$<BUILD_INTERFACE:nanoflann::nanoflann>")
+target_link_libraries(rayonet_lib PRIVATE PkgConfig::LIBZIP)
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.

@@ -9,6 +9,8 @@ packages=(
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   # Host math, images, meshes.
   libeigen3-dev libopencv-dev libopenmesh-dev libnanoflann-dev
+  # .npz archives (the ONet / 3D-R2N2 ShapeNet layout).
+  libzip-dev
   # Command line and JSON (instead of hand-written parsers).
   libcli11-dev nlohmann-json3-dev
   # Tests and benchmarks; OpenBLAS is the benchmark reference only.
