@@ -122,7 +122,7 @@ void run_train_bench(const GlobalOptions& global, const DataBenchArgs& a) {
   c.train.workers = a.workers;
   c.train.steps = a.steps;
   c.train.val_every = c.train.checkpoint_every = static_cast<int>(a.steps + 1);  // neither happens
-  for (const std::string& o : a.overrides) apply_override(c, o);
+  apply_overrides(c, a.overrides);
   const std::filesystem::path run =
       std::filesystem::temp_directory_path() / ("rayonet-bench-train-" + std::to_string(::getpid()));
   std::filesystem::remove_all(run);
@@ -130,7 +130,7 @@ void run_train_bench(const GlobalOptions& global, const DataBenchArgs& a) {
   std::vector<double> steps;
   TrainSummary summary;
   {
-    Trainer trainer(ctx, c, a.data, run.string());
+    TrainingRun trainer(ctx, c, a.data, run.string());
     auto t = std::chrono::steady_clock::now();
     summary = trainer.run([&](const StepReport&) {
       const auto now = std::chrono::steady_clock::now();

@@ -3,7 +3,7 @@
 //   [--workers N] [--set section.key=value ...]: trains Ray-ONet (core/train/trainer.hpp).
 #include <csignal>
 #include <cstdio>
-#include <filesystem>
+#include <nlohmann/json.hpp>
 #include <optional>
 
 #include "core/train/trainer.hpp"
@@ -31,22 +31,22 @@ extern "C" void request_stop(int) {
   std::signal(SIGINT, SIG_DFL);  // a second Ctrl-C ends the process at once
 }
 
+// The flags are overrides like --set ones, applied first.
 TrainConfig resolve_config(const TrainArgs& a) {
-  const std::string saved = (std::filesystem::path(a.out) / "config.json").string();
-  if (a.resume && !a.config.empty()) throw Error("--resume continues with the run's own config.json; drop --config");
-  TrainConfig c = a.resume ? load_train_config(saved) : a.config.empty() ? TrainConfig{} : load_train_config(a.config);
-  TrainOptions& t = c.train;
-  if (a.steps) t.steps = *a.steps;
-  if (a.batch) t.batch_images = *a.batch;
-  if (a.rays) t.rays_per_image = *a.rays;
-  if (a.val_every) t.val_every = *a.val_every;
-  if (a.val_images) t.val_images = *a.val_images;
-  if (a.workers) t.workers = *a.workers;
-  if (a.lr) t.lr = *a.lr;
-  if (a.seed) t.seed = *a.seed;
-  for (const std::string& o : a.overrides) apply_override(c, o);
-  c.validate();
-  return c;
+  std::vector<std::string> o;
+  const auto add = [&](const char* key, const auto& value) {
+    if (value) o.push_back(std::string("train.") + key + "=" + nlohmann::json(*value).dump());
+  };
+  add("steps", a.steps);
+  add("batch_images", a.batch);
+  add("rays_per_image", a.rays);
+  add("val_every", a.val_every);
+  add("val_images", a.val_images);
+  add("workers", a.workers);
+  add("lr", a.lr);
+  add("seed", a.seed);
+  o.insert(o.end(), a.overrides.begin(), a.overrides.end());
+  return resolve_train_config(a.config, a.out, a.resume, o);
 }
 
 void run_train(const GlobalOptions& global, const TrainArgs& args) {
@@ -55,7 +55,7 @@ void run_train(const GlobalOptions& global, const TrainArgs& args) {
   TrainStart start;
   start.resume = args.resume;
   start.init_encoder = args.init_encoder;
-  Trainer trainer(ctx, config, args.data, args.out, start);
+  TrainingRun trainer(ctx, config, args.data, args.out, start);
   const std::int64_t first = trainer.step(), steps = config.train.steps;
   std::fprintf(stderr, "%s %s on %s: steps %lld..%lld, batch %d x %d rays, lr %g; run folder %s\n",
                args.resume ? "resuming" : "training", "Ray-ONet", ctx.device().name.c_str(),

@@ -112,26 +112,44 @@ TrainConfig load_train_config(const std::string& path) {
   return train_config_from_json_text(text.str(), path);
 }
 
-void apply_override(TrainConfig& config, const std::string& assignment) {
-  const std::size_t eq = assignment.find('='), dot = assignment.find('.');
-  if (eq == std::string::npos || dot == std::string::npos || dot > eq)
-    throw Error("override '" + assignment + "' must look like section.key=value (e.g. train.lr=3e-4)");
-  const std::string section = assignment.substr(0, dot), key = assignment.substr(dot + 1, eq - dot - 1);
-  nlohmann::json value;
-  try {
-    value = nlohmann::json::parse(assignment.substr(eq + 1));
-  } catch (const std::exception&) {
-    value = assignment.substr(eq + 1);  // a bare string
-  }
+void apply_overrides(TrainConfig& config, const std::vector<std::string>& assignments) {
   nlohmann::json j = to_json(config);
-  if (!j.contains(section)) throw Error("override '" + assignment + "': unknown section '" + section + "'");
-  if (!j[section].contains(key)) throw Error("override '" + assignment + "': unknown key '" + section + "." + key + "'");
-  j[section][key] = value;
-  try {
-    config = from_json(j);
-  } catch (const Error& e) {
-    throw Error("override '" + assignment + "': " + e.what());
+  for (const std::string& assignment : assignments) {
+    const std::size_t eq = assignment.find('='), dot = assignment.find('.');
+    if (eq == std::string::npos || dot == std::string::npos || dot > eq)
+      throw Error("override '" + assignment + "' must look like section.key=value (e.g. train.lr=3e-4)");
+    const std::string section = assignment.substr(0, dot), key = assignment.substr(dot + 1, eq - dot - 1);
+    nlohmann::json value;
+    try {
+      value = nlohmann::json::parse(assignment.substr(eq + 1));
+    } catch (const std::exception&) {
+      value = assignment.substr(eq + 1);  // a bare string
+    }
+    if (!j.contains(section)) throw Error("override '" + assignment + "': unknown section '" + section + "'");
+    if (!j[section].contains(key)) throw Error("override '" + assignment + "': unknown key '" + section + "." + key + "'");
+    j[section][key] = value;
   }
+  try {
+    config = from_json(j);  // validated once, after all of them: one may depend on another
+  } catch (const Error& e) {
+    std::string all;
+    for (const std::string& a : assignments) all += (all.empty() ? "" : ", ") + a;
+    throw Error("override" + std::string(assignments.size() > 1 ? "s " : " ") + all + ": " + e.what());
+  }
+}
+
+void apply_override(TrainConfig& config, const std::string& assignment) { apply_overrides(config, {assignment}); }
+
+TrainConfig resolve_train_config(const std::string& config_path, const std::string& run_dir, bool resume,
+                                 const std::vector<std::string>& overrides) {
+  if (resume && !config_path.empty())
+    throw Error("a resumed run continues with its own config.json; give overrides instead of a config file");
+  TrainConfig c = resume                ? load_train_config(run_dir + "/config.json")
+                  : config_path.empty() ? TrainConfig{}
+                                        : load_train_config(config_path);
+  apply_overrides(c, overrides);
+  c.validate();
+  return c;
 }
 
 }  // namespace rayonet

@@ -6,6 +6,7 @@
 
 #include <cstdint>
 #include <string>
+#include <vector>
 
 #include "core/model/config.hpp"
 
@@ -43,5 +44,13 @@ TrainConfig load_train_config(const std::string& path);
 // Applies "section.key=value" (e.g. "train.lr=3e-4", "model.image_size=128"); the value is
 // parsed as JSON (numbers, arrays such as [8,8,16,16]). Error for an unknown key or bad value.
 void apply_override(TrainConfig& config, const std::string& assignment);
+// Several at once, validated together at the end (so model.local_dim and model.hidden_dim can
+// change together).
+void apply_overrides(TrainConfig& config, const std::vector<std::string>& assignments);
+
+// The config a run uses: run_dir/config.json when resuming (config_path must then be empty),
+// else config_path (empty: the defaults); then the overrides in order; validated.
+TrainConfig resolve_train_config(const std::string& config_path, const std::string& run_dir, bool resume,
+                                 const std::vector<std::string>& overrides);
 
 }  // namespace rayonet

@@ -45,7 +45,7 @@ double metadata_double(const std::map<std::string, std::string>& m, const std::s
 
 }  // namespace
 
-struct Trainer::State {
+struct TrainingRun::State {
   Context& ctx;
   TrainConfig config;
   std::string data_dir, run_dir;
@@ -86,7 +86,7 @@ struct Trainer::State {
   }
 };
 
-Trainer::Trainer(Context& ctx, TrainConfig config, std::string data_dir, std::string run_dir, TrainStart start) {
+TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir, std::string run_dir, TrainStart start) {
   config.validate();
   fs::create_directories(run_dir);
   const std::string last = (fs::path(run_dir) / "last.safetensors").string();
@@ -126,12 +126,12 @@ Trainer::Trainer(Context& ctx, TrainConfig config, std::string data_dir, std::st
   write_file_atomically(s.path("config.json"), [&](std::ostream& out) { out << to_json_text(c); });
 }
 
-Trainer::~Trainer() = default;
+TrainingRun::~TrainingRun() = default;
 
-std::int64_t Trainer::step() const { return state_->step; }
-const TrainConfig& Trainer::config() const { return state_->config; }
+std::int64_t TrainingRun::step() const { return state_->step; }
+const TrainConfig& TrainingRun::config() const { return state_->config; }
 
-Trainer::Validation Trainer::validate() {
+TrainingRun::Validation TrainingRun::validate() {
   State& s = *state_;
   const TrainConfig& c = s.config;
   data::SchedulerOptions o;
@@ -159,7 +159,7 @@ Trainer::Validation Trainer::validate() {
   return {loss_sum / static_cast<double>(images), iou_sum / static_cast<double>(images)};
 }
 
-TrainSummary Trainer::run(const std::function<void(const StepReport&)>& report, const std::atomic<bool>* stop) {
+TrainSummary TrainingRun::run(const std::function<void(const StepReport&)>& report, const std::atomic<bool>* stop) {
   State& s = *state_;
   const TrainConfig& c = s.config;
   Context& ctx = s.ctx;

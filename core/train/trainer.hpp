@@ -61,13 +61,13 @@ struct TrainSummary {
   StepTimes times;
 };
 
-class Trainer {
+class TrainingRun {
  public:
   // Checks the data (train and val splits load, sample counts match the model) and prepares
   // the run folder: a new run writes config.json and refuses a folder that holds a
   // checkpoint already; a resumed run loads last.safetensors and cuts the log back to it.
-  Trainer(Context& ctx, TrainConfig config, std::string data_dir, std::string run_dir, TrainStart start = {});
-  ~Trainer();
+  TrainingRun(Context& ctx, TrainConfig config, std::string data_dir, std::string run_dir, TrainStart start = {});
+  ~TrainingRun();
 
   // Trains until config.train.steps, or until *stop becomes true (then last.safetensors is
   // written for the step reached). report is called after every step.

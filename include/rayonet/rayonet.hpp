@@ -1,5 +1,5 @@
 // rayonet's public API: single-image 3D reconstruction with a Ray-ONet checkpoint on any
-// OpenCL device. An outside project needs only this header (and the two it includes):
+// OpenCL device, and training one on a prepared dataset. An outside project needs only this header (and the two it includes):
 //
 //   find_package(rayonet REQUIRED)
 //   target_link_libraries(app PRIVATE rayonet::rayonet)
@@ -7,7 +7,10 @@
 //   rayonet::Reconstructor reconstructor("model.safetensors");
 //   reconstructor.reconstruct("chair.png").write_mesh("chair.obj");
 //
-// The device, OpenCL and the network stay behind Reconstructor's pointer. Every failure
+//   rayonet::Trainer trainer("data", "run", "configs/demo.json");
+//   trainer.train();  // then run/best.safetensors is a model for Reconstructor
+//
+// The device, OpenCL and the network stay behind Reconstructor's and Trainer's pointers. Every failure
 // (unreadable model or image, no matching device, bad options) throws an exception derived
 // from std::runtime_error whose message names the cause.
 #pragma once
@@ -72,6 +75,43 @@ class Reconstructor {
   // planar_rgb: [3, height, width] row-major, values in [0, 1], at any size.
   ReconstructionResult reconstruct(const std::vector<float>& planar_rgb, int width, int height,
                                    const ReconstructOptions& options = {}, const ProgressCallback& progress = {});
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+// After every training step.
+struct TrainProgress {
+  std::int64_t step = 0, steps = 0;
+  double loss = 0, images_per_s = 0, eta_s = 0;
+  bool validated = false;       // this step ran a validation
+  double val_iou = 0;           // its mean ray IoU (when validated)
+  double best_val_iou = -1;     // the best so far (-1 before the first validation)
+};
+using TrainCallback = std::function<void(const TrainProgress&)>;
+
+// Training on a prepared dataset (`rayonet prepare`) into a run folder, exactly as
+// `rayonet train` does (checkpoints, log, curves; see the README's Training section).
+class Trainer {
+ public:
+  // config_path: JSON {"model": {...}, "train": {...}}; empty takes the SPEC defaults.
+  // overrides: "section.key=value" strings applied on top (e.g. "train.steps=500").
+  // resume: continue the run in run_dir from its last.safetensors with its own config.json
+  // (then config_path must be empty; overrides still apply).
+  Trainer(const std::string& data_dir, const std::string& run_dir, const std::string& config_path = "",
+          const std::vector<std::string>& overrides = {}, bool resume = false, const std::string& device = "");
+  ~Trainer();
+  Trainer(Trainer&&) noexcept;
+  Trainer& operator=(Trainer&&) noexcept;
+  Trainer(const Trainer&) = delete;
+  Trainer& operator=(const Trainer&) = delete;
+
+  std::int64_t step() const;  // steps taken so far (from the checkpoint when resumed)
+  // Trains to the configured number of steps; returns the best validation IoU. A non-finite
+  // loss or gradient throws (nothing of that step is applied or written).
+  double train(const TrainCallback& progress = {});
+  std::string best_checkpoint() const;  // run_dir/best.safetensors
 
  private:
   struct Impl;

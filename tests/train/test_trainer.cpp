@@ -73,20 +73,20 @@ TEST_F(TrainerTest, HalfThenResumeIsBitwiseTheStraightRun) {
   Context& ctx = testing::device();
   TrainConfig c = small_config();
   {
-    Trainer straight(ctx, c, dataset_.dir(), (runs_ / "straight").string());
+    TrainingRun straight(ctx, c, dataset_.dir(), (runs_ / "straight").string());
     const TrainSummary s = straight.run();
     EXPECT_EQ(s.last_step, 6);
     EXPECT_FALSE(s.stopped);
   }
   c.train.steps = 3;
   {
-    Trainer first_half(ctx, c, dataset_.dir(), (runs_ / "resumed").string());
+    TrainingRun first_half(ctx, c, dataset_.dir(), (runs_ / "resumed").string());
     EXPECT_EQ(first_half.run().last_step, 3);
   }
   c.train.steps = 6;
   TrainStart resume;
   resume.resume = true;
-  Trainer second_half(ctx, c, dataset_.dir(), (runs_ / "resumed").string(), resume);
+  TrainingRun second_half(ctx, c, dataset_.dir(), (runs_ / "resumed").string(), resume);
   EXPECT_EQ(second_half.step(), 3);
   EXPECT_EQ(second_half.run().last_step, 6);
   expect_identical_checkpoints(runs_ / "straight" / "last.safetensors", runs_ / "resumed" / "last.safetensors");
@@ -108,14 +108,14 @@ TEST_F(TrainerTest, StopFlagWritesTheStepReachedAndResumeContinues) {
   c.train.val_every = 100;
   std::atomic<bool> stop{false};
   {
-    Trainer t(ctx, c, dataset_.dir(), (runs_ / "a").string());
+    TrainingRun t(ctx, c, dataset_.dir(), (runs_ / "a").string());
     const TrainSummary s = t.run([&](const StepReport& r) { stop = r.step == 2; }, &stop);
     EXPECT_TRUE(s.stopped);
     EXPECT_EQ(s.last_step, 2);
   }
   TrainStart resume;
   resume.resume = true;
-  Trainer t(ctx, c, dataset_.dir(), (runs_ / "a").string(), resume);
+  TrainingRun t(ctx, c, dataset_.dir(), (runs_ / "a").string(), resume);
   EXPECT_EQ(t.step(), 2);
 }
 
@@ -123,15 +123,15 @@ TEST_F(TrainerTest, ANewRunRefusesAFolderWithACheckpoint) {
   Context& ctx = testing::device();
   TrainConfig c = small_config();
   c.train.steps = 1;
-  { Trainer(ctx, c, dataset_.dir(), (runs_ / "r").string()).run(); }
-  EXPECT_THROW(Trainer(ctx, c, dataset_.dir(), (runs_ / "r").string()), Error);
+  { TrainingRun(ctx, c, dataset_.dir(), (runs_ / "r").string()).run(); }
+  EXPECT_THROW(TrainingRun(ctx, c, dataset_.dir(), (runs_ / "r").string()), Error);
   // Resuming with another architecture is refused too.
   TrainConfig other = c;
   other.model.hidden_dim = 8;
   TrainStart resume;
   resume.resume = true;
-  EXPECT_THROW(Trainer(ctx, other, dataset_.dir(), (runs_ / "r").string(), resume), Error);
-  EXPECT_THROW(Trainer(ctx, c, dataset_.dir(), (runs_ / "nothing-here").string(), resume), Error);
+  EXPECT_THROW(TrainingRun(ctx, other, dataset_.dir(), (runs_ / "r").string(), resume), Error);
+  EXPECT_THROW(TrainingRun(ctx, c, dataset_.dir(), (runs_ / "nothing-here").string(), resume), Error);
 }
 
 TEST_F(TrainerTest, NonFiniteLossStopsAndLeavesTheCheckpointUntouched) {
@@ -139,14 +139,14 @@ TEST_F(TrainerTest, NonFiniteLossStopsAndLeavesTheCheckpointUntouched) {
   TrainConfig c = small_config();
   c.train.steps = 2;
   c.train.checkpoint_every = 1;
-  { Trainer(ctx, c, dataset_.dir(), (runs_ / "nf").string()).run(); }
+  { TrainingRun(ctx, c, dataset_.dir(), (runs_ / "nf").string()).run(); }
   const fs::path last = runs_ / "nf" / "last.safetensors";
   // An absurd learning rate sends the weights to ~1e30 in one step; the next forward overflows.
   c.train.lr = 1e30;
   c.train.steps = 10;
   TrainStart resume;
   resume.resume = true;
-  Trainer t(ctx, c, dataset_.dir(), (runs_ / "nf").string(), resume);
+  TrainingRun t(ctx, c, dataset_.dir(), (runs_ / "nf").string(), resume);
   std::string before;
   try {
     t.run([&](const StepReport&) { before = read_bytes(last); });
@@ -166,7 +166,7 @@ TEST_F(TrainerTest, ModelAndDatasetSampleCountsMustAgree) {
   TrainConfig c = small_config();
   c.model.samples = 8;
   try {
-    Trainer t(ctx, c, dataset_.dir(), (runs_ / "s").string());
+    TrainingRun t(ctx, c, dataset_.dir(), (runs_ / "s").string());
     ADD_FAILURE() << "no error";
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("samples"), std::string::npos) << e.what();
@@ -206,7 +206,7 @@ TEST(TrainingLearns, TinyNetworkBeatsConstantPredictions) {
   c.train.val_batch_images = 8;
   c.train.checkpoint_every = 300;
   c.train.log_every = 50;
-  Trainer t(ctx, c, ds.dir(), (ds.root() / "run").string());
+  TrainingRun t(ctx, c, ds.dir(), (ds.root() / "run").string());
   const TrainSummary s = t.run();
 
   data::SchedulerOptions o;
