@@ -58,4 +58,16 @@ template <class Expected>
                                        << " (atol " << atol << ", rtol " << rtol << ")";
 }
 
+// The message of the Error `f` throws; fails the test when it throws none.
+template <class F>
+std::string error_of(F f) {
+  try {
+    f();
+  } catch (const Error& e) {
+    return e.what();
+  }
+  ADD_FAILURE() << "no Error thrown";
+  return "";
+}
+
 }  // namespace rayonet::testing

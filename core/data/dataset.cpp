@@ -17,17 +17,6 @@ namespace fs = std::filesystem;
 
 namespace {
 
-std::vector<std::string> read_lines(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("dataset: cannot read split list '" + path.string() + "'");
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-    if (!line.empty()) lines.push_back(line);
-  }
-  return lines;
-}
-
 const HostTensor& require(const TensorFile& file, const std::string& path, const std::string& name, DType dtype,
                           const Shape& shape) {
   const HostTensor* t = file.find(name);
@@ -67,6 +56,17 @@ nlohmann::json read_meta(const std::string& meta_path) {
 
 }  // namespace
 
+std::vector<std::string> read_split_list(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw Error("dataset: cannot read split list '" + path + "'");
+  std::vector<std::string> lines;
+  for (std::string line; std::getline(in, line);) {
+    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
+    if (!line.empty()) lines.push_back(line);
+  }
+  return lines;
+}
+
 std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
                                       const std::vector<std::string>& categories) {
   if (!fs::is_directory(root)) throw Error("dataset: '" + root + "' is not a folder");
@@ -80,7 +80,7 @@ std::vector<DatasetObject> list_split(const std::string& root, const std::string
   }
   std::vector<DatasetObject> objects;
   for (const std::string& category : names) {
-    for (const std::string& model : read_lines(fs::path(root) / category / (split + ".lst"))) {
+    for (const std::string& model : read_split_list((fs::path(root) / category / (split + ".lst")).string())) {
       DatasetObject o{category, model, (fs::path(root) / category / model).string()};
       if (!fs::exists(fs::path(o.dir) / "done"))
         throw Error("dataset: object " + category + "/" + model + " is listed in " + split + ".lst but '" + o.dir +

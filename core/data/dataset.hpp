@@ -21,6 +21,10 @@ struct DatasetObject {
   std::string dir;  // ROOT/<category>/<model>
 };
 
+// The model names of a split list (.lst, ours and ONet's): one per line, trailing spaces and
+// CRs dropped, empty lines skipped. Error naming the file when it cannot be read.
+std::vector<std::string> read_split_list(const std::string& path);
+
 // The objects of `split` ("train", "val", "test"): the models listed in
 // ROOT/<category>/<split>.lst for every category folder (sorted by name), or only the given
 // categories. Each listed object must be complete (its `done` marker), else an Error names

@@ -7,6 +7,7 @@
 #include <fstream>
 #include <nlohmann/json.hpp>
 
+#include "core/data/dataset.hpp"
 #include "core/data/prepare.hpp"
 #include "core/io/npz.hpp"
 #include "runtime/error.hpp"
@@ -16,17 +17,6 @@ namespace rayonet::data {
 namespace fs = std::filesystem;
 
 namespace {
-
-std::vector<std::string> read_lines(const fs::path& path) {
-  std::ifstream in(path);
-  if (!in) throw Error("onet: cannot read split list '" + path.string() + "'");
-  std::vector<std::string> lines;
-  for (std::string line; std::getline(in, line);) {
-    while (!line.empty() && (line.back() == '\r' || line.back() == ' ')) line.pop_back();
-    if (!line.empty()) lines.push_back(line);
-  }
-  return lines;
-}
 
 std::string where(const NpzFile& npz, const std::string& name) { return "'" + npz.path() + "' array '" + name + "'"; }
 
@@ -130,7 +120,7 @@ OnetSplit list_onet_split(const std::string& root, const std::string& split,
   }
   OnetSplit result;
   for (const std::string& category : names) {
-    for (const std::string& model : read_lines(fs::path(root) / category / (split + ".lst"))) {
+    for (const std::string& model : read_split_list((fs::path(root) / category / (split + ".lst")).string())) {
       OnetModel m{category, model, (fs::path(root) / category / model).string()};
       (fs::is_directory(m.dir) ? result.models : result.missing).push_back(std::move(m));
     }

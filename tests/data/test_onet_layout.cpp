@@ -9,12 +9,15 @@
 #include "core/data/onet_layout.hpp"
 #include "core/io/image.hpp"
 #include "runtime/error.hpp"
+#include "tests/testing.hpp"
 
 namespace rayonet::data {
 
 namespace fs = std::filesystem;
 
 namespace {
+
+using testing::error_of;
 
 // Written by tests/reference/make_onet_fixture.py; expected.json holds what the readers return.
 const std::string kRoot = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/onet_tiny";
@@ -40,16 +43,6 @@ std::vector<float> floats(const nlohmann::json& values) {
 
 std::vector<float> head(const std::vector<float>& v, std::size_t n) { return {v.begin(), v.begin() + n}; }
 
-template <class F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no Error thrown";
-  return "";
-}
 
 std::vector<std::string> names(const std::vector<OnetModel>& models) {
   std::vector<std::string> out;

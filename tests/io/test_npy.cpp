@@ -8,6 +8,7 @@
 
 #include "core/io/npy.hpp"
 #include "runtime/error.hpp"
+#include "tests/testing.hpp"
 
 namespace rayonet {
 
@@ -15,20 +16,11 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::error_of;
+
 // Written by tests/reference/make_onet_fixture.py.
 const std::string kNpyDir = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/npy";
 
-// The message of the Error `f` throws; fails the test when it throws none.
-template <class F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no Error thrown";
-  return "";
-}
 
 // A version 1.0 .npy file with the given header text and data bytes.
 std::string npy_bytes(const std::string& header, const std::string& data, int major = 1) {

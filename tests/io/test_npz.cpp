@@ -6,6 +6,7 @@
 
 #include "core/io/npz.hpp"
 #include "runtime/error.hpp"
+#include "tests/testing.hpp"
 
 namespace rayonet {
 
@@ -13,22 +14,14 @@ namespace fs = std::filesystem;
 
 namespace {
 
+using testing::error_of;
+
 // Written by tests/reference/make_onet_fixture.py: sphere0's cameras.npz is stored (np.savez),
 // box0's is deflated (np.savez_compressed).
 const std::string kOnet = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/onet_tiny";
 const std::string kStored = kOnet + "/99990002/sphere0/img_choy2016/cameras.npz";
 const std::string kDeflated = kOnet + "/99990001/box0/img_choy2016/cameras.npz";
 
-template <class F>
-std::string error_of(F f) {
-  try {
-    f();
-  } catch (const Error& e) {
-    return e.what();
-  }
-  ADD_FAILURE() << "no Error thrown";
-  return "";
-}
 
 class NpzTest : public ::testing::Test {
  protected:
