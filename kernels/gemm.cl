@@ -1,8 +1,10 @@
 // GEMM, row-major: C = epilogue(alpha * op(A) * op(B) + beta * C) for `batch` matrices.
 // TRANS_A selects op(A); op(B) is read as K rows of whole tiles, either the caller's B (the
 // host uses it only when it is not transposed and N is a multiple of TN) or the panels that
-// gemm_pack_b writes. HAS_BIAS adds bias[n]; RELU
-// clamps at zero.
+// gemm_pack_b writes. HAS_SCALE multiplies the product by col_scale[n] (before beta * C);
+// HAS_BIAS adds bias[n]; RELU clamps at zero. OUT2 also stores relu(out2_scale[n] * v +
+// out2_shift[n]) of the final value v into a second [M, N] matrix: the decoder's next
+// (eval-mode) CBN + ReLU, so its activations need no separate pass.
 //
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
@@ -22,6 +24,12 @@
 #ifndef RELU
 #define RELU 0
 #endif
+#ifndef HAS_SCALE
+#define HAS_SCALE 0
+#endif
+#ifndef OUT2
+#define OUT2 0
+#endif
 #ifndef TM
 #define TM 8
 #endif
@@ -29,6 +37,15 @@
 #define TNV 2
 #endif
 #define TN (16 * TNV)
+
+// 16 per-column values from column n on; past N (only the last column tile can be partial)
+// they are zero.
+float16 load_columns(__global const float* v, const int n, const int N) {
+  if (n + 16 <= N) return vload16(0, v + n);
+  float tmp[16];
+  for (int x = 0; x < 16; ++x) tmp[x] = n + x < N ? v[n + x] : 0.0f;
+  return vload16(0, tmp);
+}
 
 // Tile rows past M read row M - 1 (valid memory) and are never stored. Columns past N read
 // the zero padding of a packed B, or are absent because the host only uses the caller's B
@@ -42,7 +59,11 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
                          const int stride_b,
                          __global float* C, const int c_off, const int ldc, const int stride_c,
                          const int c_split_stride,
-                         __global const float* bias, const int bias_off) {
+                         __global const float* bias, const int bias_off,
+                         __global const float* col_scale, const int scale_off,
+                         __global float* out2, const int out2_off, const int ld2, const int stride2,
+                         __global const float* out2_scale, const int out2_scale_off,
+                         __global const float* out2_shift, const int out2_shift_off) {
   const int tile_n = get_global_id(0);
   const int m0 = get_global_id(1) * TM;
   const int n0 = tile_n * TN;
@@ -90,17 +111,21 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #if HAS_BIAS
   float16 bias_v[TNV];
 #pragma unroll
+  for (int j = 0; j < TNV; ++j) bias_v[j] = load_columns(bias + bias_off, n0 + 16 * j, N);
+#endif
+#if HAS_SCALE
+  float16 scale_v[TNV];
+#pragma unroll
+  for (int j = 0; j < TNV; ++j) scale_v[j] = load_columns(col_scale + scale_off, n0 + 16 * j, N);
+#endif
+#if OUT2
+  float16 out2_scale_v[TNV], out2_shift_v[TNV];
+#pragma unroll
   for (int j = 0; j < TNV; ++j) {
-    const int n = n0 + 16 * j;
-    // Only the last column tile can be partial; it reads bias one value at a time.
-    if (n + 16 <= N) {
-      bias_v[j] = vload16(0, bias + bias_off + n);
-    } else {
-      float tmp[16];
-      for (int x = 0; x < 16; ++x) tmp[x] = n + x < N ? bias[bias_off + n + x] : 0.0f;
-      bias_v[j] = vload16(0, tmp);
-    }
+    out2_scale_v[j] = load_columns(out2_scale + out2_scale_off, n0 + 16 * j, N);
+    out2_shift_v[j] = load_columns(out2_shift + out2_shift_off, n0 + 16 * j, N);
   }
+  __global float* o2 = out2 + out2_off + batch * stride2;
 #endif
 #pragma unroll
   for (int i = 0; i < TM; ++i) {
@@ -112,6 +137,9 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
       const int n = n0 + 16 * j;
       const bool full = n + 16 <= N;
       float16 out = alpha * acc[i][j];
+#if HAS_SCALE
+      out *= scale_v[j];
+#endif
       if (beta != 0.0f) {
         if (full) {
           out = fma((float16)beta, vload16(0, c_row + n), out);
@@ -130,6 +158,15 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
       } else {
         for (int x = 0; x < 16 && n + x < N; ++x) c_row[n + x] = ((float*)&out)[x];
       }
+#if OUT2
+      const float16 v2 = fmax(fma(out2_scale_v[j], out, out2_shift_v[j]), (float16)0.0f);
+      __global float* o2_row = o2 + m * ld2;
+      if (full) {
+        vstore16(v2, 0, o2_row + n);
+      } else {
+        for (int x = 0; x < 16 && n + x < N; ++x) o2_row[n + x] = ((const float*)&v2)[x];
+      }
+#endif
     }
   }
 }

@@ -5,6 +5,7 @@
 
 #include "core/geometry/camera.hpp"
 #include "core/geometry/marching_cubes.hpp"
+#include "core/model/decoder_inference.hpp"
 #include "core/ops/normalize.hpp"
 
 namespace rayonet {
@@ -43,7 +44,8 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   }
   if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
-  const Tensor scale = Tensor::from_host(ctx, {1}, {s});
+  DecoderInference decoder(ctx, w);
+  decoder.set_condition(z, s);
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
   std::vector<float> probabilities(static_cast<std::size_t>(rays * M));
@@ -60,8 +62,7 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
     grid_sample_forward(ctx, local, points.view({1, n, 2}), sampled);
     l2_normalize_forward(ctx, sampled, c_p);
     Tensor logits = Tensor::empty(ctx, {n, M});
-    DecoderCache cache;
-    decoder_forward(ctx, w, DecoderInputs{points, c_p, z, scale}, BatchNormMode::Eval, logits, cache);
+    decoder.run(points, c_p, logits);
     const std::vector<float> host = logits.to_host(ctx);
     for (std::size_t i = 0; i < host.size(); ++i)
       probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));

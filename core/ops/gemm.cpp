@@ -44,10 +44,100 @@ constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs) {
   return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
          std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu) + " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(vecs);
+         " -DRELU=" + std::to_string(e.relu) + " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) +
+         " -DOUT2=" + std::to_string(e.out2 != nullptr) + " -DTM=" + std::to_string(kTileM) +
+         " -DTNV=" + std::to_string(vecs);
 }
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
+int vectors_for(std::int64_t n) { return n <= 16 ? 1 : 2; }
+int to_int(std::int64_t v) { return static_cast<int>(v); }
+std::size_t to_size(std::int64_t v) { return static_cast<std::size_t>(v); }
+
+// op(B) as gemm_tiled reads it: K rows of whole tiles, either panels or the caller's B.
+struct TiledB {
+  Buffer<float> buffer;
+  std::int64_t offset = 0, ld = 0, tile_stride = 0, stride = 0;
+};
+
+// Copies op(B) of every batch into panels of tile_n columns (zero-padded past N).
+TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::int64_t stride_b, std::int64_t batch) {
+  const int vecs = vectors_for(s.n);
+  const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n);
+  const std::int64_t panel_stride = s.k * tile_n, stride_p = panels * panel_stride;
+  if (batch * stride_p > INT_MAX) throw Error("gemm: packed B would have more than 2^31 floats");
+  TiledB out{ctx.alloc<float>(to_size(std::max<std::int64_t>(1, batch * stride_p))), 0, tile_n, panel_stride,
+             stride_p};
+  const std::int64_t b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset;
+  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, {}, vecs));
+  ctx.launch(pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, to_int(s.n),
+             to_int(s.k), *b.buffer, to_int(b_off), to_int(b.ld), to_int(stride_b), out.buffer, to_int(panel_stride),
+             to_int(stride_p));
+  return out;
+}
+
+void check_vector(const Tensor* v, const char* name, std::int64_t n) {
+  if (v && v->numel() != n)
+    throw Error(std::string("gemm: ") + name + " has " + std::to_string(v->numel()) + " values, expected N=" +
+                std::to_string(n));
+}
+
+void check_epilogue(const GemmEpilogue& e, std::int64_t m, std::int64_t n, std::int64_t batch) {
+  check_vector(e.bias, "bias", n);
+  check_vector(e.scale, "scale", n);
+  if (!e.out2 != !e.out2_scale || !e.out2 != !e.out2_shift)
+    throw Error("gemm: out2, out2_scale and out2_shift must be given together");
+  check_vector(e.out2_scale, "out2_scale", n);
+  check_vector(e.out2_shift, "out2_shift", n);
+  if (e.out2 && e.out2->numel() != batch * m * n)
+    throw Error("gemm: out2 has " + std::to_string(e.out2->numel()) + " values, expected " +
+                std::to_string(batch * m * n));
+}
+
+// The products themselves, checked operands in, op(B) already in tiled form.
+void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
+               const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e) {
+  const int vecs = vectors_for(s.n);
+  const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
+  const auto i = to_int;
+  const auto z = to_size;
+  // Kernels address the whole block, so views add their buffer's own offset.
+  const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
+  const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
+
+  // The scale and the second output are applied once, so they rule out split K.
+  std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
+  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2) {
+    splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
+    k_chunk = ceil_div(s.k, splits);
+    splits = ceil_div(s.k, k_chunk);  // no empty last split
+  }
+
+  const Buffer<float> none;
+  const auto buf = [&](const Tensor* t) -> const Buffer<float>& { return t ? t->buffer() : none; };
+  const auto off = [](const Tensor* t) { return t ? t->offset() : 0; };
+  const std::initializer_list<std::size_t> global = {z(panels), z(row_tiles), z(batch * splits)};
+  if (splits == 1) {
+    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs));
+    ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer, i(a_off),
+               i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), *c.buffer, i(c_off),
+               i(c.ld), i(stride_c), 0, buf(e.bias), off(e.bias), buf(e.scale), off(e.scale), buf(e.out2),
+               off(e.out2), i(s.n), i(s.m * s.n), buf(e.out2_scale), off(e.out2_scale), buf(e.out2_shift),
+               off(e.out2_shift));
+    return;
+  }
+  // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
+  const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
+  Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
+  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, vecs));
+  ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
+             i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), partial, 0,
+             i(s.n), i(stride_p), i(split_stride), none, 0, none, 0, none, 0, 0, 0, none, 0, none, 0);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
+  ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
+             s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), buf(e.bias),
+             off(e.bias));
+}
 
 }  // namespace
 
@@ -61,66 +151,55 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   check_ref(a, "A", ta ? s.k : s.m, ta ? s.m : s.k, stride_a, batch);
   check_ref(b, "B", tb ? s.n : s.k, tb ? s.k : s.n, stride_b, batch);
   check_ref(c, "C", s.m, s.n, stride_c, batch);
-  if (e.bias && e.bias->numel() != s.n)
-    throw Error("gemm: bias has " + std::to_string(e.bias->numel()) + " values, expected N=" + std::to_string(s.n));
+  check_epilogue(e, s.m, s.n, batch);
 
-  const int vecs = s.n <= 16 ? 1 : 2;
-  const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
-  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
-  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
-  // Kernels address the whole block, so views add their buffer's own offset.
-  const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
-  const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
-
-  // Temporaries (packed B, partial sums) return to the allocator when this function
-  // returns; the in-order queue runs their next user after the kernels enqueued here.
-  // gemm_tiled reads op(B) as K rows of whole tiles: panels of tile_n columns (zero-padded
-  // past N) copied by gemm_pack_b, or the caller's B when it is large, not transposed and
-  // of whole tiles.
-  Buffer<float> b_buf = *b.buffer;
-  std::int64_t b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset, ldb = b.ld, b_tile_stride = tile_n,
-               b_stride = stride_b;
+  // gemm_tiled reads op(B) as K rows of whole tiles: panels copied by gemm_pack_b (the
+  // temporary returns to the allocator when this function returns; the in-order queue runs
+  // its next user after these kernels), or the caller's B when it is large, not transposed
+  // and of whole tiles.
+  const std::int64_t tile_n = 16 * vectors_for(s.n);
   if (tb || s.n % tile_n != 0 || s.k * s.n <= kPackMaxFloats) {
-    const std::int64_t panel_stride = s.k * tile_n, stride_p = panels * panel_stride;
-    if (batch * stride_p > INT_MAX) throw Error("gemm: packed B would have more than 2^31 floats");
-    b_buf = ctx.alloc<float>(z(std::max<std::int64_t>(1, batch * stride_p)));
-    cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, e, vecs));
-    ctx.launch(pack, {z(panels * tile_n), z(s.k), z(batch)}, {z(tile_n), 1, 1}, i(s.n), i(s.k), *b.buffer, i(b_off),
-               i(b.ld), i(stride_b), b_buf, i(panel_stride), i(stride_p));
-    b_off = 0;
-    ldb = tile_n;
-    b_tile_stride = panel_stride;
-    b_stride = stride_p;
+    run_tiled(ctx, s, a, stride_a, pack_panels(ctx, s, b, stride_b, batch), c, stride_c, batch, e);
+  } else {
+    run_tiled(ctx, s, a, stride_a,
+              TiledB{*b.buffer, static_cast<std::int64_t>(b.buffer->offset()) + b.offset, b.ld, tile_n, stride_b}, c,
+              stride_c, batch, e);
   }
+}
 
-  std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
-  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles) {
-    splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
-    k_chunk = ceil_div(s.k, splits);
-    splits = ceil_div(s.k, k_chunk);  // no empty last split
-  }
+PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b) {
+  if (b.rank() != 2 || b.empty()) throw Error("gemm_pack_b: B must be a non-empty matrix, got " + shape_string(b.shape()));
+  GemmShape s;
+  s.trans_b = trans_b;
+  s.k = trans_b == Transpose::Yes ? b.dim(1) : b.dim(0);
+  s.n = trans_b == Transpose::Yes ? b.dim(0) : b.dim(1);
+  const MatrixRef ref{&b.buffer(), 0, b.dim(1)};
+  check_ref(ref, "B", b.dim(0), b.dim(1), 0, 1);
+  return PackedB{pack_panels(ctx, s, ref, 0, 1).buffer, s.k, s.n};
+}
 
-  const Buffer<float> no_bias;
-  const Buffer<float>& bias = e.bias ? e.bias->buffer() : no_bias;
-  const int bias_off = e.bias ? e.bias->offset() : 0;
-  const std::initializer_list<std::size_t> global = {z(panels), z(row_tiles), z(batch * splits)};
-  if (splits == 1) {
-    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs));
-    ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer, i(a_off),
-               i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), *c.buffer, i(c_off),
-               i(c.ld), i(stride_c), 0, bias, bias_off);
-    return;
-  }
-  // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
-  const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
-  Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
-  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, vecs));
-  ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
-             i(a_off), i(a.ld), i(stride_a), b_buf, i(b_off), i(ldb), i(b_tile_stride), i(b_stride), partial, 0,
-             i(s.n), i(stride_p), i(split_stride), no_bias, 0);
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
-  ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
-             s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), bias, bias_off);
+void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,
+          const GemmEpilogue& e) {
+  if (a.rank() != 2 || c.rank() != 2)
+    throw Error("gemm: A and C must be matrices, got " + shape_string(a.shape()) + ", " + shape_string(c.shape()));
+  GemmShape s;
+  s.trans_a = trans_a;
+  s.m = trans_a == Transpose::Yes ? a.dim(1) : a.dim(0);
+  s.k = trans_a == Transpose::Yes ? a.dim(0) : a.dim(1);
+  s.n = b.n;
+  s.alpha = alpha;
+  s.beta = beta;
+  if (b.k != s.k || c.dim(0) != s.m || c.dim(1) != s.n)
+    throw Error("gemm: shapes do not match: op(A) is " + std::to_string(s.m) + " x " + std::to_string(s.k) +
+                ", packed op(B) is " + std::to_string(b.k) + " x " + std::to_string(b.n) + ", C is " +
+                shape_string(c.shape()));
+  if (s.m <= 0 || s.n <= 0) throw Error("gemm: empty problem");
+  const MatrixRef ar{&a.buffer(), 0, a.dim(1)}, cr{&c.buffer(), 0, c.dim(1)};
+  check_ref(ar, "A", a.dim(0), a.dim(1), 0, 1);
+  check_ref(cr, "C", s.m, s.n, 0, 1);
+  check_epilogue(e, s.m, s.n, 1);
+  const std::int64_t tile_n = 16 * vectors_for(s.n);
+  run_tiled(ctx, s, ar, 0, TiledB{b.panels, 0, tile_n, s.k * tile_n, 0}, cr, 0, 1, e);
 }
 
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,

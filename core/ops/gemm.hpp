@@ -1,5 +1,7 @@
 // GEMM: C = epilogue(alpha * op(A) * op(B) + beta * C), op in {N, T}, row-major.
-// The epilogue adds an optional per-column bias (length N) and applies an optional ReLU.
+// The epilogue scales the product per column, adds a per-column bias and applies a ReLU, each
+// optional, and can store a second, per-column affine + ReLU of the result (an eval-mode
+// batch norm + ReLU of the next layer, fused).
 #pragma once
 
 #include "core/tensor.hpp"
@@ -9,8 +11,21 @@ namespace rayonet {
 enum class Transpose { No, Yes };
 
 struct GemmEpilogue {
-  const Tensor* bias = nullptr;  // [N], added to every row of C
+  const Tensor* scale = nullptr;  // [N]: alpha * op(A) op(B) times scale[n], before beta * C
+  const Tensor* bias = nullptr;   // [N], added to every row of C
   bool relu = false;
+  // out2 = relu(out2_scale[n] * C + out2_shift[n]) of C's final value, into a contiguous
+  // [M, N] matrix per batch (batch i at i * M * N). All three given, or none.
+  Tensor* out2 = nullptr;
+  const Tensor* out2_scale = nullptr;  // [N]
+  const Tensor* out2_shift = nullptr;  // [N]
+};
+
+// op(B) copied once into the panels the GEMM kernel reads, for a matrix many products share
+// (eval-mode weights): gemm() with it skips the copy each call otherwise makes.
+struct PackedB {
+  Buffer<float> panels;
+  std::int64_t k = 0, n = 0;  // op(B) is K x N
 };
 
 // A row-major matrix inside a buffer: element (r, c) is element offset + r * ld + c of the
@@ -31,6 +46,11 @@ struct GemmShape {
 // C is [M, N]. Throws Error on mismatched shapes, before anything is enqueued.
 void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const Tensor& a, const Tensor& b, float beta,
           Tensor& c, const GemmEpilogue& epilogue = {});
+
+PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b);
+// The tensor form with a packed op(B).
+void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,
+          const GemmEpilogue& epilogue = {});
 
 // Strided form for views inside larger buffers (leading dimensions may exceed the widths).
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,

@@ -211,4 +211,66 @@ TEST(Gemm, SplitKIsBitwiseDeterministic) {
   EXPECT_EQ(std::memcmp(r1.data(), r2.data(), r1.size() * sizeof(float)), 0);
 }
 
+// The fused epilogue with a packed B, as the eval decoder uses it:
+// C = relu(scale * alpha * A op(B)^T + beta * C + bias) and out2 = relu(s2 * C + t2), on
+// ragged shapes (N = 40 and 16 leave partial column tiles; K = 4100 would split K without
+// the scale), against Eigen in double.
+TEST(Gemm, PackedBWithScaleAndSecondOutputMatchesEigen) {
+  Context& ctx = testing::device();
+  struct Case { int m, n, k; bool tb, relu; float alpha, beta; };
+  for (const Case p : {Case{37, 40, 23, true, true, 1, 0}, Case{9, 16, 258, false, false, 0.5f, 1},
+                       Case{130, 256, 256, true, false, 1, 1}, Case{5, 33, 4100, true, true, 1, -0.5f}}) {
+    const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+    const auto av = testing::random_vector(z(p.m) * p.k, 1), bv = testing::random_vector(z(p.k) * p.n, 2);
+    const auto cv = testing::random_vector(z(p.m) * p.n, 3), biasv = testing::random_vector(z(p.n), 4);
+    const auto scalev = testing::random_vector(z(p.n), 5, 0.5f, 2.0f), s2v = testing::random_vector(z(p.n), 6);
+    const auto t2v = testing::random_vector(z(p.n), 7);
+    Tensor a = Tensor::from_host(ctx, {p.m, p.k}, av);
+    Tensor b = Tensor::from_host(ctx, p.tb ? Shape{p.n, p.k} : Shape{p.k, p.n}, bv);
+    Tensor c = Tensor::from_host(ctx, {p.m, p.n}, cv), out2 = Tensor::zeros(ctx, {p.m, p.n});
+    Tensor bias = Tensor::from_host(ctx, {p.n}, biasv), scale = Tensor::from_host(ctx, {p.n}, scalev);
+    Tensor s2 = Tensor::from_host(ctx, {p.n}, s2v), t2 = Tensor::from_host(ctx, {p.n}, t2v);
+    GemmEpilogue e;
+    e.scale = &scale;
+    e.bias = &bias;
+    e.relu = p.relu;
+    e.out2 = &out2;
+    e.out2_scale = &s2;
+    e.out2_shift = &t2;
+    const PackedB packed = gemm_pack_b(ctx, p.tb ? Transpose::Yes : Transpose::No, b);
+    gemm(ctx, Transpose::No, p.alpha, a, packed, p.beta, c, e);
+
+    const Mat B = p.tb ? Mat(to_mat(bv, p.n, p.k).transpose()) : to_mat(bv, p.k, p.n);
+    Mat C = p.alpha * (to_mat(av, p.m, p.k) * B);
+    for (int j = 0; j < p.n; ++j) C.col(j) *= scalev[z(j)];
+    C += p.beta * to_mat(cv, p.m, p.n);
+    C.rowwise() += to_mat(biasv, 1, p.n).row(0);
+    if (p.relu) C = C.cwiseMax(0.0);
+    Mat O = C;
+    for (int j = 0; j < p.n; ++j) O.col(j) = (O.col(j) * s2v[z(j)]).array() + t2v[z(j)];
+    O = O.cwiseMax(0.0);
+    const double atol = 2 * gemm_atol(p.k);
+    EXPECT_TRUE(testing::all_close(c.to_host(ctx), std::vector<double>(C.data(), C.data() + C.size()), atol,
+                                   kGemmRtol)) << p.m << "x" << p.n << "x" << p.k;
+    EXPECT_TRUE(testing::all_close(out2.to_host(ctx), std::vector<double>(O.data(), O.data() + O.size()), atol,
+                                   kGemmRtol)) << p.m << "x" << p.n << "x" << p.k;
+  }
+}
+
+TEST(Gemm, RejectsIncompleteEpilogueAndMismatchedPackedB) {
+  Context& ctx = testing::device();
+  Tensor a = Tensor::zeros(ctx, {4, 8}), b = Tensor::zeros(ctx, {8, 16}), c = Tensor::zeros(ctx, {4, 16});
+  Tensor out2 = Tensor::zeros(ctx, {4, 16}), v16 = Tensor::zeros(ctx, {16}), v15 = Tensor::zeros(ctx, {15});
+  GemmEpilogue missing;
+  missing.out2 = &out2;
+  missing.out2_scale = &v16;  // no shift
+  EXPECT_THROW(gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c, missing), Error);
+  GemmEpilogue short_scale;
+  short_scale.scale = &v15;
+  EXPECT_THROW(gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c, short_scale), Error);
+  const PackedB packed = gemm_pack_b(ctx, Transpose::No, b);
+  Tensor a_wrong = Tensor::zeros(ctx, {4, 9});
+  EXPECT_THROW(gemm(ctx, Transpose::No, 1, a_wrong, packed, 0, c), Error);
+}
+
 }  // namespace rayonet

@@ -1,0 +1,120 @@
+// The fused eval-mode decoder (core/model/decoder_inference.hpp) against the PyTorch
+// reference's eval logits (tiny network, the parity fixture) and against decoder_forward in
+// eval mode on the trained demo model, whose CBNs, running statistics and condition all
+// matter (SPEC initialisation zeroes conv_gamma and conv_beta, which would hide a wrong fold).
+#include <algorithm>
+#include <cmath>
+#include <iostream>
+
+#include "core/model/checkpoint.hpp"
+#include "core/model/decoder.hpp"
+#include "core/model/decoder_inference.hpp"
+#include "tests/model/parity_fixture.hpp"
+#include "tests/testing.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using testing::fixture_tensor;
+
+std::size_t n(std::int64_t v) { return static_cast<std::size_t>(v); }
+
+// Rows [begin, begin + count) of a host [rows, cols] matrix.
+std::vector<float> host_rows(const std::vector<float>& v, std::int64_t cols, std::int64_t begin, std::int64_t count) {
+  return std::vector<float>(v.begin() + begin * cols, v.begin() + (begin + count) * cols);
+}
+
+double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
+  return m;
+}
+
+}  // namespace
+
+// Each of the fixture's two images on its own, against the reference's eval logits.
+// Measured: max abs error 1.4e-6 on logits of up to 4.0.
+TEST(DecoderInference, MatchesReferenceEvalLogitsPerImage) {
+  Context& ctx = testing::device();
+  const ModelConfig cfg = ModelConfig::tiny();
+  ModelWeights w(ctx, cfg);
+  testing::load_fixture_state(ctx, w);
+  const HostTensor& p = fixture_tensor("in.p");
+  const std::int64_t B = p.shape[0], T = p.shape[1];
+  const auto& local = fixture_tensor("out.eval.local_sampled").values;
+  const auto& z = fixture_tensor("out.eval.z").values;
+  const auto& s = fixture_tensor("in.s").values;
+  const auto& want = fixture_tensor("out.eval.logits").values;
+
+  DecoderInference dec(ctx, w);
+  double worst = 0;
+  for (std::int64_t b = 0; b < B; ++b) {
+    dec.set_condition(Tensor::from_host(ctx, {1, cfg.global_dim}, host_rows(z, cfg.global_dim, b, 1)),
+                      s[n(b)]);
+    const Tensor points = Tensor::from_host(ctx, {T, 2}, host_rows(p.values, 2, b * T, T));
+    const Tensor c_p = Tensor::from_host(ctx, {T, cfg.local_dim}, host_rows(local, cfg.local_dim, b * T, T));
+    Tensor logits = Tensor::empty(ctx, {T, cfg.samples});
+    dec.run(points, c_p, logits);
+    const std::vector<float> got = logits.to_host(ctx), ref = host_rows(want, cfg.samples, b * T, T);
+    worst = std::max(worst, max_abs_diff(got, ref));
+    EXPECT_TRUE(testing::all_close(got, ref, 5e-6, 1e-6)) << "image " << b;
+  }
+  std::cout << "[decoder inference] tiny vs reference: max abs error " << worst << "\n";
+}
+
+// The shipping network with trained weights, 1000 rays (not a whole number of GEMM tiles),
+// against decoder_forward in eval mode; then a second image and a smaller batch through the
+// same object, as reconstruction uses it. Measured: max abs difference 1.2e-6 on logits of up
+// to 3.6.
+TEST(DecoderInference, MatchesEvalDecoderForwardOnTheDemoModel) {
+  Context& ctx = testing::device();
+  const std::string path = std::string(RAYONET_SOURCE_DIR) + "/models/rayonet-demo.safetensors";
+  const ModelConfig cfg = checkpoint_config(path);
+  ModelWeights w(ctx, cfg);
+  load_checkpoint(ctx, path, w);
+  DecoderInference dec(ctx, w);
+  for (const auto& [seed, R, s] : {std::tuple<int, std::int64_t, float>{1, 1000, 1.5f}, {2, 333, 1.2f}}) {
+    const Tensor points = Tensor::from_host(ctx, {R, 2}, testing::random_vector(n(R * 2), seed, 0.0f, 1.0f));
+    // C_p is L2-normalised: values of size about 1 / sqrt(local_dim).
+    const Tensor c_p = Tensor::from_host(
+        ctx, {R, cfg.local_dim}, testing::random_vector(n(R * cfg.local_dim), seed + 10, -0.12f, 0.12f));
+    const Tensor z = Tensor::from_host(ctx, {1, cfg.global_dim},
+                                       testing::random_vector(n(cfg.global_dim), seed + 20, 0.0f, 2.0f));
+    const Tensor scale = Tensor::from_host(ctx, {1}, {s});
+    Tensor want = Tensor::empty(ctx, {R, cfg.samples}), got = Tensor::empty(ctx, {R, cfg.samples});
+    DecoderCache cache;
+    decoder_forward(ctx, w, DecoderInputs{points, c_p, z, scale}, BatchNormMode::Eval, want, cache);
+    dec.set_condition(z, s);
+    dec.run(points, c_p, got);
+    const std::vector<float> g = got.to_host(ctx), r = want.to_host(ctx);
+    double biggest = 0;
+    for (float v : r) biggest = std::max(biggest, static_cast<double>(std::fabs(v)));
+    std::cout << "[decoder inference] demo model, " << R << " rays: max abs difference " << max_abs_diff(g, r)
+              << " (max |logit| " << biggest << ")\n";
+    ASSERT_GT(biggest, 1.0);  // the comparison means something only if the logits do
+    EXPECT_TRUE(testing::all_close(g, r, 1e-4, 1e-5));
+  }
+}
+
+TEST(DecoderInference, RejectsRunBeforeConditionAndMismatchedShapes) {
+  Context& ctx = testing::device();
+  const ModelConfig cfg = ModelConfig::tiny();
+  ModelWeights w(ctx, cfg);
+  w.initialize(ctx, 3);
+  DecoderInference dec(ctx, w);
+  const std::int64_t R = 10;
+  const Tensor points = Tensor::zeros(ctx, {R, 2}), c_p = Tensor::zeros(ctx, {R, cfg.local_dim});
+  Tensor logits = Tensor::empty(ctx, {R, cfg.samples});
+  EXPECT_THROW(dec.run(points, c_p, logits), Error);
+  EXPECT_THROW(dec.set_condition(Tensor::zeros(ctx, {2, cfg.global_dim}), 1.5f), Error);
+  dec.set_condition(Tensor::zeros(ctx, {1, cfg.global_dim}), 1.5f);
+  Tensor wrong = Tensor::empty(ctx, {R + 1, cfg.samples});
+  EXPECT_THROW(dec.run(points, c_p, wrong), Error);
+  EXPECT_THROW(dec.run(points, Tensor::zeros(ctx, {R, cfg.local_dim + 1}), logits), Error);
+  dec.run(points, c_p, logits);
+  for (float v : logits.to_host(ctx)) EXPECT_TRUE(std::isfinite(v));
+}
+
+}  // namespace rayonet
