@@ -36,7 +36,7 @@ inline void reaching_outputs(const int i, const float scale, const int out_size,
 // One work-item per output element: (x, y, plane = n * C + c).
 __kernel void upsample_bilinear_forward(const int in_h, const int in_w, const int out_h, const int out_w,
                                         const float scale_h, const float scale_w, __global const float* x,
-                                        const int x_off, __global float* y, const int y_off) {
+                                        const int x_off, __global float* y, const int y_off, const int accumulate) {
   const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
   if (ox >= out_w || oy >= out_h) return;
   float wy1, wx1;
@@ -45,7 +45,9 @@ __kernel void upsample_bilinear_forward(const int in_h, const int in_w, const in
   __global const float* in = x + x_off + plane * in_h * in_w;
   const float top = (1.0f - wx1) * in[y0 * in_w + x0] + wx1 * in[y0 * in_w + x1];
   const float bottom = (1.0f - wx1) * in[y1 * in_w + x0] + wx1 * in[y1 * in_w + x1];
-  y[y_off + (plane * out_h + oy) * out_w + ox] = (1.0f - wy1) * top + wy1 * bottom;
+  __global float* out = y + y_off + (plane * out_h + oy) * out_w + ox;
+  const float v = (1.0f - wy1) * top + wy1 * bottom;
+  *out = accumulate ? *out + v : v;
 }
 
 // One work-item per input element: a gather over the outputs that reach it, rows then

@@ -4,6 +4,7 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/concat.hpp"
 #include "core/ops/conv2d.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/pointwise.hpp"
@@ -251,17 +252,24 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   linear_forward(ctx, weights, "encoder.fc", cache.pooled, cache.h);
   linear_forward(ctx, weights, "encoder.fc_global", cache.h, z);
 
-  // Local feature map: conv_local of the multi-scale concatenation, one image at a time.
+  // Local feature map: conv_local of the multi-scale concatenation. conv_local (1x1) and the
+  // bilinear upsampling are both linear and commute, so each source is projected to
+  // local_dim channels at its own resolution and then upsampled and summed:
+  //   local = W_0 f0 + b + sum_i up(W_i l_i),  W = [W_0 | W_1 | W_2 | W_3] by input channels.
+  // Same result up to rounding, at 0.6 instead of 3.3 GFLOP per 224 px image, and the
+  // 512-channel concatenation is never built.
   if (local.empty()) return;
   const std::array<Tensor, 4> sources = local_sources(cache);
-  const Tensor& weight = weights.tensor("encoder.conv_local.weight");
   const Tensor& bias = weights.tensor("encoder.conv_local.bias");
-  Tensor cat = Tensor::empty(ctx, {1, cfg.local_concat_channels(), S / 2, S / 2});
-  for (std::int64_t n = 0; n < B; ++n) {
-    build_local_input(ctx, sources, n, cat);
-    const Tensor out = conv2d_forward(ctx, cat, weight, &bias, {});
-    ctx.copy(out.buffer(), image_of(local, n).buffer());
-  }
+  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, cfg.local_concat_channels()});
+  std::vector<Tensor> slices;
+  for (const Tensor& src : sources) slices.push_back(Tensor::empty(ctx, {cfg.local_dim, src.dim(1)}));
+  concat_columns_backward(ctx, weight, slices);  // the split of W's columns, i.e. concat's backward
+  const auto as_conv = [&](const Tensor& w) { return w.view({w.dim(0), w.dim(1), 1, 1}); };
+  const Tensor projected0 = conv2d_forward(ctx, sources[0], as_conv(slices[0]), &bias, {});
+  ctx.copy(projected0.buffer(), local.buffer());
+  for (std::size_t i = 1; i < sources.size(); ++i)
+    upsample_bilinear_accumulate(ctx, conv2d_forward(ctx, sources[i], as_conv(slices[i]), nullptr, {}), local);
 }
 
 namespace {

@@ -32,12 +32,24 @@ std::size_t planes(const Tensor& t) { return static_cast<std::size_t>(t.dim(0) *
 
 }  // namespace
 
-void upsample_bilinear_forward(Context& ctx, const Tensor& x, Tensor& y) {
-  const Sizes s = check("upsample_bilinear_forward", x, y);
+namespace {
+
+void upsample(Context& ctx, const char* op, const Tensor& x, Tensor& y, bool accumulate) {
+  const Sizes s = check(op, x, y);
   ctx.launch(ctx.kernel("upsample.cl", "upsample_bilinear_forward"),
              {static_cast<std::size_t>(s.out_w), static_cast<std::size_t>(s.out_h), planes(y)}, {16, 4, 1}, s.in_h,
              s.in_w, s.out_h, s.out_w, scale(s.in_h, s.out_h), scale(s.in_w, s.out_w), x.buffer(), x.offset(),
-             y.buffer(), y.offset());
+             y.buffer(), y.offset(), accumulate ? 1 : 0);
+}
+
+}  // namespace
+
+void upsample_bilinear_forward(Context& ctx, const Tensor& x, Tensor& y) {
+  upsample(ctx, "upsample_bilinear_forward", x, y, false);
+}
+
+void upsample_bilinear_accumulate(Context& ctx, const Tensor& x, Tensor& y) {
+  upsample(ctx, "upsample_bilinear_accumulate", x, y, true);
 }
 
 void upsample_bilinear_backward(Context& ctx, const Tensor& dy, Tensor& dx) {

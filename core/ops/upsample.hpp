@@ -9,6 +9,8 @@ namespace rayonet {
 
 // x [N, C, H, W] -> y [N, C, H_out, W_out].
 void upsample_bilinear_forward(Context& ctx, const Tensor& x, Tensor& y);
+// y += upsample(x): sums of upsampled maps without a temporary for each.
+void upsample_bilinear_accumulate(Context& ctx, const Tensor& x, Tensor& y);
 // dy [N, C, H_out, W_out] -> dx [N, C, H, W] (overwritten). A gather: each input pixel sums
 // the gradients of the outputs it feeds in a fixed order, so results are deterministic.
 void upsample_bilinear_backward(Context& ctx, const Tensor& dy, Tensor& dx);

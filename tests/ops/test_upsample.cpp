@@ -35,6 +35,15 @@ TEST_P(UpsampleTest, ForwardAndBackwardMatchDoubleReference) {
       reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w),
       2 * pos + 1e-6, 0));
 
+  // Accumulating onto a map that holds values already adds exactly that map.
+  const auto base = testing::random_vector(static_cast<std::size_t>(planes) * p.out_h * p.out_w, 103);
+  Tensor acc = Tensor::from_host(ctx, y.shape(), base);
+  upsample_bilinear_accumulate(ctx, x, acc);
+  std::vector<double> want_acc =
+      reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w);
+  for (std::size_t i = 0; i < want_acc.size(); ++i) want_acc[i] += base[i];
+  EXPECT_TRUE(testing::all_close(acc.to_host(ctx), want_acc, 2 * pos + 2e-6, 0));
+
   Tensor g = Tensor::from_host(ctx, {p.n, p.c, p.out_h, p.out_w}, gv);
   Tensor dx = Tensor::empty(ctx, {p.n, p.c, p.h, p.w});
   upsample_bilinear_backward(ctx, g, dx);
