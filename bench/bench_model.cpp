@@ -49,7 +49,7 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
   report.config = !o.model.empty() ? checkpoint_config(o.model) : o.quick ? ModelConfig::tiny() : ModelConfig{};
   report.weights = o.model.empty() ? "random init (seed " + std::to_string(o.seed) + ")" : o.model;
   report.resolution = o.quick ? 16 : 128;
-  report.ray_batch = o.quick ? 64 : 1024;
+  report.ray_batch = o.ray_batch > 0 ? o.ray_batch : o.quick ? 64 : ReconstructOptions{}.ray_batch;
   report.train_rays = o.quick ? 64 : 1024;
   const ModelConfig& c = report.config;
   const std::int64_t size = c.image_size, M = c.samples;

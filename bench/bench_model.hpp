@@ -14,6 +14,7 @@ namespace rayonet::bench {
 
 struct ModelBenchOptions {
   BenchOptions timing;
+  int ray_batch = 0;  // rays per decoder pass in the forward case; 0: the reconstruct default
   // "forward" and "train<B>" (B images per step, e.g. train8, train64), run in this order.
   std::vector<std::string> cases = {"forward", "train8", "train64"};
   std::string model;        // checkpoint whose weights and config are used; empty: random init

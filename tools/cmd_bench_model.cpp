@@ -1,5 +1,5 @@
 // rayonet bench model [--json] [--repeats N] [--cases forward,train8,train64] [--model CKPT]
-// [--quick]: the whole network's time, as medians after warm-up (bench/bench_model.hpp):
+// [--ray-batch N] [--quick]: the whole network's time, as medians after warm-up (bench/bench_model.hpp):
 // the eval forward of one image at S = 128 as reconstruct() runs it (marching cubes not
 // included), and training steps at B = 8 and 64 images x 1024 rays on synthetic inputs.
 // bench/pytorch_compare.py runs this with --json next to the PyTorch reference.
@@ -25,6 +25,7 @@ struct ModelArgs {
   std::vector<std::string> cases;
   std::string model;
   std::uint64_t seed = 1;
+  int ray_batch = 0;
 };
 
 void run_model(const GlobalOptions& global, const ModelArgs& a) {
@@ -37,6 +38,7 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
   if (!a.cases.empty()) o.cases = a.cases;
   o.model = a.model;
   o.seed = a.seed;
+  o.ray_batch = a.ray_batch;
   const bench::ModelBenchReport r = bench::model_benchmarks(ctx, o);
 
   if (a.json) {
@@ -84,6 +86,8 @@ void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
   cmd->add_option("--cases", a->cases, "Cases: forward, train<B> (default forward,train8,train64)")->delimiter(',');
   cmd->add_option("--model", a->model, "Checkpoint to time (default: the full-size network, random init)")
       ->check(CLI::ExistingFile);
+  cmd->add_option("--ray-batch", a->ray_batch, "Rays per decoder pass in the forward case (default: reconstruct's)")
+      ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", a->seed, "Seed of the random init and the synthetic inputs");
   cmd->callback([&global, a] { run_model(global, *a); });
 }
