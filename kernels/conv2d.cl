@@ -43,6 +43,28 @@ __kernel void im2col(const int H, const int W, const int pad, const int OH, cons
   }
 }
 
+// The transpose of im2col, rows = output pixels: colT[n][p][c * KH * KW + kh * KW + kw], the B
+// operand of the weight gradient dW = dy_n colT_n as the GEMM reads it in place (no packing
+// pass over the largest matrix of the backward). Work-item (ow, oh, n * C + c) writes its
+// KH * KW contiguous entries (one work-item per entry, with its index arithmetic, was slower).
+__kernel void im2col_rows(const int C, const int H, const int W, const int pad, const int OH, const int OW,
+                          __global const float* x, const int x_off, __global float* col, const int col_off) {
+  const int ow = get_global_id(0);
+  const int oh = get_global_id(1);
+  const int nc = get_global_id(2);
+  if (ow >= OW || oh >= OH) return;
+  const int n = nc / C, c = nc % C, P = OH * OW, K = C * KH * KW;
+  __global const float* src = x + x_off + nc * H * W;
+  __global float* dst = col + col_off + (n * P + oh * OW + ow) * K + c * KH * KW;
+  for (int kh = 0; kh < KH; ++kh) {
+    const int h = oh * STRIDE - pad + kh;
+    for (int kw = 0; kw < KW; ++kw) {
+      const int w = ow * STRIDE - pad + kw;
+      dst[kh * KW + kw] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+    }
+  }
+}
+
 // Work-item (w, h, n * C + c) sums the column entries that im2col copied from input pixel
 // (h, w), taps in (kh, kw) order. Tap kh reads row h for output row oh = (h + pad - kh) / STRIDE
 // when that divides exactly, so the taps step by the stride and oh steps down by one.

@@ -69,6 +69,15 @@ void im2col(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first
              i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
 }
 
+// colT[0 .. count) = the transposed im2col (rows = output pixels) of images [first, first +
+// count) of x.
+void im2col_rows(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
+                 const Tensor& col) {
+  ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+             {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
+             i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+}
+
 }  // namespace
 
 std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding) {
@@ -153,26 +162,30 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
-  GemmShape s;  // dW [Cout, K] (+)= dy_n [Cout, P] x col_n^T [P, K], one image at a time
+  // dW [Cout, K] (+)= dy_n [Cout, P] x col_n^T [P, K], one image at a time. With im2col the
+  // columns are written already transposed (im2col_rows), so the product reads them in place.
+  GemmShape s;
   s.m = g.cout;
   s.n = g.k();
   s.k = g.p();
-  s.trans_b = Transpose::Yes;
   const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
-  const auto accumulate = [&](std::int64_t image, const Buffer<float>& cols, std::int64_t col_offset) {
-    s.beta = image == 0 ? 0.0f : 1.0f;
-    gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&cols, col_offset, g.p()}, dw_ref);
-  };
   if (!g.needs_im2col()) {
-    for (std::int64_t image = 0; image < g.n; ++image)
-      accumulate(image, x.buffer(), image * g.cin * g.p());
+    s.trans_b = Transpose::Yes;
+    for (std::int64_t image = 0; image < g.n; ++image) {
+      s.beta = image == 0 ? 0.0f : 1.0f;
+      gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
+    }
   } else {
     const std::int64_t chunk = chunk_images(g, params);
-    const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
+    const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      im2col(ctx, g, x, first, count, col);
-      for (std::int64_t i = 0; i < count; ++i) accumulate(first + i, col.buffer(), i * g.k() * g.p());
+      im2col_rows(ctx, g, x, first, count, col);
+      for (std::int64_t i = 0; i < count; ++i) {
+        s.beta = first + i == 0 ? 0.0f : 1.0f;
+        gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
+             dw_ref);
+      }
     }
   }
   if (with_bias)
