@@ -52,3 +52,40 @@ __kernel void grid_sample_rays_backward(const int channels, const int pixels, __
     acc += entry_weight[e] * dout[d_off + entry_row[e] * channels + ch];
   dfeatures[df_off + (b * channels + ch) * pixels + pixel] = acc;
 }
+
+// grid_sample_rays_forward then the row-wise L2 normalisation (normalize.cl) in one pass, for
+// inference: one work-item per ray loops over the channels, so neighbouring work-items read
+// neighbouring pixels of each channel plane, and the ray's row is rescaled while it is still
+// in cache. out[ray] = s / max(||s||, eps) for the sampled s.
+__kernel void grid_sample_rays_normalized(const int channels, const int height, const int width, const int rays,
+                                          const int total_rays, const float eps, __global const float* features,
+                                          const int f_off, __global const float* coords, const int c_off,
+                                          __global float* out, const int o_off) {
+  const int ray = get_global_id(0);
+  if (ray >= total_rays) return;
+  const int b = ray / rays;
+  const float x = source_position(coords[c_off + 2 * ray], width);
+  const float y = source_position(coords[c_off + 2 * ray + 1], height);
+  const int x0 = (int)x, y0 = (int)y;
+  const float wx1 = x - (float)x0, wy1 = y - (float)y0;
+  const float wx0 = 1.0f - wx1, wy0 = 1.0f - wy1;
+  // A missing right or lower tap has weight 0; reading the pixel itself keeps the loop uniform.
+  const int dx = x0 + 1 < width ? 1 : 0, dy = y0 + 1 < height ? width : 0;
+  const float w00 = wy0 * wx0, w01 = dx ? wy0 * wx1 : 0.0f, w10 = dy ? wy1 * wx0 : 0.0f,
+              w11 = dx && dy ? wy1 * wx1 : 0.0f;
+  const int plane = height * width;
+  __global const float* map = features + f_off + b * channels * plane + y0 * width + x0;
+  __global float* row = out + o_off + ray * channels;
+  float sq = 0.0f;
+  for (int ch = 0; ch < channels; ++ch) {
+    __global const float* m = map + ch * plane;
+    float acc = w00 * m[0];
+    acc += w01 * m[dx];
+    acc += w10 * m[dy];
+    acc += w11 * m[dx + dy];
+    row[ch] = acc;
+    sq += acc * acc;
+  }
+  const float inv = 1.0f / fmax(sqrt(sq), eps);
+  for (int ch = 0; ch < channels; ++ch) row[ch] *= inv;
+}

@@ -6,7 +6,7 @@
 #include "core/geometry/camera.hpp"
 #include "core/geometry/marching_cubes.hpp"
 #include "core/model/decoder_inference.hpp"
-#include "core/ops/normalize.hpp"
+#include "core/ops/sample.hpp"
 
 namespace rayonet {
 
@@ -58,9 +58,8 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
       uv[static_cast<std::size_t>(2 * r + 1)] = static_cast<float>(ray / S) / static_cast<float>(S - 1);
     }
     const Tensor points = Tensor::from_host(ctx, {n, 2}, uv);
-    Tensor sampled = Tensor::empty(ctx, {n, c.local_dim}), c_p = Tensor::empty(ctx, {n, c.local_dim});
-    grid_sample_forward(ctx, local, points.view({1, n, 2}), sampled);
-    l2_normalize_forward(ctx, sampled, c_p);
+    Tensor c_p = Tensor::empty(ctx, {n, c.local_dim});
+    grid_sample_normalized_forward(ctx, local, points.view({1, n, 2}), c_p);
     Tensor logits = Tensor::empty(ctx, {n, M});
     decoder.run(points, c_p, logits);
     const std::vector<float> host = logits.to_host(ctx);

@@ -83,23 +83,47 @@ GridSampleIndex grid_sample_index(Context& ctx, const std::vector<float>& coords
   return {batch, rays, height, width, ctx.upload(start), ctx.upload(row), ctx.upload(weight)};
 }
 
-void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out) {
+namespace {
+
+struct SampleSizes {
+  std::int64_t b, ch, h, w, t;
+};
+
+SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& coords, const Tensor& out) {
   if (features.rank() != 4 || features.empty())
-    throw Error("grid_sample_forward: features must be a non-empty [B, Ch, H, W] map, got " +
+    throw Error(std::string(op) + ": features must be a non-empty [B, Ch, H, W] map, got " +
                 shape_string(features.shape()));
   const std::int64_t b = features.dim(0), ch = features.dim(1), h = features.dim(2), w = features.dim(3);
   if (coords.rank() != 3 || coords.dim(0) != b || coords.dim(2) != 2 || coords.empty())
-    throw Error("grid_sample_forward: coords must be [B=" + std::to_string(b) + ", T > 0, 2], got " +
+    throw Error(std::string(op) + ": coords must be [B=" + std::to_string(b) + ", T > 0, 2], got " +
                 shape_string(coords.shape()));
   const std::int64_t t = coords.dim(1);
   if (out.shape() != Shape{b * t, ch})
-    throw Error("grid_sample_forward: out must be [B * T, Ch] = " + shape_string({b * t, ch}) + ", got " +
+    throw Error(std::string(op) + ": out must be [B * T, Ch] = " + shape_string({b * t, ch}) + ", got " +
                 shape_string(out.shape()));
-  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
+  return {b, ch, h, w, t};
+}
+
+int as_int(std::int64_t v) { return static_cast<int>(v); }
+
+}  // namespace
+
+void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out) {
+  const SampleSizes s = check_forward("grid_sample_forward", features, coords, out);
+  const auto i = as_int;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_forward"),
-             {static_cast<std::size_t>(ch), static_cast<std::size_t>(b * t)}, {64, 1}, i(ch), i(h), i(w), i(t),
-             i(b * t), features.buffer(), features.offset(), coords.buffer(), coords.offset(), out.buffer(),
+             {static_cast<std::size_t>(s.ch), static_cast<std::size_t>(s.b * s.t)}, {64, 1}, i(s.ch), i(s.h), i(s.w),
+             i(s.t), i(s.b * s.t), features.buffer(), features.offset(), coords.buffer(), coords.offset(), out.buffer(),
              out.offset());
+}
+
+void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
+                                    float eps) {
+  const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
+  const auto i = as_int;
+  ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)}, {16},
+             i(s.ch), i(s.h), i(s.w), i(s.t), i(s.b * s.t), eps, features.buffer(), features.offset(), coords.buffer(),
+             coords.offset(), out.buffer(), out.offset());
 }
 
 void grid_sample_backward(Context& ctx, const GridSampleIndex& index, const Tensor& dout, Tensor& dfeatures) {

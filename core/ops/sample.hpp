@@ -34,6 +34,11 @@ GridSampleIndex grid_sample_index(Context& ctx, const std::vector<float>& coords
 
 void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out);
 
+// l2_normalize_forward(grid_sample_forward(features, coords)) per ray in one pass (inference:
+// C_p for the decoder), equal to the two ops up to rounding of the squared norm.
+void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
+                                    float eps = 1e-12f);
+
 // dout [B * T, Ch] -> dfeatures [B, Ch, H, W] (overwritten; pixels no ray reaches get 0).
 // No gradient flows to the coordinates.
 void grid_sample_backward(Context& ctx, const GridSampleIndex& index, const Tensor& dout, Tensor& dfeatures);

@@ -2,6 +2,7 @@
 #include <cmath>
 
 #include "core/ops/sample.hpp"
+#include "tests/reference/normalize.hpp"
 #include "tests/reference/numeric_grad.hpp"
 #include "tests/reference/sample.hpp"
 #include "tests/testing.hpp"
@@ -60,6 +61,15 @@ TEST_P(SampleTest, ForwardAndBackwardMatchDoubleReference) {
   EXPECT_TRUE(testing::all_close(out.to_host(ctx),
                                  reference::grid_sample_forward(reference::to_double(fv), reference::to_double(cv), d),
                                  2 * pos + 1e-6, 0));
+
+  // The fused sample + L2 normalisation against the two references composed. A normalised
+  // value errs by the sample's error over the row norm (at least ~sqrt(channels / 3) / 2 here).
+  Tensor normalized = Tensor::empty(ctx, {p.batch * p.rays, p.channels});
+  grid_sample_normalized_forward(ctx, features, coords, normalized);
+  const auto sampled = reference::grid_sample_forward(reference::to_double(fv), reference::to_double(cv), d);
+  EXPECT_TRUE(testing::all_close(
+      normalized.to_host(ctx), reference::l2_normalize_forward(sampled, p.batch * p.rays, p.channels, 1e-12),
+      4 * pos + 2e-6, 1e-6));
 
   const GridSampleIndex index = grid_sample_index(ctx, cv, p.batch, p.rays, p.height, p.width);
   Tensor dout = Tensor::from_host(ctx, {p.batch * p.rays, p.channels}, gv);
