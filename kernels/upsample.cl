@@ -33,21 +33,45 @@ inline void reaching_outputs(const int i, const float scale, const int out_size,
   *hi = min(out_size - 1, (int)floor((float)(i + 1) / scale) + 1);
 }
 
-// One work-item per output element: (x, y, plane = n * C + c).
-__kernel void upsample_bilinear_forward(const int in_h, const int in_w, const int out_h, const int out_w,
-                                        const float scale_h, const float scale_w, __global const float* x,
-                                        const int x_off, __global float* y, const int y_off, const int accumulate) {
-  const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
-  if (ox >= out_w || oy >= out_h) return;
+// The bilinear value of plane `in` (in_h x in_w) at output pixel (oy, ox).
+inline float bilinear_at(__global const float* in, const int in_h, const int in_w, const float scale_h,
+                         const float scale_w, const int oy, const int ox) {
   float wy1, wx1;
   const int y0 = src_index(oy, scale_h, in_h, &wy1), x0 = src_index(ox, scale_w, in_w, &wx1);
   const int y1 = min(y0 + 1, in_h - 1), x1 = min(x0 + 1, in_w - 1);
-  __global const float* in = x + x_off + plane * in_h * in_w;
   const float top = (1.0f - wx1) * in[y0 * in_w + x0] + wx1 * in[y0 * in_w + x1];
   const float bottom = (1.0f - wx1) * in[y1 * in_w + x0] + wx1 * in[y1 * in_w + x1];
+  return (1.0f - wy1) * top + wy1 * bottom;
+}
+
+// One work-item per output element: (x, y, plane = n * C + c).
+__kernel void upsample_bilinear_forward(const int in_h, const int in_w, const int out_h, const int out_w,
+                                        const float scale_h, const float scale_w, __global const float* x,
+                                        const int x_off, __global float* y, const int y_off) {
+  const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
+  if (ox >= out_w || oy >= out_h) return;
+  y[y_off + (plane * out_h + oy) * out_w + ox] =
+      bilinear_at(x + x_off + plane * in_h * in_w, in_h, in_w, scale_h, scale_w, oy, ox);
+}
+
+// y += up(a) + up(b) + up(c) in one pass over y (sums of upsampled maps, e.g. the local
+// feature map); a source of size 0 x 0 is skipped.
+__kernel void upsample_bilinear_accumulate3(const int out_h, const int out_w,
+                                            const int a_h, const int a_w, const float a_sh, const float a_sw,
+                                            __global const float* a, const int a_off,
+                                            const int b_h, const int b_w, const float b_sh, const float b_sw,
+                                            __global const float* b, const int b_off,
+                                            const int c_h, const int c_w, const float c_sh, const float c_sw,
+                                            __global const float* c, const int c_off,
+                                            __global float* y, const int y_off) {
+  const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
+  if (ox >= out_w || oy >= out_h) return;
   __global float* out = y + y_off + (plane * out_h + oy) * out_w + ox;
-  const float v = (1.0f - wy1) * top + wy1 * bottom;
-  *out = accumulate ? *out + v : v;
+  float v = *out;
+  v += bilinear_at(a + a_off + plane * a_h * a_w, a_h, a_w, a_sh, a_sw, oy, ox);
+  if (b_h > 0) v += bilinear_at(b + b_off + plane * b_h * b_w, b_h, b_w, b_sh, b_sw, oy, ox);
+  if (c_h > 0) v += bilinear_at(c + c_off + plane * c_h * c_w, c_h, c_w, c_sh, c_sw, oy, ox);
+  *out = v;
 }
 
 // One work-item per input element: a gather over the outputs that reach it, rows then

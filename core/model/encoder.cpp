@@ -268,8 +268,10 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   const auto as_conv = [&](const Tensor& w) { return w.view({w.dim(0), w.dim(1), 1, 1}); };
   const Tensor projected0 = conv2d_forward(ctx, sources[0], as_conv(slices[0]), &bias, {});
   ctx.copy(projected0.buffer(), local.buffer());
+  std::vector<Tensor> projected;
   for (std::size_t i = 1; i < sources.size(); ++i)
-    upsample_bilinear_accumulate(ctx, conv2d_forward(ctx, sources[i], as_conv(slices[i]), nullptr, {}), local);
+    projected.push_back(conv2d_forward(ctx, sources[i], as_conv(slices[i]), nullptr, {}));
+  upsample_bilinear_accumulate(ctx, projected, local);
 }
 
 namespace {

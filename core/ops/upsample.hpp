@@ -3,14 +3,17 @@
 // to 112x112). The output size is the shape of the output tensor.
 #pragma once
 
+#include <vector>
+
 #include "core/tensor.hpp"
 
 namespace rayonet {
 
 // x [N, C, H, W] -> y [N, C, H_out, W_out].
 void upsample_bilinear_forward(Context& ctx, const Tensor& x, Tensor& y);
-// y += upsample(x): sums of upsampled maps without a temporary for each.
-void upsample_bilinear_accumulate(Context& ctx, const Tensor& x, Tensor& y);
+// y += upsample(x_1) + ... for 1 to 3 maps x_i of y's batch and channels (each its own H
+// and W), in one pass over y: sums of upsampled maps without a temporary for each.
+void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, Tensor& y);
 // dy [N, C, H_out, W_out] -> dx [N, C, H, W] (overwritten). A gather: each input pixel sums
 // the gradients of the outputs it feeds in a fixed order, so results are deterministic.
 void upsample_bilinear_backward(Context& ctx, const Tensor& dy, Tensor& dx);

@@ -38,7 +38,7 @@ TEST_P(UpsampleTest, ForwardAndBackwardMatchDoubleReference) {
   // Accumulating onto a map that holds values already adds exactly that map.
   const auto base = testing::random_vector(static_cast<std::size_t>(planes) * p.out_h * p.out_w, 103);
   Tensor acc = Tensor::from_host(ctx, y.shape(), base);
-  upsample_bilinear_accumulate(ctx, x, acc);
+  upsample_bilinear_accumulate(ctx, {x}, acc);
   std::vector<double> want_acc =
       reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w);
   for (std::size_t i = 0; i < want_acc.size(); ++i) want_acc[i] += base[i];
@@ -82,6 +82,29 @@ TEST(Upsample, ReferenceBackwardMatchesFiniteDifferences) {
       x);
   const auto want = reference::upsample_bilinear_backward(g, planes, h, w, out_h, out_w);
   for (std::size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(fd[i], want[i], 1e-8) << i;
+}
+
+// Three maps of different sizes summed into one in a single pass, against the reference
+// upsampling of each.
+TEST(Upsample, AccumulatesThreeMapsOfDifferentSizes) {
+  Context& ctx = testing::device();
+  const int planes = 2 * 3, oh = 29, ow = 17;
+  const int sizes[3][2] = {{15, 9}, {8, 5}, {4, 3}};
+  const auto base = testing::random_vector(static_cast<std::size_t>(planes) * oh * ow, 140);
+  std::vector<double> want(base.begin(), base.end());
+  std::vector<Tensor> xs;
+  for (int i = 0; i < 3; ++i) {
+    const auto xv = testing::random_vector(static_cast<std::size_t>(planes) * sizes[i][0] * sizes[i][1], 141 + i);
+    xs.push_back(Tensor::from_host(ctx, {2, 3, sizes[i][0], sizes[i][1]}, xv));
+    const auto up = reference::upsample_bilinear_forward(reference::to_double(xv), planes, sizes[i][0], sizes[i][1], oh, ow);
+    for (std::size_t j = 0; j < want.size(); ++j) want[j] += up[j];
+  }
+  Tensor y = Tensor::from_host(ctx, {2, 3, oh, ow}, base);
+  upsample_bilinear_accumulate(ctx, xs, y);
+  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, 1e-5, 0));
+  Tensor wrong = Tensor::empty(ctx, {2, 4, 3, 3});
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], wrong}, y), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], xs[1], xs[2], xs[0]}, y), Error);
 }
 
 TEST(Upsample, RejectsBadShapes) {
