@@ -13,7 +13,7 @@ struct ReconstructOptions {
   int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
   int grid_size = 256;     // the regular grid is grid_size x grid_size x M
   float threshold = 0.2f;  // on probabilities
-  int ray_batch = 1024;    // rays per network pass
+  int ray_batch = 16384;   // rays per network pass (S = 128: the whole frustum at once)
   float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
   Cutout cutout = Cutout::None;
 };
