@@ -1,7 +1,8 @@
 // Conv2d helpers around GEMM, NCHW, fp32. The convolution itself is a GEMM over the column
 // matrix col[n][r][p], r = (c * KH + kh) * KW + kw, p = oh * OW + ow, which holds the input
 // pixel under kernel tap (kh, kw) of output pixel p (zero where it falls into the padding).
-//   im2col:           x -> col
+//   im2col_panels:    x -> col, laid out as the panels the forward GEMM reads
+//   im2col_rows:      x -> col^T (rows = output pixels), read in place by the weight gradient
 //   col2im:           col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
 //   conv2d_bias_fill: y[n][c][p] = bias[c] (the GEMM then accumulates onto it)
 //   conv2d_bias_grad: db[c] = sum over n, p of dy[n][c][p], one work-group per channel
@@ -22,24 +23,32 @@
 #define BIAS_GRAD_LOCAL 64  // work-group size of conv2d_bias_grad; a power of two
 #endif
 
-// Work-item (ow, oh, n * C + c) writes the KH * KW column entries of input channel c for
-// output pixel (oh, ow): neighbouring work-items write neighbouring floats, and no index needs
-// a division.
-__kernel void im2col(const int H, const int W, const int pad, const int OH, const int OW, __global const float* x,
-                     const int x_off, __global float* col, const int col_off) {
+// im2col straight into the GEMM's panel layout (core/ops/gemm.hpp: gemm_panel_layout):
+// entry (r, p) of image n at n * image_stride + (p / width) * K * width + r * width + p % width,
+// so the forward product reads it without a packing pass. The work-items of the last output
+// pixel also zero the last panel's lanes past P.
+__kernel void im2col_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
+                            const int width, const int image_stride, __global const float* x, const int x_off,
+                            __global float* col, const int col_off) {
   const int ow = get_global_id(0);
   const int oh = get_global_id(1);
   const int nc = get_global_id(2);
   if (ow >= OW || oh >= OH) return;
-  const int P = OH * OW;
+  const int n = nc / C, c = nc % C, P = OH * OW, K = C * KH * KW, p = oh * OW + ow;
   __global const float* src = x + x_off + nc * H * W;
-  __global float* dst = col + col_off + nc * KH * KW * P + oh * OW + ow;
+  __global float* image = col + col_off + n * image_stride;
+  __global float* dst = image + (p / width) * K * width + c * KH * KW * width + p % width;
   for (int kh = 0; kh < KH; ++kh) {
     const int h = oh * STRIDE - pad + kh;
     for (int kw = 0; kw < KW; ++kw) {
       const int w = ow * STRIDE - pad + kw;
-      dst[(kh * KW + kw) * P] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+      dst[(kh * KW + kw) * width] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
     }
+  }
+  if (p == P - 1 && P % width != 0) {
+    __global float* last = image + (P / width) * K * width + c * KH * KW * width;
+    for (int t = 0; t < KH * KW; ++t)
+      for (int q = P % width; q < width; ++q) last[t * width + q] = 0.0f;
   }
 }
 

@@ -61,14 +61,6 @@ std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
   return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
 }
 
-// col[0 .. count) = im2col of images [first, first + count) of x.
-void im2col(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
-            const Tensor& col) {
-  ctx.launch(ctx.kernel("conv2d.cl", "im2col", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-             {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
-             i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
-}
-
 // colT[0 .. count) = the transposed im2col (rows = output pixels) of images [first, first +
 // count) of x.
 void im2col_rows(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
@@ -94,7 +86,9 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
 
   Tensor y = Tensor::empty(ctx, g.y_shape());
   const std::int64_t chunk = chunk_images(g, params);
-  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, g.k(), g.p()}) : Tensor();
+  // im2col writes the columns in the GEMM's panel layout (no packing pass).
+  const PanelLayout panels = gemm_panel_layout(g.k(), g.p());
+  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, panels.floats()}) : Tensor();
   GemmShape s;  // y_n [Cout, P] = W [Cout, K] x col_n [K, P] (+ y_n, which holds the bias)
   s.m = g.cout;
   s.n = g.p();
@@ -113,9 +107,12 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
   }
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    im2col(ctx, g, x, first, count, col);
-    gemm_strided_batched(ctx, s, w_ref, 0, {&col.buffer(), 0, g.p()}, g.k() * g.p(),
-                         {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
+    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+               {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
+               i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
+               col.offset());
+    gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(), {&y.buffer(), first * y_stride, g.p()},
+                                y_stride, count);
   }
   return y;
 }

@@ -167,6 +167,35 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   }
 }
 
+PanelLayout gemm_panel_layout(std::int64_t k, std::int64_t n) {
+  PanelLayout l;
+  l.width = 16 * vectors_for(n);
+  l.panels = ceil_div(n, l.width);
+  l.panel_stride = k * l.width;
+  return l;
+}
+
+void gemm_strided_batched_panels(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a,
+                                 const Buffer<float>& panels, std::int64_t b_offset, std::int64_t stride_b,
+                                 const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e) {
+  if (s.m <= 0 || s.n <= 0 || s.k < 0 || batch <= 0 || s.trans_b == Transpose::Yes)
+    throw Error("gemm: empty problem or transposed panels (M=" + std::to_string(s.m) + ", N=" + std::to_string(s.n) +
+                ", K=" + std::to_string(s.k) + ", batch=" + std::to_string(batch) + ")");
+  const bool ta = s.trans_a == Transpose::Yes;
+  check_ref(a, "A", ta ? s.k : s.m, ta ? s.m : s.k, stride_a, batch);
+  check_ref(c, "C", s.m, s.n, stride_c, batch);
+  check_epilogue(e, s.m, s.n, batch);
+  const PanelLayout l = gemm_panel_layout(s.k, s.n);
+  const std::int64_t last = b_offset + (batch - 1) * stride_b + l.floats();
+  if (b_offset < 0 || stride_b < 0 || last > static_cast<std::int64_t>(panels.size()) ||
+      static_cast<std::int64_t>(panels.offset()) + last > INT_MAX)
+    throw Error("gemm: the panels of B run past the end of their buffer of " + std::to_string(panels.size()) +
+                " floats");
+  run_tiled(ctx, s, a, stride_a,
+            TiledB{panels, static_cast<std::int64_t>(panels.offset()) + b_offset, l.width, l.panel_stride, stride_b}, c,
+            stride_c, batch, e);
+}
+
 PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b) {
   if (b.rank() != 2 || b.empty()) throw Error("gemm_pack_b: B must be a non-empty matrix, got " + shape_string(b.shape()));
   GemmShape s;

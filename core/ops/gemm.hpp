@@ -48,6 +48,23 @@ void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const
           Tensor& c, const GemmEpilogue& epilogue = {});
 
 PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b);
+
+// The panels the GEMM kernel reads op(B) (K x N) as: ceil(N / width) panels of K rows of
+// `width` floats, column j of op(B) at panel j / width, lane j % width, zero past N. A
+// producer that can write B this way (im2col) saves the copy into it.
+struct PanelLayout {
+  std::int64_t width = 0, panels = 0;
+  std::int64_t panel_stride = 0;  // floats per panel: K * width
+  std::int64_t floats() const { return panels * panel_stride; }
+};
+PanelLayout gemm_panel_layout(std::int64_t k, std::int64_t n);
+
+// gemm_strided_batched with op(B) of matrix i already in gemm_panel_layout(K, N), starting
+// at b_offset + i * stride_b floats of `panels`.
+void gemm_strided_batched_panels(Context& ctx, const GemmShape& shape, const MatrixRef& a, std::int64_t stride_a,
+                                 const Buffer<float>& panels, std::int64_t b_offset, std::int64_t stride_b,
+                                 const MatrixRef& c, std::int64_t stride_c, std::int64_t batch,
+                                 const GemmEpilogue& epilogue = {});
 // The tensor form with a packed op(B).
 void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,
           const GemmEpilogue& epilogue = {});
