@@ -1,5 +1,7 @@
 #include "bench/bench_model.hpp"
 
+#include <algorithm>
+#include <chrono>
 #include <memory>
 #include <random>
 
@@ -41,6 +43,15 @@ std::unique_ptr<RayONet> make_network(Context& ctx, const ModelBenchOptions& o, 
   return net;
 }
 
+// Multiply-adds x 2 of the mixer's and decoder's linear layers for one ray (the CBNs'
+// per-image gamma and beta and the elementwise work are left out).
+double decoder_flops_per_ray(const ModelConfig& c) {
+  const double in = c.mixer_in(), h = c.hidden_dim;
+  double macs = in * h + h * h + (in != h ? in * h : 0);  // mixer block 0: fc_0, fc_1, shortcut
+  macs += (c.mixer_blocks - 1) * 2 * h * h + c.decoder_blocks * 2 * h * h + h * c.samples;
+  return 2 * macs;
+}
+
 }  // namespace
 
 ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
@@ -72,7 +83,20 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
       row.description = "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
                         std::to_string(row.rays_per_image) + " rays x " + std::to_string(M) + " samples in " +
                         std::to_string(ro.ray_batch) + "-ray batches";
-      row.timing = time_median([&] { (void)query_frustum(ctx, *net, image, ro); }, o.timing);
+      std::vector<double> decoder_ms;  // per call, warm-ups first
+      row.timing = time_median(
+          [&] {
+            double encoder_ms = 0;
+            const auto t0 = std::chrono::steady_clock::now();
+            (void)query_frustum(ctx, *net, image, ro, {}, &encoder_ms);
+            decoder_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
+                                 encoder_ms);
+          },
+          o.timing);
+      std::vector<double> timed(decoder_ms.end() - o.timing.repeats, decoder_ms.end());
+      std::nth_element(timed.begin(), timed.begin() + static_cast<std::ptrdiff_t>(timed.size() / 2), timed.end());
+      row.decoder_ms = timed[timed.size() / 2];
+      row.decoder_gflops = decoder_flops_per_ray(c) * static_cast<double>(row.rays_per_image) / (row.decoder_ms * 1e6);
     } else {
       // One training step as core/train/trainer.cpp takes it, on a synthetic batch that stays
       // on the device (no loading, no upload, no gradient check).

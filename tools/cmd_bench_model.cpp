@@ -61,7 +61,9 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
                                 {"images", row.images},
                                 {"rays_per_image", row.rays_per_image},
                                 {"ms", row.timing.median_ms},
-                                {"spread", row.timing.spread}});
+                                {"spread", row.timing.spread},
+                                {"decoder_ms", row.decoder_ms},
+                                {"decoder_gflops", row.decoder_gflops}});
     std::cout << out.dump(2) << "\n";
     return;
   }
@@ -71,6 +73,10 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
   for (const auto& row : r.rows)
     std::printf("%-10s %12.2f %7.0f%%  %s\n", row.name.c_str(), row.timing.median_ms, 100 * row.timing.spread,
                 row.description.c_str());
+  for (const auto& row : r.rows)
+    if (row.decoder_ms > 0)
+      std::printf("%s: after the encoder %.2f ms, mixer + decoder products at %.1f GFLOP/s\n", row.name.c_str(),
+                  row.decoder_ms, row.decoder_gflops);
 }
 
 }  // namespace
