@@ -32,6 +32,11 @@ Shape maxpool_output_shape(const char* op, const Shape& x_shape, const MaxPool2d
   return {x_shape[0], x_shape[1], span_h / p.stride + 1, span_w / p.stride + 1};
 }
 
+std::string pool_options(const MaxPool2dParams& p) {
+  return "-DPOOL_K=" + std::to_string(p.kernel) + " -DPOOL_STRIDE=" + std::to_string(p.stride) +
+         " -DPOOL_PAD=" + std::to_string(p.padding);
+}
+
 }  // namespace
 
 MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2dParams& params) {
@@ -39,9 +44,8 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
   MaxPool2dResult r;
   r.output = Tensor::empty(ctx, ys);
   r.indices = ctx.alloc<int>(sz(shape_numel(ys)));
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward"), {sz(ys[3]), sz(ys[2]), sz(ys[0] * ys[1])},
-             {kLocalX, kLocalY, 1}, i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), params.kernel, params.stride,
-             params.padding, x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)), {sz(ys[3]), sz(ys[2]), sz(ys[0] * ys[1])},
+             {kLocalX, kLocalY, 1}, i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
              i32(r.indices.offset()));
   return r;
 }
@@ -55,9 +59,9 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
     throw Error(std::string(op) + ": " + std::to_string(indices.size()) + " indices for dy " +
                 shape_string(dy.shape()));
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward"), {sz(x_shape[3]), sz(x_shape[2]), sz(ys[0] * ys[1])},
-             {kLocalX, kLocalY, 1}, i32(x_shape[2]), i32(x_shape[3]), i32(ys[2]), i32(ys[3]), params.kernel,
-             params.stride, params.padding, dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(),
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward", pool_options(params)),
+             {sz(x_shape[3]), sz(x_shape[2]), sz(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, i32(x_shape[2]), i32(x_shape[3]),
+             i32(ys[2]), i32(ys[3]), dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(),
              dx.offset());
   return dx;
 }
