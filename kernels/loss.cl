@@ -7,15 +7,23 @@
 #endif
 
 // Binary cross-entropy with logits, in the overflow-free form
-// max(x, 0) - x * y + log1p(exp(-|x|)).
+// max(x, 0) - x * y + log1p(exp(-|x|)). Each row is summed as 16 interleaved partial sums
+// (explicit float16, so exp and log1p vectorise along the row), then the lanes in order and
+// the tail past the last whole vector: a fixed order, so results are reproducible.
+float16 bce16(const float16 x, const float16 y) { return fmax(x, 0.0f) - x * y + log1p(exp(-fabs(x))); }
+
 __kernel void bce_row_sums(const int rows, const int cols, __global const float* logits, const int l_off,
                            __global const float* targets, const int t_off, __global float* row_sums) {
   const int r = get_global_id(0);
   if (r >= rows) return;
   logits += l_off + r * cols;
   targets += t_off + r * cols;
+  const int whole = cols / 16;
+  float16 acc16 = (float16)0.0f;
+  for (int v = 0; v < whole; ++v) acc16 += bce16(vload16(v, logits), vload16(v, targets));
   float acc = 0.0f;
-  for (int c = 0; c < cols; ++c) {
+  for (int lane = 0; lane < 16; ++lane) acc += ((const float*)&acc16)[lane];
+  for (int c = whole * 16; c < cols; ++c) {
     const float x = logits[c];
     acc += fmax(x, 0.0f) - x * targets[c] + log1p(exp(-fabs(x)));
   }

@@ -38,8 +38,9 @@ struct LossCase {
 
 class LossTest : public ::testing::TestWithParam<LossCase> {};
 
-// Forward: each row is an in-order fp32 sum of `cols` terms and the rows are folded by a
-// tree, so the relative error stays below ~cols * 2^-24 ~ 1e-5 for cols = 128.
+// Forward: each row is a fp32 sum of `cols` terms (16 interleaved partial sums, then a tail)
+// and the rows are folded by a tree, so the relative error stays below ~cols * 2^-24 ~ 1e-5
+// for cols = 128.
 // Backward: a few roundings per element, rtol 1e-5 plus atol 1e-7 / rows for the terms that
 // cancel to ~0 (sigmoid ~ y).
 TEST_P(LossTest, MatchesDoubleReference) {
@@ -67,7 +68,7 @@ TEST_P(LossTest, MatchesDoubleReference) {
 }
 
 INSTANTIATE_TEST_SUITE_P(AwkwardSizes, LossTest,
-                         ::testing::Values(LossCase{1, 1}, LossCase{7, 128}, LossCase{33, 7}, LossCase{257, 128},
+                         ::testing::Values(LossCase{1, 1}, LossCase{7, 128}, LossCase{33, 7}, LossCase{5, 37}, LossCase{257, 128},
                                            LossCase{3 * 1024 + 5, 128}),
                          [](const ::testing::TestParamInfo<LossCase>& param_info) {
                            return std::to_string(param_info.param.rows) + "x" + std::to_string(param_info.param.cols);
