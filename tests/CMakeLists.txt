@@ -52,3 +52,8 @@ if(NOT RAYONET_SANITIZE)
             "${CMAKE_SOURCE_DIR}" "${CMAKE_CXX_COMPILER}")
   set_tests_properties(install.find_package PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
 endif()
+
+# ShapeNet's protocol end to end on tests/fixtures/shapenet_tiny: prepare --onet, train, eval --onet.
+add_test(NAME cli.shapenet_end_to_end
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/data/test_shapenet_cli.sh" $<TARGET_FILE:rayonet> "${CMAKE_SOURCE_DIR}")
+set_tests_properties(cli.shapenet_end_to_end PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)

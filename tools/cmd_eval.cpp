@@ -1,14 +1,18 @@
-// rayonet eval --data DIR --model M [--split test] [--view 0] [--resolution S] [--threshold T]
-//   [--json FILE] [--csv FILE] [--limit N]: the ONet evaluation protocol (SPEC.md section 4)
-//   over the objects of DIR/<category>/<split>.lst of a prepared dataset.
+// rayonet eval --data DIR | --onet ONET_DIR --model M [--split test] [--view 0] [--resolution S]
+//   [--threshold T] [--json FILE] [--csv FILE] [--limit N]: the ONet evaluation protocol
+//   (SPEC.md section 4) over the objects of DIR/<category>/<split>.lst of a prepared dataset,
+//   or of ONet's preprocessed ShapeNet directly (points.npz, pointcloud.npz, img_choy2016).
+//   Categories in the papers' order (core/data/shapenet), named.
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <map>
 #include <memory>
 #include <nlohmann/json.hpp>
 
+#include "core/data/shapenet.hpp"
 #include "core/eval/summary.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/model/checkpoint.hpp"
@@ -20,21 +24,70 @@ namespace rayonet::tools {
 namespace {
 
 struct EvalArgs {
-  std::string data, split = "test", model, json, csv;
+  std::string data, onet, split = "test", model, json, csv;
   int limit = 0;  // objects per category; 0: all
   EvalOptions options;
 };
 
-// The objects of the split (core/data/dataset), at most limit per category.
+ObjectRecord failed_record(const data::DatasetObject& object, const std::string& error) {
+  ObjectRecord r;
+  r.object = object;
+  r.failed = true;
+  r.error = error;
+  return r;
+}
+
+// The objects of the split (a prepared dataset, or the ONet layout), at most limit per
+// category, in the papers' category order. Listed objects that are unfinished (no `done`) or
+// absent come back failed, with the reason, to be reported and left out of the means.
 std::vector<ObjectRecord> list_objects(const EvalArgs& args) {
   std::vector<ObjectRecord> records;
-  std::map<std::string, int> taken;  // per category
-  for (const data::DatasetObject& o : data::list_split(args.data, args.split)) {
-    if (args.limit > 0 && ++taken[o.category] > args.limit) continue;
-    records.emplace_back();
-    records.back().object = o;
+  if (args.onet.empty()) {
+    std::vector<data::DatasetObject> incomplete;
+    for (const data::DatasetObject& o : data::list_split(args.data, args.split, {}, &incomplete)) {
+      records.emplace_back();
+      records.back().object = o;
+    }
+    for (const data::DatasetObject& o : incomplete)
+      records.push_back(failed_record(o, "listed in " + o.category + "/" + args.split + ".lst but '" + o.dir +
+                                             "/done' is missing (unfinished or deleted; run prepare again)"));
+  } else {
+    const data::OnetSplit split = data::list_onet_split(args.onet, args.split);
+    for (const data::OnetModel& m : split.models) {
+      records.emplace_back();
+      records.back().object = {m.category, m.model, m.dir};
+    }
+    for (const data::OnetModel& m : split.missing)
+      records.push_back(failed_record({m.category, m.model, m.dir}, "listed in " + m.category + "/" + args.split +
+                                                                        ".lst but its folder '" + m.dir + "' is missing"));
   }
-  return records;
+  // Stable: list order within a category.
+  std::stable_sort(records.begin(), records.end(), [](const ObjectRecord& a, const ObjectRecord& b) {
+    const int ra = data::shapenet_category_rank(a.object.category), rb = data::shapenet_category_rank(b.object.category);
+    return ra != rb ? ra < rb : a.object.category < b.object.category;
+  });
+  std::vector<ObjectRecord> kept;
+  std::map<std::string, int> taken;  // per category
+  for (ObjectRecord& r : records)
+    if (args.limit <= 0 || ++taken[r.object.category] <= args.limit) kept.push_back(std::move(r));
+  return kept;
+}
+
+// One ONet model: its view's image and camera from img_choy2016, the ground truth from
+// points.npz and pointcloud.npz (normalised frame: the mesh goes through world_mat, then loc
+// and scale, as the reference's fix_Rt_camera).
+ObjectEvaluation evaluate_onet_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+                                      const EvalOptions& options) {
+  const data::OnetModel m{object.category, object.model, object.dir};
+  const data::EvalGroundTruth truth = data::load_onet_ground_truth(m);
+  const std::vector<Camera> cameras = data::load_onet_cameras(m);
+  if (options.view < 0 || static_cast<std::size_t>(options.view) >= cameras.size())
+    throw Error("'" + object.dir + "/img_choy2016/cameras.npz' has " + std::to_string(cameras.size()) +
+                " views, no view " + std::to_string(options.view));
+  return evaluate_view(ctx, net, data::onet_image_path(m, options.view),
+                       Camera::shapenet(cameras[static_cast<std::size_t>(options.view)].R,
+                                        cameras[static_cast<std::size_t>(options.view)].t),
+                       truth, options);
 }
 
 nlohmann::json metrics_json(const Metrics& m) {
@@ -44,17 +97,18 @@ nlohmann::json metrics_json(const Metrics& m) {
   return j;
 }
 
-nlohmann::json summary_json(const CategorySummary& c) {
-  return {{"objects", c.objects}, {"evaluated", c.evaluated()}, {"failed", c.failed}, {"empty", c.empty},
+nlohmann::json summary_json(const CategorySummary& c, const std::string& name = "") {
+  return {{"name", name.empty() ? c.category : name}, {"objects", c.objects}, {"evaluated", c.evaluated()}, {"failed", c.failed}, {"empty", c.empty},
           {"metrics", metrics_json(c.mean)}};
 }
 
 std::string status(const ObjectRecord& r) { return r.failed ? "failed" : r.evaluation.metrics.empty ? "empty" : "ok"; }
 
 void write_json(const std::string& path, const EvalArgs& args, const std::vector<ObjectRecord>& records,
-                const EvalSummary& s) {
+                const EvalSummary& s, const std::map<std::string, std::string>& metadata) {
   const ReconstructOptions& ro = args.options.reconstruct;
-  nlohmann::json j = {{"data", args.data},
+  nlohmann::json j = {{"data", args.onet.empty() ? args.data : args.onet},
+                      {"layout", args.onet.empty() ? "prepared" : "onet"},
                       {"split", args.split},
                       {"model", args.model},
                       {"view", args.options.view},
@@ -66,7 +120,10 @@ void write_json(const std::string& path, const EvalArgs& args, const std::vector
                       {"mean", summary_json(s.overall)}};
   j["mean"]["categories"] = s.averaged_categories;
   j["categories"] = nlohmann::json::object();
-  for (const CategorySummary& c : s.categories) j["categories"][c.category] = summary_json(c);
+  for (const CategorySummary& c : s.categories)
+    j["categories"][c.category] = summary_json(c, data::shapenet_category_name(c.category, metadata));
+  j["category_order"] = nlohmann::json::array();
+  for (const CategorySummary& c : s.categories) j["category_order"].push_back(c.category);
   j["objects"] = nlohmann::json::array();
   for (const ObjectRecord& r : records) {
     nlohmann::json o = {{"category", r.object.category},
@@ -133,10 +190,13 @@ void print_row(const CategorySummary& c) {
               m.chamfer_l1_x10(), m.normal_consistency, m.fscore);
 }
 
-void print_table(const EvalSummary& s) {
+void print_table(const EvalSummary& s, const std::map<std::string, std::string>& metadata) {
   std::printf("%-16s %7s %6s %5s %7s %9s %7s %7s\n", "category", "objects", "failed", "empty", "IoU", "CD-L1x10",
               "NC", "F@0.01");
-  for (const CategorySummary& c : s.categories) print_row(c);
+  for (CategorySummary c : s.categories) {
+    c.category = data::shapenet_category_name(c.category, metadata);
+    print_row(c);
+  }
   CategorySummary mean = s.overall;
   mean.category = "mean (" + std::to_string(s.averaged_categories) + " cat.)";
   print_row(mean);
@@ -148,8 +208,18 @@ void run_eval(const GlobalOptions& global, const EvalArgs& args) {
   RayONet net(ctx, checkpoint_config(args.model));
   load_checkpoint(ctx, args.model, net.weights());
   std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), ctx.device().name.c_str());
-  std::fprintf(stderr, "evaluating %zu objects of '%s' (split %s, view %d, resolution %d)\n", records.size(),
-               args.data.c_str(), args.split.c_str(), args.options.view, args.options.reconstruct.resolution);
+  const bool onet = !args.onet.empty();
+  std::map<std::string, std::string> metadata;
+  if (onet) {
+    try {
+      metadata = data::read_onet_metadata(args.onet);
+    } catch (const Error& e) {
+      std::fprintf(stderr, "rayonet: warning: %s (categories shown by id)\n", e.what());
+    }
+  }
+  std::fprintf(stderr, "evaluating %zu objects of '%s' (%s, split %s, view %d, resolution %d)\n", records.size(),
+               (onet ? args.onet : args.data).c_str(), onet ? "ONet layout" : "prepared", args.split.c_str(),
+               args.options.view, args.options.reconstruct.resolution);
 
   const bool tty = isatty(fileno(stderr));
   ProgressBar bar("eval", static_cast<std::int64_t>(records.size()));
@@ -157,7 +227,9 @@ void run_eval(const GlobalOptions& global, const EvalArgs& args) {
     ObjectRecord& r = records[i];
     const auto start = std::chrono::steady_clock::now();
     try {
-      r.evaluation = evaluate_object(ctx, net, r.object, args.options);
+      if (r.failed) throw Error(r.error);  // listed but absent or unfinished
+      r.evaluation = onet ? evaluate_onet_object(ctx, net, r.object, args.options)
+                          : evaluate_object(ctx, net, r.object, args.options);
     } catch (const Error& e) {
       r.failed = true;
       r.error = e.what();
@@ -169,8 +241,8 @@ void run_eval(const GlobalOptions& global, const EvalArgs& args) {
   }
 
   const EvalSummary s = summarize(records);
-  print_table(s);
-  if (!args.json.empty()) write_json(args.json, args, records, s);
+  print_table(s, metadata);
+  if (!args.json.empty()) write_json(args.json, args, records, s, metadata);
   if (!args.csv.empty()) write_csv(args.csv, records);
   std::fflush(stdout);  // the table before the error below when both go to one log
   if (s.overall.failed)
@@ -184,7 +256,11 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   CLI::App* cmd = app.add_subcommand("eval", "Evaluate a model on a prepared dataset (IoU, Chamfer-L1, normal consistency, F-score)");
   auto args = std::make_shared<EvalArgs>();
   EvalOptions& o = args->options;
-  cmd->add_option("--data", args->data, "Prepared dataset (rayonet prepare's OUT_DIR)")->required()->check(CLI::ExistingDirectory);
+  auto* data_option = cmd->add_option("--data", args->data, "Prepared dataset (rayonet prepare's OUT_DIR)")->check(CLI::ExistingDirectory);
+  auto* onet_option = cmd->add_option("--onet", args->onet, "ONet's preprocessed ShapeNet, evaluated directly (points.npz, pointcloud.npz, img_choy2016)")
+      ->check(CLI::ExistingDirectory);
+  data_option->excludes(onet_option);
+  onet_option->excludes(data_option);
   cmd->add_option("--model", args->model, "Model checkpoint (.safetensors)")->required()->check(CLI::ExistingFile);
   cmd->add_option("--split", args->split, "Split list to evaluate: <category>/<split>.lst");
   cmd->add_option("--view", o.view, "View whose image is reconstructed")->check(CLI::Range(0, 999));
@@ -197,7 +273,10 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--limit", args->limit, "At most N objects per category (0: all)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--json", args->json, "Write per-object, per-category and mean results as JSON");
   cmd->add_option("--csv", args->csv, "Write one row per object as CSV");
-  cmd->callback([&global, args] { run_eval(global, *args); });
+  cmd->callback([&global, args] {
+    if (args->data.empty() && args->onet.empty()) throw Error("eval needs --data PREPARED_DIR or --onet ONET_DIR");
+    run_eval(global, *args);
+  });
 }
 
 }  // namespace rayonet::tools

@@ -68,7 +68,8 @@ std::vector<std::string> read_split_list(const std::string& path) {
 }
 
 std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
-                                      const std::vector<std::string>& categories) {
+                                      const std::vector<std::string>& categories,
+                                      std::vector<DatasetObject>* incomplete) {
   if (!fs::is_directory(root)) throw Error("dataset: '" + root + "' is not a folder");
   std::vector<std::string> names = categories;
   if (names.empty()) {
@@ -82,13 +83,19 @@ std::vector<DatasetObject> list_split(const std::string& root, const std::string
   for (const std::string& category : names) {
     for (const std::string& model : read_split_list((fs::path(root) / category / (split + ".lst")).string())) {
       DatasetObject o{category, model, (fs::path(root) / category / model).string()};
+      if (!fs::exists(fs::path(o.dir) / "done") && incomplete) {
+        incomplete->push_back(std::move(o));
+        continue;
+      }
       if (!fs::exists(fs::path(o.dir) / "done"))
         throw Error("dataset: object " + category + "/" + model + " is listed in " + split + ".lst but '" + o.dir +
                     "/done' is missing (unfinished or deleted; run prepare again)");
       objects.push_back(std::move(o));
     }
   }
-  if (objects.empty()) throw Error("dataset: the " + split + " split of '" + root + "' lists no objects");
+  if (objects.empty())
+    throw Error("dataset: the " + split + " split of '" + root + "' lists no " +
+                (incomplete && !incomplete->empty() ? "finished objects (none has its done marker)" : "objects"));
   return objects;
 }
 
@@ -145,6 +152,21 @@ EvalGroundTruth load_eval_ground_truth(const DatasetObject& object) {
   const TensorFile surface = load_safetensors(surface_path);
   g.surface_points = require(surface, surface_path, "points", DType::F32, {Q, 3}).values;
   g.surface_normals = require(surface, surface_path, "normals", DType::F32, {Q, 3}).values;
+  if (meta.contains("object_to_normalised")) {
+    const nlohmann::json& f = meta["object_to_normalised"];
+    const bool ok = f.is_object() && f.contains("loc") && f["loc"].is_array() && f["loc"].size() == 3 &&
+                    f.contains("scale") && f["scale"].is_number();
+    for (std::size_t c = 0; ok && c < 3; ++c) {
+      if (!f["loc"][c].is_number()) break;
+      g.object_to_normalised_loc[c] = f["loc"][c].get<double>();
+    }
+    if (ok) g.object_to_normalised_scale = f["scale"].get<double>();
+    bool finite = ok && std::isfinite(g.object_to_normalised_scale) && g.object_to_normalised_scale > 0;
+    for (std::size_t c = 0; finite && c < 3; ++c) finite = f["loc"][c].is_number() && std::isfinite(g.object_to_normalised_loc[c]);
+    if (!finite)
+      throw Error("dataset: '" + meta_path +
+                  "': object_to_normalised is not {\"loc\": [3 finite numbers], \"scale\": a positive number}");
+  }
   return g;
 }
 

@@ -4,6 +4,7 @@
 // file is validated on load; a missing or corrupt one is an Error that names it.
 #pragma once
 
+#include <array>
 #include <cstdint>
 #include <string>
 #include <vector>
@@ -28,9 +29,12 @@ std::vector<std::string> read_split_list(const std::string& path);
 // The objects of `split` ("train", "val", "test"): the models listed in
 // ROOT/<category>/<split>.lst for every category folder (sorted by name), or only the given
 // categories. Each listed object must be complete (its `done` marker), else an Error names
-// the object and the missing file. An empty result is an Error too.
+// the object and the missing file, unless `incomplete` is given: then such objects go there
+// (for a dataset-wide run to report and skip) and the Error is only for an empty result.
+// An empty result is an Error.
 std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
-                                      const std::vector<std::string>& categories = {});
+                                      const std::vector<std::string>& categories = {},
+                                      std::vector<DatasetObject>* incomplete = nullptr);
 
 // One object's views: cameras (X_cam = R X_obj + t) and per view T rays with their packed
 // occupancy rows.
@@ -57,10 +61,16 @@ struct EvalGroundTruth {
   std::vector<std::uint8_t> occupancy;  // [P], 1 inside (unpacked)
   std::vector<float> surface_points;    // [Q, 3] area-weighted on the surface
   std::vector<float> surface_normals;   // [Q, 3] unit face normals
+  // normalised = (object - loc) / scale, where object is the frame of cameras.safetensors
+  // (X_cam = R X_object + t): meta.json's "object_to_normalised", identity when absent (our
+  // own prepare's cameras are in the normalised frame; prepare --onet's in ShapeNet's).
+  std::array<double, 3> object_to_normalised_loc = {0, 0, 0};
+  double object_to_normalised_scale = 1;
 };
 
-// Reads meta.json (format version, eval_points P, surface_points Q), points.safetensors and
-// surface.safetensors of an object and checks names, dtypes and shapes.
+// Reads meta.json (format version, eval_points P, surface_points Q, optional
+// object_to_normalised), points.safetensors and surface.safetensors of an object and checks
+// names, dtypes and shapes.
 EvalGroundTruth load_eval_ground_truth(const DatasetObject& object);
 
 // ROOT/<category>/<model>/images/NN.png for view NN.

@@ -9,6 +9,11 @@ namespace rayonet {
 namespace {
 
 constexpr const char kSuffix[] = ".npy";
+// A member's claimed uncompressed size is checked before anything is allocated: deflate
+// cannot expand by more than 1032:1, a stored member is its compressed bytes, and no array
+// rayonet reads comes near 4 GiB.
+constexpr zip_uint64_t kMaxDeflateRatio = 1032;
+constexpr zip_uint64_t kMaxMemberBytes = zip_uint64_t{4} << 30;
 
 std::string strip_suffix(const std::string& name) {
   const std::size_t n = sizeof kSuffix - 1;
@@ -68,8 +73,17 @@ NpyArray NpzFile::read(const std::string& name) const {
   zip* archive = archive_.get();
   zip_stat_t stat;
   zip_stat_init(&stat);
-  if (zip_stat_index(archive, i, 0, &stat) != 0 || !(stat.valid & ZIP_STAT_SIZE))
+  if (zip_stat_index(archive, i, 0, &stat) != 0 || !(stat.valid & ZIP_STAT_SIZE) ||
+      !(stat.valid & ZIP_STAT_COMP_SIZE) || !(stat.valid & ZIP_STAT_COMP_METHOD))
     throw Error("npz: " + source + ": cannot read its size: " + zip_strerror(archive));
+  const bool stored = stat.comp_method == ZIP_CM_STORE;
+  const zip_uint64_t limit = stored ? stat.comp_size : kMaxDeflateRatio * stat.comp_size + 1024;
+  if (stat.size > kMaxMemberBytes || stat.size > limit)
+    throw Error("npz: " + source + " claims " + std::to_string(stat.size) + " bytes uncompressed from " +
+                std::to_string(stat.comp_size) + (stored ? " stored" : " compressed") + " bytes (more than " +
+                (stat.size > kMaxMemberBytes ? std::to_string(kMaxMemberBytes) + " bytes, the most rayonet reads"
+                                             : std::string(stored ? "a stored member holds" : "deflate can expand to")) +
+                "): the archive is corrupt");
   zip_file_t* file = zip_fopen_index(archive, i, 0);
   if (!file) throw Error("npz: " + source + ": cannot open it: " + zip_strerror(archive));
   std::string data(static_cast<std::size_t>(stat.size), '\0');

@@ -109,4 +109,15 @@ TEST_F(NpzTest, CorruptMemberDataIsNamed) {
   EXPECT_EQ(npz.read("loc").shape, (Shape{3}));  // the other members still read
 }
 
+// A member whose headers claim 2 GiB uncompressed from a few hundred deflated bytes (written
+// by make_onet_fixture.py): refused by name before anything is allocated.
+TEST_F(NpzTest, ImplausibleUncompressedSizeIsRefused) {
+  const std::string path = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/onet_broken/huge_claim/points.npz";
+  const NpzFile npz(path);
+  const std::string message = error_of([&] { npz.read("points"); });
+  EXPECT_NE(message.find("'" + path + "' array 'points' claims 2147483648 bytes uncompressed"), std::string::npos)
+      << message;
+  EXPECT_EQ(npz.read("loc").shape, (Shape{3}));
+}
+
 }  // namespace rayonet

@@ -7,6 +7,16 @@
                              (a box and a sphere, one category each), 2 views per model,
                              2000-2001 points; expected.json holds what the reader must return
   tests/fixtures/onet_broken/ model folders the reader must reject, one reason each
+  tests/fixtures/shapenet_tiny/ the paper's inputs for two analytic shapes in real ShapeNet
+                             categories (a box as a car, a sphere as an airplane), 3 views each:
+                               onet/          ONet's layout (img_choy2016 JPEGs, cameras.npz,
+                                              points.npz, pointcloud.npz, .lst, metadata.yaml)
+                               shapenet_v1/   <synset>/<model>/model.obj in the original frame
+                               r2n2/          3D-R2N2's <synset>/<model>/rendering/ (NN.png
+                                              RGBA, rendering_metadata.txt)
+                             cameras.npz is derived from rendering_metadata.txt the way ONet's
+                             conversion script does (written here from its formulas);
+                             points.npz holds the analytic occupancy in the normalised frame
 
     /work/venv-torch/bin/pip install numpy pillow
     /work/venv-torch/bin/python tests/reference/make_onet_fixture.py
@@ -25,6 +35,7 @@ FIXTURES = pathlib.Path(__file__).resolve().parents[1] / "fixtures"
 NPY = FIXTURES / "npy"
 ONET = FIXTURES / "onet_tiny"
 BROKEN = FIXTURES / "onet_broken"
+SHAPENET = FIXTURES / "shapenet_tiny"
 
 IMAGE_SIZE = 137
 FOCAL_PIXELS = 149.84375  # 3D-R2N2's renders (SPEC 2)
@@ -203,9 +214,191 @@ def write_broken_models():
              loc=np.zeros(3, dtype=np.float32), scale=np.float32(1))
 
 
+def write_huge_claim():
+    """A deflated points.npz whose first member claims 2 GiB uncompressed (local and central
+    headers agree, so the archive opens): the reader must refuse before allocating."""
+    import io
+    import struct
+    import zipfile
+    folder = BROKEN / "huge_claim"
+    folder.mkdir(parents=True)
+    members = io.BytesIO()
+    with zipfile.ZipFile(members, "w", zipfile.ZIP_DEFLATED) as z:
+        for name, a in [("points", np.zeros((16, 3), dtype=np.float16)), ("loc", np.zeros(3, dtype=np.float32))]:
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, a)
+            info = zipfile.ZipInfo(name + ".npy", date_time=(1980, 1, 1, 0, 0, 0))  # deterministic
+            info.compress_type = zipfile.ZIP_DEFLATED
+            z.writestr(info, buffer.getvalue())
+    data = bytearray(members.getvalue())
+    claim = struct.pack("<I", 2**31)
+    local = data.index(b"PK\x03\x04")
+    data[local + 22:local + 26] = claim
+    central = data.index(b"PK\x01\x02")
+    data[central + 24:central + 28] = claim
+    (folder / "points.npz").write_bytes(bytes(data))
+
+
+# --- ShapeNet-layout tree -------------------------------------------------------------------
+
+CHOY_MAX_CAMERA_DISTANCE = 1.75
+# Blender's camera rotation as 3D-R2N2's renders stored it (float noise included).
+CHOY_CAM_ROT = np.array([[1.910685676922942e-15, 4.371138828673793e-08, 1.0],
+                         [1.0, -4.371138828673793e-08, -0.0],
+                         [4.371138828673793e-08, 1.0, -4.371138828673793e-08]])
+
+
+def choy_world_mat(azimuth, elevation, distance_ratio):
+    """[R|t] of 3D-R2N2's Blender camera in ShapeNet's obj frame (ONet's cameras.npz)."""
+    a, e = np.radians(-azimuth), np.radians(-elevation)
+    rig = np.array([[np.cos(a) * np.cos(e), -np.sin(a), np.cos(a) * np.sin(e)],
+                    [np.sin(a) * np.cos(e), np.cos(a), np.sin(a) * np.sin(e)],
+                    [-np.sin(e), 0, np.cos(e)]]).T
+    flip = np.diag([1.0, -1.0, -1.0])
+    rotation = flip @ CHOY_CAM_ROT.T @ rig
+    translation = flip @ (-CHOY_CAM_ROT.T @ np.array([distance_ratio * CHOY_MAX_CAMERA_DISTANCE, 0, 0]))
+    obj_to_blender = np.array([[1.0, 0, 0], [0, 0, -1], [0, 1, 0]])  # Blender's OBJ import
+    return np.concatenate([rotation @ obj_to_blender, translation[:, None]], axis=1)
+
+
+def box_mesh(centre, half):
+    """12 triangles, outward, each face with its own 4 vertices (as ShapeNet's exports)."""
+    vertices, faces = [], []
+    for axis in range(3):
+        for side in (-1.0, 1.0):
+            u, v = [(1, 2), (2, 0), (0, 1)][axis]
+            if side < 0:
+                u, v = v, u
+            base = len(vertices)
+            for du, dv in [(-1, -1), (1, -1), (1, 1), (-1, 1)]:
+                p = np.zeros(3)
+                p[axis], p[u], p[v] = side, du, dv
+                vertices.append(centre + p * half)
+            faces += [(base, base + 1, base + 2), (base, base + 2, base + 3)]
+    return np.array(vertices), np.array(faces)
+
+
+def sphere_mesh(centre, radius, rings=24, segments=48):
+    """A UV sphere, outward (CCW seen from outside)."""
+    vertices = [centre + [0, radius, 0]]
+    for i in range(1, rings):
+        theta = np.pi * i / rings
+        for j in range(segments):
+            phi = 2 * np.pi * j / segments
+            vertices.append(centre + radius * np.array([np.sin(theta) * np.sin(phi), np.cos(theta),
+                                                        np.sin(theta) * np.cos(phi)]))
+    vertices.append(centre - [0, radius, 0])
+    faces = []
+    ring = lambda i, j: 1 + (i - 1) * segments + j % segments
+    for j in range(segments):
+        faces.append((0, ring(1, j), ring(1, j + 1)))
+        faces.append((len(vertices) - 1, ring(rings - 1, j + 1), ring(rings - 1, j)))
+    for i in range(1, rings - 1):
+        for j in range(segments):
+            a, b, c, d = ring(i, j), ring(i + 1, j), ring(i + 1, j + 1), ring(i, j + 1)
+            faces += [(a, b, c), (a, c, d)]
+    return np.array(vertices), np.array(faces)
+
+
+def write_obj(path, vertices, faces):
+    path.parent.mkdir(parents=True, exist_ok=True)
+    lines = ["# rayonet fixture (ShapeNet v1 layout)"]
+    lines += [f"v {x:.7f} {y:.7f} {z:.7f}" for x, y, z in vertices]
+    lines += [f"f {a + 1} {b + 1} {c + 1}" for a, b, c in faces]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def render_silhouette(surface_original, normals, K, world_mat):
+    """RGBA: shaded dots of dense surface samples over a transparent background."""
+    cam = surface_original @ world_mat[:, :3].T + world_mat[:, 3]
+    pix = cam @ K.T
+    xy = np.floor(pix[:, :2] / pix[:, 2:]).astype(int)
+    light = np.clip(np.abs(normals @ world_mat[:, :3].T @ np.array([0.3, -0.5, -0.8])), 0.2, 1.0)
+    order = np.argsort(-cam[:, 2])  # far first, near drawn last
+    image = np.zeros((IMAGE_SIZE, IMAGE_SIZE, 4), dtype=np.uint8)
+    for k in order:
+        x, y = xy[k]
+        if 0 <= x < IMAGE_SIZE and 0 <= y < IMAGE_SIZE:
+            image[y, x] = (int(60 * light[k]), int(110 * light[k]), int(200 * light[k]), 255)
+    return image
+
+
+def write_shapenet_model(category, name, vertices, faces, loc, scale, occupancy_of, surface, normals, viewpoints,
+                         seed, n_points):
+    rng = np.random.default_rng(seed)
+    write_obj(SHAPENET / "shapenet_v1" / category / name / "model.obj", vertices, faces)
+    rendering = SHAPENET / "r2n2" / category / name / "rendering"
+    rendering.mkdir(parents=True)
+    onet = SHAPENET / "onet" / category / name
+    (onet / "img_choy2016").mkdir(parents=True)
+    (rendering / "rendering_metadata.txt").write_text(
+        "".join(f"{az} {el} 0 {ratio} 25\n" for az, el, ratio in viewpoints))
+    cameras = {}
+    for i, (az, el, ratio) in enumerate(viewpoints):
+        world = choy_world_mat(az, el, ratio)
+        cameras[f"camera_mat_{i}"] = K_PIXELS
+        cameras[f"world_mat_{i}"] = world
+        rgba = render_silhouette(surface * scale + loc, normals, K_PIXELS, world)
+        Image.fromarray(rgba, "RGBA").save(rendering / f"{i:02d}.png")
+        rgb = np.where(rgba[..., 3:] > 0, rgba[..., :3], 255).astype(np.uint8)  # ONet's JPEGs: on white
+        Image.fromarray(rgb).save(onet / "img_choy2016" / f"{i:03d}.jpg", quality=90)
+    np.savez(onet / "img_choy2016" / "cameras.npz", **cameras)
+    points = rng.uniform(-0.55, 0.55, (n_points, 3)).astype(np.float16)
+    occupied = occupancy_of(points.astype(np.float64))
+    loc32, scale32 = np.asarray(loc, dtype=np.float32), np.float32(scale)
+    np.savez(onet / "points.npz", points=points, occupancies=np.packbits(occupied), loc=loc32, scale=scale32)
+    pick = rng.choice(len(surface), 1500, replace=False)
+    np.savez(onet / "pointcloud.npz", points=surface[pick].astype(np.float16),
+             normals=normals[pick].astype(np.float16), loc=loc32, scale=scale32)
+    for split in ("train", "val", "test"):
+        (onet.parent / f"{split}.lst").write_text(name + "\n")
+    return {"loc": loc32.astype(np.float64).tolist(), "scale": float(scale32), "points": n_points,
+            "occupied": int(occupied.sum()), "views": [list(v) for v in viewpoints]}
+
+
+def write_shapenet_tree():
+    shutil.rmtree(SHAPENET, ignore_errors=True)
+    rng = np.random.default_rng(5)
+    car, airplane = "02958343", "02691156"
+    (SHAPENET / "onet").mkdir(parents=True)
+    metadata = {airplane: {"id": airplane, "name": "airplane,aeroplane,plane"}, car: {"id": car, "name": "car,auto"}}
+    (SHAPENET / "onet" / "metadata.yaml").write_text(json.dumps(metadata, indent=4) + "\n")
+    expected = {}
+
+    centre, half = np.array([0.1, 0.05, -0.02]), np.array([0.3, 0.2, 0.1])
+    loc, scale = centre, 2 * half.max()
+    # Area-weighted samples of the box's faces, about its centre (normalised: / scale).
+    areas = np.array([half[1] * half[2], half[0] * half[2], half[0] * half[1]])
+    axis = rng.choice(3, 20000, p=areas / areas.sum())
+    side = rng.choice([-1.0, 1.0], 20000)
+    surface = rng.uniform(-1, 1, (20000, 3)) * half
+    surface[np.arange(20000), axis] = side * half[axis]
+    normals = np.zeros((20000, 3))
+    normals[np.arange(20000), axis] = side
+    vertices, faces = box_mesh(centre, half)
+    expected[f"{car}/box0"] = write_shapenet_model(
+        car, "box0", vertices, faces, loc, scale, lambda p: np.all(np.abs(p) <= half / scale, axis=1),
+        surface / scale, normals, [(30.5, 25.3, 0.8), (151.2, 28.9, 0.7), (262.7, 26.1, 0.75)],
+        seed=11, n_points=4000)
+
+    centre, radius = np.array([0.0, 0.1, 0.0]), 0.35
+    loc, scale = centre, 2 * radius
+    normals = rng.normal(size=(20000, 3))
+    normals /= np.linalg.norm(normals, axis=1, keepdims=True)
+    vertices, faces = sphere_mesh(centre, radius)
+    expected[f"{airplane}/sphere0"] = write_shapenet_model(
+        airplane, "sphere0", vertices, faces, loc, scale, lambda p: np.linalg.norm(p, axis=1) <= 0.5,
+        0.5 * normals, normals, [(10.0, 27.0, 0.85), (200.4, 25.9, 0.66), (305.0, 29.5, 0.72)],
+        seed=12, n_points=4000)
+    (SHAPENET / "expected.json").write_text(json.dumps(expected, indent=1) + "\n")
+
+
 if __name__ == "__main__":
     write_npy_cases()
     write_onet_tree()
     write_broken_models()
-    total = sum(p.stat().st_size for d in (NPY, ONET, BROKEN) for p in d.rglob("*") if p.is_file())
-    print(f"wrote {NPY}, {ONET} and {BROKEN}: {total / 1024:.0f} KiB")
+    write_huge_claim()
+    write_shapenet_tree()
+    dirs = (NPY, ONET, BROKEN, SHAPENET)
+    total = sum(p.stat().st_size for d in dirs for p in d.rglob("*") if p.is_file())
+    print(f"wrote {', '.join(str(d) for d in dirs)}: {total / 1024:.0f} KiB")
