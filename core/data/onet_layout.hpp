@@ -63,7 +63,9 @@ struct OnetNormalisation {
 
 // The camera of `camera` seen from the normalised frame: X_cam = R (scale X + loc) + t,
 // divided by scale (a uniform scaling of the scene does not change the image), so
-// t' = (R loc + t) / scale and K, R stay. Distances from it are in normalised units.
+// t' = (R loc + t) / scale and K, R stay. Distances from it are in normalised units. This is
+// not the Ray-ONet reference's camera frame, which keeps original units (s = |t| of
+// world_mat, ray depths in original units): see core/data/shapenet's camera_to_normalised.
 Camera onet_camera_in_normalised_frame(const Camera& camera, const OnetNormalisation& normalisation);
 
 // points.npz: uniform points of the normalised frame and their occupancy.

@@ -324,10 +324,12 @@ TEST(ShapeNet, PrepareOnetSkipsAndReportsBadModels) {
   const std::string broken = std::string(RAYONET_SOURCE_DIR) + "/tests/fixtures/onet_broken";
   fs::copy_file(broken + "/unpacked_occupancy/points.npz", clone("wrong_dtype") / "points.npz",
                 fs::copy_options::overwrite_existing);
+  fs::copy_file(broken + "/unpacked_occupancy/pointcloud.npz", clone("wrong_shape") / "pointcloud.npz",
+                fs::copy_options::overwrite_existing);
   fs::copy_file(broken + "/huge_claim/points.npz", clone("huge") / "points.npz", fs::copy_options::overwrite_existing);
   clone("no_mesh");
   fs::remove_all(meshes / kCar / "no_mesh");
-  std::ofstream(onet / kCar / "train.lst") << "box0\nno_view\ntruncated\nwrong_dtype\nhuge\nno_mesh\nabsent\n";
+  std::ofstream(onet / kCar / "train.lst") << "box0\nno_view\ntruncated\nwrong_dtype\nwrong_shape\nhuge\nno_mesh\nabsent\n";
 
   OnetPrepareOptions o;
   o.meshes = meshes.string();
@@ -338,7 +340,7 @@ TEST(ShapeNet, PrepareOnetSkipsAndReportsBadModels) {
     if (r.status == ObjectResult::Status::Failed) errors[r.model] = r.error;
   });
   EXPECT_EQ(s.prepared, 2);  // box0 and the airplane
-  EXPECT_EQ(s.failed, 6);
+  EXPECT_EQ(s.failed, 7);
   const auto names = [&](const std::string& failed, const std::string& what) {
     SCOPED_TRACE(failed);
     ASSERT_TRUE(errors.count(failed));
@@ -348,6 +350,7 @@ TEST(ShapeNet, PrepareOnetSkipsAndReportsBadModels) {
   names("truncated", (onet / kCar / "truncated" / "points.npz").string());
   names("wrong_dtype", "array 'occupancies' is |b1");
   names("wrong_dtype", (onet / kCar / "wrong_dtype" / "points.npz").string());
+  names("wrong_shape", (onet / kCar / "wrong_shape" / "pointcloud.npz").string() + "' has <f2 [16, 3] points but <f2 [8, 3] normals");
   names("huge", "claims 2147483648 bytes uncompressed");
   names("no_mesh", (meshes / kCar / "no_mesh" / "model.obj").string());
   names("absent", "train.lst but its folder '" + (onet / kCar / "absent").string() + "' is missing");
