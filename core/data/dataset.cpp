@@ -154,16 +154,16 @@ EvalGroundTruth load_eval_ground_truth(const DatasetObject& object) {
   g.surface_normals = require(surface, surface_path, "normals", DType::F32, {Q, 3}).values;
   if (meta.contains("object_to_normalised")) {
     const nlohmann::json& f = meta["object_to_normalised"];
-    const bool ok = f.is_object() && f.contains("loc") && f["loc"].is_array() && f["loc"].size() == 3 &&
-                    f.contains("scale") && f["scale"].is_number();
-    for (std::size_t c = 0; ok && c < 3; ++c) {
-      if (!f["loc"][c].is_number()) break;
-      g.object_to_normalised_loc[c] = f["loc"][c].get<double>();
+    bool ok = f.is_object() && f.contains("loc") && f["loc"].is_array() && f["loc"].size() == 3 &&
+              f.contains("scale") && f["scale"].is_number();
+    for (std::size_t c = 0; ok && c < 3; ++c) ok = f["loc"][c].is_number();
+    if (ok) {
+      for (std::size_t c = 0; c < 3; ++c) g.object_to_normalised_loc[c] = f["loc"][c].get<double>();
+      g.object_to_normalised_scale = f["scale"].get<double>();
+      ok = std::isfinite(g.object_to_normalised_scale) && g.object_to_normalised_scale > 0;
+      for (double x : g.object_to_normalised_loc) ok = ok && std::isfinite(x);
     }
-    if (ok) g.object_to_normalised_scale = f["scale"].get<double>();
-    bool finite = ok && std::isfinite(g.object_to_normalised_scale) && g.object_to_normalised_scale > 0;
-    for (std::size_t c = 0; finite && c < 3; ++c) finite = f["loc"][c].is_number() && std::isfinite(g.object_to_normalised_loc[c]);
-    if (!finite)
+    if (!ok)
       throw Error("dataset: '" + meta_path +
                   "': object_to_normalised is not {\"loc\": [3 finite numbers], \"scale\": a positive number}");
   }

@@ -263,6 +263,16 @@ TEST(ShapeNet, PrepareOnetWritesOurFormat) {
   EXPECT_EQ(load_object_rays(a).occupancy, load_object_rays(b).occupancy);
   EXPECT_EQ(load_object_rays(a).t, load_object_rays(b).t);
 
+  // A meta.json whose object_to_normalised is not a frame is an error naming it.
+  {
+    std::ifstream in(b.dir + "/meta.json");
+    nlohmann::json j = nlohmann::json::parse(in);
+    j["object_to_normalised"]["scale"] = -1;
+    std::ofstream(b.dir + "/meta.json") << j.dump();
+  }
+  const std::string bad_frame = error_of([&] { load_eval_ground_truth(b); });
+  EXPECT_NE(bad_frame.find(b.dir + "/meta.json': object_to_normalised is not"), std::string::npos) << bad_frame;
+
   // An unfinished object: list_split names it, or hands it back for the caller to report.
   fs::remove(fs::path(a.dir) / "done");
   const std::string message = error_of([&] { list_split(dir.str("out"), "test"); });
