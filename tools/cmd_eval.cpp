@@ -230,7 +230,7 @@ void run_eval(const GlobalOptions& global, const EvalArgs& args) {
       if (r.failed) throw Error(r.error);  // listed but absent or unfinished
       r.evaluation = onet ? evaluate_onet_object(ctx, net, r.object, args.options)
                           : evaluate_object(ctx, net, r.object, args.options);
-    } catch (const Error& e) {
+    } catch (const std::exception& e) {  // rayonet's Errors, and filesystem errors on a bad tree
       r.failed = true;
       r.error = e.what();
       std::fprintf(stderr, "%srayonet: error: %s/%s: %s\n", tty ? "\n" : "", r.object.category.c_str(),
