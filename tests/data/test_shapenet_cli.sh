@@ -30,13 +30,17 @@ test "$(wc -l < "$work/onet.csv")" -eq 3
 # The prepared copy holds the same images, cameras, points and point clouds: the same table.
 cmp "$work/onet.txt" "$work/data.txt"
 
-# A model listed in the split but absent: reported, the others still evaluated, exit 1.
+# A model listed in the split but absent, and one with a truncated points.npz: each reported
+# with its file, the others still evaluated, exit 1.
 cp -r "$tree/onet" "$work/onet"
 printf 'box0\nabsent0\n' > "$work/onet/02958343/test.lst"
+truncate -s 100 "$work/onet/02691156/sphere0/points.npz"
 if "$rayonet" eval --onet "$work/onet" "${eval_args[@]}" > "$work/absent.txt" 2> "$work/absent.err"; then
   echo "eval --onet exited 0 with a listed model absent" >&2
   exit 1
 fi
 grep -q "02958343/absent0: listed in 02958343/test.lst but its folder '$work/onet/02958343/absent0' is missing" "$work/absent.err"
-awk '$1 == "car" && $2 == 2 && $3 == 1 { ok = 1 } END { exit ok ? 0 : 1 }' "$work/absent.txt"
+grep -q "02691156/sphere0: npz: '$work/onet/02691156/sphere0/points.npz' cannot be opened" "$work/absent.err"
+awk '$1 == "car" && $2 == 2 && $3 == 1 { ok++ } $1 == "airplane" && $2 == 1 && $3 == 1 { ok++ }
+     END { exit ok == 2 ? 0 : 1 }' "$work/absent.txt"
 echo "shapenet end to end: ok"
