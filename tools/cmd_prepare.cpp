@@ -82,13 +82,19 @@ void add_prepare_command(CLI::App& app, const GlobalOptions&) {
   cmd->add_option("--renderings", args->onet_options.renderings,
                   "With --onet: images and cameras from 3D-R2N2's ShapeNetRendering (<synset>/<model>/rendering/) instead of img_choy2016")
       ->check(CLI::ExistingDirectory);
-  cmd->add_option("--views", o.views, "Rendered views per object")->check(CLI::Range(1, 1000));
+  CLI::Option* views = cmd->add_option("--views", o.views, "Rendered views per object (not with --onet: its cameras)")
+                           ->check(CLI::Range(1, 1000));
   cmd->add_option("--rays", o.rays, "Rays per view (128 occupancies each)")->check(CLI::Range(1, 10000000));
-  cmd->add_option("--eval-points", o.eval_points, "Uniform evaluation points, and surface points, per object")
-      ->check(CLI::Range(1, 100000000));
+  CLI::Option* eval_points =
+      cmd->add_option("--eval-points", o.eval_points,
+                      "Uniform evaluation points, and surface points, per object (not with --onet: its files')")
+          ->check(CLI::Range(1, 100000000));
   cmd->add_option("--seed", o.seed, "Random seed (viewpoints, rays, points, splits)");
   cmd->add_option("--threads", o.threads, "Worker threads (0: all cores)")->check(CLI::Range(0, 1024));
-  cmd->callback([args] {
+  cmd->callback([args, views, eval_points] {
+    if (!args->onet.empty() && (views->count() || eval_points->count()))
+      throw Error("prepare --onet takes the views from the cameras and the evaluation points from points.npz and "
+                  "pointcloud.npz: --views and --eval-points do not apply");
     if (!args->onet.empty()) return run_prepare_onet(*args);
     if (!args->onet_options.meshes.empty() || !args->onet_options.renderings.empty())
       throw Error("--meshes and --renderings go with --onet");
