@@ -11,6 +11,7 @@ endif()
 option(RAYONET_WERROR "Treat compiler warnings as errors" OFF)
 option(RAYONET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RAYONET_BUILD_TESTS "Build the test suite" ON)
+option(RAYONET_MPI "Data-parallel training on MPI (mpirun -np N rayonet train); needs an MPI (libopenmpi-dev)" ON)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(Warnings)
@@ -24,6 +25,19 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(CLI11 CONFIG REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+# MPI (core/train/distributed.cpp only): used when found and RAYONET_MPI is on; without it
+# rayonet trains in one process and says so when launched by mpirun with several ranks.
+set(RAYONET_WITH_MPI OFF)
+if(RAYONET_MPI)
+  enable_language(C)  # FindMPI checks its C component with the C compiler
+  find_package(MPI COMPONENTS C)
+  if(MPI_C_FOUND)
+    set(RAYONET_WITH_MPI ON)
+  else()
+    message(STATUS "rayonet: no MPI found; building without data-parallel training (install libopenmpi-dev)")
+  endif()
+endif()
+message(STATUS "rayonet: MPI data parallelism ${RAYONET_WITH_MPI}")
 find_package(OpenCV REQUIRED COMPONENTS core imgproc imgcodecs)
 find_package(OpenMesh REQUIRED)
 # libzip reads .npz archives (core/io/npz.cpp only).
@@ -72,6 +86,15 @@ target_include_directories(rayonet_lib SYSTEM PUBLIC "$<BUILD_INTERFACE:${OpenCV
 # nanoflann is header-only and used inside core/geometry/nearest.cpp only: not needed by users.
 target_link_libraries(rayonet_lib PRIVATE "$<BUILD_INTERFACE:nanoflann::nanoflann>")
 target_link_libraries(rayonet_lib PRIVATE PkgConfig::LIBZIP)
+if(RAYONET_WITH_MPI)
+  # The library files and include folders rather than the MPI::MPI_C target, so that the
+  # installed package (a static library) needs no FindMPI, and so no C language, in users'
+  # projects: its link interface names libmpi itself.
+  # Only distributed.cpp sees MPI's headers.
+  target_link_libraries(rayonet_lib PRIVATE ${MPI_C_LIBRARIES})
+  set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/core/train/distributed.cpp" PROPERTIES
+                              COMPILE_DEFINITIONS RAYONET_WITH_MPI=1 INCLUDE_DIRECTORIES "${MPI_C_INCLUDE_DIRS}")
+endif()
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.

@@ -15,6 +15,8 @@ packages=(
   libcli11-dev nlohmann-json3-dev
   # Tests and benchmarks; OpenBLAS is the benchmark reference only.
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
+  # Data-parallel training across processes and machines (mpirun -np N rayonet train).
+  libopenmpi-dev openmpi-bin
 )
 
 SUDO=""

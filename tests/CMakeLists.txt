@@ -3,6 +3,7 @@ include(GoogleTest)
 
 # Every tests/**/*.cpp goes into one binary; ctest runs each test in its own process.
 file(GLOB_RECURSE RAYONET_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
+list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/mpi/")  # their own binary, below
 add_executable(rayonet_tests ${RAYONET_TEST_SOURCES})
 target_link_libraries(rayonet_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
 target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
@@ -51,4 +52,25 @@ if(NOT RAYONET_SANITIZE)
     COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/test_install.sh" "${CMAKE_COMMAND}" "${CMAKE_BINARY_DIR}"
             "${CMAKE_SOURCE_DIR}" "${CMAKE_CXX_COMPILER}")
   set_tests_properties(install.find_package PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
+endif()
+
+# Data-parallel training (tests/mpi): the sharded batch stream, and `rayonet train` under
+# `mpirun -np 2` against one process, a killed rank and a hung one (those skip themselves when
+# rayonet was built without MPI). A binary of its own: it runs the tool, and needs its path.
+# Not in the sanitizer build (Open MPI's own allocations would fail the leak checker in the
+# ranks); the Release build runs it.
+if(NOT RAYONET_SANITIZE)
+  add_executable(rayonet_mpi_tests "${CMAKE_CURRENT_SOURCE_DIR}/mpi/test_distributed.cpp")
+  target_link_libraries(rayonet_mpi_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
+  target_include_directories(rayonet_mpi_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
+  target_compile_definitions(rayonet_mpi_tests PRIVATE "RAYONET_TOOL=\"$<TARGET_FILE:rayonet>\"")
+  if(RAYONET_WITH_MPI AND MPIEXEC_EXECUTABLE)
+    target_compile_definitions(rayonet_mpi_tests PRIVATE "RAYONET_MPIEXEC=\"${MPIEXEC_EXECUTABLE}\"")
+  endif()
+  add_dependencies(rayonet_mpi_tests rayonet)
+  rayonet_set_warnings(rayonet_mpi_tests)
+  gtest_discover_tests(rayonet_mpi_tests
+    TEST_PREFIX "mpi."
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
 endif()

@@ -1,12 +1,17 @@
 // rayonet train --data DIR --out RUN_DIR [--config FILE] [--resume] [--init-encoder FILE]
 //   [--steps N] [--batch B] [--rays T] [--lr LR] [--val-every N] [--val-images N] [--seed S]
-//   [--workers N] [--set section.key=value ...]: trains Ray-ONet (core/train/trainer.hpp).
+//   [--workers N] [--set section.key=value ...] [--batchnorm sync|rank] [--mpi-timeout S]:
+//   trains Ray-ONet (core/train/trainer.hpp); under `mpirun -np N`, data parallel over N
+//   ranks, one OpenCL device each (core/train/distributed.hpp).
 #include <csignal>
 #include <cstdio>
+#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <optional>
 
+#include "core/train/distributed.hpp"
 #include "core/train/trainer.hpp"
+#include "runtime/device.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress.hpp"
 
@@ -22,6 +27,8 @@ struct TrainArgs {
   std::optional<double> lr;
   std::optional<std::uint64_t> seed;
   std::vector<std::string> overrides;
+  std::string batchnorm = "sync";
+  double mpi_timeout = 300;
 };
 
 std::atomic<bool> g_stop{false};
@@ -49,22 +56,59 @@ TrainConfig resolve_config(const TrainArgs& a) {
   return resolve_train_config(a.config, a.out, a.resume, o);
 }
 
-void run_train(const GlobalOptions& global, const TrainArgs& args) {
+// The device of this rank: --device (a comma-separated list: the local rank's entry), else
+// RAYONET_DEVICE, else with several ranks the local rank's GPU (CPU where there is none),
+// round robin; with one rank, the default device.
+std::string rank_device(const GlobalOptions& global, const Communicator& comm) {
+  std::string selector = global.device;
+  if (selector.find(',') != std::string::npos) {
+    std::vector<std::string> parts;
+    for (std::size_t at = 0;;) {
+      const std::size_t comma = selector.find(',', at);
+      parts.push_back(selector.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
+      if (comma == std::string::npos) break;
+      at = comma + 1;
+    }
+    return parts[static_cast<std::size_t>(comm.local_rank()) % parts.size()];
+  }
+  const char* env = std::getenv("RAYONET_DEVICE");
+  if (!selector.empty() || (env && *env) || comm.size() == 1) return selector;
+  std::vector<DeviceInfo> gpus, cpus;
+  for (const DeviceInfo& d : list_devices()) (d.is_gpu ? gpus : cpus).push_back(d);
+  const std::vector<DeviceInfo>& pool = gpus.empty() ? cpus : gpus;
+  if (pool.empty()) return selector;
+  return std::to_string(pool[static_cast<std::size_t>(comm.local_rank()) % pool.size()].index);
+}
+
+void run_train(const GlobalOptions& global, const TrainArgs& args, Communicator& comm,
+               const std::shared_ptr<Communicator>& comm_ptr) {
+  const bool lead = comm.rank() == 0;
   const TrainConfig config = resolve_config(args);
-  Context ctx(global.device);
+  Context ctx(rank_device(global, comm));
   TrainStart start;
   start.resume = args.resume;
   start.init_encoder = args.init_encoder;
+  start.comm = comm_ptr;
+  start.sync_batchnorm = args.batchnorm == "sync";
   TrainingRun trainer(ctx, config, args.data, args.out, start);
   const std::int64_t first = trainer.step(), steps = config.train.steps;
-  std::fprintf(stderr, "%s %s on %s: steps %lld..%lld, batch %d x %d rays, lr %g; run folder %s\n",
-               args.resume ? "resuming" : "training", "Ray-ONet", ctx.device().name.c_str(),
-               static_cast<long long>(first + 1), static_cast<long long>(steps), config.train.batch_images,
-               config.train.rays_per_image, config.train.lr, args.out.c_str());
+  if (comm.size() > 1)
+    std::fprintf(stderr, "rank %d of %d on %s: images [%d, %d) of each batch\n", comm.rank(), comm.size(),
+                 ctx.device().name.c_str(), comm.rank() * config.train.batch_images / comm.size(),
+                 (comm.rank() + 1) * config.train.batch_images / comm.size());
+  if (lead)
+    std::fprintf(stderr, "%s %s on %s%s: steps %lld..%lld, batch %d x %d rays, lr %g; run folder %s\n",
+                 args.resume ? "resuming" : "training", "Ray-ONet", ctx.device().name.c_str(),
+                 comm.size() > 1 ? (" and " + std::to_string(comm.size() - 1) + " more ranks (batch norm " +
+                                    args.batchnorm + ")").c_str()
+                                 : "",
+                 static_cast<long long>(first + 1), static_cast<long long>(steps), config.train.batch_images,
+                 config.train.rays_per_image, config.train.lr, args.out.c_str());
   std::signal(SIGINT, request_stop);
   ProgressBar bar("train", steps - first);
   const TrainSummary summary = trainer.run(
       [&](const StepReport& r) {
+        if (!lead) return;
         char status[256];
         std::snprintf(status, sizeof status, "step %lld loss %.4f  %.2f img/s %.0f rays/s  data wait %.0f%%%s",
                       static_cast<long long>(r.step), r.loss, r.images_per_s, r.rays_per_s, 100 * r.data_wait_share,
@@ -77,6 +121,7 @@ void run_train(const GlobalOptions& global, const TrainArgs& args) {
       &g_stop);
   std::signal(SIGINT, SIG_DFL);
   const StepTimes& t = summary.times;
+  if (!lead) return;
   if (t.steps > 0) {
     const double n = static_cast<double>(t.steps);
     std::fprintf(stderr,
@@ -86,6 +131,9 @@ void run_train(const GlobalOptions& global, const TrainArgs& args) {
                  t.optimizer / n);
     std::fprintf(stderr, "  forward = encoder %.3fs + mixer/decoder %.3fs; backward = mixer/decoder %.3fs + encoder %.3fs\n",
                  t.encoder_forward / n, t.decoder_forward / n, t.decoder_backward / n, t.encoder_backward / n);
+    if (comm.size() > 1)
+      std::fprintf(stderr, "  %d ranks: gradient allreduce %.3fs, batch-norm statistics allreduces %.3fs (in forward "
+                   "and backward)\n", comm.size(), t.allreduce / n, t.batchnorm_sync / n);
   }
   std::printf("%s at step %lld; best val IoU %.4f at step %lld; checkpoints in %s\n",
               summary.stopped ? "stopped" : "finished", static_cast<long long>(summary.last_step), summary.best_iou,
@@ -114,7 +162,26 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--seed", a->seed, "Seed of the initialisation and the data stream (train.seed)");
   cmd->add_option("--workers", a->workers, "Data loader threads (train.workers)");
   cmd->add_option("--set", a->overrides, "Override any config value: section.key=value, e.g. model.image_size=128");
-  cmd->callback([&global, a] { run_train(global, *a); });
+  cmd->add_option("--batchnorm", a->batchnorm,
+                  "With mpirun -np N: batch-norm statistics over the global batch (sync, the same as one process) "
+                  "or over each rank's share (rank)")
+      ->check(CLI::IsMember({"sync", "rank"}));
+  cmd->add_option("--mpi-timeout", a->mpi_timeout,
+                  "With mpirun: end the job when one collective has waited this many seconds (a rank died or "
+                  "hangs); 0: wait forever");
+  cmd->callback([&global, a] {
+    const std::shared_ptr<Communicator> comm = make_communicator(a->mpi_timeout);
+    if (comm->size() == 1) return run_train(global, *a, *comm, nullptr);
+    try {
+      run_train(global, *a, *comm, comm);
+      comm->barrier("barrier at the end of training");
+    } catch (const std::exception& e) {
+      // The other ranks would wait for this one in their next collective: end the job.
+      std::fprintf(stderr, "\nrayonet train: rank %d of %d: %s\nrayonet train: ending all %d ranks\n", comm->rank(),
+                   comm->size(), e.what(), comm->size());
+      comm->abort(1);
+    }
+  });
 }
 
 }  // namespace rayonet::tools

@@ -12,7 +12,7 @@ struct Trainer::Impl {
       : ctx(device),
         run(run_dir),
         trainer(ctx, resolve_train_config(config_path, run_dir, resume, overrides), data_dir, run_dir,
-                TrainStart{resume, ""}) {}
+                TrainStart{resume, "", nullptr, true}) {}
 
   Context ctx;
   std::string run;

@@ -29,6 +29,11 @@ BatchScheduler::BatchScheduler(std::vector<DatasetObject> objects, SchedulerOpti
   if (options_.batch_images < 1 || options_.rays_per_image < 1 || options_.image_size < 1 || options_.workers < 1 ||
       options_.queue_batches < 1 || options_.first_batch < 0)
     throw Error("scheduler: batch size, rays, image size, workers and queue length must be positive");
+  if (options_.shard_images < 0 || options_.shard_begin < 0 ||
+      (options_.shard_images > 0 && options_.shard_begin + options_.shard_images > options_.batch_images))
+    throw Error("scheduler: the shard [" + std::to_string(options_.shard_begin) + ", " +
+                std::to_string(options_.shard_begin + options_.shard_images) + ") is not inside a batch of " +
+                std::to_string(options_.batch_images) + " images");
   for (const DatasetObject& o : objects_) {
     const ObjectRays r = load_object_rays(o);
     if (r.rays < options_.rays_per_image)
@@ -72,14 +77,16 @@ BatchPlan BatchScheduler::plan(std::int64_t index) const {
     // Image slot g of the stream is position g % n of epoch g / n's shuffle.
     std::int64_t cached_epoch = -1;
     std::vector<int> order;
-    for (std::int64_t g = index * B; g < (index + 1) * B; ++g) {
+    const bool shard = options_.shard_images > 0;
+    const std::int64_t first = index * B + (shard ? options_.shard_begin : 0), count = shard ? options_.shard_images : B;
+    p.epoch = index * B / n;
+    for (std::int64_t g = first; g < first + count; ++g) {
       const std::int64_t epoch = g / n;
       if (epoch != cached_epoch) {
         std::mt19937_64 rng(derive_seed(options_.seed, "epoch/" + std::to_string(epoch)));
         order = first_of_shuffle(rng, static_cast<int>(n), static_cast<int>(n));
         cached_epoch = epoch;
       }
-      if (g == index * B) p.epoch = epoch;
       const int object = order[static_cast<std::size_t>(g % n)];
       std::mt19937_64 rng(derive_seed(options_.seed, "image/" + std::to_string(g)));
       p.object.push_back(object);

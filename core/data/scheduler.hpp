@@ -34,6 +34,9 @@ struct SchedulerOptions {
   int workers = 2;           // threads building batches
   int queue_batches = 2;     // ready or in-progress batches ahead of the consumer (back-pressure)
   std::int64_t first_batch = 0;  // start of the stream (resume)
+  // Train, data-parallel: each batch holds only images [shard_begin, shard_begin + shard_images)
+  // of stream batch i (the same images, views and rays as in the whole batch); 0: all B.
+  int shard_begin = 0, shard_images = 0;
 };
 
 struct HostBatch {

@@ -37,6 +37,10 @@ class ModelWeights {
 
   const Tensor& flat_params() const { return params_; }
   const Tensor& flat_grads() const { return grads_; }
+  // Every BatchNorm running mean and variance, in one buffer (the BatchNorm states view it).
+  const Tensor& flat_stats() const { return stats_; }
+  // The BatchNorm layers by name (their num_batches_tracked counters live on the host).
+  std::map<std::string, BatchNormState>& batchnorms() { return batchnorms_; }
   std::int64_t trainable_count() const { return params_.numel(); }
 
   // SPEC initialisation (torchvision ResNet convs: Kaiming normal fan-out; Linear/Conv

@@ -1,6 +1,10 @@
 #include "core/ops/batchnorm.hpp"
 
+#include <algorithm>
+#include <atomic>
+#include <cmath>
 #include <string>
+#include <vector>
 
 namespace rayonet {
 
@@ -45,7 +49,38 @@ Rows rows_of(const ChannelLayout& l) {
   return {l.inner, l.outer * l.channels, 1};
 }
 
+std::atomic<BatchNormSync*> g_sync{nullptr};
+
+// Replaces this process's batch mean and biased variance (on the device) by those of all
+// processes; returns the values per channel over all of them.
+std::int64_t synchronise_moments(Context& ctx, BatchNormSync& sync, Tensor& mean, Tensor& var, std::int64_t count) {
+  const std::size_t C = static_cast<std::size_t>(mean.numel());
+  const std::vector<float> m = mean.to_host(ctx), v = var.to_host(ctx);
+  std::vector<double> sums(2 * C + 1);
+  const double n = static_cast<double>(count);
+  for (std::size_t c = 0; c < C; ++c) {
+    const double mc = m[c];
+    sums[c] = n * mc;                                     // sum of x
+    sums[C + c] = n * (static_cast<double>(v[c]) + mc * mc);  // sum of x^2
+  }
+  sums[2 * C] = n;
+  sync.allreduce_sum(sums.data(), sums.size());
+  const double total = sums[2 * C];
+  std::vector<float> gm(C), gv(C);
+  for (std::size_t c = 0; c < C; ++c) {
+    const double mc = sums[c] / total;
+    gm[c] = static_cast<float>(mc);
+    gv[c] = static_cast<float>(std::max(0.0, sums[C + c] / total - mc * mc));
+  }
+  ctx.write(mean.buffer(), gm.data());
+  ctx.write(var.buffer(), gv.data());
+  return static_cast<std::int64_t>(std::llround(total));
+}
+
 }  // namespace
+
+BatchNormSync* set_batchnorm_sync(BatchNormSync* sync) { return g_sync.exchange(sync); }
+BatchNormSync* batchnorm_sync() { return g_sync.load(); }
 
 BatchNormState BatchNormState::create(Context& ctx, std::int64_t channels) {
   if (channels <= 0) throw Error("BatchNormState::create: channels must be positive, got " + std::to_string(channels));
@@ -78,7 +113,12 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
   if (train) {
     Tensor var = Tensor::empty(ctx, {C});
     channel_moments(ctx, x, l, saved.mean, var);
-    const double n = static_cast<double>(l.count());
+    double n = static_cast<double>(l.count());
+    saved.global_count = 0;
+    if (BatchNormSync* sync = batchnorm_sync()) {
+      saved.global_count = synchronise_moments(ctx, *sync, saved.mean, var, l.count());
+      n = static_cast<double>(saved.global_count);
+    }
     ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", kOptions), {global}, {kLocal}, as_int(C), state.momentum,
                state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(), var.buffer(),
                var.offset(), state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
@@ -149,6 +189,33 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
              sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(), sum_dyxmu.offset(), saved.inv_std.buffer(),
              saved.inv_std.offset(), g.buffer(), g.offset(), dg.buffer(), dg.offset(), db.buffer(), db.offset(), coef,
              0);
+  if (saved.mode == BatchNormMode::Train && saved.global_count > 0) {
+    // The batch-statistics path of dx over all processes: the sums of every process, over
+    // the values of all of them. dgamma and dbeta above stay this process's.
+    BatchNormSync* sync = batchnorm_sync();
+    if (!sync) throw Error("batchnorm_backward: forward synchronised its statistics but no BatchNormSync is installed");
+    const std::vector<float> a = sum_dy.to_host(ctx), b = sum_dyxmu.to_host(ctx);
+    const std::size_t n = static_cast<std::size_t>(C);
+    std::vector<double> sums(2 * n);
+    for (std::size_t c = 0; c < n; ++c) {
+      sums[c] = a[c];
+      sums[n + c] = b[c];
+    }
+    sync->allreduce_sum(sums.data(), sums.size());
+    std::vector<float> ga(n), gb(n);
+    for (std::size_t c = 0; c < n; ++c) {
+      ga[c] = static_cast<float>(sums[c]);
+      gb[c] = static_cast<float>(sums[n + c]);
+    }
+    ctx.write(sum_dy.buffer(), ga.data());
+    ctx.write(sum_dyxmu.buffer(), gb.data());
+    Tensor scratch_g = Tensor::empty(ctx, {C}), scratch_b = Tensor::empty(ctx, {C});
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal},
+               as_int(C), 1, static_cast<float>(1.0 / static_cast<double>(saved.global_count)),
+               static_cast<int>(gamma != nullptr), sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(),
+               sum_dyxmu.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(), g.offset(),
+               scratch_g.buffer(), scratch_g.offset(), scratch_b.buffer(), scratch_b.offset(), coef, 0);
+  }
 
   const Rows r = rows_of(l);
   ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", kOptions),

@@ -8,6 +8,7 @@
 // B * T rays as rows). Gradients are written, not accumulated.
 #pragma once
 
+#include <cstddef>
 #include <cstdint>
 
 #include "core/ops/reduce.hpp"
@@ -33,7 +34,26 @@ struct BatchNormSaved {
   Tensor mean, inv_std;  // [C]: the statistics x was normalised with, inv_std = 1 / sqrt(var + eps)
   BatchNormMode mode = BatchNormMode::Eval;
   std::int64_t count = 0;  // values per channel
+  // Train mode under a BatchNormSync: the values per channel over all processes (the
+  // statistics are theirs, and backward sums its statistics path over them too); 0 otherwise.
+  std::int64_t global_count = 0;
 };
+
+// Synchronised batch statistics for data-parallel training (core/train/distributed.hpp):
+// while one is installed, train-mode statistics are taken over the batches of all processes
+// (per-channel count, sum and sum of squares summed across them, in double), and backward
+// sums sum(dy) and sum(dy * (x - mean)) across them for the batch-statistics path of dx;
+// dgamma and dbeta stay this process's share (the trainer averages gradients). With none
+// installed (the default) every op here is exactly what it was without it.
+class BatchNormSync {
+ public:
+  virtual ~BatchNormSync() = default;
+  virtual void allreduce_sum(double* values, std::size_t n) = 0;  // in place, over processes
+};
+// Installs sync for the calling process (nullptr: per-process statistics); returns the
+// previous one.
+BatchNormSync* set_batchnorm_sync(BatchNormSync* sync);
+BatchNormSync* batchnorm_sync();
 
 // The statistics step alone (CBN uses it): train mode reduces x (count must exceed 1),
 // updates the running statistics and counts the batch; eval mode takes the running

@@ -1,6 +1,7 @@
 #include "core/ops/cbn.hpp"
 
 #include <string>
+#include <vector>
 
 #include "core/ops/reduce.hpp"
 
@@ -90,10 +91,24 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   merge_sums(ctx, part, parts, B * C, dbeta_flat, dgamma_flat);
 
   Buffer<float> coef = ctx.alloc<float>(static_cast<std::size_t>(2 * C));
+  // Under a BatchNormSync (see batchnorm.hpp) the kernel leaves the sums over this process's
+  // rays (inv_count 1); they are summed over processes and scaled by the count over all here.
+  const bool synced = saved.mode == BatchNormMode::Train && saved.global_count > 0;
   ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal}, as_int(B),
              as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
-             static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(), saved.inv_std.offset(),
-             gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(), dbeta.offset(), coef, 0);
+             synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(),
+             saved.inv_std.offset(), gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(),
+             dbeta.offset(), coef, 0);
+  if (synced) {
+    BatchNormSync* sync = batchnorm_sync();
+    if (!sync) throw Error("cbn_backward: forward synchronised its statistics but no BatchNormSync is installed");
+    std::vector<float> k = ctx.download(coef);
+    std::vector<double> sums(k.begin(), k.end());
+    sync->allreduce_sum(sums.data(), sums.size());
+    const float inv_count = static_cast<float>(1.0 / static_cast<double>(saved.global_count));
+    for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<float>(sums[i]) * inv_count;
+    ctx.write(coef, k.data());
+  }
   ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
              {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
              x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),

@@ -29,9 +29,21 @@ class NonFiniteError : public Error {
   using Error::Error;
 };
 
+class Communicator;
+
 struct TrainStart {
   bool resume = false;         // continue from run/last.safetensors
   std::string init_encoder;    // a converted torchvision ResNet-18 (new runs only)
+  // Data-parallel training (core/train/distributed.hpp); null: one process. Rank r of N
+  // trains on images [r * B / N, (r + 1) * B / N) of every global batch of B images (B must
+  // divide by N), gradients are averaged over the ranks before each Adam step, so parameters
+  // stay identical on all ranks. Rank 0 alone reads the checkpoint it resumes from (and
+  // broadcasts it) and writes checkpoints, the log and the curves; validation is shared out.
+  std::shared_ptr<Communicator> comm;
+  // With N > 1: BatchNorm batch statistics over the global batch (synchronised: the same
+  // result as one process on the whole batch, up to rounding) or over each rank's share
+  // (per rank: no communication inside the layers; rank 0's running statistics are saved).
+  bool sync_batchnorm = true;
 };
 
 struct StepReport {
@@ -47,6 +59,9 @@ struct StepReport {
 // Phase times of the steps run so far, in seconds (the breakdown of a step).
 struct StepTimes {
   double data_wait = 0, upload = 0, forward = 0, loss = 0, backward = 0, check = 0, optimizer = 0;
+  // data parallel: averaging the gradient over the ranks (read back, allreduce, write), and
+  // the share of forward and backward spent in the batch-norm statistics allreduces
+  double allreduce = 0, batchnorm_sync = 0;
   // forward and backward split into the encoder (with C at the rays) and the mixer + decoder
   double encoder_forward = 0, decoder_forward = 0, decoder_backward = 0, encoder_backward = 0;
   std::int64_t steps = 0;
