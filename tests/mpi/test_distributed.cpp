@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <string>
+#include <utility>
 
 #include "core/data/scheduler.hpp"
 #include "core/io/safetensors.hpp"
@@ -77,9 +78,10 @@ const char* kEnv =
     "POCL_MAX_PTHREAD_COUNT=1 OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1 "
     "OMPI_MCA_rmaps_base_oversubscribe=1 ";
 
-std::string mpirun(int ranks) {
+// `wrap` goes between the environment and mpirun (e.g. "timeout 120 ").
+std::string mpirun(int ranks, const std::string& wrap = "") {
   // The ranks run on this machine, so they inherit the environment (no -x needed).
-  return std::string(kEnv) + RAYONET_MPIEXEC + " -np " + std::to_string(ranks) + " --oversubscribe ";
+  return std::string(kEnv) + wrap + RAYONET_MPIEXEC + " -np " + std::to_string(ranks) + " --oversubscribe ";
 }
 
 // Relative L2 distance of the float tensors whose names start with `prefix` (all: "").
@@ -187,7 +189,7 @@ TEST_F(DistributedTraining, TwoRanksWithSyncBatchNormMatchOneProcess) {
   ASSERT_EQ(per_rank.code, 0) << per_rank.output;
   const Result half = run(std::string(kEnv) + train(runs_ / "resumed", cfg + " --steps 2"));
   ASSERT_EQ(half.code, 0) << half.output;
-  const Result resumed = run(mpirun(2) + train(runs_ / "resumed", "--resume"));
+  const Result resumed = run(mpirun(2) + train(runs_ / "resumed", "--resume --steps 4"));
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   std::printf("seconds: one process %.1f, two ranks %.1f, per-rank BN %.1f, 2 steps + resume on 2 ranks %.1f + %.1f\n",
               one.seconds, two.seconds, per_rank.seconds, half.seconds, resumed.seconds);
@@ -200,13 +202,18 @@ TEST_F(DistributedTraining, TwoRanksWithSyncBatchNormMatchOneProcess) {
   EXPECT_EQ(r.metadata.at("training_step"), "4");
   // Adam's m is linear in the gradients (a wrong averaging factor shows at once); the weights
   // include every step's update; running_mean / running_var are the BN batch statistics.
+  // Tolerances: rounding (seen: 8e-4 over all tensors, 1e-4 for m and v, 2e-6 for the running
+  // statistics; Adam turns rounding in near-zero gradients into lr-sized steps); per-rank BN
+  // is 4e-2 .. 6e-1 away.
+  const std::pair<const char*, double> checks[] = {
+      {"", 5e-3}, {"optimizer.adam.m", 1e-3}, {"optimizer.adam.v", 1e-3}, {"encoder.features.bn1.running", 1e-4}};
   const double tol = 1e-3;
-  for (const char* prefix : {"", "optimizer.adam.m", "optimizer.adam.v", "encoder.features.bn1.running"}) {
+  for (const auto& [prefix, limit] : checks) {
     const double d = relative_distance(a, b, prefix), dr = relative_distance(a, r, prefix);
     std::printf("relative distance to one process, %-30s: two ranks %.3g, resumed on two ranks %.3g, per-rank BN %.3g\n",
                 *prefix ? prefix : "(all tensors)", d, dr, relative_distance(a, p, prefix));
-    EXPECT_LT(d, tol) << prefix;
-    EXPECT_LT(dr, tol) << prefix;
+    EXPECT_LT(d, limit) << prefix;
+    EXPECT_LT(dr, limit) << prefix;
   }
   // The control: per-rank statistics are another computation.
   EXPECT_GT(relative_distance(a, p, "optimizer.adam.m"), 10 * tol);
@@ -227,7 +234,7 @@ TEST_F(DistributedTraining, TwoRanksWithSyncBatchNormMatchOneProcess) {
 // time with a non-zero exit and a message naming the dead rank, and resuming continues.
 TEST_F(DistributedTraining, KilledRankEndsTheJobAndResumeContinues) {
   const std::string cfg = "--config " + config_path_;
-  const Result killed = run("RAYONET_TEST_DIE_AT_STEP=3 timeout 120 " + mpirun(2) + train(runs_ / "run", cfg));
+  const Result killed = run(mpirun(2, "RAYONET_TEST_DIE_AT_STEP=3 timeout 120 ") + train(runs_ / "run", cfg));
   std::printf("killed run: exit %d after %.1f s\n%s\n", killed.code, killed.seconds, killed.output.c_str());
   EXPECT_NE(killed.code, 0);
   EXPECT_NE(killed.code, 124) << "the job hung until timeout(1) ended it";
@@ -245,7 +252,7 @@ TEST_F(DistributedTraining, KilledRankEndsTheJobAndResumeContinues) {
 // ends the job after --mpi-timeout with rayonet's message.
 TEST_F(DistributedTraining, HungRankEndsTheJobAfterTheTimeout) {
   const std::string cfg = "--config " + config_path_ + " --mpi-timeout 5";
-  const Result hung = run("RAYONET_TEST_HANG_AT_STEP=2 timeout 120 " + mpirun(2) + train(runs_ / "run", cfg));
+  const Result hung = run(mpirun(2, "RAYONET_TEST_HANG_AT_STEP=2 timeout 120 ") + train(runs_ / "run", cfg));
   std::printf("hung run: exit %d after %.1f s\n%s\n", hung.code, hung.seconds, hung.output.c_str());
   EXPECT_NE(hung.code, 0);
   EXPECT_NE(hung.code, 124) << "the job hung until timeout(1) ended it";
