@@ -9,7 +9,7 @@ out=$(mktemp -d)
 trap 'rm -rf "$out"' EXIT
 export OMPI_ALLOW_RUN_AS_ROOT=1 OMPI_ALLOW_RUN_AS_ROOT_CONFIRM=1
 common=(train --data "$data" --batch 8 --rays 1024 --steps "$steps" --val-every 100000 --val-images 1
-        --set train.log_every=1 --set train.checkpoint_every=100000 --workers 1)
+        --set train.log_every=1 --set train.checkpoint_every=100000 --set train.val_rays_per_image=1024 --workers 1)
 echo "load average before: $(cut -d' ' -f1-3 /proc/loadavg)"
 run() {  # name, command...
   local name=$1; shift
