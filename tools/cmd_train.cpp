@@ -83,7 +83,19 @@ std::string rank_device(const GlobalOptions& global, const Communicator& comm) {
 void run_train(const GlobalOptions& global, const TrainArgs& args, Communicator& comm,
                const std::shared_ptr<Communicator>& comm_ptr) {
   const bool lead = comm.rank() == 0;
-  const TrainConfig config = resolve_config(args);
+  // Rank 0 resolves the config (a resumed run's config.json need not be readable elsewhere)
+  // and sends it to the others.
+  TrainConfig config;
+  if (comm.size() == 1) {
+    config = resolve_config(args);
+  } else {
+    std::string text = lead ? to_json_text(resolve_config(args)) : std::string();
+    std::uint64_t length = text.size();
+    comm.broadcast(&length, sizeof length, 0, "broadcast of the config");
+    text.resize(static_cast<std::size_t>(length));
+    comm.broadcast(text.data(), text.size(), 0, "broadcast of the config");
+    config = train_config_from_json_text(text, "rank 0's config");
+  }
   Context ctx(rank_device(global, comm));
   TrainStart start;
   start.resume = args.resume;
