@@ -231,7 +231,8 @@ TEST_F(DistributedTraining, TwoRanksWithSyncBatchNormMatchOneProcess) {
 }
 
 // A rank killed at step 3 (SIGKILL, after the checkpoint of step 2): the job ends in bounded
-// time with a non-zero exit and a message naming the dead rank, and resuming continues.
+// time with a non-zero exit and a message naming the dead rank, and resuming (here in one
+// process: any N) continues from step 2.
 TEST_F(DistributedTraining, KilledRankEndsTheJobAndResumeContinues) {
   const std::string cfg = "--config " + config_path_;
   const Result killed = run(mpirun(2, "RAYONET_TEST_DIE_AT_STEP=3 timeout 120 ") + train(runs_ / "run", cfg));
@@ -243,9 +244,13 @@ TEST_F(DistributedTraining, KilledRankEndsTheJobAndResumeContinues) {
   EXPECT_NE(killed.output.find("signal 9"), std::string::npos) << killed.output;
   const TensorFile at2 = load_safetensors((runs_ / "run" / "last.safetensors").string());
   EXPECT_EQ(at2.metadata.at("training_step"), "2");
-  const Result resumed = run(mpirun(2) + train(runs_ / "run", "--resume"));
+  // Resumed by one process (the two-rank run's checkpoint is an ordinary one).
+  const Result resumed = run(std::string(kEnv) + train(runs_ / "run", "--resume"));
   ASSERT_EQ(resumed.code, 0) << resumed.output;
   EXPECT_EQ(load_safetensors((runs_ / "run" / "last.safetensors").string()).metadata.at("training_step"), "4");
+  const std::vector<nlohmann::json> log = steps_of(runs_ / "run");
+  ASSERT_EQ(log.size(), 4u);  // steps 1, 2 from the killed run, 3, 4 from the resumed one
+  for (std::size_t i = 0; i < log.size(); ++i) EXPECT_EQ(log[i]["step"].get<int>(), static_cast<int>(i + 1));
 }
 
 // A rank that hangs (alive, never reaching the next collective): the other rank's watchdog
