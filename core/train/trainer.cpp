@@ -80,9 +80,10 @@ class BatchNormSyncScope {
 // RAYONET_TEST_FAULT_RANK (default 1) kills itself (SIGKILL) at the start of step
 // RAYONET_TEST_DIE_AT_STEP, or stops answering at step RAYONET_TEST_HANG_AT_STEP.
 void test_fault_hooks(const Communicator& comm, std::int64_t step) {
+  if (comm.size() < 2) return;
   const char* rank_text = std::getenv("RAYONET_TEST_FAULT_RANK");
   const int rank = rank_text ? std::atoi(rank_text) : 1;
-  if (comm.size() < 2 || comm.rank() != rank) return;
+  if (comm.rank() != rank) return;
   const auto at = [&](const char* name) {
     const char* v = std::getenv(name);
     return v != nullptr && std::atoll(v) == step;

@@ -11,6 +11,10 @@
 // statistics and counters, Adam moments and step) or is a pure function of the seed and the
 // step (the data stream, see core/data/scheduler.hpp), and every kernel is deterministic, so N
 // steps straight and N/2 + resume + N/2 give bitwise-identical weights.
+//
+// Data parallel (TrainStart::comm, `mpirun -np N rayonet train`): N ranks share every batch;
+// with synchronised batch norm they train what one process would on the whole batch, up to
+// summation-order rounding (tests/mpi/test_distributed.cpp).
 #pragma once
 
 #include <atomic>
