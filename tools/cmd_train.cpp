@@ -104,6 +104,14 @@ void run_train(const GlobalOptions& global, const TrainArgs& args, Communicator&
   start.sync_batchnorm = args.batchnorm == "sync";
   TrainingRun trainer(ctx, config, args.data, args.out, start);
   const std::int64_t first = trainer.step(), steps = config.train.steps;
+  if (lead && !trainer.incomplete_objects().empty()) {
+    const auto& skipped = trainer.incomplete_objects();
+    std::fprintf(stderr, "skipping %zu object(s) listed without their done marker (unfinished prepare):",
+                 skipped.size());
+    for (std::size_t i = 0; i < skipped.size() && i < 5; ++i)
+      std::fprintf(stderr, " %s/%s", skipped[i].category.c_str(), skipped[i].model.c_str());
+    std::fprintf(stderr, "%s\n", skipped.size() > 5 ? " ..." : "");
+  }
   if (comm.size() > 1)
     std::fprintf(stderr, "rank %d of %d on %s: images [%d, %d) of each batch\n", comm.rank(), comm.size(),
                  ctx.device().name.c_str(), comm.rank() * config.train.batch_images / comm.size(),

@@ -110,7 +110,7 @@ struct TrainingRun::State {
   std::string data_dir, run_dir;
   RayONet net;
   OptimizerState optimizer;
-  std::vector<data::DatasetObject> train_objects, val_objects;
+  std::vector<data::DatasetObject> train_objects, val_objects, incomplete;
   MetricsLog log;
   std::int64_t step = 0;
   double best_iou = -1;
@@ -199,8 +199,8 @@ TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir,
   s.sync_batchnorm = start.sync_batchnorm;
   const TrainConfig& c = s.config;
 
-  s.train_objects = data::list_split(s.data_dir, "train");
-  s.val_objects = data::list_split(s.data_dir, "val");
+  s.train_objects = data::list_split(s.data_dir, "train", {}, &s.incomplete);
+  s.val_objects = data::list_split(s.data_dir, "val", {}, &s.incomplete);
   if (c.train.val_images > 0 && static_cast<std::size_t>(c.train.val_images) < s.val_objects.size())
     s.val_objects.resize(static_cast<std::size_t>(c.train.val_images));
   const data::ObjectRays first = data::load_object_rays(s.train_objects.front());
@@ -227,6 +227,7 @@ TrainingRun::~TrainingRun() = default;
 
 std::int64_t TrainingRun::step() const { return state_->step; }
 const TrainConfig& TrainingRun::config() const { return state_->config; }
+const std::vector<data::DatasetObject>& TrainingRun::incomplete_objects() const { return state_->incomplete; }
 
 TrainingRun::Validation TrainingRun::validate() {
   State& s = *state_;

@@ -21,7 +21,9 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <vector>
 
+#include "core/data/dataset.hpp"
 #include "core/train/train_config.hpp"
 #include "runtime/context.hpp"
 
@@ -100,6 +102,9 @@ class TrainingRun {
 
   std::int64_t step() const;
   const TrainConfig& config() const;
+  // Objects listed in the train or val split but without their `done` marker (an unfinished
+  // prepare): left out of the run, for the caller to report.
+  const std::vector<data::DatasetObject>& incomplete_objects() const;
 
  private:
   struct State;

@@ -119,6 +119,20 @@ TEST_F(TrainerTest, StopFlagWritesTheStepReachedAndResumeContinues) {
   EXPECT_EQ(t.step(), 2);
 }
 
+// An object whose prepare did not finish (no `done` marker) is left out and reported, and the
+// run goes on with the others.
+TEST_F(TrainerTest, AnObjectWithoutItsDoneMarkerIsSkippedAndReported) {
+  Context& ctx = testing::device();
+  TrainConfig c = small_config();
+  c.train.steps = 2;
+  const data::DatasetObject unfinished = data::list_split(dataset_.dir(), "train").front();
+  fs::remove(fs::path(unfinished.dir) / "done");
+  TrainingRun run(ctx, c, dataset_.dir(), (runs_ / "skip").string());
+  ASSERT_EQ(run.incomplete_objects().size(), 1u);
+  EXPECT_EQ(run.incomplete_objects()[0].dir, unfinished.dir);
+  EXPECT_EQ(run.run().last_step, 2);
+}
+
 TEST_F(TrainerTest, ANewRunRefusesAFolderWithACheckpoint) {
   Context& ctx = testing::device();
   TrainConfig c = small_config();
