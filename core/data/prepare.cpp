@@ -170,6 +170,47 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   write_text(dir + "done", "");  // last: its presence means every file above is complete
 }
 
+PrepareSummary prepare_objects(
+    std::vector<ObjectResult>& objects, const std::string& out_dir, int threads,
+    const std::function<void(const ObjectResult&, const std::string& dir, int inner_threads)>& prepare_one,
+    const std::function<void(const ObjectResult&, int done, int total)>& on_result) {
+  const int total = static_cast<int>(objects.size());
+  const int workers = resolve_threads(threads, total);
+  const int inner = std::max(1, resolve_threads(threads, 1 << 30) / workers);  // threads per object's queries
+  PrepareSummary summary;
+  std::mutex mutex;
+  std::atomic<int> next{0};
+  int done = 0;
+  const auto work = [&] {
+    for (int i = next++; i < total; i = next++) {
+      ObjectResult& r = objects[static_cast<std::size_t>(i)];
+      const std::string dir = (fs::path(out_dir) / r.category / r.model).string();
+      if (r.status != ObjectResult::Status::Failed) {
+        if (fs::exists(fs::path(dir) / "done")) {
+          r.status = ObjectResult::Status::Skipped;
+        } else {
+          try {
+            prepare_one(r, dir, inner);
+          } catch (const std::exception& e) {
+            r.status = ObjectResult::Status::Failed;
+            r.error = e.what();
+          }
+        }
+      }
+      const std::lock_guard<std::mutex> lock(mutex);
+      (r.status == ObjectResult::Status::Prepared ? summary.prepared
+       : r.status == ObjectResult::Status::Skipped ? summary.skipped
+                                                    : summary.failed)++;
+      if (on_result) on_result(r, ++done, total);
+    }
+  };
+  std::vector<std::thread> pool;
+  for (int w = 1; w < workers; ++w) pool.emplace_back(work);
+  work();
+  for (std::thread& th : pool) th.join();
+  return summary;
+}
+
 PrepareSummary prepare_dataset(const std::string& mesh_dir, const std::string& out_dir, const PrepareOptions& options,
                                const std::function<void(const ObjectResult&, int, int)>& on_result) {
   if (!fs::is_directory(mesh_dir)) throw Error("prepare: '" + mesh_dir + "' is not a folder");
@@ -205,41 +246,13 @@ PrepareSummary prepare_dataset(const std::string& mesh_dir, const std::string& o
   }
   if (objects.empty()) throw Error("prepare: no meshes in '" + mesh_dir + "' (expected <category>/<model>.obj|off|ply|stl)");
 
-  const int total = static_cast<int>(objects.size());
-  const int workers = resolve_threads(options.threads, total);
-  const int inner = std::max(1, resolve_threads(options.threads, 1 << 30) / workers);  // threads per object's queries
-  PrepareSummary summary;
-  std::mutex mutex;
-  std::atomic<int> next{0};
-  int done = 0;
-  const auto work = [&] {
-    for (int i = next++; i < total; i = next++) {
-      ObjectResult& r = objects[static_cast<std::size_t>(i)];
-      const std::string dir = (fs::path(out_dir) / r.category / r.model).string();
-      if (r.status != ObjectResult::Status::Failed) {
-        if (fs::exists(fs::path(dir) / "done")) {
-          r.status = ObjectResult::Status::Skipped;
-        } else {
-          try {
-            prepare_object(read_mesh(r.source), dir, options, derive_seed(options.seed, r.category + "/" + r.model),
-                           r.source, inner);
-          } catch (const std::exception& e) {
-            r.status = ObjectResult::Status::Failed;
-            r.error = e.what();
-          }
-        }
-      }
-      const std::lock_guard<std::mutex> lock(mutex);
-      (r.status == ObjectResult::Status::Prepared ? summary.prepared
-       : r.status == ObjectResult::Status::Skipped ? summary.skipped
-                                                    : summary.failed)++;
-      if (on_result) on_result(r, ++done, total);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (std::thread& th : pool) th.join();
+  const PrepareSummary summary = prepare_objects(
+      objects, out_dir, options.threads,
+      [&](const ObjectResult& r, const std::string& dir, int inner) {
+        prepare_object(read_mesh(r.source), dir, options, derive_seed(options.seed, r.category + "/" + r.model),
+                       r.source, inner);
+      },
+      on_result);
 
   // Splits: a seeded Fisher-Yates shuffle of every model found, cut 80/10/10, so a model's
   // split does not change when other objects failed; only finished objects are listed.

@@ -48,6 +48,17 @@ struct PrepareSummary {
   int prepared = 0, skipped = 0, failed = 0;
 };
 
+// Prepares every object of `objects` not already Failed into OUT_DIR/<category>/<model>/ on
+// resolve_threads(threads, objects) workers: those whose folder has the `done` marker become
+// Skipped, those whose prepare_one throws become Failed with the error, and the others go on.
+// prepare_one(object, folder, threads_per_object) writes one object; on_result is called once
+// per object, from one thread at a time. The shared loop of prepare_dataset and
+// prepare_onet_dataset.
+PrepareSummary prepare_objects(
+    std::vector<ObjectResult>& objects, const std::string& out_dir, int threads,
+    const std::function<void(const ObjectResult&, const std::string& dir, int inner_threads)>& prepare_one,
+    const std::function<void(const ObjectResult&, int done, int total)>& on_result);
+
 // MESH_DIR/<category>/<model>.{obj,off,ply,stl} (any case) -> OUT_DIR/<category>/<model>/.
 // Objects whose folder has the `done` marker are skipped; objects run in parallel on
 // options.threads workers; a mesh that cannot be read or prepared is reported through

@@ -1,23 +1,19 @@
 #include "core/data/shapenet.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
 #include <map>
-#include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
-#include <thread>
 #include <tuple>
 
 #include "core/data/random.hpp"
 #include "core/geometry/inside.hpp"
 #include "core/geometry/mesh_io.hpp"
-#include "core/geometry/parallel.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/io/image.hpp"
 #include "core/io/safetensors.hpp"
@@ -350,41 +346,13 @@ PrepareSummary prepare_onet_dataset(const std::string& onet_root, const std::str
     return std::tie(a.category, a.model) < std::tie(b.category, b.model);
   });
 
-  const int total = static_cast<int>(objects.size());
-  const int workers = resolve_threads(options.threads, total);
-  const int inner = std::max(1, resolve_threads(options.threads, 1 << 30) / workers);
-  PrepareSummary summary;
-  std::mutex mutex;
-  std::atomic<int> next{0};
-  int done = 0;
-  const auto work = [&] {
-    for (int i = next++; i < total; i = next++) {
-      ObjectResult& r = objects[static_cast<std::size_t>(i)];
-      const std::string dir = (fs::path(out_dir) / r.category / r.model).string();
-      if (r.status != ObjectResult::Status::Failed) {
-        if (fs::exists(fs::path(dir) / "done")) {
-          r.status = ObjectResult::Status::Skipped;
-        } else {
-          try {
-            prepare_onet_object(OnetModel{r.category, r.model, r.source}, dir, options,
-                                derive_seed(options.seed, r.category + "/" + r.model), inner);
-          } catch (const std::exception& e) {
-            r.status = ObjectResult::Status::Failed;
-            r.error = e.what();
-          }
-        }
-      }
-      const std::lock_guard<std::mutex> lock(mutex);
-      (r.status == ObjectResult::Status::Prepared ? summary.prepared
-       : r.status == ObjectResult::Status::Skipped ? summary.skipped
-                                                    : summary.failed)++;
-      if (on_result) on_result(r, ++done, total);
-    }
-  };
-  std::vector<std::thread> pool;
-  for (int w = 1; w < workers; ++w) pool.emplace_back(work);
-  work();
-  for (std::thread& th : pool) th.join();
+  const PrepareSummary summary = prepare_objects(
+      objects, out_dir, options.threads,
+      [&](const ObjectResult& r, const std::string& dir, int inner) {
+        prepare_onet_object(OnetModel{r.category, r.model, r.source}, dir, options,
+                            derive_seed(options.seed, r.category + "/" + r.model), inner);
+      },
+      on_result);
 
   // ONet's splits, finished models only, in ONet's order.
   std::set<std::string> categories;
