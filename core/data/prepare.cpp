@@ -84,7 +84,6 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   const Normalization norm = normalize_mesh(mesh);
   const InsideTester tester(mesh);
   const RaySampling sampling;  // SPEC 2: 128 z-depths in [0.63, 2.16]
-  const int bytes_per_ray = (sampling.count + 7) / 8;
   std::mt19937_64 rng(seed);
   fs::create_directories(fs::path(out_dir) / "images");
 
@@ -127,24 +126,19 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   const std::vector<std::uint8_t> eval_occ = tester.contains(eval, InsideMethod::Automatic, threads);
   SurfaceSamples surface = sample_surface(mesh, o.eval_points, rng);
 
-  const std::string dir = out_dir + "/";
-  const std::int64_t V = o.views, T = o.rays, P = o.eval_points;
-  TensorFile cams;
-  cams.tensors = {f32("K", {V, 3, 3}, K), f32("R", {V, 3, 3}, R), f32("t", {V, 3}, t),
-                  f32("viewpoint", {V, 3}, viewpoints)};
-  save_safetensors(dir + "cameras.safetensors", cams);
-  TensorFile rays;
-  rays.metadata = {{"samples", std::to_string(sampling.count)}, {"d_min", std::to_string(sampling.d_min)},
-                   {"d_max", std::to_string(sampling.d_max)}, {"bit_order", "big"}};
-  rays.tensors = {f32("uv", {V, T, 2}, uv_all), u8("occupancy", {V, T, bytes_per_ray}, ray_bits)};
-  save_safetensors(dir + "rays.safetensors", rays);
-  TensorFile points;
-  points.metadata = {{"count", std::to_string(P)}, {"bit_order", "big"}};
-  points.tensors = {f32("points", {P, 3}, eval_xyz), u8("occupancy", {(P + 7) / 8}, pack_bits(eval_occ))};
-  save_safetensors(dir + "points.safetensors", points);
-  TensorFile surf;
-  surf.tensors = {f32("points", {P, 3}, std::move(surface.points)), f32("normals", {P, 3}, std::move(surface.normals))};
-  save_safetensors(dir + "surface.safetensors", surf);
+  ObjectFiles files;
+  files.views = o.views;
+  files.rays = o.rays;
+  files.K = std::move(K);
+  files.R = std::move(R);
+  files.t = std::move(t);
+  files.viewpoints = std::move(viewpoints);
+  files.uv = std::move(uv_all);
+  files.ray_bits = std::move(ray_bits);
+  files.eval_points = std::move(eval_xyz);
+  files.eval_occupancy = eval_occ;
+  files.surface_points = std::move(surface.points);
+  files.surface_normals = std::move(surface.normals);
 
   const bool parity = tester.resolve(InsideMethod::Automatic) == InsideMethod::RayParity;
   const nlohmann::json meta = {
@@ -166,6 +160,34 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
         {"elevation", {o.ranges.elevation_min, o.ranges.elevation_max}},
         {"distance", {o.ranges.distance_min, o.ranges.distance_max}}}},
       {"bit_order", "big"}};
+  write_object_files(out_dir, files, sampling, meta);
+}
+
+void write_object_files(const std::string& out_dir, const ObjectFiles& f, const RaySampling& sampling,
+                        const nlohmann::json& meta) {
+  const std::string dir = out_dir + "/";
+  const std::int64_t V = f.views, T = f.rays, P = static_cast<std::int64_t>(f.eval_occupancy.size()),
+                     Q = static_cast<std::int64_t>(f.surface_points.size() / 3), bytes_per_ray = (sampling.count + 7) / 8;
+  TensorFile cams;
+  cams.metadata = f.cameras_metadata;
+  cams.tensors = {f32("K", {V, 3, 3}, f.K), f32("R", {V, 3, 3}, f.R), f32("t", {V, 3}, f.t),
+                  f32("viewpoint", {V, 3}, f.viewpoints)};
+  save_safetensors(dir + "cameras.safetensors", cams);
+  TensorFile rays;
+  rays.metadata = {{"samples", std::to_string(sampling.count)}, {"d_min", std::to_string(sampling.d_min)},
+                   {"d_max", std::to_string(sampling.d_max)}, {"bit_order", "big"}};
+  rays.tensors = {f32("uv", {V, T, 2}, f.uv), u8("occupancy", {V, T, bytes_per_ray}, f.ray_bits)};
+  save_safetensors(dir + "rays.safetensors", rays);
+  TensorFile points;
+  points.metadata = f.points_metadata;
+  points.metadata["count"] = std::to_string(P);
+  points.metadata["bit_order"] = "big";
+  points.tensors = {f32("points", {P, 3}, f.eval_points), u8("occupancy", {(P + 7) / 8}, pack_bits(f.eval_occupancy))};
+  save_safetensors(dir + "points.safetensors", points);
+  TensorFile surf;
+  surf.metadata = f.surface_metadata;
+  surf.tensors = {f32("points", {Q, 3}, f.surface_points), f32("normals", {Q, 3}, f.surface_normals)};
+  save_safetensors(dir + "surface.safetensors", surf);
   write_text(dir + "meta.json", meta.dump(2) + "\n");
   write_text(dir + "done", "");  // last: its presence means every file above is complete
 }

@@ -6,10 +6,13 @@
 
 #include <cstdint>
 #include <functional>
+#include <map>
+#include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
 
 #include "core/geometry/mesh.hpp"
+#include "core/geometry/rays.hpp"
 
 namespace rayonet::data {
 
@@ -37,6 +40,26 @@ struct PrepareOptions {
 // `done` marker). `mesh` is normalised here; `seed` drives every random choice.
 void prepare_object(const TriangleMesh& mesh, const std::string& out_dir, const PrepareOptions& options,
                     std::uint64_t seed, const std::string& source = "", int threads = 1);
+
+// One object's arrays in the dataset format (docs/DATASET_FORMAT.md) as prepare and prepare
+// --onet make them, for write_object_files. V views of T rays, P evaluation points, Q surface
+// points; the *_metadata maps add keys of the writer's own to those files.
+struct ObjectFiles {
+  std::int64_t views = 0, rays = 0;
+  std::vector<float> K, R, t, viewpoints;  // [V, 3, 3], [V, 3, 3], [V, 3], [V, 3]
+  std::vector<float> uv;                   // [V, T, 2]
+  std::vector<std::uint8_t> ray_bits;      // [V, T, ceil(samples / 8)], bits big-endian
+  std::vector<float> eval_points;          // [P, 3]
+  std::vector<std::uint8_t> eval_occupancy;           // P values 0/1, packed when written
+  std::vector<float> surface_points, surface_normals;  // [Q, 3]
+  std::map<std::string, std::string> cameras_metadata, points_metadata, surface_metadata;
+};
+
+// Writes cameras, rays, points and surface .safetensors and meta.json (`meta`, built by the
+// caller) into dir, then, last, the `done` marker. The rays' depth sampling goes into
+// rays.safetensors.
+void write_object_files(const std::string& dir, const ObjectFiles& files, const RaySampling& sampling,
+                        const nlohmann::json& meta);
 
 struct ObjectResult {
   std::string category, model, source;

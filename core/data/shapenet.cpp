@@ -30,23 +30,6 @@ constexpr double kPi = 3.14159265358979323846;
 constexpr double kChoyMaxCameraDistance = 1.75;  // 3D-R2N2: camera at distance_ratio * 1.75
 const char* const kSplits[] = {"train", "val", "test"};
 
-HostTensor f32(const std::string& name, Shape shape, std::vector<float> values) {
-  HostTensor t;
-  t.name = name;
-  t.shape = std::move(shape);
-  t.values = std::move(values);
-  return t;
-}
-
-HostTensor u8(const std::string& name, Shape shape, std::vector<std::uint8_t> bytes) {
-  HostTensor t;
-  t.name = name;
-  t.dtype = DType::U8;
-  t.shape = std::move(shape);
-  t.bytes = std::move(bytes);
-  return t;
-}
-
 void write_text(const std::string& path, const std::string& text) {
   write_file_atomically(path, [&](std::ostream& out) { out << text; });
 }
@@ -229,7 +212,7 @@ void prepare_onet_object(const OnetModel& model, const std::string& out_dir, con
   for (const std::string& path : views.images) images.push_back(read_image(path));
 
   const RaySampling sampling;
-  const int V = static_cast<int>(views.cameras.size()), bytes_per_ray = (sampling.count + 7) / 8;
+  const int V = static_cast<int>(views.cameras.size());
   std::mt19937_64 rng(seed);
   fs::create_directories(fs::path(out_dir) / "images");
   std::vector<float> K, R, t, viewpoints, uv_all;
@@ -261,27 +244,24 @@ void prepare_onet_object(const OnetModel& model, const std::string& out_dir, con
     ray_bits.insert(ray_bits.end(), packed.begin(), packed.end());
   }
 
-  const std::string dir = out_dir + "/";
-  const std::int64_t T = options.rays, P = static_cast<std::int64_t>(truth.occupancy.size()),
+  const std::int64_t P = static_cast<std::int64_t>(truth.occupancy.size()),
                      Q = static_cast<std::int64_t>(truth.surface_points.size() / 3);
-  TensorFile cams;
-  cams.metadata = {{"frame", "shapenet_original"}};
-  cams.tensors = {f32("K", {V, 3, 3}, K), f32("R", {V, 3, 3}, R), f32("t", {V, 3}, t),
-                  f32("viewpoint", {V, 3}, viewpoints)};
-  save_safetensors(dir + "cameras.safetensors", cams);
-  TensorFile rays;
-  rays.metadata = {{"samples", std::to_string(sampling.count)}, {"d_min", std::to_string(sampling.d_min)},
-                   {"d_max", std::to_string(sampling.d_max)}, {"bit_order", "big"}};
-  rays.tensors = {f32("uv", {V, T, 2}, uv_all), u8("occupancy", {V, T, bytes_per_ray}, ray_bits)};
-  save_safetensors(dir + "rays.safetensors", rays);
-  TensorFile points;
-  points.metadata = {{"count", std::to_string(P)}, {"bit_order", "big"}, {"source", "points.npz"}};
-  points.tensors = {f32("points", {P, 3}, truth.points), u8("occupancy", {(P + 7) / 8}, pack_bits(truth.occupancy))};
-  save_safetensors(dir + "points.safetensors", points);
-  TensorFile surf;
-  surf.metadata = {{"source", "pointcloud.npz"}};
-  surf.tensors = {f32("points", {Q, 3}, truth.surface_points), f32("normals", {Q, 3}, truth.surface_normals)};
-  save_safetensors(dir + "surface.safetensors", surf);
+  ObjectFiles files;
+  files.views = V;
+  files.rays = options.rays;
+  files.K = std::move(K);
+  files.R = std::move(R);
+  files.t = std::move(t);
+  files.viewpoints = std::move(viewpoints);
+  files.uv = std::move(uv_all);
+  files.ray_bits = std::move(ray_bits);
+  files.eval_points = truth.points;
+  files.eval_occupancy = truth.occupancy;
+  files.surface_points = truth.surface_points;
+  files.surface_normals = truth.surface_normals;
+  files.cameras_metadata = {{"frame", "shapenet_original"}};
+  files.points_metadata = {{"source", "points.npz"}};
+  files.surface_metadata = {{"source", "pointcloud.npz"}};
 
   const nlohmann::json frame = {{"loc", {n.loc[0], n.loc[1], n.loc[2]}}, {"scale", n.scale}};
   const nlohmann::json meta = {
@@ -303,8 +283,7 @@ void prepare_onet_object(const OnetModel& model, const std::string& out_dir, con
       {"eval_points", P},
       {"surface_points", Q},
       {"bit_order", "big"}};
-  write_text(dir + "meta.json", meta.dump(2) + "\n");
-  write_text(dir + "done", "");
+  write_object_files(out_dir, files, sampling, meta);
 }
 
 PrepareSummary prepare_onet_dataset(const std::string& onet_root, const std::string& out_dir,
