@@ -6,6 +6,13 @@
 // out2_shift[n]) of the final value v into a second [M, N] matrix: the decoder's next
 // (eval-mode) CBN + ReLU, so its activations need no separate pass.
 //
+// Nonzero masks (A_MASK, OUT_MASK; batch 1, no split K): bit j of word r * words + w says
+// whether rows [TM * r, TM * r + TM) of a matrix hold a nonzero in column 32 * w + j. OUT_MASK
+// writes that mask of the stored result (out2 when OUT2, else C); A_MASK reads A's mask and
+// skips the k where all TM rows of the tile's A are zero: those terms add exactly zero, and
+// the ReLU activations the decoder multiplies are 50-80% such zeros (whole dead channels and
+// zeros shared by neighbouring rays).
+//
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
 // PoCL local-memory tiling with barriers only serialises the work-items). Each k step loads
@@ -30,6 +37,12 @@
 #ifndef OUT2
 #define OUT2 0
 #endif
+#ifndef A_MASK
+#define A_MASK 0
+#endif
+#ifndef OUT_MASK
+#define OUT_MASK 0
+#endif
 #ifndef TM
 #define TM 8
 #endif
@@ -45,6 +58,15 @@ float16 load_columns(__global const float* v, const int n, const int N) {
   float tmp[16];
   for (int x = 0; x < 16; ++x) tmp[x] = n + x < N ? v[n + x] : 0.0f;
   return vload16(0, tmp);
+}
+
+// Bit x set where lane x of v is nonzero (v holds -1 / 0 per lane, as a vector compare gives).
+uint lane_bits(const int16 v) {
+  const int16 b = v & (int16)(1, 2, 4, 8, 16, 32, 64, 128, 256, 512, 1024, 2048, 4096, 8192, 16384, 32768);
+  const int8 h8 = b.lo | b.hi;
+  const int4 h4 = h8.lo | h8.hi;
+  const int2 h2 = h4.lo | h4.hi;
+  return (uint)(h2.x | h2.y);
 }
 
 // Tile rows past M read row M - 1 (valid memory) and are never stored. Columns past N read
@@ -63,7 +85,9 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
                          __global const float* col_scale, const int scale_off,
                          __global float* out2, const int out2_off, const int ld2, const int stride2,
                          __global const float* out2_scale, const int out2_scale_off,
-                         __global const float* out2_shift, const int out2_shift_off) {
+                         __global const float* out2_shift, const int out2_shift_off,
+                         __global const uint* a_mask, const int a_mask_off,
+                         __global uint* out_mask, const int out_mask_off) {
   const int tile_n = get_global_id(0);
   const int m0 = get_global_id(1) * TM;
   const int n0 = tile_n * TN;
@@ -91,7 +115,19 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #pragma unroll
     for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
 
+#if A_MASK
+  // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
+  const int words = (K + 31) / 32;
+  __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * words;
+  for (int w = 0; w < words; ++w) {
+    uint bits = mask[w];
+    while (bits != 0) {
+      const int k = 32 * w + 31 - (int)clz(bits & (0u - bits));
+      bits &= bits - 1;
+#else
   for (int k = k_begin; k < k_end; ++k) {
+    {
+#endif
     float16 bv[TNV];
 #pragma unroll
     for (int j = 0; j < TNV; ++j) bv[j] = vload16(j, b + k * ldb);
@@ -104,6 +140,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #endif
 #pragma unroll
       for (int j = 0; j < TNV; ++j) acc[i][j] = fma(av, bv[j], acc[i][j]);
+    }
     }
   }
 
@@ -126,6 +163,11 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
     out2_shift_v[j] = load_columns(out2_shift + out2_shift_off, n0 + 16 * j, N);
   }
   __global float* o2 = out2 + out2_off + batch * stride2;
+#endif
+#if OUT_MASK
+  int16 nonzero[TNV];
+#pragma unroll
+  for (int j = 0; j < TNV; ++j) nonzero[j] = (int16)0;
 #endif
 #pragma unroll
   for (int i = 0; i < TM; ++i) {
@@ -167,8 +209,22 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
         for (int x = 0; x < 16 && n + x < N; ++x) o2_row[n + x] = ((const float*)&v2)[x];
       }
 #endif
+#if OUT_MASK
+#if OUT2
+      const int16 stored_nonzero = v2 != (float16)0.0f;
+#else
+      const int16 stored_nonzero = out != (float16)0.0f;
+#endif
+      nonzero[j] |= stored_nonzero & ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) < (int16)(N - n));
+#endif
     }
   }
+#if OUT_MASK
+  uint word = 0;
+#pragma unroll
+  for (int j = 0; j < TNV; ++j) word |= lane_bits(nonzero[j]) << (16 * j);
+  out_mask[out_mask_off + get_global_id(1) * ((N + 31) / 32) + tile_n] = word;
+#endif
 }
 
 // Copies op(B) of every batch into panels: panel p holds columns [p * TN, (p + 1) * TN) as

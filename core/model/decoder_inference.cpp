@@ -35,7 +35,8 @@ void check_rows(const char* what, const Tensor& t, std::int64_t rows, std::int64
 
 }  // namespace
 
-DecoderInference::DecoderInference(Context& ctx, ModelWeights& weights) : ctx_(ctx), weights_(weights) {
+DecoderInference::DecoderInference(Context& ctx, ModelWeights& weights, bool skip_zeros)
+    : ctx_(ctx), weights_(weights), skip_zeros_(skip_zeros) {
   const ModelConfig& cfg = weights.config();
   const auto add = [&](const std::string& name, bool bias) {
     Linear l;
@@ -157,9 +158,15 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& lo
   };
   Tensor x0 = rows(x0_, cfg.mixer_in()), x = rows(x_, H), t = rows(t_, H), a = rows(a_, H);
 
+  // The ReLU outputs (t, and a after the first block) come with their NonzeroMask, so the
+  // products that read them skip the blocks of zeros.
+  NonzeroMask t_mask = NonzeroMask::for_matrix(ctx_, R, H), a_mask = NonzeroMask::for_matrix(ctx_, R, H);
+  const auto mask = [&](NonzeroMask& m) { return skip_zeros_ ? &m : nullptr; };
+
   // y = act(scale * (in W^T) + bias [+ y]) with the next activation's relu(a * y + b) into `next`.
-  const auto product = [&](const std::string& name, const Tensor& in, Tensor& y, bool accumulate, bool relu,
-                           const Tensor* scale, const Tensor* bias, const AffineRelu* next, Tensor* next_out) {
+  const auto product = [&](const std::string& name, const Tensor& in, const NonzeroMask* in_mask, Tensor& y,
+                           bool accumulate, bool relu, const Tensor* scale, const Tensor* bias,
+                           const AffineRelu* next, Tensor* next_out, NonzeroMask* out_mask) {
     const Linear& l = layer(name);
     GemmEpilogue e;
     e.scale = scale;
@@ -170,7 +177,8 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& lo
       e.out2_scale = &next->scale;
       e.out2_shift = &next->shift;
     }
-    gemm(ctx_, Transpose::No, 1.0f, in, l.weight, accumulate ? 1.0f : 0.0f, y, e);
+    e.mask = out_mask;
+    gemm(ctx_, Transpose::No, 1.0f, in, l.weight, accumulate ? 1.0f : 0.0f, y, e, in_mask);
   };
 
   // Mixer J: x = concat(p, C_p); per block h = fc_0(relu(x)), x = shortcut(x) + fc_1(relu(h)).
@@ -180,23 +188,27 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& lo
   for (int i = 0; i < cfg.mixer_blocks; ++i) {
     const std::string name = mixer_name(i);
     const Tensor& in_act = i == 0 ? a0 : a;
-    product(name + ".fc_0", in_act, t, false, true, nullptr, nullptr, nullptr, nullptr);
+    product(name + ".fc_0", in_act, i == 0 ? nullptr : mask(a_mask), t, false, true, nullptr, nullptr, nullptr,
+            nullptr, mask(t_mask));
     if (i == 0) {
       if (cfg.mixer_in() != H)
-        product(name + ".shortcut", x0, x, false, false, nullptr, nullptr, nullptr, nullptr);
+        product(name + ".shortcut", x0, nullptr, x, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
       else
         x = x0;  // same width: the stream starts as the input itself
     }
-    product(name + ".fc_1", t, x, true, false, nullptr, nullptr, &next_activation(i, -1), &a);
+    product(name + ".fc_1", t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(i, -1), &a,
+            mask(a_mask));
   }
 
   // Decoder D: per block t = relu(bn_1(fc_0(a))), x += fc_1(t); a = relu(next CBN(x)).
   for (int i = 0; i < cfg.decoder_blocks; ++i) {
     const std::string name = block_name(i);
-    product(name + ".fc_0", a, t, false, true, &fc0_scale_.at(name), &fc0_bias_.at(name), nullptr, nullptr);
-    product(name + ".fc_1", t, x, true, false, nullptr, nullptr, &next_activation(-1, i), &a);
+    product(name + ".fc_0", a, mask(a_mask), t, false, true, &fc0_scale_.at(name), &fc0_bias_.at(name), nullptr,
+            nullptr, mask(t_mask));
+    product(name + ".fc_1", t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(-1, i), &a,
+            mask(a_mask));
   }
-  product("decoder.fc_out", a, logits, false, false, nullptr, nullptr, nullptr, nullptr);
+  product("decoder.fc_out", a, mask(a_mask), logits, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
 }
 
 }  // namespace rayonet

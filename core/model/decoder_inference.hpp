@@ -8,6 +8,8 @@
 //     fc_0's following CBN + ReLU folds into its own epilogue (scale a, bias a * bias + b),
 //     and residual additions accumulate into x in place (beta = 1). A decoder block is then
 //     two GEMM launches and nothing else.
+//   - Each ReLU output is written with its NonzeroMask, and the next product skips the
+//     8-ray blocks of its zero columns (skip_zeros; exact, the skipped terms are zeros).
 // Training and validation keep decoder_forward: train mode needs the batch statistics.
 #pragma once
 
@@ -23,8 +25,9 @@ namespace rayonet {
 
 class DecoderInference {
  public:
-  // Packs the weights; they must not change while this object is used.
-  DecoderInference(Context& ctx, ModelWeights& weights);
+  // Packs the weights; they must not change while this object is used. skip_zeros off
+  // multiplies every zero too (the dense products, for comparisons).
+  DecoderInference(Context& ctx, ModelWeights& weights, bool skip_zeros = true);
 
   // The image's condition: z [1, global_dim] (on the device) and its scale s.
   void set_condition(const Tensor& z, float scale);
@@ -58,6 +61,7 @@ class DecoderInference {
   AffineRelu identity_relu_;                       // scale 1, shift 0
   std::map<std::string, AffineRelu> cbn_;          // by CBN name, for the current image
   std::map<std::string, Tensor> fc0_scale_, fc0_bias_;  // decoder fc_0 folded with its bn_1
+  bool skip_zeros_ = true;
   bool have_condition_ = false;
   std::int64_t scratch_rays_ = 0;
   Tensor x0_, x_, a_, t_;

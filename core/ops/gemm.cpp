@@ -41,8 +41,8 @@ constexpr std::int64_t kMaxSplits = 64;
 // where rows of B a power of two apart land in few cache sets (NN 65536x256x256: ~7% faster).
 constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 
-std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs) {
-  return "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
+std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
+  return "-DA_MASK=" + std::to_string(a_mask) + " -DOUT_MASK=" + std::to_string(e.mask != nullptr) + " " + "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
          std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
          " -DRELU=" + std::to_string(e.relu) + " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) +
          " -DOUT2=" + std::to_string(e.out2 != nullptr) + " -DTM=" + std::to_string(kTileM) +
@@ -92,11 +92,17 @@ void check_epilogue(const GemmEpilogue& e, std::int64_t m, std::int64_t n, std::
   if (e.out2 && e.out2->numel() != batch * m * n)
     throw Error("gemm: out2 has " + std::to_string(e.out2->numel()) + " values, expected " +
                 std::to_string(batch * m * n));
+  if (e.mask && (batch != 1 || e.mask->rows != m || e.mask->cols != n))
+    throw Error("gemm: the output mask is for a " + std::to_string(e.mask->rows) + " x " +
+                std::to_string(e.mask->cols) + " matrix, the product is " + std::to_string(batch) + " x " +
+                std::to_string(m) + " x " + std::to_string(n));
 }
 
 // The products themselves, checked operands in, op(B) already in tiled form.
 void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
-               const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e) {
+               const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e,
+               const NonzeroMask* a_mask = nullptr) {
+  static_assert(NonzeroMask::kRowTile == kTileM, "masks describe the GEMM's row tiles");
   const int vecs = vectors_for(s.n);
   const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
   const auto i = to_int;
@@ -105,25 +111,29 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
   const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
 
-  // The scale and the second output are applied once, so they rule out split K.
+  // The scale, the second output and the masks are per whole product, so they rule out split K.
   std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
-  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2) {
+  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2 && !e.mask &&
+      !a_mask) {
     splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
     k_chunk = ceil_div(s.k, splits);
     splits = ceil_div(s.k, k_chunk);  // no empty last split
   }
 
   const Buffer<float> none;
+  const Buffer<std::uint32_t> no_mask;
   const auto buf = [&](const Tensor* t) -> const Buffer<float>& { return t ? t->buffer() : none; };
   const auto off = [](const Tensor* t) { return t ? t->offset() : 0; };
   const std::initializer_list<std::size_t> global = {z(panels), z(row_tiles), z(batch * splits)};
   if (splits == 1) {
-    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs));
+    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs, a_mask != nullptr));
+    const auto mask_buf = [&](const NonzeroMask* m) -> const Buffer<std::uint32_t>& { return m ? m->words : no_mask; };
+    const auto mask_off = [](const NonzeroMask* m) { return m ? static_cast<int>(m->words.offset()) : 0; };
     ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer, i(a_off),
                i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), *c.buffer, i(c_off),
                i(c.ld), i(stride_c), 0, buf(e.bias), off(e.bias), buf(e.scale), off(e.scale), buf(e.out2),
                off(e.out2), i(s.n), i(s.m * s.n), buf(e.out2_scale), off(e.out2_scale), buf(e.out2_shift),
-               off(e.out2_shift));
+               off(e.out2_shift), mask_buf(a_mask), mask_off(a_mask), mask_buf(e.mask), mask_off(e.mask));
     return;
   }
   // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
@@ -132,7 +142,8 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, vecs));
   ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
              i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), partial, 0,
-             i(s.n), i(stride_p), i(split_stride), none, 0, none, 0, none, 0, 0, 0, none, 0, none, 0);
+             i(s.n), i(stride_p), i(split_stride), none, 0, none, 0, none, 0, 0, 0, none, 0, none, 0, no_mask, 0,
+             no_mask, 0);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
   ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
              s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), buf(e.bias),
@@ -207,8 +218,18 @@ PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b) {
   return PackedB{pack_panels(ctx, s, ref, 0, 1).buffer, s.k, s.n};
 }
 
+NonzeroMask NonzeroMask::for_matrix(Context& ctx, std::int64_t rows, std::int64_t cols) {
+  if (rows < 1 || cols < 1)
+    throw Error("nonzero mask: empty matrix " + std::to_string(rows) + " x " + std::to_string(cols));
+  NonzeroMask m;
+  m.rows = rows;
+  m.cols = cols;
+  m.words = ctx.alloc<std::uint32_t>(to_size(m.row_tiles() * m.words_per_row_tile()));
+  return m;
+}
+
 void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,
-          const GemmEpilogue& e) {
+          const GemmEpilogue& e, const NonzeroMask* a_mask) {
   if (a.rank() != 2 || c.rank() != 2)
     throw Error("gemm: A and C must be matrices, got " + shape_string(a.shape()) + ", " + shape_string(c.shape()));
   GemmShape s;
@@ -227,8 +248,12 @@ void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const P
   check_ref(ar, "A", a.dim(0), a.dim(1), 0, 1);
   check_ref(cr, "C", s.m, s.n, 0, 1);
   check_epilogue(e, s.m, s.n, 1);
+  if (a_mask && (trans_a == Transpose::Yes || a_mask->rows != s.m || a_mask->cols != s.k))
+    throw Error("gemm: the mask of A is for a " + std::to_string(a_mask->rows) + " x " +
+                std::to_string(a_mask->cols) + " matrix, A is " + (trans_a == Transpose::Yes ? "transposed " : "") +
+                std::to_string(s.m) + " x " + std::to_string(s.k));
   const std::int64_t tile_n = 16 * vectors_for(s.n);
-  run_tiled(ctx, s, ar, 0, TiledB{b.panels, 0, tile_n, s.k * tile_n, 0}, cr, 0, 1, e);
+  run_tiled(ctx, s, ar, 0, TiledB{b.panels, 0, tile_n, s.k * tile_n, 0}, cr, 0, 1, e, a_mask);
 }
 
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,

@@ -10,6 +10,21 @@ namespace rayonet {
 
 enum class Transpose { No, Yes };
 
+// Which blocks of a row-major [rows, cols] matrix hold a nonzero, as the GEMM that wrote the
+// matrix found them: bit j of word r * words_per_row_tile() + w is set when one of rows
+// [8r, 8r + 8) has a nonzero in column 32w + j. A GEMM that reads the matrix as A with its
+// mask skips every k at which all rows of its 8-row tile are zero (exact: those terms add
+// zero), which ReLU activations make common.
+struct NonzeroMask {
+  static constexpr std::int64_t kRowTile = 8, kColumnsPerWord = 32;
+  Buffer<std::uint32_t> words;
+  std::int64_t rows = 0, cols = 0;
+
+  static NonzeroMask for_matrix(Context& ctx, std::int64_t rows, std::int64_t cols);
+  std::int64_t words_per_row_tile() const { return (cols + kColumnsPerWord - 1) / kColumnsPerWord; }
+  std::int64_t row_tiles() const { return (rows + kRowTile - 1) / kRowTile; }
+};
+
 struct GemmEpilogue {
   const Tensor* scale = nullptr;  // [N]: alpha * op(A) op(B) times scale[n], before beta * C
   const Tensor* bias = nullptr;   // [N], added to every row of C
@@ -19,6 +34,8 @@ struct GemmEpilogue {
   Tensor* out2 = nullptr;
   const Tensor* out2_scale = nullptr;  // [N]
   const Tensor* out2_shift = nullptr;  // [N]
+  // Filled with the NonzeroMask of out2 when given, else of C ([M, N], one matrix, no split K).
+  NonzeroMask* mask = nullptr;
 };
 
 // op(B) copied once into the panels the GEMM kernel reads, for a matrix many products share
@@ -65,9 +82,10 @@ void gemm_strided_batched_panels(Context& ctx, const GemmShape& shape, const Mat
                                  const Buffer<float>& panels, std::int64_t b_offset, std::int64_t stride_b,
                                  const MatrixRef& c, std::int64_t stride_c, std::int64_t batch,
                                  const GemmEpilogue& epilogue = {});
-// The tensor form with a packed op(B).
+// The tensor form with a packed op(B); a_mask, when given, is the NonzeroMask of A ([M, K],
+// not transposed), whose zero blocks the product then skips.
 void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,
-          const GemmEpilogue& epilogue = {});
+          const GemmEpilogue& epilogue = {}, const NonzeroMask* a_mask = nullptr);
 
 // Strided form for views inside larger buffers (leading dimensions may exceed the widths).
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,

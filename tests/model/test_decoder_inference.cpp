@@ -4,6 +4,7 @@
 // matter (SPEC initialisation zeroes conv_gamma and conv_beta, which would hide a wrong fold).
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 #include <iostream>
 
 #include "core/model/checkpoint.hpp"
@@ -96,6 +97,33 @@ TEST(DecoderInference, MatchesEvalDecoderForwardOnTheDemoModel) {
     ASSERT_GT(biggest, 1.0);  // the comparison means something only if the logits do
     EXPECT_TRUE(testing::all_close(g, r, 1e-4, 1e-5));
   }
+}
+
+// Skipping the zero blocks of the ReLU activations drops only terms that are exactly zero and
+// keeps the order of the others, so the logits are bitwise those of the dense products. The
+// demo model's activations are 50-80% zero blocks, so most terms are skipped here.
+TEST(DecoderInference, SkippingZeroBlocksGivesBitwiseTheDenseLogits) {
+  Context& ctx = testing::device();
+  const std::string path = std::string(RAYONET_SOURCE_DIR) + "/models/rayonet-demo.safetensors";
+  const ModelConfig cfg = checkpoint_config(path);
+  ModelWeights w(ctx, cfg);
+  load_checkpoint(ctx, path, w);
+  DecoderInference sparse(ctx, w), dense(ctx, w, false);
+  const std::int64_t R = 997;
+  const Tensor points = Tensor::from_host(ctx, {R, 2}, testing::random_vector(n(R * 2), 5, 0.0f, 1.0f));
+  const Tensor c_p =
+      Tensor::from_host(ctx, {R, cfg.local_dim}, testing::random_vector(n(R * cfg.local_dim), 6, -0.12f, 0.12f));
+  const Tensor z =
+      Tensor::from_host(ctx, {1, cfg.global_dim}, testing::random_vector(n(cfg.global_dim), 7, 0.0f, 2.0f));
+  Tensor a = Tensor::empty(ctx, {R, cfg.samples}), b = Tensor::empty(ctx, {R, cfg.samples});
+  sparse.set_condition(z, 1.5f);
+  dense.set_condition(z, 1.5f);
+  sparse.run(points, c_p, a);
+  dense.run(points, c_p, b);
+  const std::vector<float> got = a.to_host(ctx), want = b.to_host(ctx);
+  ASSERT_EQ(got.size(), want.size());
+  EXPECT_EQ(0, std::memcmp(got.data(), want.data(), got.size() * sizeof(float)));
+  EXPECT_GT(max_abs_diff(want, std::vector<float>(want.size(), 0.0f)), 1.0);
 }
 
 TEST(DecoderInference, RejectsRunBeforeConditionAndMismatchedShapes) {

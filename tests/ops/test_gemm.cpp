@@ -273,4 +273,106 @@ TEST(Gemm, RejectsIncompleteEpilogueAndMismatchedPackedB) {
   EXPECT_THROW(gemm(ctx, Transpose::No, 1, a_wrong, packed, 0, c), Error);
 }
 
+// The mask a GEMM writes, computed again on the host from the matrix it wrote.
+static std::vector<std::uint32_t> host_mask(const std::vector<float>& v, std::int64_t rows, std::int64_t cols) {
+  const std::int64_t words = (cols + 31) / 32, tiles = (rows + 7) / 8;
+  std::vector<std::uint32_t> mask(static_cast<std::size_t>(words * tiles), 0u);
+  for (std::int64_t r = 0; r < rows; ++r)
+    for (std::int64_t c = 0; c < cols; ++c)
+      if (v[static_cast<std::size_t>(r * cols + c)] != 0.0f)
+        mask[static_cast<std::size_t>((r / 8) * words + c / 32)] |= 1u << (c % 32);
+  return mask;
+}
+
+// A ReLU output with zero blocks of both kinds: dead columns (bias -100) and a zero row tile
+// (rows 8-15 of A are zero and the other columns' bias is 0), the rest about half zeros.
+struct SparseProduct {
+  Tensor y;
+  NonzeroMask mask;
+};
+static SparseProduct sparse_relu_product(Context& ctx, int m, int n, int k, bool via_out2) {
+  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  std::vector<float> av = testing::random_vector(z(m) * k, 11);
+  for (int r = 8; r < std::min(m, 16); ++r)
+    for (int c = 0; c < k; ++c) av[z(r) * k + c] = 0.0f;
+  std::vector<float> biasv(z(n), 0.0f);
+  for (int c = 0; c < n; c += 3) biasv[z(c)] = -100.0f;
+  Tensor a = Tensor::from_host(ctx, {m, k}, av), b = Tensor::from_host(ctx, {n, k}, testing::random_vector(z(n) * k, 12));
+  Tensor bias = Tensor::from_host(ctx, {n}, biasv), c = Tensor::zeros(ctx, {m, n}), out2 = Tensor::zeros(ctx, {m, n});
+  Tensor ones = Tensor::from_host(ctx, {n}, std::vector<float>(z(n), 1.0f)), zeros = Tensor::zeros(ctx, {n});
+  SparseProduct p{via_out2 ? out2 : c, NonzeroMask::for_matrix(ctx, m, n)};
+  GemmEpilogue e;
+  e.bias = &bias;
+  e.relu = !via_out2;
+  if (via_out2) {
+    e.out2 = &out2;
+    e.out2_scale = &ones;
+    e.out2_shift = &zeros;
+  }
+  e.mask = &p.mask;
+  gemm(ctx, Transpose::No, 1.0f, a, gemm_pack_b(ctx, Transpose::Yes, b), 0.0f, c, e);
+  return p;
+}
+
+TEST(Gemm, OutputMaskMarksExactlyTheNonzeroBlocks) {
+  Context& ctx = testing::device();
+  struct Case { int m, n, k; bool out2; };
+  for (const Case p : {Case{37, 45, 19, false}, Case{20, 13, 7, true}, Case{64, 256, 33, true}, Case{9, 96, 5, false}}) {
+    const SparseProduct r = sparse_relu_product(ctx, p.m, p.n, p.k, p.out2);
+    const std::vector<float> y = r.y.to_host(ctx);
+    std::vector<std::uint32_t> mask(r.mask.words.size());
+    ctx.read(r.mask.words, mask.data());
+    const std::vector<std::uint32_t> expected = host_mask(y, p.m, p.n);
+    EXPECT_EQ(mask, expected) << p.m << "x" << p.n;
+    // Both kinds of zero blocks occur, so the comparison covers set and clear bits.
+    EXPECT_EQ(expected[static_cast<std::size_t>(r.mask.words_per_row_tile())], 0u) << "rows 8-15 are zero";
+    EXPECT_EQ(expected[0] & 1u, 0u) << "column 0 is dead";
+    EXPECT_NE(expected[0], 0u);
+  }
+}
+
+TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
+  Context& ctx = testing::device();
+  struct Case { int m, k, n; };
+  for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}}) {
+    const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+    const SparseProduct in = sparse_relu_product(ctx, p.m, p.k, 17, true);
+    const auto bv = testing::random_vector(z(p.k) * p.n, 21), biasv = testing::random_vector(z(p.n), 22);
+    const auto cv = testing::random_vector(z(p.m) * p.n, 23);
+    Tensor b = Tensor::from_host(ctx, {p.k, p.n}, bv), bias = Tensor::from_host(ctx, {p.n}, biasv);
+    Tensor c = Tensor::from_host(ctx, {p.m, p.n}, cv);
+    const PackedB packed = gemm_pack_b(ctx, Transpose::No, b);
+    GemmEpilogue e;
+    e.bias = &bias;
+    gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c, e, &in.mask);
+    Mat C = to_mat(in.y.to_host(ctx), p.m, p.k) * to_mat(bv, p.k, p.n) + to_mat(cv, p.m, p.n);
+    C.rowwise() += to_mat(biasv, 1, p.n).row(0);
+    EXPECT_TRUE(testing::all_close(c.to_host(ctx), std::vector<double>(C.data(), C.data() + C.size()),
+                                   gemm_atol(p.k), kGemmRtol)) << p.m << "x" << p.k << "x" << p.n;
+
+    // A mask that says "all zero" leaves only beta * C + bias: the product follows the mask.
+    NonzeroMask empty = NonzeroMask::for_matrix(ctx, p.m, p.k);
+    const std::vector<std::uint32_t> none(empty.words.size(), 0u);
+    ctx.write(empty.words, none.data());
+    Tensor c2 = Tensor::from_host(ctx, {p.m, p.n}, cv);
+    gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c2, e, &empty);
+    Mat C2 = to_mat(cv, p.m, p.n);
+    C2.rowwise() += to_mat(biasv, 1, p.n).row(0);
+    EXPECT_TRUE(testing::all_close(c2.to_host(ctx), std::vector<double>(C2.data(), C2.data() + C2.size()), 1e-6,
+                                   1e-6));
+  }
+}
+
+TEST(Gemm, RejectsMasksOfOtherShapes) {
+  Context& ctx = testing::device();
+  Tensor a = Tensor::zeros(ctx, {16, 8}), b = Tensor::zeros(ctx, {8, 32}), c = Tensor::zeros(ctx, {16, 32});
+  const PackedB packed = gemm_pack_b(ctx, Transpose::No, b);
+  NonzeroMask wrong_a = NonzeroMask::for_matrix(ctx, 16, 9), wrong_out = NonzeroMask::for_matrix(ctx, 8, 32);
+  EXPECT_THROW(gemm(ctx, Transpose::No, 1, a, packed, 0, c, {}, &wrong_a), Error);
+  GemmEpilogue e;
+  e.mask = &wrong_out;
+  EXPECT_THROW(gemm(ctx, Transpose::No, 1, a, packed, 0, c, e), Error);
+  EXPECT_THROW(NonzeroMask::for_matrix(ctx, 0, 4), Error);
+}
+
 }  // namespace rayonet
