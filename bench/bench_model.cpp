@@ -17,13 +17,13 @@ namespace {
 
 // Images per step of a "train<B>" case; 0 for "forward"; throws on anything else.
 std::int64_t case_images(const std::string& name) {
-  if (name == "forward") return 0;
+  if (name == "forward" || name == "forward_dense") return 0;
   if (name.rfind("train", 0) == 0 && name.size() > 5 &&
       name.find_first_not_of("0123456789", 5) == std::string::npos) {
     const long long b = std::stoll(name.substr(5));
     if (b >= 1 && b <= 4096) return b;
   }
-  throw Error("bench model: unknown case '" + name + "' (forward, or train<B> such as train8, train64)");
+  throw Error("bench model: unknown case '" + name + "' (forward, forward_dense, or train<B> such as train8, train64)");
 }
 
 std::vector<float> uniform(std::mt19937& rng, std::size_t n, float lo, float hi) {
@@ -77,10 +77,11 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
       ReconstructOptions ro;
       ro.resolution = report.resolution;
       ro.ray_batch = report.ray_batch;
+      ro.skip_zero_activations = name != "forward_dense";
       const std::vector<float> image = uniform(rng, static_cast<std::size_t>(3 * size * size), 0.0f, 1.0f);
       row.images = 1;
       row.rays_per_image = static_cast<std::int64_t>(ro.resolution) * ro.resolution;
-      row.description = "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
+      row.description = std::string(ro.skip_zero_activations ? "" : "dense products, ") + "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
                         std::to_string(row.rays_per_image) + " rays x " + std::to_string(M) + " samples in " +
                         std::to_string(ro.ray_batch) + "-ray batches";
       std::vector<double> decoder_ms;  // per call, warm-ups first

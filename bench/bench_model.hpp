@@ -29,8 +29,9 @@ struct ModelBenchRow {
   std::string description;  // the shapes, e.g. "eval, 1 image, S = 128: 16384 rays x 128 samples"
   std::int64_t images = 0, rays_per_image = 0;
   Timing timing;
-  // forward only: the median time after the encoder (sampling C_p, mixer and decoder, logits
-  // back to the host) and the GFLOP/s of the mixer and decoder products in it.
+  // forward only: the median time after the encoder (sampling C_p, mixer and decoder,
+  // probabilities back to the host) and the GFLOP/s of the mixer and decoder products in it,
+  // counting all dense products (the zero blocks "forward" skips included).
   double decoder_ms = 0, decoder_gflops = 0;
 };
 

@@ -2,7 +2,7 @@
 // TRANS_A selects op(A); op(B) is read as K rows of whole tiles, either the caller's B (the
 // host uses it only when it is not transposed and N is a multiple of TN) or the panels that
 // gemm_pack_b writes. HAS_SCALE multiplies the product by col_scale[n] (before beta * C);
-// HAS_BIAS adds bias[n]; RELU clamps at zero. OUT2 also stores relu(out2_scale[n] * v +
+// HAS_BIAS adds bias[n]; RELU clamps at zero; SIGMOID stores the logistic of the result. OUT2 also stores relu(out2_scale[n] * v +
 // out2_shift[n]) of the final value v into a second [M, N] matrix: the decoder's next
 // (eval-mode) CBN + ReLU, so its activations need no separate pass.
 //
@@ -30,6 +30,9 @@
 #endif
 #ifndef RELU
 #define RELU 0
+#endif
+#ifndef SIGMOID
+#define SIGMOID 0
 #endif
 #ifndef HAS_SCALE
 #define HAS_SCALE 0
@@ -194,6 +197,9 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #endif
 #if RELU
       out = fmax(out, (float16)0.0f);
+#endif
+#if SIGMOID
+      out = 1.0f / (1.0f + exp(-out));
 #endif
       if (full) {
         vstore16(out, 0, c_row + n);

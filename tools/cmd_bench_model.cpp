@@ -75,8 +75,9 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
                 row.description.c_str());
   for (const auto& row : r.rows)
     if (row.decoder_ms > 0)
-      std::printf("%s: after the encoder %.2f ms, mixer + decoder products at %.1f GFLOP/s\n", row.name.c_str(),
-                  row.decoder_ms, row.decoder_gflops);
+      std::printf("%s: after the encoder %.2f ms, mixer + decoder products at %.1f GFLOP/s%s\n", row.name.c_str(),
+                  row.decoder_ms, row.decoder_gflops,
+                  row.name == "forward" ? " (dense-equivalent: the skipped zero products counted as done)" : "");
 }
 
 }  // namespace

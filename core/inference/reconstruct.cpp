@@ -44,7 +44,7 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   }
   if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
-  DecoderInference decoder(ctx, w);
+  DecoderInference decoder(ctx, w, options.skip_zero_activations);
   decoder.set_condition(z, s);
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;
@@ -60,11 +60,9 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
     const Tensor points = Tensor::from_host(ctx, {n, 2}, uv);
     Tensor c_p = Tensor::empty(ctx, {n, c.local_dim});
     grid_sample_normalized_forward(ctx, local, points.view({1, n, 2}), c_p);
-    Tensor logits = Tensor::empty(ctx, {n, M});
-    decoder.run(points, c_p, logits);
-    const std::vector<float> host = logits.to_host(ctx);
-    for (std::size_t i = 0; i < host.size(); ++i)
-      probabilities[static_cast<std::size_t>(begin * M) + i] = 1.0f / (1.0f + std::exp(-host[i]));
+    Tensor out = Tensor::empty(ctx, {n, M});
+    decoder.run(points, c_p, out, DecoderInference::Output::Probabilities);
+    ctx.read(out.buffer(), probabilities.data() + begin * M);
     if (progress) progress(begin + n, rays);
   }
   return probabilities;

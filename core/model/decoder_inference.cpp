@@ -143,7 +143,7 @@ void DecoderInference::ensure_scratch(std::int64_t rays) {
   scratch_rays_ = rays;
 }
 
-void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& logits) {
+void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& out, Output what) {
   if (!have_condition_) throw Error("decoder inference: set_condition must come before run");
   const ModelConfig& cfg = weights_.config();
   if (points.rank() != 2 || points.dim(0) < 1)
@@ -151,7 +151,7 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& lo
   const std::int64_t R = points.dim(0), H = cfg.hidden_dim;
   check_rows("points", points, R, 2);
   check_rows("local", local, R, cfg.local_dim);
-  check_rows("logits", logits, R, cfg.samples);
+  check_rows("out", out, R, cfg.samples);
   ensure_scratch(R);
   const auto rows = [R](const Tensor& t, std::int64_t cols) {
     return Tensor({R, cols}, t.buffer().slice(0, static_cast<std::size_t>(R * cols)));
@@ -208,7 +208,11 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& lo
     product(name + ".fc_1", t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(-1, i), &a,
             mask(a_mask));
   }
-  product("decoder.fc_out", a, mask(a_mask), logits, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
+  const Linear& head = layer("decoder.fc_out");
+  GemmEpilogue e;
+  e.bias = head.bias;
+  e.sigmoid = what == Output::Probabilities;
+  gemm(ctx_, Transpose::No, 1.0f, a, head.weight, 0.0f, out, e, mask(a_mask));
 }
 
 }  // namespace rayonet

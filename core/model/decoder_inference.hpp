@@ -32,10 +32,13 @@ class DecoderInference {
   // The image's condition: z [1, global_dim] (on the device) and its scale s.
   void set_condition(const Tensor& z, float scale);
 
-  // logits [R, samples] for R rays of that image: points [R, 2] and local [R, local_dim]
-  // (C_p, already L2-normalised), as DecoderInputs. Throws Error before set_condition or on
-  // mismatched shapes.
-  void run(const Tensor& points, const Tensor& local, Tensor& logits);
+  // What run() writes per ray and depth sample.
+  enum class Output { Logits, Probabilities };
+
+  // out [R, samples], logits or their sigmoid, for R rays of that image: points [R, 2] and
+  // local [R, local_dim] (C_p, already L2-normalised), as DecoderInputs. Throws Error before
+  // set_condition or on mismatched shapes.
+  void run(const Tensor& points, const Tensor& local, Tensor& out, Output what = Output::Logits);
 
  private:
   // One linear layer: the packed weight and its bias (null when it has none).

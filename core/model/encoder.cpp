@@ -266,8 +266,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   for (const Tensor& src : sources) slices.push_back(Tensor::empty(ctx, {cfg.local_dim, src.dim(1)}));
   concat_columns_backward(ctx, weight, slices);  // the split of W's columns, i.e. concat's backward
   const auto as_conv = [&](const Tensor& w) { return w.view({w.dim(0), w.dim(1), 1, 1}); };
-  const Tensor projected0 = conv2d_forward(ctx, sources[0], as_conv(slices[0]), &bias, {});
-  ctx.copy(projected0.buffer(), local.buffer());
+  conv2d_forward(ctx, sources[0], as_conv(slices[0]), &bias, {}, local);
   std::vector<Tensor> projected;
   for (std::size_t i = 1; i < sources.size(); ++i)
     projected.push_back(conv2d_forward(ctx, sources[i], as_conv(slices[i]), nullptr, {}));

@@ -80,11 +80,18 @@ std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stri
 
 Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
                       const Conv2dParams& params) {
+  Tensor y = Tensor::empty(ctx, geometry("conv2d_forward", x.shape(), weight.shape(), params).y_shape());
+  conv2d_forward(ctx, x, weight, bias, params, y);
+  return y;
+}
+
+void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
+                    const Conv2dParams& params, Tensor& y) {
   constexpr const char* op = "conv2d_forward";
   const Geometry g = geometry(op, x.shape(), weight.shape(), params);
   if (bias) check_shape(op, "bias", bias->shape(), {g.cout});
+  check_shape(op, "y", y.shape(), g.y_shape());
 
-  Tensor y = Tensor::empty(ctx, g.y_shape());
   const std::int64_t chunk = chunk_images(g, params);
   // im2col writes the columns in the GEMM's panel layout (no packing pass).
   const PanelLayout panels = gemm_panel_layout(g.k(), g.p());
@@ -103,7 +110,7 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
   if (!g.needs_im2col()) {
     gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), 0, g.p()}, g.cin * g.p(),
                          {&y.buffer(), 0, g.p()}, y_stride, g.n);
-    return y;
+    return;
   }
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
@@ -114,7 +121,6 @@ Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(), {&y.buffer(), first * y_stride, g.p()},
                                 y_stride, count);
   }
-  return y;
 }
 
 Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight, const Shape& x_shape,

@@ -29,6 +29,9 @@ std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stri
 // bias may be null.
 Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
                       const Conv2dParams& params);
+// The same into y [N, Cout, OH, OW], a tensor of the caller's (shape checked).
+void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
+                    const Conv2dParams& params, Tensor& y);
 
 // dx [N, Cin, H, W] from dy [N, Cout, OH, OW]; x_shape gives H and W, which the output size
 // alone does not determine when stride > 1.

@@ -44,7 +44,7 @@ constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
   return "-DA_MASK=" + std::to_string(a_mask) + " -DOUT_MASK=" + std::to_string(e.mask != nullptr) + " " + "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
          std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu) + " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) +
+         " -DRELU=" + std::to_string(e.relu) + " -DSIGMOID=" + std::to_string(e.sigmoid) + " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) +
          " -DOUT2=" + std::to_string(e.out2 != nullptr) + " -DTM=" + std::to_string(kTileM) +
          " -DTNV=" + std::to_string(vecs);
 }
@@ -113,7 +113,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
 
   // The scale, the second output and the masks are per whole product, so they rule out split K.
   std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
-  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2 && !e.mask &&
+  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2 && !e.mask && !e.sigmoid &&
       !a_mask) {
     splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
     k_chunk = ceil_div(s.k, splits);

@@ -29,6 +29,7 @@ struct GemmEpilogue {
   const Tensor* scale = nullptr;  // [N]: alpha * op(A) op(B) times scale[n], before beta * C
   const Tensor* bias = nullptr;   // [N], added to every row of C
   bool relu = false;
+  bool sigmoid = false;  // stores 1 / (1 + exp(-v)) of the result v (after the ReLU, if any)
   // out2 = relu(out2_scale[n] * C + out2_shift[n]) of C's final value, into a contiguous
   // [M, N] matrix per batch (batch i at i * M * N). All three given, or none.
   Tensor* out2 = nullptr;

@@ -13,9 +13,11 @@ struct ReconstructOptions {
   int resolution = 128;    // S: S x S rays, u, v = linspace(0, 1, S)
   int grid_size = 256;     // the regular grid is grid_size x grid_size x M
   float threshold = 0.2f;  // on probabilities
-  int ray_batch = 16384;   // rays per network pass (S = 128: the whole frustum at once)
+  int ray_batch = 4096;    // rays per network pass (their activations stay in the L3 cache)
   float scale = 0.0f;      // s; 0 takes the config's default (the camera is unknown)
   Cutout cutout = Cutout::None;
+  // Skip the products of zero activations (exact; false multiplies them too, for timing).
+  bool skip_zero_activations = true;
 };
 
 }  // namespace rayonet

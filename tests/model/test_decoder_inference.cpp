@@ -124,6 +124,13 @@ TEST(DecoderInference, SkippingZeroBlocksGivesBitwiseTheDenseLogits) {
   ASSERT_EQ(got.size(), want.size());
   EXPECT_EQ(0, std::memcmp(got.data(), want.data(), got.size() * sizeof(float)));
   EXPECT_GT(max_abs_diff(want, std::vector<float>(want.size(), 0.0f)), 1.0);
+
+  // The probabilities output is the sigmoid of those logits.
+  Tensor p = Tensor::empty(ctx, {R, cfg.samples});
+  sparse.run(points, c_p, p, DecoderInference::Output::Probabilities);
+  std::vector<double> sigmoid;
+  for (float v : want) sigmoid.push_back(1.0 / (1.0 + std::exp(-static_cast<double>(v))));
+  EXPECT_TRUE(testing::all_close(p.to_host(ctx), sigmoid, 1e-6, 1e-6));
 }
 
 TEST(DecoderInference, RejectsRunBeforeConditionAndMismatchedShapes) {
