@@ -293,3 +293,29 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
     c[n] = out;
   }
 }
+
+// The nonzero mask (see above) of a row-major [rows, cols] matrix: work-item (w, r) writes
+// word w of row tile r from its TM rows of 32 columns.
+__kernel void nonzero_mask(const int rows, const int cols, __global const float* x, const int x_off,
+                           __global uint* mask, const int mask_off) {
+  const int w = get_global_id(0), tile = get_global_id(1);
+  const int words = (cols + 31) / 32;
+  if (w >= words || tile * TM >= rows) return;
+  const int c0 = 32 * w;
+  const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
+  int16 lo = (int16)0, hi = (int16)0;
+  for (int r = tile * TM; r < min(rows, tile * TM + TM); ++r) {
+    __global const float* row = x + x_off + r * cols + c0;
+    if (c0 + 32 <= cols) {
+      lo |= vload16(0, row) != (float16)0.0f;
+      hi |= vload16(1, row) != (float16)0.0f;
+    } else {
+      for (int c = 0; c < 32 && c0 + c < cols; ++c)
+        if (row[c] != 0.0f) {
+          if (c < 16) lo |= lane == (int16)c;
+          else hi |= lane == (int16)(c - 16);
+        }
+    }
+  }
+  mask[mask_off + tile * words + w] = lane_bits(lo) | (lane_bits(hi) << 16);
+}

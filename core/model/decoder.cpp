@@ -50,12 +50,14 @@ Tensor scratch_view(const Tensor& scratch, std::int64_t rows, std::int64_t cols)
 }
 
 // y = x W^T [+ b] [+ beta * y], then ReLU when relu: nn.Linear and kernel-1 Conv1d on rows.
+// x_mask (x's NonzeroMask) lets the product skip x's zero blocks; y_mask receives y's.
 void linear(Context& ctx, const ModelWeights& w, const std::string& name, bool bias, const Tensor& x, float beta,
-            bool relu, Tensor& y) {
+            bool relu, Tensor& y, const NonzeroMask* x_mask = nullptr, NonzeroMask* y_mask = nullptr) {
   GemmEpilogue e;
   e.bias = bias ? &w.tensor(name + ".bias") : nullptr;
   e.relu = relu;
-  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, x, matrix(w.tensor(name + ".weight")), beta, y, e);
+  e.mask = y_mask;
+  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, x, matrix(w.tensor(name + ".weight")), beta, y, e, x_mask);
 }
 
 // Column sums of dy [rows, C] (bias gradients) in channel_sums' fixed order; its second
@@ -68,16 +70,17 @@ void column_sums(Context& ctx, const Tensor& dy, Tensor& sums) {
 
 // Backward of linear() without its ReLU: writes dW = dy^T x and db = column sums of dy into
 // the gradients, then dx = dy W + dx_beta * dx. dx is written last, so it may share x's
-// buffer (the in-order queue runs the dW product first).
+// buffer (the in-order queue runs the dW product first). dy_mask: a NonzeroMask that covers
+// dy's nonzeros (the forward ReLU output's, for the gradient behind that ReLU).
 void linear_backward(Context& ctx, const ModelWeights& w, const std::string& name, bool bias, const Tensor& x,
-                     const Tensor& dy, float dx_beta, Tensor& dx) {
+                     const Tensor& dy, float dx_beta, Tensor& dx, const NonzeroMask* dy_mask = nullptr) {
   Tensor dweight = matrix(w.grad(name + ".weight"));
   gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
   if (bias) {
     Tensor dbias = w.grad(name + ".bias");
     column_sums(ctx, dy, dbias);
   }
-  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dy, matrix(w.tensor(name + ".weight")), dx_beta, dx);
+  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dy, matrix(w.tensor(name + ".weight")), dx_beta, dx, {}, dy_mask);
 }
 
 // out = relu(CBN(x, c)) for the CBatchNorm1d `name`: gamma = conv_gamma(c) and
@@ -136,14 +139,18 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
     if (i > 0) blk.x = x;  // the first block's input is recomputed from `in` in backward
     Tensor a0 = scratch_view(act, R, x.dim(1));
     relu_forward(ctx, x, a0);
+    // Zero blocks are skipped in every product of a ReLU output but the first block's (p and
+    // C_p, zeros scattered). Masks of non-GEMM outputs take a pass of nonzero_mask.
+    const NonzeroMask a0_mask = i > 0 ? nonzero_mask(ctx, a0) : NonzeroMask{};
     blk.a1 = Tensor::empty(ctx, {R, H});
-    linear(ctx, weights, name + ".fc_0", true, a0, 0.0f, true, blk.a1);
+    blk.a1_mask = NonzeroMask::for_matrix(ctx, R, H);
+    linear(ctx, weights, name + ".fc_0", true, a0, 0.0f, true, blk.a1, i > 0 ? &a0_mask : nullptr, &blk.a1_mask);
     Tensor out = Tensor::empty(ctx, {R, H});
     if (x.dim(1) != H) {
       linear(ctx, weights, name + ".shortcut", false, x, 0.0f, false, out);
-      linear(ctx, weights, name + ".fc_1", true, blk.a1, 1.0f, false, out);
+      linear(ctx, weights, name + ".fc_1", true, blk.a1, 1.0f, false, out, &blk.a1_mask);
     } else {
-      linear(ctx, weights, name + ".fc_1", true, blk.a1, 0.0f, false, out);
+      linear(ctx, weights, name + ".fc_1", true, blk.a1, 0.0f, false, out, &blk.a1_mask);
       add_inplace(ctx, out, x);
     }
     x = out;
@@ -157,10 +164,12 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
     blk.x = x;
     cbn_layer_forward(ctx, weights, name + ".bn_0", c, x, mode, a, blk.bn_0);
     blk.h = Tensor::empty(ctx, {R, H});
-    linear(ctx, weights, name + ".fc_0", true, a, 0.0f, false, blk.h);
+    const NonzeroMask a_mask0 = nonzero_mask(ctx, a);
+    linear(ctx, weights, name + ".fc_0", true, a, 0.0f, false, blk.h, &a_mask0);
     cbn_layer_forward(ctx, weights, name + ".bn_1", c, blk.h, mode, a, blk.bn_1);
     Tensor out = Tensor::empty(ctx, {R, H});
-    linear(ctx, weights, name + ".fc_1", true, a, 0.0f, false, out);
+    const NonzeroMask a_mask1 = nonzero_mask(ctx, a);
+    linear(ctx, weights, name + ".fc_1", true, a, 0.0f, false, out, &a_mask1);
     add_inplace(ctx, out, x);
     x = out;
   }
@@ -168,7 +177,8 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
   // Head: fc_out(relu(bn(x, c))).
   cache.head_x = x;
   cbn_layer_forward(ctx, weights, "decoder.bn", c, x, mode, a, cache.head_bn);
-  linear(ctx, weights, "decoder.fc_out", true, a, 0.0f, false, logits);
+  const NonzeroMask head_mask = nonzero_mask(ctx, a);
+  linear(ctx, weights, "decoder.fc_out", true, a, 0.0f, false, logits, &head_mask);
 }
 
 void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& in, const DecoderCache& cache,
@@ -224,7 +234,7 @@ void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& 
     // dx holds relu(x) for the fc_0 weight gradient, then the gradient of x.
     Tensor dx = width == H ? a : Tensor::empty(ctx, {R, width});
     relu_forward(ctx, x, dx);
-    linear_backward(ctx, weights, name + ".fc_0", true, dx, t, 0.0f, dx);
+    linear_backward(ctx, weights, name + ".fc_0", true, dx, t, 0.0f, dx, &blk.a1_mask);  // t is 0 where a1 is
     relu_backward(ctx, x, dx, dx);
     if (width != H)
       linear_backward(ctx, weights, name + ".shortcut", false, x, g, 1.0f, dx);

@@ -11,6 +11,7 @@
 
 #include "core/model/weights.hpp"
 #include "core/ops/batchnorm.hpp"
+#include "core/ops/gemm.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -37,6 +38,7 @@ struct DecoderCache {
   struct MixerBlock {
     Tensor x;   // block input [R, in]; empty for the first block (it is concat(p, C_p))
     Tensor a1;  // relu(fc_0(relu(x))) [R, hidden]
+    NonzeroMask a1_mask;
   };
   struct DecoderBlock {
     Tensor x, h;  // block input and fc_0's output, [R, hidden]

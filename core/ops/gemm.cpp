@@ -98,6 +98,13 @@ void check_epilogue(const GemmEpilogue& e, std::int64_t m, std::int64_t n, std::
                 std::to_string(m) + " x " + std::to_string(n));
 }
 
+void check_a_mask(const NonzeroMask* mask, const GemmShape& s, std::int64_t batch) {
+  if (mask && (s.trans_a == Transpose::Yes || batch != 1 || mask->rows != s.m || mask->cols != s.k))
+    throw Error("gemm: the mask of A is for a " + std::to_string(mask->rows) + " x " + std::to_string(mask->cols) +
+                " matrix, A is " + (s.trans_a == Transpose::Yes ? "transposed " : "") + std::to_string(s.m) + " x " +
+                std::to_string(s.k) + (batch != 1 ? " in a batch" : ""));
+}
+
 // The products themselves, checked operands in, op(B) already in tiled form.
 void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
                const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e,
@@ -154,7 +161,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
 
 void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a,
                           const MatrixRef& b, std::int64_t stride_b, const MatrixRef& c, std::int64_t stride_c,
-                          std::int64_t batch, const GemmEpilogue& e) {
+                          std::int64_t batch, const GemmEpilogue& e, const NonzeroMask* a_mask) {
   if (s.m <= 0 || s.n <= 0 || s.k < 0 || batch <= 0)
     throw Error("gemm: empty problem (M=" + std::to_string(s.m) + ", N=" + std::to_string(s.n) +
                 ", K=" + std::to_string(s.k) + ", batch=" + std::to_string(batch) + ")");
@@ -163,6 +170,7 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   check_ref(b, "B", tb ? s.n : s.k, tb ? s.k : s.n, stride_b, batch);
   check_ref(c, "C", s.m, s.n, stride_c, batch);
   check_epilogue(e, s.m, s.n, batch);
+  check_a_mask(a_mask, s, batch);
 
   // gemm_tiled reads op(B) as K rows of whole tiles: panels copied by gemm_pack_b (the
   // temporary returns to the allocator when this function returns; the in-order queue runs
@@ -170,11 +178,11 @@ void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, 
   // and of whole tiles.
   const std::int64_t tile_n = 16 * vectors_for(s.n);
   if (tb || s.n % tile_n != 0 || s.k * s.n <= kPackMaxFloats) {
-    run_tiled(ctx, s, a, stride_a, pack_panels(ctx, s, b, stride_b, batch), c, stride_c, batch, e);
+    run_tiled(ctx, s, a, stride_a, pack_panels(ctx, s, b, stride_b, batch), c, stride_c, batch, e, a_mask);
   } else {
     run_tiled(ctx, s, a, stride_a,
               TiledB{*b.buffer, static_cast<std::int64_t>(b.buffer->offset()) + b.offset, b.ld, tile_n, stride_b}, c,
-              stride_c, batch, e);
+              stride_c, batch, e, a_mask);
   }
 }
 
@@ -248,10 +256,7 @@ void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const P
   check_ref(ar, "A", a.dim(0), a.dim(1), 0, 1);
   check_ref(cr, "C", s.m, s.n, 0, 1);
   check_epilogue(e, s.m, s.n, 1);
-  if (a_mask && (trans_a == Transpose::Yes || a_mask->rows != s.m || a_mask->cols != s.k))
-    throw Error("gemm: the mask of A is for a " + std::to_string(a_mask->rows) + " x " +
-                std::to_string(a_mask->cols) + " matrix, A is " + (trans_a == Transpose::Yes ? "transposed " : "") +
-                std::to_string(s.m) + " x " + std::to_string(s.k));
+  check_a_mask(a_mask, s, 1);
   const std::int64_t tile_n = 16 * vectors_for(s.n);
   run_tiled(ctx, s, ar, 0, TiledB{b.panels, 0, tile_n, s.k * tile_n, 0}, cr, 0, 1, e, a_mask);
 }
@@ -261,8 +266,16 @@ void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const Matrix
   gemm_strided_batched(ctx, shape, a, 0, b, 0, c, 0, 1, epilogue);
 }
 
+NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
+  if (matrix.rank() != 2) throw Error("nonzero_mask: takes a matrix, got " + shape_string(matrix.shape()));
+  NonzeroMask m = NonzeroMask::for_matrix(ctx, matrix.dim(0), matrix.dim(1));
+  ctx.launch(ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
+             {8, 1}, to_int(m.rows), to_int(m.cols), matrix.buffer(), matrix.offset(), m.words, static_cast<int>(m.words.offset()));
+  return m;
+}
+
 void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const Tensor& a, const Tensor& b, float beta,
-          Tensor& c, const GemmEpilogue& epilogue) {
+          Tensor& c, const GemmEpilogue& epilogue, const NonzeroMask* a_mask) {
   if (a.rank() != 2 || b.rank() != 2 || c.rank() != 2)
     throw Error("gemm: A, B and C must be matrices, got " + shape_string(a.shape()) + ", " + shape_string(b.shape()) +
                 ", " + shape_string(c.shape()));
@@ -279,7 +292,8 @@ void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const
   s.trans_b = trans_b;
   s.alpha = alpha;
   s.beta = beta;
-  gemm(ctx, s, {&a.buffer(), 0, a.dim(1)}, {&b.buffer(), 0, b.dim(1)}, {&c.buffer(), 0, c.dim(1)}, epilogue);
+  gemm_strided_batched(ctx, s, {&a.buffer(), 0, a.dim(1)}, 0, {&b.buffer(), 0, b.dim(1)}, 0, {&c.buffer(), 0, c.dim(1)},
+                       0, 1, epilogue, a_mask);
 }
 
 }  // namespace rayonet

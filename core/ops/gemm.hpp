@@ -61,9 +61,14 @@ struct GemmShape {
 };
 
 // Tensor form: A is [M, K] (or [K, M] when trans_a), B is [K, N] (or [N, K] when trans_b),
-// C is [M, N]. Throws Error on mismatched shapes, before anything is enqueued.
+// C is [M, N]. a_mask, when given, is the NonzeroMask of A (not transposed), whose zero
+// blocks the product skips. Throws Error on mismatched shapes, before anything is enqueued.
 void gemm(Context& ctx, Transpose trans_a, Transpose trans_b, float alpha, const Tensor& a, const Tensor& b, float beta,
-          Tensor& c, const GemmEpilogue& epilogue = {});
+          Tensor& c, const GemmEpilogue& epilogue = {}, const NonzeroMask* a_mask = nullptr);
+
+// The NonzeroMask of a row-major matrix written by something other than a GEMM (a batch norm
+// + ReLU, say), in one pass over it.
+NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix);
 
 PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b);
 
@@ -92,9 +97,10 @@ void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const P
 void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const MatrixRef& b, const MatrixRef& c,
           const GemmEpilogue& epilogue = {});
 
-// Batched form: matrix i of A, B and C starts stride_* floats after matrix i - 1.
+// Batched form: matrix i of A, B and C starts stride_* floats after matrix i - 1. An a_mask
+// needs batch 1.
 void gemm_strided_batched(Context& ctx, const GemmShape& shape, const MatrixRef& a, std::int64_t stride_a,
                           const MatrixRef& b, std::int64_t stride_b, const MatrixRef& c, std::int64_t stride_c,
-                          std::int64_t batch, const GemmEpilogue& epilogue = {});
+                          std::int64_t batch, const GemmEpilogue& epilogue = {}, const NonzeroMask* a_mask = nullptr);
 
 }  // namespace rayonet

@@ -1,6 +1,7 @@
 #include <Eigen/Dense>
 
 #include <cstring>
+#include <utility>
 
 #include "core/ops/gemm.hpp"
 #include "tests/reference/gemm.hpp"
@@ -360,6 +361,26 @@ TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
     C2.rowwise() += to_mat(biasv, 1, p.n).row(0);
     EXPECT_TRUE(testing::all_close(c2.to_host(ctx), std::vector<double>(C2.data(), C2.data() + C2.size()), 1e-6,
                                    1e-6));
+  }
+}
+
+// nonzero_mask on matrices with zero columns, a zero row tile, partial words and partial
+// tiles, against the host's mask of the same values.
+TEST(Gemm, NonzeroMaskOfAnyMatrixMatchesTheHost) {
+  Context& ctx = testing::device();
+  for (const auto& [rows, cols] : {std::pair<int, int>{37, 45}, {8, 13}, {64, 256}, {17, 33}}) {
+    std::vector<float> v = testing::random_vector(static_cast<std::size_t>(rows) * cols, 31);
+    for (int r = 0; r < rows; ++r)
+      for (int c = 0; c < cols; ++c) {
+        float& x = v[static_cast<std::size_t>(r) * cols + c];
+        if (c % 5 == 0 || (r >= 8 && r < 16) || x < 0.0f) x = 0.0f;  // dead columns, a zero tile, ReLU
+      }
+    const NonzeroMask m = nonzero_mask(ctx, Tensor::from_host(ctx, {rows, cols}, v));
+    std::vector<std::uint32_t> got(m.words.size());
+    ctx.read(m.words, got.data());
+    const std::vector<std::uint32_t> want = host_mask(v, rows, cols);
+    EXPECT_EQ(got, want) << rows << "x" << cols;
+    EXPECT_NE(want[0], 0u);
   }
 }
 
