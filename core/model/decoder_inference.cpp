@@ -158,8 +158,8 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
   };
   Tensor x0 = rows(x0_, cfg.mixer_in()), x = rows(x_, H), t = rows(t_, H), a = rows(a_, H);
 
-  // The ReLU outputs (t, and a after the first block) come with their NonzeroMask, so the
-  // products that read them skip the blocks of zeros.
+  // The ReLU outputs come with their NonzeroMask (from the epilogue of the GEMM that writes
+  // them, or a nonzero_mask pass), so the products that read them skip the blocks of zeros.
   NonzeroMask t_mask = NonzeroMask::for_matrix(ctx_, R, H), a_mask = NonzeroMask::for_matrix(ctx_, R, H);
   const auto mask = [&](NonzeroMask& m) { return skip_zeros_ ? &m : nullptr; };
 
@@ -185,11 +185,13 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
   concat_columns_forward(ctx_, {points, local}, x0);
   Tensor a0 = rows(a_, cfg.mixer_in());
   relu_forward(ctx_, x0, a0);
+  // Neighbouring rays sample C nearby, so relu(C_p) shares its zeros too.
+  const NonzeroMask a0_mask = skip_zeros_ ? nonzero_mask(ctx_, a0) : NonzeroMask{};
   for (int i = 0; i < cfg.mixer_blocks; ++i) {
     const std::string name = mixer_name(i);
     const Tensor& in_act = i == 0 ? a0 : a;
-    product(name + ".fc_0", in_act, i == 0 ? nullptr : mask(a_mask), t, false, true, nullptr, nullptr, nullptr,
-            nullptr, mask(t_mask));
+    const NonzeroMask* in_mask = !skip_zeros_ ? nullptr : i == 0 ? &a0_mask : &a_mask;
+    product(name + ".fc_0", in_act, in_mask, t, false, true, nullptr, nullptr, nullptr, nullptr, mask(t_mask));
     if (i == 0) {
       if (cfg.mixer_in() != H)
         product(name + ".shortcut", x0, nullptr, x, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
