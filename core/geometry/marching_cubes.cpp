@@ -175,11 +175,37 @@ struct Field {
   int nx, ny, nz, offset;  // offset: padding width, subtracted from output coordinates
   std::vector<float> v;
   float iso;
+  std::vector<std::uint8_t> inside_bytes;  // v > iso per point: the scans test these
 
-  float at(int i, int j, int k) const { return v[i + static_cast<std::size_t>(nx) * (j + static_cast<std::size_t>(ny) * k)]; }
-  bool in(int i, int j, int k) const { return at(i, j, k) > iso; }
+  std::size_t index(int i, int j, int k) const {
+    return i + static_cast<std::size_t>(nx) * (j + static_cast<std::size_t>(ny) * k);
+  }
+  float at(int i, int j, int k) const { return v[index(i, j, k)]; }
+  bool in(int i, int j, int k) const { return inside_bytes[index(i, j, k)] != 0; }
   bool crossed(int i, int j, int k, int axis) const {
     return in(i, j, k) != in(i + (axis == 0), j + (axis == 1), k + (axis == 2));
+  }
+  // Rows j and j + 1 of layers k and k + 1 all on one side: no crossed edge starts in row
+  // (j, k) and no cube of it holds a triangle (checked without branches, so it vectorises).
+  bool rows_uniform(int j, int k) const {
+    if (j + 1 >= ny || k + 1 >= nz) return false;
+    const std::size_t sj = static_cast<std::size_t>(nx), sk = sj * ny;
+    const std::uint8_t* r = inside_bytes.data() + index(0, j, k);
+    std::uint8_t any = 0, all = 1;
+    for (const std::uint8_t* row : {r, r + sj, r + sk, r + sk + sj})
+      for (int i = 0; i < nx; ++i) {
+        any |= row[i];
+        all &= row[i];
+      }
+    return any == all;
+  }
+  // The cube (i, j, k) has all eight corners on one side: no triangles, no centroid.
+  bool uniform(int i, int j, int k) const {
+    const std::size_t p = index(i, j, k), sj = static_cast<std::size_t>(nx), sk = sj * ny;
+    const std::uint8_t* b = inside_bytes.data();
+    const int sum = b[p] + b[p + 1] + b[p + sj] + b[p + sj + 1] + b[p + sk] + b[p + sk + 1] + b[p + sk + sj] +
+                    b[p + sk + sj + 1];
+    return sum == 0 || sum == 8;
   }
   Eigen::Vector3f edge_point(int i, int j, int k, int axis) const {
     const float v0 = at(i, j, k), v1 = at(i + (axis == 0), j + (axis == 1), k + (axis == 2));
@@ -219,14 +245,22 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
     throw Error("marching_cubes: grid " + std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
                 std::to_string(grid.nz) + " holds " + std::to_string(grid.values.size()) + " values");
   const int pad = options.pad ? 1 : 0;
-  Field field{grid.nx + 2 * pad, grid.ny + 2 * pad, grid.nz + 2 * pad, pad, {}, options.iso};
+  Field field{grid.nx + 2 * pad, grid.ny + 2 * pad, grid.nz + 2 * pad, pad, {}, options.iso, {}};
   if (field.nx < 2 || field.ny < 2 || field.nz < 2) return {};
-  field.v.assign(static_cast<std::size_t>(field.nx) * field.ny * field.nz, options.pad_value);
-  for (int k = 0; k < grid.nz; ++k)
-    for (int j = 0; j < grid.ny; ++j)
-      for (int i = 0; i < grid.nx; ++i)
-        field.v[(i + pad) + static_cast<std::size_t>(field.nx) * ((j + pad) + static_cast<std::size_t>(field.ny) * (k + pad))] =
-            grid(i, j, k);
+  const std::size_t points = static_cast<std::size_t>(field.nx) * field.ny * field.nz;
+  field.v.assign(points, options.pad_value);
+  field.inside_bytes.assign(points, options.pad_value > options.iso);
+  parallel_chunks(grid.nz, options.num_threads, [&](int, int k0, int k1) {
+    for (int k = k0; k < k1; ++k)
+      for (int j = 0; j < grid.ny; ++j) {
+        const float* src = &grid.values[static_cast<std::size_t>(grid.nx) * (j + static_cast<std::size_t>(grid.ny) * k)];
+        const std::size_t dst = field.index(pad, j + pad, k + pad);
+        for (int i = 0; i < grid.nx; ++i) {
+          field.v[dst + i] = src[i];
+          field.inside_bytes[dst + i] = src[i] > options.iso;
+        }
+      }
+  });
 
   const int nx = field.nx, ny = field.ny, nz = field.nz;
   case_table();  // build the tables before the threads need them
@@ -241,11 +275,14 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
     std::array<float, 8> corner;
     for (int k = k0; k < k1; ++k) {
       std::size_t edges = 0, centroids = 0;
-      for (int j = 0; j < ny; ++j)
+      for (int j = 0; j < ny; ++j) {
+        if (field.rows_uniform(j, k)) continue;
         for (int i = 0; i < nx; ++i) {
           for (int a = 0; a < 3; ++a) edges += axis_exists(i, j, k, a) && field.crossed(i, j, k, a);
-          if (i + 1 < nx && j + 1 < ny && k + 1 < nz) centroids += field.cube_case(i, j, k, corner).centroid_edges.size();
+          if (i + 1 < nx && j + 1 < ny && k + 1 < nz && !field.uniform(i, j, k))
+            centroids += field.cube_case(i, j, k, corner).centroid_edges.size();
         }
+      }
       edge_count[k] = edges;
       vertex_count[k] = edges + centroids;
     }
@@ -264,7 +301,8 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
     std::vector<int> lo(layer, -1), hi(layer, -1);
     auto number = [&](int k, bool write, std::vector<int>& ids) {
       std::size_t id = base[k];
-      for (int j = 0; j < ny; ++j)
+      for (int j = 0; j < ny; ++j) {
+        if (field.rows_uniform(j, k)) continue;
         for (int i = 0; i < nx; ++i)
           for (int a = 0; a < 3; ++a) {
             const std::size_t slot = (static_cast<std::size_t>(j) * nx + i) * 3 + a;
@@ -273,6 +311,7 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
             if (write) mesh.vertices[id] = field.edge_point(i, j, k, a);
             ++id;
           }
+      }
     };
     const CubeGeometry& g = geometry();
     std::array<float, 8> corner;
@@ -280,8 +319,10 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
     for (int k = k0; k < k1 && k + 1 < nz; ++k) {
       number(k + 1, k + 1 < k1, hi);
       std::size_t centroid_id = base[k] + edge_count[k];
-      for (int j = 0; j + 1 < ny; ++j)
+      for (int j = 0; j + 1 < ny; ++j) {
+        if (field.rows_uniform(j, k)) continue;
         for (int i = 0; i + 1 < nx; ++i) {
+          if (field.uniform(i, j, k)) continue;
           const CubeCase& cube = field.cube_case(i, j, k, corner);
           if (cube.triangles.empty()) continue;
           std::array<int, 16> vid{};
@@ -304,6 +345,7 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
           }
           for (const auto& tri : cube.triangles) faces[t].emplace_back(vid[tri[0]], vid[tri[1]], vid[tri[2]]);
         }
+      }
       std::swap(lo, hi);
     }
   });
