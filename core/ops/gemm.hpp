@@ -13,8 +13,8 @@ enum class Transpose { No, Yes };
 // Which blocks of a row-major [rows, cols] matrix hold a nonzero, as the GEMM that wrote the
 // matrix found them: bit j of word r * words_per_row_tile() + w is set when one of rows
 // [8r, 8r + 8) has a nonzero in column 32w + j. A GEMM that reads the matrix as A with its
-// mask skips every k at which all rows of its 8-row tile are zero (exact: those terms add
-// zero), which ReLU activations make common.
+// mask skips every k at which all rows of its 8-row tile are zero (exact for a finite B: those
+// terms add zero; checkpoints are checked finite on load), which ReLU activations make common.
 struct NonzeroMask {
   static constexpr std::int64_t kRowTile = 8, kColumnsPerWord = 32;
   Buffer<std::uint32_t> words;
