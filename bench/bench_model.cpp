@@ -98,6 +98,11 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
       std::nth_element(timed.begin(), timed.begin() + static_cast<std::ptrdiff_t>(timed.size() / 2), timed.end());
       row.decoder_ms = timed[timed.size() / 2];
       row.decoder_gflops = decoder_flops_per_ray(c) * static_cast<double>(row.rays_per_image) / (row.decoder_ms * 1e6);
+      if (o.skip_stats) {
+        DecoderInference::SkipCounts counts;
+        (void)query_frustum(ctx, *net, image, ro, {}, nullptr, &counts);
+        row.skipped_fraction = 1.0 - counts.done_flops / counts.dense_flops;
+      }
     } else {
       // One training step as core/train/trainer.cpp takes it, on a synthetic batch that stays
       // on the device (no loading, no upload, no gradient check).

@@ -22,6 +22,9 @@ struct ModelBenchOptions {
   // Full size: the default config (or the checkpoint's), S = 128, 1024 rays per image and per
   // ray batch. quick: ModelConfig::tiny() (unless a checkpoint is given), S = 16, 64 rays.
   bool quick = false;
+  // forward cases: one more, untimed run that counts the multiply-adds the zero skipping
+  // leaves out (DecoderInference::count_skips).
+  bool skip_stats = false;
 };
 
 struct ModelBenchRow {
@@ -33,6 +36,8 @@ struct ModelBenchRow {
   // probabilities back to the host) and the GFLOP/s of the mixer and decoder products in it,
   // counting all dense products (the zero blocks "forward" skips included).
   double decoder_ms = 0, decoder_gflops = 0;
+  // forward with skip_stats: the share of the mixer and decoder's multiply-adds skipped; -1 unmeasured.
+  double skipped_fraction = -1;
 };
 
 struct ModelBenchReport {

@@ -31,7 +31,7 @@ set_tests_properties(cli.devices_bad_selector PROPERTIES
 add_test(NAME cli.devices_bad_selector_exit COMMAND rayonet devices --device nosuch)
 set_tests_properties(cli.devices_bad_selector_exit PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.selftest COMMAND rayonet selftest)
-add_test(NAME cli.bench_model_quick COMMAND sh -c "$<TARGET_FILE:rayonet> bench model --quick --json | python3 -m json.tool > /dev/null")
+add_test(NAME cli.bench_model_quick COMMAND sh -c "$<TARGET_FILE:rayonet> bench model --quick --skip-stats --json | python3 -m json.tool > /dev/null")
 set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
                      cli.bench_model_quick
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")

@@ -26,6 +26,7 @@ struct ModelArgs {
   std::string model;
   std::uint64_t seed = 1;
   int ray_batch = 0;
+  bool skip_stats = false;
 };
 
 void run_model(const GlobalOptions& global, const ModelArgs& a) {
@@ -39,6 +40,7 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
   o.model = a.model;
   o.seed = a.seed;
   o.ray_batch = a.ray_batch;
+  o.skip_stats = a.skip_stats;
   const bench::ModelBenchReport r = bench::model_benchmarks(ctx, o);
 
   if (a.json) {
@@ -63,7 +65,8 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
                                 {"ms", row.timing.median_ms},
                                 {"spread", row.timing.spread},
                                 {"decoder_ms", row.decoder_ms},
-                                {"decoder_gflops", row.decoder_gflops}});
+                                {"decoder_gflops", row.decoder_gflops},
+                                {"skipped_fraction", row.skipped_fraction}});
     std::cout << out.dump(2) << "\n";
     return;
   }
@@ -78,6 +81,10 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
       std::printf("%s: after the encoder %.2f ms, mixer + decoder products at %.1f GFLOP/s%s\n", row.name.c_str(),
                   row.decoder_ms, row.decoder_gflops,
                   row.name == "forward" ? " (dense-equivalent: the skipped zero products counted as done)" : "");
+  for (const auto& row : r.rows)
+    if (row.skipped_fraction >= 0)
+      std::printf("%s: %.1f%% of the mixer and decoder's multiply-adds skipped as zeros (one extra run)\n",
+                  row.name.c_str(), 100 * row.skipped_fraction);
 }
 
 }  // namespace
@@ -96,6 +103,8 @@ void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
   cmd->add_option("--ray-batch", a->ray_batch, "Rays per decoder pass in the forward case (default: reconstruct's)")
       ->check(CLI::PositiveNumber);
   cmd->add_option("--seed", a->seed, "Seed of the random init and the synthetic inputs");
+  cmd->add_flag("--skip-stats", a->skip_stats,
+                "Forward cases: count the multiply-adds skipped as zeros (one more, untimed run)");
   cmd->callback([&global, a] { run_model(global, *a); });
 }
 

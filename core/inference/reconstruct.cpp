@@ -21,7 +21,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
                                  const ReconstructOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress,
-                                 double* encoder_ms) {
+                                 double* encoder_ms, DecoderInference::SkipCounts* skip_counts) {
   const ModelConfig& c = net.config();
   const std::int64_t size = c.image_size, half = size / 2;
   if (static_cast<std::int64_t>(image.size()) != 3 * size * size)
@@ -45,6 +45,7 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
   DecoderInference decoder(ctx, w, options.skip_zero_activations);
+  decoder.count_skips(skip_counts);
   decoder.set_condition(z, s);
 
   const std::int64_t S = options.resolution, rays = S * S, M = c.samples;

@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "core/geometry/mesh.hpp"
+#include "core/model/decoder_inference.hpp"
 #include "core/model/rayonet.hpp"
 #include "rayonet/reconstruct_options.hpp"
 
@@ -23,11 +24,12 @@ struct Reconstruction {
 // The network part of reconstruct(): the encoder once, then the S x S rays through the
 // mixer and decoder in options.ray_batch batches, eval mode. Returns the occupancy
 // probabilities [S * S rays (v * S + u), M]. image and progress as for reconstruct().
-// `rayonet bench model` times this function. encoder_ms, when given, receives the encoder's time.
+// `rayonet bench model` times this function. encoder_ms, when given, receives the encoder's
+// time; skip_counts, when given, the decoder's dense and done FLOPs (slower: for statistics).
 std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
                                  const ReconstructOptions& options = {},
                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {},
-                                 double* encoder_ms = nullptr);
+                                 double* encoder_ms = nullptr, DecoderInference::SkipCounts* skip_counts = nullptr);
 
 // image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
 // progress(done, total) is called after each ray batch when given.

@@ -162,6 +162,12 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
   // them, or a nonzero_mask pass), so the products that read them skip the blocks of zeros.
   NonzeroMask t_mask = NonzeroMask::for_matrix(ctx_, R, H), a_mask = NonzeroMask::for_matrix(ctx_, R, H);
   const auto mask = [&](NonzeroMask& m) { return skip_zeros_ ? &m : nullptr; };
+  const auto count = [&](const Tensor& in, const PackedB& w, const NonzeroMask* in_mask) {
+    if (!counts_) return;
+    const double dense = 2.0 * static_cast<double>(in.dim(0)) * static_cast<double>(w.k) * static_cast<double>(w.n);
+    counts_->dense_flops += dense;
+    counts_->done_flops += in_mask ? dense * in_mask->set_fraction(ctx_) : dense;
+  };
 
   // y = act(scale * (in W^T) + bias [+ y]) with the next activation's relu(a * y + b) into `next`.
   const auto product = [&](const std::string& name, const Tensor& in, const NonzeroMask* in_mask, Tensor& y,
@@ -179,6 +185,7 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
     }
     e.mask = out_mask;
     gemm(ctx_, Transpose::No, 1.0f, in, l.weight, accumulate ? 1.0f : 0.0f, y, e, in_mask);
+    count(in, l.weight, in_mask);
   };
 
   // Mixer J: x = concat(p, C_p); per block h = fc_0(relu(x)), x = shortcut(x) + fc_1(relu(h)).
@@ -215,6 +222,7 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
   e.bias = head.bias;
   e.sigmoid = what == Output::Probabilities;
   gemm(ctx_, Transpose::No, 1.0f, a, head.weight, 0.0f, out, e, mask(a_mask));
+  count(a, head.weight, mask(a_mask));
 }
 
 }  // namespace rayonet

@@ -32,6 +32,15 @@ class DecoderInference {
   // The image's condition: z [1, global_dim] (on the device) and its scale s.
   void set_condition(const Tensor& z, float scale);
 
+  // Multiply-adds of the products, as dense products would do them and as done with the
+  // zero blocks skipped (x 2, as FLOPs), summed over run() calls.
+  struct SkipCounts {
+    double dense_flops = 0, done_flops = 0;
+  };
+  // Counts into *counts from now on (null stops): each product then reads its mask back,
+  // which waits for the device, so only for statistics.
+  void count_skips(SkipCounts* counts) { counts_ = counts; }
+
   // What run() writes per ray and depth sample.
   enum class Output { Logits, Probabilities };
 
@@ -65,6 +74,7 @@ class DecoderInference {
   std::map<std::string, AffineRelu> cbn_;          // by CBN name, for the current image
   std::map<std::string, Tensor> fc0_scale_, fc0_bias_;  // decoder fc_0 folded with its bn_1
   bool skip_zeros_ = true;
+  SkipCounts* counts_ = nullptr;
   bool have_condition_ = false;
   std::int64_t scratch_rays_ = 0;
   Tensor x0_, x_, a_, t_;

@@ -4,6 +4,7 @@
 #include <climits>
 #include <initializer_list>
 #include <string>
+#include <vector>
 
 namespace rayonet {
 
@@ -234,6 +235,19 @@ NonzeroMask NonzeroMask::for_matrix(Context& ctx, std::int64_t rows, std::int64_
   m.cols = cols;
   m.words = ctx.alloc<std::uint32_t>(to_size(m.row_tiles() * m.words_per_row_tile()));
   return m;
+}
+
+double NonzeroMask::set_fraction(Context& ctx) const {
+  std::vector<std::uint32_t> host(words.size());
+  ctx.read(words, host.data());
+  const std::int64_t per_tile = words_per_row_tile();
+  double set = 0;
+  for (std::int64_t t = 0; t < row_tiles(); ++t) {
+    const std::int64_t tile_rows = std::min(kRowTile, rows - t * kRowTile);
+    for (std::int64_t w = 0; w < per_tile; ++w)
+      set += static_cast<double>(tile_rows) * __builtin_popcount(host[static_cast<std::size_t>(t * per_tile + w)]);
+  }
+  return set / (static_cast<double>(rows) * static_cast<double>(cols));
 }
 
 void gemm(Context& ctx, Transpose trans_a, float alpha, const Tensor& a, const PackedB& b, float beta, Tensor& c,

@@ -21,6 +21,8 @@ struct NonzeroMask {
   std::int64_t rows = 0, cols = 0;
 
   static NonzeroMask for_matrix(Context& ctx, std::int64_t rows, std::int64_t cols);
+  // The share of the matrix's entries that lie in set blocks (read back: for statistics).
+  double set_fraction(Context& ctx) const;
   std::int64_t words_per_row_tile() const { return (cols + kColumnsPerWord - 1) / kColumnsPerWord; }
   std::int64_t row_tiles() const { return (rows + kRowTile - 1) / kRowTile; }
 };

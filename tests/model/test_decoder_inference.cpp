@@ -125,6 +125,22 @@ TEST(DecoderInference, SkippingZeroBlocksGivesBitwiseTheDenseLogits) {
   EXPECT_EQ(0, std::memcmp(got.data(), want.data(), got.size() * sizeof(float)));
   EXPECT_GT(max_abs_diff(want, std::vector<float>(want.size(), 0.0f)), 1.0);
 
+  // The counts: every product's dense FLOPs (2 R K N summed over the 18 products), of which the
+  // skipping does a part and the dense products all.
+  DecoderInference::SkipCounts sc, dc;
+  sparse.count_skips(&sc);
+  dense.count_skips(&dc);
+  sparse.run(points, c_p, a);
+  dense.run(points, c_p, b);
+  const ModelConfig& m = cfg;
+  const double H = static_cast<double>(m.hidden_dim), per_ray = 2.0 * (2 * m.mixer_in() * H + H * H +
+                                                                       (m.mixer_blocks - 1) * 2 * H * H +
+                                                                       m.decoder_blocks * 2 * H * H + H * m.samples);
+  EXPECT_DOUBLE_EQ(sc.dense_flops, per_ray * static_cast<double>(R));
+  EXPECT_DOUBLE_EQ(dc.done_flops, dc.dense_flops);
+  EXPECT_GT(sc.done_flops, 0.1 * sc.dense_flops);
+  EXPECT_LT(sc.done_flops, 0.9 * sc.dense_flops);  // the demo model's activations are mostly zero blocks
+
   // The probabilities output is the sigmoid of those logits.
   Tensor p = Tensor::empty(ctx, {R, cfg.samples});
   sparse.run(points, c_p, p, DecoderInference::Output::Probabilities);
