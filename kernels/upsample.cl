@@ -54,23 +54,42 @@ __kernel void upsample_bilinear_forward(const int in_h, const int in_w, const in
       bilinear_at(x + x_off + plane * in_h * in_w, in_h, in_w, scale_h, scale_w, oy, ox);
 }
 
-// y += up(a) + up(b) + up(c) in one pass over y (sums of upsampled maps, e.g. the local
-// feature map); a source of size 0 x 0 is skipped.
-__kernel void upsample_bilinear_accumulate3(const int out_h, const int out_w,
-                                            const int a_h, const int a_w, const float a_sh, const float a_sw,
-                                            __global const float* a, const int a_off,
-                                            const int b_h, const int b_w, const float b_sh, const float b_sw,
-                                            __global const float* b, const int b_off,
-                                            const int c_h, const int c_w, const float c_sh, const float c_sw,
-                                            __global const float* c, const int c_off,
-                                            __global float* y, const int y_off) {
+// The local map's y += up(a) + up(b) + up(c), separably (a fifth of the gathers of a direct
+// bilinear tap per output): upsample_rows resizes each source along x only, then
+// upsample_columns_accumulate3 blends two of those rows per output row (contiguous reads) and
+// adds the three into y. Same products and sums as bilinear_at, so bitwise the same values.
+// Work-item (ox, iy, plane): row iy of plane `plane` at output width.
+__kernel void upsample_rows(const int in_h, const int in_w, const int out_w, const float scale_w,
+                            __global const float* x, const int x_off, __global float* t, const int t_off) {
+  const int ox = get_global_id(0), iy = get_global_id(1), plane = get_global_id(2);
+  if (ox >= out_w || iy >= in_h) return;
+  float wx1;
+  const int x0 = src_index(ox, scale_w, in_w, &wx1), x1 = min(x0 + 1, in_w - 1);
+  __global const float* row = x + x_off + (plane * in_h + iy) * in_w;
+  t[t_off + (plane * in_h + iy) * out_w + ox] = (1.0f - wx1) * row[x0] + wx1 * row[x1];
+}
+
+// The y pass of one x-resized source (in_h rows of out_w) at output pixel (oy, ox).
+inline float blend_rows(__global const float* t, const int in_h, const int out_w, const float scale_h, const int oy,
+                        const int ox) {
+  float wy1;
+  const int y0 = src_index(oy, scale_h, in_h, &wy1), y1 = min(y0 + 1, in_h - 1);
+  return (1.0f - wy1) * t[y0 * out_w + ox] + wy1 * t[y1 * out_w + ox];
+}
+
+// y += the y pass of up to three x-resized sources; a source with 0 rows is skipped.
+__kernel void upsample_columns_accumulate3(const int out_h, const int out_w,
+                                           const int a_h, const float a_sh, __global const float* a, const int a_off,
+                                           const int b_h, const float b_sh, __global const float* b, const int b_off,
+                                           const int c_h, const float c_sh, __global const float* c, const int c_off,
+                                           __global float* y, const int y_off) {
   const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
   if (ox >= out_w || oy >= out_h) return;
   __global float* out = y + y_off + (plane * out_h + oy) * out_w + ox;
   float v = *out;
-  v += bilinear_at(a + a_off + plane * a_h * a_w, a_h, a_w, a_sh, a_sw, oy, ox);
-  if (b_h > 0) v += bilinear_at(b + b_off + plane * b_h * b_w, b_h, b_w, b_sh, b_sw, oy, ox);
-  if (c_h > 0) v += bilinear_at(c + c_off + plane * c_h * c_w, c_h, c_w, c_sh, c_sw, oy, ox);
+  v += blend_rows(a + a_off + plane * a_h * out_w, a_h, out_w, a_sh, oy, ox);
+  if (b_h > 0) v += blend_rows(b + b_off + plane * b_h * out_w, b_h, out_w, b_sh, oy, ox);
+  if (c_h > 0) v += blend_rows(c + c_off + plane * c_h * out_w, c_h, out_w, c_sh, oy, ox);
   *out = v;
 }
 

@@ -47,22 +47,28 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
     throw Error(std::string(op) + ": takes 1 to 3 sources, got " + std::to_string(xs.size()));
   std::vector<Sizes> sizes;
   for (const Tensor& x : xs) sizes.push_back(check(op, x, y));
-  // Absent sources are 0 x 0 and reuse the first's buffer (the kernel skips them).
-  struct Source {
-    int h = 0, w = 0;
-    float sh = 0, sw = 0;
-    const Tensor* x;
-  };
-  std::vector<Source> src(3, Source{0, 0, 0.0f, 0.0f, &xs[0]});
-  for (std::size_t i = 0; i < xs.size(); ++i)
-    src[i] = {sizes[i].in_h, sizes[i].in_w, scale(sizes[i].in_h, sizes[i].out_h), scale(sizes[i].in_w, sizes[i].out_w),
-              &xs[i]};
   const Sizes& o = sizes[0];
-  ctx.launch(ctx.kernel("upsample.cl", "upsample_bilinear_accumulate3"),
-             {static_cast<std::size_t>(o.out_w), static_cast<std::size_t>(o.out_h), planes(y)}, {16, 4, 1}, o.out_h,
-             o.out_w, src[0].h, src[0].w, src[0].sh, src[0].sw, src[0].x->buffer(), src[0].x->offset(), src[1].h,
-             src[1].w, src[1].sh, src[1].sw, src[1].x->buffer(), src[1].x->offset(), src[2].h, src[2].w, src[2].sh,
-             src[2].sw, src[2].x->buffer(), src[2].x->offset(), y.buffer(), y.offset());
+  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  // x pass: each source resized along x to the output width, in_h rows per plane.
+  struct Rows {
+    int h = 0;
+    float sh = 0;
+    Tensor t;
+  };
+  std::vector<Rows> rows(3);
+  for (std::size_t i = 0; i < xs.size(); ++i) {
+    const Sizes& s = sizes[i];
+    rows[i] = {s.in_h, scale(s.in_h, s.out_h), Tensor::empty(ctx, {xs[i].dim(0), xs[i].dim(1), s.in_h, s.out_w})};
+    ctx.launch(ctx.kernel("upsample.cl", "upsample_rows"), {z(s.out_w), z(s.in_h), planes(y)}, {16, 4, 1}, s.in_h,
+               s.in_w, s.out_w, scale(s.in_w, s.out_w), xs[i].buffer(), xs[i].offset(), rows[i].t.buffer(),
+               rows[i].t.offset());
+  }
+  for (std::size_t i = xs.size(); i < 3; ++i) rows[i] = {0, 0.0f, rows[0].t};  // absent: 0 rows, skipped
+  // y pass, the three sums in one pass over y.
+  ctx.launch(ctx.kernel("upsample.cl", "upsample_columns_accumulate3"), {z(o.out_w), z(o.out_h), planes(y)},
+             {16, 4, 1}, o.out_h, o.out_w, rows[0].h, rows[0].sh, rows[0].t.buffer(), rows[0].t.offset(), rows[1].h,
+             rows[1].sh, rows[1].t.buffer(), rows[1].t.offset(), rows[2].h, rows[2].sh, rows[2].t.buffer(),
+             rows[2].t.offset(), y.buffer(), y.offset());
 }
 
 void upsample_bilinear_backward(Context& ctx, const Tensor& dy, Tensor& dx) {
