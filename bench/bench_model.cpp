@@ -81,7 +81,8 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
       const std::vector<float> image = uniform(rng, static_cast<std::size_t>(3 * size * size), 0.0f, 1.0f);
       row.images = 1;
       row.rays_per_image = static_cast<std::int64_t>(ro.resolution) * ro.resolution;
-      row.description = std::string(ro.skip_zero_activations ? "" : "dense products, ") + "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
+      row.description = std::string(ro.skip_zero_activations ? "" : "dense products, ") +
+                        "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
                         std::to_string(row.rays_per_image) + " rays x " + std::to_string(M) + " samples in " +
                         std::to_string(ro.ray_batch) + "-ray batches";
       std::vector<double> decoder_ms;  // per call, warm-ups first

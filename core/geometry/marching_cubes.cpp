@@ -253,7 +253,7 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
   parallel_chunks(grid.nz, options.num_threads, [&](int, int k0, int k1) {
     for (int k = k0; k < k1; ++k)
       for (int j = 0; j < grid.ny; ++j) {
-        const float* src = &grid.values[static_cast<std::size_t>(grid.nx) * (j + static_cast<std::size_t>(grid.ny) * k)];
+        const float* src = &grid.values[grid.index(0, j, k)];
         const std::size_t dst = field.index(pad, j + pad, k + pad);
         for (int i = 0; i < grid.nx; ++i) {
           field.v[dst + i] = src[i];

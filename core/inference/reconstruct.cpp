@@ -1,7 +1,6 @@
 #include "core/inference/reconstruct.hpp"
 
 #include <chrono>
-#include <cmath>
 
 #include "core/geometry/camera.hpp"
 #include "core/geometry/marching_cubes.hpp"

@@ -160,7 +160,8 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
 
   // The ReLU outputs come with their NonzeroMask (from the epilogue of the GEMM that writes
   // them, or a nonzero_mask pass), so the products that read them skip the blocks of zeros.
-  NonzeroMask t_mask = NonzeroMask::for_matrix(ctx_, R, H), a_mask = NonzeroMask::for_matrix(ctx_, R, H);
+  NonzeroMask t_mask = skip_zeros_ ? NonzeroMask::for_matrix(ctx_, R, H) : NonzeroMask{};
+  NonzeroMask a_mask = skip_zeros_ ? NonzeroMask::for_matrix(ctx_, R, H) : NonzeroMask{};
   const auto mask = [&](NonzeroMask& m) { return skip_zeros_ ? &m : nullptr; };
   const auto count = [&](const Tensor& in, const PackedB& w, const NonzeroMask* in_mask) {
     if (!counts_) return;

@@ -43,11 +43,12 @@ constexpr std::int64_t kMaxSplits = 64;
 constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 
 std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
-  return "-DA_MASK=" + std::to_string(a_mask) + " -DOUT_MASK=" + std::to_string(e.mask != nullptr) + " " + "-DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) + " -DTRANS_B=" +
-         std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu) + " -DSIGMOID=" + std::to_string(e.sigmoid) + " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) +
-         " -DOUT2=" + std::to_string(e.out2 != nullptr) + " -DTM=" + std::to_string(kTileM) +
-         " -DTNV=" + std::to_string(vecs);
+  return "-DA_MASK=" + std::to_string(a_mask) + " -DOUT_MASK=" + std::to_string(e.mask != nullptr) +
+         " -DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) +
+         " -DTRANS_B=" + std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
+         " -DRELU=" + std::to_string(e.relu) + " -DSIGMOID=" + std::to_string(e.sigmoid) +
+         " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) + " -DOUT2=" + std::to_string(e.out2 != nullptr) +
+         " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(vecs);
 }
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
@@ -119,10 +120,10 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
   const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
 
-  // The scale, the second output and the masks are per whole product, so they rule out split K.
+  // The scale, second output, sigmoid and masks act on the whole sum, so they rule out split K.
   std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
-  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !e.scale && !e.out2 && !e.mask && !e.sigmoid &&
-      !a_mask) {
+  const bool whole_product = e.scale || e.out2 || e.mask || e.sigmoid || a_mask;
+  if (s.k >= kSplitMinK && panels * row_tiles * batch < kSplitMaxTiles && !whole_product) {
     splits = std::min(ceil_div(s.k, kSplitChunk), kMaxSplits);
     k_chunk = ceil_div(s.k, splits);
     splits = ceil_div(s.k, k_chunk);  // no empty last split
@@ -284,7 +285,8 @@ NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
   if (matrix.rank() != 2) throw Error("nonzero_mask: takes a matrix, got " + shape_string(matrix.shape()));
   NonzeroMask m = NonzeroMask::for_matrix(ctx, matrix.dim(0), matrix.dim(1));
   ctx.launch(ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
-             {8, 1}, to_int(m.rows), to_int(m.cols), matrix.buffer(), matrix.offset(), m.words, static_cast<int>(m.words.offset()));
+             {8, 1}, to_int(m.rows), to_int(m.cols), matrix.buffer(), matrix.offset(), m.words,
+             static_cast<int>(m.words.offset()));
   return m;
 }
 

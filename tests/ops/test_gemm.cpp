@@ -298,7 +298,8 @@ static SparseProduct sparse_relu_product(Context& ctx, int m, int n, int k, bool
     for (int c = 0; c < k; ++c) av[z(r) * k + c] = 0.0f;
   std::vector<float> biasv(z(n), 0.0f);
   for (int c = 0; c < n; c += 3) biasv[z(c)] = -100.0f;
-  Tensor a = Tensor::from_host(ctx, {m, k}, av), b = Tensor::from_host(ctx, {n, k}, testing::random_vector(z(n) * k, 12));
+  Tensor a = Tensor::from_host(ctx, {m, k}, av);
+  Tensor b = Tensor::from_host(ctx, {n, k}, testing::random_vector(z(n) * k, 12));
   Tensor bias = Tensor::from_host(ctx, {n}, biasv), c = Tensor::zeros(ctx, {m, n}), out2 = Tensor::zeros(ctx, {m, n});
   Tensor ones = Tensor::from_host(ctx, {n}, std::vector<float>(z(n), 1.0f)), zeros = Tensor::zeros(ctx, {n});
   SparseProduct p{via_out2 ? out2 : c, NonzeroMask::for_matrix(ctx, m, n)};
@@ -318,7 +319,8 @@ static SparseProduct sparse_relu_product(Context& ctx, int m, int n, int k, bool
 TEST(Gemm, OutputMaskMarksExactlyTheNonzeroBlocks) {
   Context& ctx = testing::device();
   struct Case { int m, n, k; bool out2; };
-  for (const Case p : {Case{37, 45, 19, false}, Case{20, 13, 7, true}, Case{64, 256, 33, true}, Case{9, 96, 5, false}}) {
+  for (const Case p :
+       {Case{37, 45, 19, false}, Case{20, 13, 7, true}, Case{64, 256, 33, true}, Case{9, 96, 5, false}}) {
     const SparseProduct r = sparse_relu_product(ctx, p.m, p.n, p.k, p.out2);
     const std::vector<float> y = r.y.to_host(ctx);
     std::vector<std::uint32_t> mask(r.mask.words.size());
