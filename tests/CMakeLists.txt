@@ -37,11 +37,20 @@ set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.d
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")
 
-# tools/convert_torchvision_resnet18.py against a PyTorch-written state dict; needs torch
-# (RAYONET_PYTHON=/path/to/python with torch), reported as skipped without it.
+# `rayonet import` of the authors' checkpoint layout in the legacy format (PyTorch 1.4), at the
+# tiny config (ModelConfig::tiny()) the fixture was written with.
+add_test(NAME cli.import_torch_checkpoint
+  COMMAND $<TARGET_FILE:rayonet> import "${CMAKE_SOURCE_DIR}/tests/fixtures/torch/tiny_occnet_legacy.pt"
+          --config "${CMAKE_SOURCE_DIR}/tests/fixtures/torch/tiny_config.json"
+          -o "${CMAKE_BINARY_DIR}/imported_tiny_occnet.safetensors")
+set_tests_properties(cli.import_torch_checkpoint PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}"
+  PASS_REGULAR_EXPRESSION "tiny_occnet_legacy.pt -> .*imported_tiny_occnet.safetensors: 180 tensors")
+
+# `rayonet import --encoder-init` on a committed torchvision-layout state dict that PyTorch wrote.
 add_test(NAME converter.torchvision_resnet18
-  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet_tests>)
-set_tests_properties(converter.torchvision_resnet18 PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet>
+          $<TARGET_FILE:rayonet_tests>)
+set_tests_properties(converter.torchvision_resnet18 PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 
 # cmake --install, then examples/reconstruct_image built against the installed package and
 # run. Not in the sanitizer build: its installed library is instrumented, and an outside

@@ -172,7 +172,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--config", a->config, "JSON config {\"model\": {...}, \"train\": {...}} (default: SPEC values)");
   cmd->add_flag("--resume", a->resume, "Continue the run in --out from its last.safetensors, exactly");
   cmd->add_option("--init-encoder", a->init_encoder,
-                  "ResNet-18 weights converted by tools/convert_torchvision_resnet18.py");
+                  "ResNet-18 weights converted by rayonet import --encoder-init");
   cmd->add_option("--steps", a->steps, "Total optimiser steps (train.steps)");
   cmd->add_option("--batch", a->batch, "Images per step (train.batch_images)");
   cmd->add_option("--rays", a->rays, "Rays per image (train.rays_per_image)");

@@ -24,6 +24,7 @@ int main(int argc, char** argv) {
   rayonet::tools::add_prepare_command(app, global);
   rayonet::tools::add_train_command(app, global);
   rayonet::tools::add_export_command(app, global);
+  rayonet::tools::add_import_command(app, global);
   rayonet::tools::add_plot_command(app, global);
   rayonet::tools::add_eval_command(app, global);
   rayonet::tools::add_bench_command(app, global);

@@ -50,9 +50,9 @@ CheckpointContents load_checkpoint(Context& ctx, const std::string& path, ModelW
 
 namespace rayonet {
 
-// Loads the ResNet-18 trunk (encoder.features.*) from a file written by
-// tools/convert_torchvision_resnet18.py, for `rayonet train --init-encoder`. The model's
-// widths must be ResNet-18's (the default config).
+// Loads the ResNet-18 trunk (encoder.features.*) from a file written by `rayonet import
+// --encoder-init` (core/model/torch_import.hpp), for `rayonet train --init-encoder`. The model's
+// widths must be the file's (ResNet-18's for an ImageNet ResNet-18: the default config).
 void load_encoder_init(Context& ctx, const std::string& path, ModelWeights& weights);
 
 }  // namespace rayonet

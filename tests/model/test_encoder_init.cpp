@@ -1,5 +1,6 @@
-// Run by tests/reference/test_converter.sh with RAYONET_ENCODER_INIT pointing at a converted
-// torchvision ResNet-18; skipped when the variable is unset (no torch on the machine).
+// Run by tests/reference/test_converter.sh with RAYONET_ENCODER_INIT pointing at the encoder
+// init `rayonet import --encoder-init` made of a torchvision-layout ResNet at the tiny config's
+// widths; skipped when the variable is unset.
 #include <cstdlib>
 
 #include "core/model/checkpoint.hpp"
@@ -7,11 +8,11 @@
 
 namespace rayonet {
 
-TEST(EncoderInit, LoadsAConvertedTorchvisionResNet18) {
+TEST(EncoderInit, LoadsAnImportedTorchvisionResNet) {
   const char* path = std::getenv("RAYONET_ENCODER_INIT");
   if (!path) GTEST_SKIP() << "RAYONET_ENCODER_INIT is not set (run tests/reference/test_converter.sh)";
   Context& ctx = testing::device();
-  ModelWeights w(ctx, ModelConfig{});
+  ModelWeights w(ctx, ModelConfig::tiny());
   w.initialize(ctx, 1);
   const auto head_before = w.tensor("encoder.fc.weight").to_host(ctx);
   load_encoder_init(ctx, path, w);
@@ -28,8 +29,8 @@ TEST(EncoderInit, LoadsAConvertedTorchvisionResNet18) {
   EXPECT_EQ(trunk, 100);  // 20 convolutions + 20 BatchNorms x 4 tensors
   EXPECT_EQ(w.tensor("encoder.fc.weight").to_host(ctx), head_before);  // the head is not touched
 
-  ModelWeights tiny(ctx, ModelConfig::tiny());
-  EXPECT_THROW(load_encoder_init(ctx, path, tiny), Error);  // other widths
+  ModelWeights wide(ctx, ModelConfig{});
+  EXPECT_THROW(load_encoder_init(ctx, path, wide), Error);  // other widths
 }
 
 }  // namespace rayonet

@@ -1,40 +1,25 @@
 #!/usr/bin/env bash
-# Converts a torchvision-format ResNet-18 state dict with random weights (written by PyTorch)
-# with tools/convert_torchvision_resnet18.py, then has the C++ side load it as the encoder
-# init. Needs torch: set RAYONET_PYTHON to a Python that has it; skipped (exit 77) otherwise.
-# Usage: test_converter.sh SOURCE_DIR TEST_BINARY
+# `rayonet import --encoder-init` on a torchvision-layout ResNet state dict that PyTorch wrote
+# (tests/fixtures/torch/resnet_tiny_fp16.pth: ResNet-18's names at the tiny config's widths, in
+# fp16), then the C++ side loads the result as the encoder init. Needs no torch.
+# Usage: test_converter.sh SOURCE_DIR RAYONET_BINARY TEST_BINARY
 set -euo pipefail
 src="$1"
-tests="$2"
-py="${RAYONET_PYTHON:-python3}"
-if ! "$py" -c "import torch, safetensors" 2>/dev/null; then
-  echo "torch and safetensors are not importable by $py: skipped"
-  exit 77
-fi
+rayonet="$2"
+tests="$3"
 tmp="$(mktemp -d)"
 trap 'rm -rf "$tmp"' EXIT
-PYTHONPATH="$src/tests/reference" "$py" - "$tmp/resnet18.pth" <<'PY'
-import sys
-import torch
-from rayonet_reference import ResNet18Trunk
-
-torch.manual_seed(0)
-trunk = ResNet18Trunk([64, 128, 256, 512])  # torchvision's key layout
-state = trunk.state_dict()
-for k, v in state.items():
-    if v.is_floating_point():
-        v.normal_()
-state["fc.weight"] = torch.randn(1000, 512)  # torchvision's classifier, dropped by the converter
-state["fc.bias"] = torch.randn(1000)
-torch.save(state, sys.argv[1])
-PY
-"$py" "$src/tools/convert_torchvision_resnet18.py" "$tmp/resnet18.pth" "$tmp/encoder.safetensors"
-# The converter rejects what is not a ResNet-18.
-"$py" - "$tmp/bad.pth" <<'PY'
-import sys, torch
-torch.save({"features.0.weight": torch.zeros(3)}, sys.argv[1])
-PY
-if "$py" "$src/tools/convert_torchvision_resnet18.py" "$tmp/bad.pth" "$tmp/bad.safetensors" 2>/dev/null; then
-  echo "converter accepted a state dict that is not ResNet-18"; exit 1
+fixtures="$src/tests/fixtures/torch"
+"$rayonet" import --encoder-init --config "$src/configs/ci-tiny.json" "$fixtures/resnet_tiny_fp16.pth" \
+  -o "$tmp/encoder.safetensors"
+# A torchvision ResNet is recognised by its names, without --encoder-init.
+"$rayonet" import --config "$src/configs/ci-tiny.json" "$fixtures/resnet_tiny_fp16.pth" -o "$tmp/auto.safetensors" |
+  grep -q "encoder init"
+# The import refuses what is not a ResNet state dict, and a ResNet of other widths.
+if "$rayonet" import --encoder-init "$fixtures/tiny_occnet.pt" -o "$tmp/bad.safetensors" 2>/dev/null; then
+  echo "import --encoder-init accepted a state dict that is not a torchvision ResNet"; exit 1
+fi
+if "$rayonet" import --encoder-init "$fixtures/resnet_tiny_fp16.pth" -o "$tmp/bad.safetensors" 2>/dev/null; then
+  echo "import --encoder-init accepted a ResNet whose widths are not the default config's"; exit 1
 fi
 RAYONET_ENCODER_INIT="$tmp/encoder.safetensors" "$tests" --gtest_filter='EncoderInit.*' --gtest_also_run_disabled_tests
