@@ -16,7 +16,8 @@ PyTorch checkpoints (core/io/torch_checkpoint.cpp), and hostile ones it must ref
 - dataparallel.pt: a state_dict whose names carry nn.DataParallel's "module." prefix.
 - hostile_*: pickles that must be refused, written with the pickle module and never loaded.
 
-CI needs no PyTorch: the files are committed.
+tiny_config.json (written by hand, not by this script) is ModelConfig::tiny() as a `--config`
+file for `rayonet import`. CI needs no PyTorch: the files are committed.
 """
 import collections
 import io
