@@ -32,7 +32,10 @@ class TorchCheckpoint {
   // key is not a string or whose value is not a tensor.
   TensorFile tensors(const PickleValue& dict) const;
 
-  // What read_torch_checkpoint builds while unpickling.
+ private:
+  friend class TorchCheckpointReader;  // torch_checkpoint.cpp
+
+  // What the reader builds while unpickling.
   struct Storage {
     std::string key;
     std::string type;  // "FloatStorage", ...
@@ -45,9 +48,6 @@ class TorchCheckpoint {
     Shape size;
     std::vector<std::int64_t> stride;
   };
-
- private:
-  friend class TorchCheckpointReader;  // torch_checkpoint.cpp
 
   std::string source_;
   PickleArena arena_;
