@@ -95,6 +95,11 @@ if(RAYONET_WITH_MPI)
   set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/core/train/distributed.cpp" PROPERTIES
                               COMPILE_DEFINITIONS RAYONET_WITH_MPI=1 INCLUDE_DIRECTORIES "${MPI_C_INCLUDE_DIRS}")
 endif()
+# The bundled model's lookup (core/api/default_model.cpp) falls back on the install prefix's
+# and the source tree's models folders, for installed and build-tree runs.
+include(GNUInstallDirs)
+set_source_files_properties("${CMAKE_CURRENT_SOURCE_DIR}/core/api/default_model.cpp" PROPERTIES COMPILE_DEFINITIONS
+  "RAYONET_INSTALL_MODEL_DIR=\"${CMAKE_INSTALL_FULL_DATADIR}/rayonet/models\";RAYONET_SOURCE_MODEL_DIR=\"${CMAKE_CURRENT_SOURCE_DIR}/models\"")
 rayonet_set_warnings(rayonet_lib)
 
 # The command line tool.

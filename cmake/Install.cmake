@@ -1,6 +1,7 @@
 # `cmake --install`: the library as package rayonet (target rayonet::rayonet, found with
-# find_package(rayonet)), its public headers (include/rayonet/ and the generated version.hpp)
-# and the rayonet tool. Internal headers are not installed: the public API hides them.
+# find_package(rayonet)), its public headers (include/rayonet/ and the generated version.hpp),
+# the rayonet tool, and the bundled model in share/rayonet/models (where default_model_path
+# looks). Internal headers are not installed: the public API hides them.
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -12,6 +13,7 @@ install(TARGETS rayonet_lib EXPORT rayonetTargets
 install(DIRECTORY "${PROJECT_SOURCE_DIR}/include/rayonet" DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}")
 install(FILES "${RAYONET_GENERATED_DIR}/rayonet/version.hpp" DESTINATION "${CMAKE_INSTALL_INCLUDEDIR}/rayonet")
 install(TARGETS rayonet RUNTIME DESTINATION "${CMAKE_INSTALL_BINDIR}")
+install(FILES "${PROJECT_SOURCE_DIR}/models/rayonet-demo.safetensors" DESTINATION "${CMAKE_INSTALL_DATADIR}/rayonet/models")
 
 install(EXPORT rayonetTargets NAMESPACE rayonet:: DESTINATION "${RAYONET_INSTALL_CMAKEDIR}")
 configure_package_config_file("${PROJECT_SOURCE_DIR}/cmake/rayonetConfig.cmake.in"

@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Installs rayonet to a temporary prefix, builds examples/reconstruct_image against it as an
 # outside project would (find_package(rayonet) through CMAKE_PREFIX_PATH), and runs it on an
-# image rendered by the installed tool with a checkpoint made from the tiny parity fixture.
+# image rendered by the installed tool with a checkpoint made from the tiny parity fixture; then
+# checks that the bundled model is installed and that the installed tool finds it by itself.
 # Usage: test_install.sh CMAKE BUILD_DIR SOURCE_DIR CXX_COMPILER
 set -euo pipefail
 cmake="$1"
@@ -52,3 +53,11 @@ image="$(find "$tmp/data" -name '00.png' | head -n 1)"
 grep -Eq ": [1-9][0-9]* vertices, [1-9][0-9]* faces$" "$tmp/out.txt" || { echo "no mesh reported"; exit 1; }
 faces="$(grep -c '^f ' "$tmp/chair.obj")"
 grep -Eq " $faces faces$" "$tmp/out.txt" || { echo "$tmp/chair.obj has $faces faces, not what was reported"; exit 1; }
+
+# The bundled model is installed, and the installed tool finds it without --model.
+cmp "$src/models/rayonet-demo.safetensors" "$prefix/share/rayonet/models/rayonet-demo.safetensors" \
+  || { echo "the bundled model is not installed in $prefix/share/rayonet/models"; exit 1; }
+env -u RAYONET_MODEL "$prefix/bin/rayonet" reconstruct "$image" -o "$tmp/default.obj" --resolution 8 --grid 16 \
+  2> "$tmp/default.err" > /dev/null
+grep -q "^model $prefix/share/rayonet/models/rayonet-demo.safetensors on " "$tmp/default.err" \
+  || { echo "the installed tool did not use the installed model:"; cat "$tmp/default.err"; exit 1; }

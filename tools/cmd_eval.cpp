@@ -1,4 +1,4 @@
-// rayonet eval --data DIR | --onet ONET_DIR --model M [--split test] [--view 0] [--resolution S]
+// rayonet eval --data DIR | --onet ONET_DIR [--model M] [--split test] [--view 0] [--resolution S]
 //   [--threshold T] [--json FILE] [--csv FILE] [--limit N]: the ONet evaluation protocol
 //   (SPEC.md section 4) over the objects of DIR/<category>/<split>.lst of a prepared dataset,
 //   or of ONet's preprocessed ShapeNet directly (points.npz, pointcloud.npz, img_choy2016).
@@ -16,6 +16,7 @@
 #include "core/eval/summary.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/model/checkpoint.hpp"
+#include "rayonet/rayonet.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress.hpp"
 
@@ -202,7 +203,8 @@ void print_table(const EvalSummary& s, const std::map<std::string, std::string>&
   print_row(mean);
 }
 
-void run_eval(const GlobalOptions& global, const EvalArgs& args) {
+void run_eval(const GlobalOptions& global, EvalArgs args) {
+  if (args.model.empty()) args.model = default_model_path();
   std::vector<ObjectRecord> records = list_objects(args);
   Context ctx(global.device);
   RayONet net(ctx, checkpoint_config(args.model));
@@ -261,7 +263,7 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
       ->check(CLI::ExistingDirectory);
   data_option->excludes(onet_option);
   onet_option->excludes(data_option);
-  cmd->add_option("--model", args->model, "Model checkpoint (.safetensors)")->required()->check(CLI::ExistingFile);
+  cmd->add_option("--model", args->model, "Model checkpoint (.safetensors; default: the bundled model)")->check(CLI::ExistingFile);
   cmd->add_option("--split", args->split, "Split list to evaluate: <category>/<split>.lst");
   cmd->add_option("--view", o.view, "View whose image is reconstructed")->check(CLI::Range(0, 999));
   cmd->add_option("--resolution", o.reconstruct.resolution, "S: S x S rays")->check(CLI::Range(2, 1024));

@@ -1,4 +1,4 @@
-// rayonet reconstruct IMAGE|FOLDER... -o OUT --model M [--resolution S] [--threshold T]
+// rayonet reconstruct IMAGE|FOLDER... -o OUT [--model M] [--resolution S] [--threshold T]
 //   [--format obj|ply|off] [--preview PNG] [--scale s]: single-image 3D reconstruction.
 #include <cstdio>
 #include <filesystem>
@@ -54,7 +54,6 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
 }
 
 void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
-  if (args.model.empty()) throw Error("no model given: pass --model CHECKPOINT.safetensors");
   const std::vector<fs::path> images = expand_inputs(args.inputs);
   const bool many = images.size() > 1;
   const std::string format = args.format.empty()
@@ -65,8 +64,9 @@ void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
   if (many) fs::create_directories(args.output);
   if (many && !args.preview.empty()) fs::create_directories(args.preview);
 
-  Reconstructor reconstructor(args.model, global.device);
-  std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), reconstructor.device_name().c_str());
+  const std::string model = args.model.empty() ? default_model_path() : args.model;
+  Reconstructor reconstructor(model, global.device);
+  std::fprintf(stderr, "model %s on %s\n", model.c_str(), reconstructor.device_name().c_str());
 
   int failed = 0;
   for (std::size_t i = 0; i < images.size(); ++i) {
@@ -102,7 +102,7 @@ void add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
   auto args = std::make_shared<ReconstructArgs>();
   cmd->add_option("images", args->inputs, "Image files or folders of images")->required();
   cmd->add_option("-o,--output", args->output, "Mesh file (one image) or folder (several)")->required();
-  cmd->add_option("--model", args->model, "Model checkpoint (.safetensors)")->check(CLI::ExistingFile);
+  cmd->add_option("--model", args->model, "Model checkpoint (.safetensors; default: the bundled model)")->check(CLI::ExistingFile);
   cmd->add_option("--resolution", args->options.resolution, "S: S x S rays")->check(CLI::Range(2, 1024));
   cmd->add_option("--grid", args->options.grid_size, "Regular grid size for marching cubes")->check(CLI::Range(2, 1024));
   cmd->add_option("--threshold", args->options.threshold, "Occupancy probability threshold")->check(CLI::Range(0.0, 1.0));

@@ -49,6 +49,27 @@ struct ReconstructionResult {
   void write_mesh(const std::string& path) const;
 };
 
+// The bundled model (rayonet-demo.safetensors), which a Reconstructor or `rayonet reconstruct`
+// uses when no model is named: $RAYONET_MODEL when set, else the first folder holding it of
+// first_dirs, the running binary's folder and its ../share/rayonet/models, the install prefix's
+// share/rayonet/models and the source tree's models/. Throws, listing every place looked at,
+// when none holds it.
+std::string default_model_path(const std::vector<std::string>& first_dirs = {});
+
+// An OpenCL device as `rayonet devices` lists it.
+struct Device {
+  int index = 0;  // what a device selector's number refers to
+  std::string name, platform, vendor;
+  std::string type;  // "gpu", "cpu" or "other"
+  std::string driver_version, opencl_c_version;
+  std::uint32_t compute_units = 0;
+  std::uint64_t global_mem_bytes = 0;
+  bool selected = false;  // the one an empty selector takes ($RAYONET_DEVICE, else first GPU, else CPU)
+};
+// Every device of every platform. Throws when there is no OpenCL platform, or when
+// $RAYONET_DEVICE matches no device.
+std::vector<Device> devices();
+
 // Called after each ray batch with the rays done so far and the rays in all.
 using ProgressCallback = std::function<void(std::int64_t done, std::int64_t total)>;
 
