@@ -5,6 +5,8 @@ set -euo pipefail
 
 packages=(
   build-essential cmake pkg-config git python3
+  # Virtual environments for the Python checks CI installs from PyPI (pygltflib).
+  python3-venv
   # OpenCL: the ICD loader, headers, and PoCL as the CPU device everywhere.
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
   # Host math, images, meshes.

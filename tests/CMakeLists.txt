@@ -43,6 +43,12 @@ add_test(NAME converter.torchvision_resnet18
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet_tests>)
 set_tests_properties(converter.torchvision_resnet18 PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")
 
+# rayonet reconstruct -o X.glb read back by pygltflib, an independent glTF reader
+# (RAYONET_PYTHON=/path/to/python with pygltflib; .ci/run makes one), skipped without it.
+add_test(NAME cli.glb_independent_reader
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_glb_reader.sh" $<TARGET_FILE:rayonet> "${CMAKE_SOURCE_DIR}")
+set_tests_properties(cli.glb_independent_reader PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")
+
 # cmake --install, then examples/reconstruct_image built against the installed package and
 # run. Not in the sanitizer build: its installed library is instrumented, and an outside
 # project does not get rayonet's -fsanitize flags, so it could not link; the Release build

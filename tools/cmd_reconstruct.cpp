@@ -1,5 +1,5 @@
 // rayonet reconstruct IMAGE|FOLDER... -o OUT --model M [--resolution S] [--threshold T]
-//   [--format obj|ply|off] [--preview PNG] [--scale s]: single-image 3D reconstruction.
+//   [--format glb|obj|ply|off] [--preview PNG] [--scale s]: single-image 3D reconstruction.
 #include <cstdio>
 #include <filesystem>
 #include <map>
@@ -28,6 +28,7 @@ struct ReconstructArgs {
   ReconstructOptions options;
 };
 
+const std::set<std::string> kMeshFormats = {"glb", "obj", "ply", "off"};
 const std::set<std::string> kImageExtensions = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"};
 
 std::string lower(std::string s) {
@@ -53,15 +54,30 @@ std::vector<fs::path> expand_inputs(const std::vector<std::string>& inputs) {
   return files;
 }
 
+// The mesh format: --format, else the single output's extension, else obj. An extension that
+// --format contradicts is an error rather than a misnamed file.
+std::string mesh_format(const ReconstructArgs& args, bool many) {
+  const std::string ext = many ? "" : lower(fs::path(args.output).extension().string());
+  const std::string named = kMeshFormats.count(ext.empty() ? "" : ext.substr(1)) ? ext.substr(1) : "";
+  if (!args.format.empty()) {
+    if (!named.empty() && named != args.format)
+      throw Error("the output '" + args.output + "' is named ." + named + " but --format says " + args.format);
+    return args.format;
+  }
+  if (!named.empty()) return named;
+  if (!ext.empty())
+    throw Error("unknown mesh format '" + ext + "' of '" + args.output + "' (use .glb, .obj, .ply, .off or --format)");
+  return "obj";
+}
+
 void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
   if (args.model.empty()) throw Error("no model given: pass --model CHECKPOINT.safetensors");
   const std::vector<fs::path> images = expand_inputs(args.inputs);
   const bool many = images.size() > 1;
-  const std::string format = args.format.empty()
-                                 ? (many ? "obj" : lower(fs::path(args.output).extension().string()).substr(1))
-                                 : args.format;
-  if (format != "obj" && format != "ply" && format != "off")
-    throw Error("unknown mesh format '" + format + "' (use obj, ply or off)");
+  const std::string format = mesh_format(args, many);
+  // A single output whose name does not say the format gets the format's extension.
+  const std::string single_output =
+      lower(fs::path(args.output).extension().string()) == "." + format ? args.output : args.output + "." + format;
   if (many) fs::create_directories(args.output);
   if (many && !args.preview.empty()) fs::create_directories(args.preview);
 
@@ -72,7 +88,7 @@ void run_reconstruct(const GlobalOptions& global, const ReconstructArgs& args) {
   for (std::size_t i = 0; i < images.size(); ++i) {
     const fs::path& image = images[i];
     const std::string stem = image.stem().string();
-    const std::string mesh_path = many ? (fs::path(args.output) / (stem + "." + format)).string() : args.output;
+    const std::string mesh_path = many ? (fs::path(args.output) / (stem + "." + format)).string() : single_output;
     try {
       const std::int64_t rays = std::int64_t{args.options.resolution} * args.options.resolution;
       ProgressBar bar("[" + std::to_string(i + 1) + "/" + std::to_string(images.size()) + "] " + stem + " rays", rays);
@@ -113,7 +129,9 @@ void add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, Cutout>{{"none", Cutout::None}, {"rect", Cutout::Rect}, {"border", Cutout::Border}},
           CLI::ignore_case));
-  cmd->add_option("--format", args->format, "obj, ply or off (default: from the output name; obj for folders)");
+  cmd->add_option("--format", args->format,
+                  "glb (glTF 2.0 binary, y-up), obj, ply or off (default: from the output name; obj for folders)")
+      ->transform(CLI::IsMember(kMeshFormats, CLI::ignore_case));
   cmd->add_option("--preview", args->preview, "PNG preview of the mesh (a folder for several images)");
   cmd->callback([&global, args] { run_reconstruct(global, *args); });
 }

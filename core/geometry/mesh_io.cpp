@@ -17,6 +17,7 @@
 #include <optional>
 #include <set>
 
+#include "core/geometry/glb.hpp"
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
 
@@ -135,11 +136,17 @@ TriangleMesh read_mesh(const std::string& path) {
 void write_mesh(const std::string& path, const TriangleMesh& mesh) {
   const std::string where = "write_mesh: " + path;
   const std::string ext = lower_extension(path);
+  if (ext == ".glb") {
+    const std::string bytes = encode_glb(mesh, where);
+    write_file_atomically(path,
+                          [&](std::ostream& out) { out.write(bytes.data(), static_cast<std::streamsize>(bytes.size())); });
+    return;
+  }
   OpenMesh::IO::Options options;
   if (ext == ".ply")
     options = OpenMesh::IO::Options(OpenMesh::IO::Options::Binary | OpenMesh::IO::Options::LSB);
   else if (ext != ".obj" && ext != ".off")
-    throw Error(where + ": unsupported format '" + ext + "' (need .obj, .off or .ply)");
+    throw Error(where + ": unsupported format '" + ext + "' (need .obj, .off, .ply or .glb)");
   check_indices(where, mesh);
 
   TriMesh tri;

@@ -16,11 +16,12 @@ namespace rayonet {
 // or has only zero-area faces.
 TriangleMesh read_mesh(const std::string& path);
 
-// Writes .obj, .off (ASCII, 9 significant digits: floats round-trip) or .ply (binary
-// little-endian) by extension, atomically (core/io/atomic_file). Throws Error naming the file
-// for an unknown extension, an index out of range, or a failed write. Triangles that would make
-// OpenMesh's half-edge structure non-manifold get their own copies of their vertices, so such
-// a mesh reads back with more vertices but the same triangles.
+// Writes .obj, .off (ASCII, 9 significant digits: floats round-trip), .ply (binary
+// little-endian) or .glb (glTF 2.0 binary, turned into glTF's y-up frame: core/geometry/glb)
+// by extension, atomically (core/io/atomic_file). Throws Error naming the file for an unknown
+// extension, an index out of range, or a failed write. In .obj, .off and .ply, triangles that
+// would make OpenMesh's half-edge structure non-manifold get their own copies of their
+// vertices, so such a mesh reads back with more vertices but the same triangles.
 void write_mesh(const std::string& path, const TriangleMesh& mesh);
 
 // normalised = (original - loc) / scale.

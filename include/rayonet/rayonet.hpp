@@ -45,7 +45,8 @@ struct ReconstructionResult {
               // no probability reaches the threshold
   double network_ms = 0, meshing_ms = 0;
 
-  // Writes the mesh as .obj, .ply or .off (by the extension), atomically.
+  // Writes the mesh as .obj, .ply, .off or .glb (by the extension), atomically. A .glb
+  // (glTF 2.0 binary) is turned into glTF's frame: y up, +z toward the viewer.
   void write_mesh(const std::string& path) const;
 };
 

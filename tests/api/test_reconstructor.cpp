@@ -86,6 +86,8 @@ TEST_F(ReconstructorTest, WritesTheMeshAndSurvivesAMove) {
   ASSERT_FALSE(r.mesh.empty());
   r.write_mesh(path("mesh.obj"));
   EXPECT_EQ(read_mesh(path("mesh.obj")).faces.size(), r.mesh.faces.size());
+  r.write_mesh(path("mesh.glb"));
+  EXPECT_GT(fs::file_size(path("mesh.glb")), 12 * r.mesh.faces.size());
 }
 
 TEST_F(ReconstructorTest, FailuresAreRuntimeErrors) {
