@@ -124,8 +124,8 @@ void add_reconstruct_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--threshold", args->options.threshold, "Occupancy probability threshold")->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--scale", args->options.scale, "s, camera distance over focal length (default: the model's)");
   cmd->add_option("--cutout", args->options.cutout,
-                  "Cut the object out of a photo with GrabCut: none, rect (seeded by a rectangle 5% inside the "
-                  "image) or border (a 5% frame is background)")
+                  "Cut the object out of a photo with GrabCut and centre it as in the training renders: none, "
+                  "rect (seeded by a rectangle 5% inside the image) or border (a 5% frame is background)")
       ->transform(CLI::CheckedTransformer(
           std::map<std::string, Cutout>{{"none", Cutout::None}, {"rect", Cutout::Rect}, {"border", Cutout::Border}},
           CLI::ignore_case));

@@ -23,7 +23,16 @@ struct Reconstructor::Impl {
 
   ReconstructionResult run(const Image& image, const ReconstructOptions& options, const ProgressCallback& progress) {
     const ModelConfig& c = net.config();
-    const Image input = cut_out_object(image, options.cutout);
+    // The network takes a square render on white: a photo is padded to a square (not
+    // stretched), a cut-out object recentred and scaled as in the renders.
+    Image input;
+    if (options.cutout == Cutout::None) {
+      input = pad_to_square(image);
+    } else {
+      PixelBox box;
+      const Image cut = cut_out_object(image, options.cutout, &box);
+      input = frame_object(cut, box);
+    }
     Reconstruction r = rayonet::reconstruct(ctx, net, to_planar_rgb(resize_image(input, c.image_size, c.image_size)),
                                             options, progress);
     ReconstructionResult out;

@@ -73,12 +73,17 @@ Image read_image(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in || std::filesystem::is_directory(path)) throw Error("cannot open image '" + path + "'");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  // OpenCV applies a JPEG's EXIF orientation (how a camera says it was held) only when it
+  // converts (IMREAD_COLOR), never with IMREAD_UNCHANGED; JPEGs have no alpha to keep, so they
+  // are converted and other formats keep their channels and depth.
+  const bool jpeg = bytes.size() >= 3 && static_cast<unsigned char>(bytes[0]) == 0xFF &&
+                    static_cast<unsigned char>(bytes[1]) == 0xD8 && static_cast<unsigned char>(bytes[2]) == 0xFF;
   cv::Mat raw;
   try {
     // A 1-row Mat over the bytes; imdecode returns an empty Mat for anything it cannot decode.
     if (!bytes.empty()) raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U,
                                                    const_cast<char*>(bytes.data())),
-                                           cv::IMREAD_UNCHANGED);
+                                           jpeg ? cv::IMREAD_COLOR : cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw Error("'" + path + "' is not a readable image: " + e.what());
   }
@@ -117,10 +122,14 @@ Image read_image(const std::string& path) {
     default: throw Error("'" + path + "': unsupported channel count " + std::to_string(f.channels()));
   }
   if (!alpha.empty()) {
-    // Composite onto white: c * a + (1 - a).
-    cv::Mat a3;
-    cv::cvtColor(alpha, a3, cv::COLOR_GRAY2RGB);
-    rgb = rgb.mul(a3) + (cv::Scalar::all(1.0) - a3);
+    // Composite onto white: c * a + (1 - a), exactly c where a = 1 and 1 where a = 0 (OpenCV's
+    // matrix expressions are off by an ulp there).
+    for (int y = 0; y < rgb.rows; ++y)
+      for (int x = 0; x < rgb.cols; ++x) {
+        const float a = alpha.at<float>(y, x);
+        cv::Vec3f& c = rgb.at<cv::Vec3f>(y, x);
+        for (int k = 0; k < 3; ++k) c[k] = c[k] * a + (1.0f - a);
+      }
   }
   return from_mat(rgb);
 }
@@ -140,6 +149,28 @@ Image resize_image(const Image& image, int width, int height) {
   const bool shrinking = width < image.width || height < image.height;
   cv::Mat out;
   cv::resize(as_mat(image), out, cv::Size(width, height), 0, 0, shrinking ? cv::INTER_AREA : cv::INTER_LINEAR);
+  return from_mat(out);
+}
+
+Image pad_to_square(const Image& image) {
+  check_size(image, "pad_to_square");
+  if (image.width == image.height) return image;
+  // The background's colour: per channel, the median of the border pixels.
+  std::vector<float> border[3];
+  for (int y = 0; y < image.height; ++y)
+    for (int x = 0; x < image.width; ++x)
+      if (x == 0 || y == 0 || x == image.width - 1 || y == image.height - 1)
+        for (int c = 0; c < 3; ++c) border[c].push_back(image.pixel(x, y)[c]);
+  cv::Scalar colour;
+  for (int c = 0; c < 3; ++c) {
+    std::nth_element(border[c].begin(), border[c].begin() + border[c].size() / 2, border[c].end());
+    colour[c] = border[c][border[c].size() / 2];
+  }
+  const int side = std::max(image.width, image.height);
+  const int left = (side - image.width) / 2, top = (side - image.height) / 2;
+  cv::Mat out;
+  cv::copyMakeBorder(as_mat(image), out, top, side - image.height - top, left, side - image.width - left,
+                     cv::BORDER_CONSTANT, colour);
   return from_mat(out);
 }
 

@@ -30,8 +30,9 @@ struct Image {
 void write_image(const std::string& path, const Image& image);
 
 // Reads any image OpenCV decodes (8- or 16-bit; grey, grey+alpha, RGB or RGBA) as RGB in
-// [0, 1]; alpha is composited onto white. A missing, unreadable or non-image file is an Error
-// naming the path.
+// [0, 1]; alpha is composited onto white (the alpha is the object's mask: the object on white,
+// as in the renders the network learned from). A JPEG is turned upright by its EXIF
+// orientation. A missing, unreadable or non-image file is an Error naming the path.
 Image read_image(const std::string& path);
 // The same, resized to size x size (the network input; aspect ratio is not kept, inputs are
 // square renders). See resize_image.
@@ -41,6 +42,11 @@ Image read_image(const std::string& path, int size);
 // enlarging, e.g. the 137 px renders to the encoder's 224; pixel-area averaging when shrinking,
 // which, like PIL, does not alias. Sizes must be positive (Error otherwise).
 Image resize_image(const Image& image, int width, int height);
+
+// A non-square image centred in a square of its longer side, the margins filled with the
+// background's colour (the per-channel median of the border pixels), so that resizing to the
+// network's square input does not stretch the object. A square image is returned unchanged.
+Image pad_to_square(const Image& image);
 
 // The network's input layout: planar RGB [3, height, width], row-major, values unchanged
 // (the ImageNet normalisation happens inside the encoder).

@@ -68,9 +68,11 @@ class Reconstructor {
   Reconstructor& operator=(const Reconstructor&) = delete;
 
   std::string device_name() const;
-  int image_size() const;  // the network's square input; other sizes are resized to it
+  int image_size() const;  // the network's square input; images are padded to a square, then resized
 
-  // Any image OpenCV reads (alpha is composited onto white).
+  // Any image OpenCV reads, at any size (non-square: padded to a square in the border's
+  // median colour); alpha is the object's mask (composited onto white); a JPEG is turned
+  // upright by its EXIF orientation.
   ReconstructionResult reconstruct(const std::string& image_path, const ReconstructOptions& options = {},
                                    const ProgressCallback& progress = {});
   // planar_rgb: [3, height, width] row-major, values in [0, 1], at any size.

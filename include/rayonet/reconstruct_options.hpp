@@ -6,7 +6,8 @@ namespace rayonet {
 
 // How the object is separated from a photo's background before the network sees it (renders
 // on white need nothing): OpenCV GrabCut seeded by a rectangle 5% inside the image, or by a
-// 5% border frame taken as background.
+// 5% border frame taken as background. The object is then centred in a square input, its
+// bounding box filling the share it has in the training renders.
 enum class Cutout { None, Rect, Border };
 
 struct ReconstructOptions {

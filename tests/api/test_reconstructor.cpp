@@ -1,6 +1,11 @@
 // The public API (include/rayonet/rayonet.hpp) against the library it wraps.
-#include <filesystem>
 #include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <opencv2/core.hpp>
+#include <opencv2/imgcodecs.hpp>
 
 #include "core/geometry/mesh_io.hpp"
 #include "core/inference/reconstruct.hpp"
@@ -77,6 +82,47 @@ TEST_F(ReconstructorTest, AFileAndItsPixelsGiveTheSameResultAtAnySize) {
   const ReconstructionResult from_pixels = reconstructor.reconstruct(to_planar_rgb(image), 90, 70, options_);
   EXPECT_EQ(from_file.probabilities, from_pixels.probabilities);
   EXPECT_EQ(from_file.mesh.faces.size(), from_pixels.mesh.faces.size());
+}
+
+TEST_F(ReconstructorTest, ATallPhotoIsPaddedToASquareNotStretched) {
+  // 40 x 64 with a grey (0.6) frame around a pattern, and the same by hand centred in a grey
+  // 64 x 64 square: the network must see the same input.
+  Image tall(40, 64, 0.6f);
+  const Image inner = test_image(30, 54);
+  for (int y = 0; y < 54; ++y)
+    for (int x = 0; x < 30; ++x) std::copy_n(inner.pixel(x, y), 3, tall.pixel(x + 5, y + 5));
+  Image square(64, 64, 0.6f);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 40; ++x) std::copy_n(tall.pixel(x, y), 3, square.pixel(x + 12, y));
+  write_image(path("tall.png"), tall);
+  write_image(path("square.png"), square);
+  Reconstructor reconstructor(path("model.safetensors"));
+  const ReconstructionResult padded = reconstructor.reconstruct(path("tall.png"), options_);
+  const ReconstructionResult by_hand = reconstructor.reconstruct(path("square.png"), options_);
+  EXPECT_EQ(padded.probabilities, by_hand.probabilities);
+}
+
+TEST_F(ReconstructorTest, AnAlphaChannelIsTheObjectMask) {
+  // RGBA: the pattern where alpha is 255, other colours where it is 0; against the pattern
+  // on white.
+  const Image object = test_image(64, 64);
+  cv::Mat bgra(64, 64, CV_8UC4);
+  Image on_white(64, 64);
+  for (int y = 0; y < 64; ++y)
+    for (int x = 0; x < 64; ++x) {
+      const bool inside = (x - 32) * (x - 32) + (y - 30) * (y - 30) < 400;
+      const float* p = object.pixel(x, y);
+      const auto byte = [](float v) { return static_cast<unsigned char>(std::lround(v * 255)); };
+      bgra.at<cv::Vec4b>(y, x) = inside ? cv::Vec4b(byte(p[2]), byte(p[1]), byte(p[0]), 255)
+                                        : cv::Vec4b(40, static_cast<unsigned char>(3 * x), 200, 0);
+      if (inside) std::copy_n(p, 3, on_white.pixel(x, y));
+    }
+  ASSERT_TRUE(cv::imwrite(path("rgba.png"), bgra));
+  write_image(path("white.png"), on_white);
+  Reconstructor reconstructor(path("model.safetensors"));
+  const ReconstructionResult masked = reconstructor.reconstruct(path("rgba.png"), options_);
+  const ReconstructionResult white = reconstructor.reconstruct(path("white.png"), options_);
+  EXPECT_EQ(masked.probabilities, white.probabilities);
 }
 
 TEST_F(ReconstructorTest, WritesTheMeshAndSurvivesAMove) {

@@ -1,4 +1,5 @@
 // GrabCut cut-out on a synthetic "photo": a textured object on a cluttered, coloured background.
+#include <algorithm>
 #include <cmath>
 
 #include "core/inference/cutout.hpp"
@@ -60,6 +61,17 @@ TEST_P(CutoutTest, KeepsTheObjectAndWhitensTheBackground) {
   EXPECT_GT(background_white, 0.97 * background) << background_white << " of " << background << " background pixels whitened";
 }
 
+TEST_P(CutoutTest, BoxesTheObject) {
+  const int w = 150, h = 130;
+  PixelBox box;
+  cut_out_object(photo(w, h, ellipse), GetParam(), &box);
+  // The ellipse spans u in 0.2 .. 0.8 and v in 0.17 .. 0.87.
+  EXPECT_NEAR(box.x0, 0.2 * w, 3);
+  EXPECT_NEAR(box.x1, 0.8 * w, 3);
+  EXPECT_NEAR(box.y0, 0.17 * h, 3);
+  EXPECT_NEAR(box.y1, 0.87 * h, 3);
+}
+
 INSTANTIATE_TEST_SUITE_P(Seeds, CutoutTest, ::testing::Values(Cutout::Rect, Cutout::Border),
                          [](const auto& param_info) { return param_info.param == Cutout::Rect ? "Rect" : "Border"; });
 
@@ -67,6 +79,30 @@ TEST(Cutout, NoneIsTheIdentityAndTinyImagesAreErrors) {
   const Image in = photo(40, 30, ellipse);
   EXPECT_EQ(cut_out_object(in, Cutout::None).rgb, in.rgb);
   EXPECT_THROW(cut_out_object(Image(5, 40), Cutout::Rect), Error);
+}
+
+TEST(Cutout, FrameCentresTheBoxAtItsShareOfASquare) {
+  // A black 20 x 30 object at (10, 20) near the left edge of a white 100 x 60 image.
+  Image in(100, 60);
+  for (int y = 20; y < 50; ++y)
+    for (int x = 10; x < 30; ++x) std::fill_n(in.pixel(x, y), 3, 0.0f);
+  for (const double share : {0.5, kObjectShare, 1.0}) {
+    const Image out = frame_object(in, {10, 20, 30, 50}, share);
+    const int side = static_cast<int>(std::lround(30 / share));
+    ASSERT_EQ(out.width, side) << share;
+    ASSERT_EQ(out.height, side) << share;
+    PixelBox dark{side, side, 0, 0};
+    for (int y = 0; y < side; ++y)
+      for (int x = 0; x < side; ++x)
+        if (!is_white(out.pixel(x, y)))
+          dark = {std::min(dark.x0, x), std::min(dark.y0, y), std::max(dark.x1, x + 1), std::max(dark.y1, y + 1)};
+    EXPECT_EQ(dark.x1 - dark.x0, 20) << share;
+    EXPECT_EQ(dark.y1 - dark.y0, 30) << share;  // the longer side: share of the square
+    EXPECT_NEAR(dark.x0 + dark.x1, side, 1) << share;  // centred
+    EXPECT_NEAR(dark.y0 + dark.y1, side, 1) << share;
+  }
+  EXPECT_THROW(frame_object(in, {5, 5, 5, 9}), Error);
+  EXPECT_THROW(frame_object(in, {10, 20, 30, 50}, 0.0), Error);
 }
 
 }  // namespace rayonet

@@ -111,6 +111,74 @@ TEST_F(ImageTest, AlphaIsCompositedOntoWhiteAndGreyIsReplicated) {
   for (int c = 0; c < 3; ++c) EXPECT_FLOAT_EQ(g.rgb[c], 0.2f);
 }
 
+namespace {
+
+// A real JPEG file as a camera writes it: an EXIF APP1 segment right after the start of
+// image, holding one IFD entry, Orientation (0x0112, SHORT) = `orientation`.
+std::string jpeg_with_orientation(const cv::Mat& bgr, int orientation) {
+  std::vector<unsigned char> jpeg;
+  EXPECT_TRUE(cv::imencode(".jpg", bgr, jpeg, {cv::IMWRITE_JPEG_QUALITY, 95}));
+  const unsigned char exif[] = {0xFF, 0xE1, 0x00, 34, 'E', 'x', 'i', 'f', 0, 0,
+                                'I', 'I', 42, 0, 8, 0, 0, 0,  // TIFF header, little-endian, IFD at 8
+                                1, 0,                         // one entry
+                                0x12, 0x01, 3, 0, 1, 0, 0, 0, static_cast<unsigned char>(orientation), 0, 0, 0,
+                                0, 0, 0, 0};  // no next IFD
+  std::string bytes(jpeg.begin(), jpeg.begin() + 2);
+  bytes.append(reinterpret_cast<const char*>(exif), sizeof exif);
+  bytes.append(jpeg.begin() + 2, jpeg.end());
+  return bytes;
+}
+
+}  // namespace
+
+TEST_F(ImageTest, JpegIsTurnedUprightByItsExifOrientation) {
+  // Stored 64 x 48: the top-left quadrant red, the rest blue.
+  cv::Mat bgr(48, 64, CV_8UC3, cv::Scalar(255, 0, 0));
+  bgr(cv::Rect(0, 0, 32, 24)).setTo(cv::Scalar(0, 0, 255));
+  struct Case {
+    int orientation, width, height;
+    int red_x, red_y;  // the quadrant where the red one is shown: 0 left/top, 1 right/bottom
+  };
+  // 1: as stored; 3: turned 180 degrees; 6: 90 degrees clockwise; 8: 90 degrees anticlockwise.
+  for (const Case& c : {Case{1, 64, 48, 0, 0}, Case{3, 64, 48, 1, 1}, Case{6, 48, 64, 1, 0}, Case{8, 48, 64, 0, 1}}) {
+    const std::string file = path("photo-" + std::to_string(c.orientation) + ".jpg");
+    write_text(file, jpeg_with_orientation(bgr, c.orientation));
+    const Image im = read_image(file);
+    ASSERT_EQ(im.width, c.width) << "orientation " << c.orientation;
+    ASSERT_EQ(im.height, c.height) << "orientation " << c.orientation;
+    for (int qy = 0; qy < 2; ++qy)
+      for (int qx = 0; qx < 2; ++qx) {
+        const float* p = im.pixel((2 * qx + 1) * im.width / 4, (2 * qy + 1) * im.height / 4);
+        const bool red = qx == c.red_x && qy == c.red_y;
+        EXPECT_NEAR(p[0], red ? 1.0f : 0.0f, 0.1f) << "orientation " << c.orientation << " quadrant " << qx << qy;
+        EXPECT_NEAR(p[2], red ? 0.0f : 1.0f, 0.1f) << "orientation " << c.orientation << " quadrant " << qx << qy;
+      }
+  }
+}
+
+TEST_F(ImageTest, PadToSquareCentresOnTheBorderColour) {
+  // A wide grey image (0.6) with a dark object in the middle: padded above and below with grey.
+  Image wide(40, 20, 0.6f);
+  for (int y = 5; y < 15; ++y)
+    for (int x = 15; x < 25; ++x) wide.pixel(x, y)[1] = 0.1f;
+  const Image sq = pad_to_square(wide);
+  ASSERT_EQ(sq.width, 40);
+  ASSERT_EQ(sq.height, 40);
+  for (int y = 0; y < 40; ++y)
+    for (int x = 0; x < 40; ++x) {
+      const bool inside = y >= 10 && y < 30;
+      const float* expected = inside ? wide.pixel(x, y - 10) : nullptr;
+      for (int c = 0; c < 3; ++c)
+        ASSERT_EQ(sq.pixel(x, y)[c], inside ? expected[c] : 0.6f) << x << ", " << y << " channel " << c;
+    }
+  // Tall: padded left and right; square: unchanged.
+  const Image tall = pad_to_square(Image(7, 10, 0.3f));
+  EXPECT_EQ(tall.width, 10);
+  EXPECT_EQ(tall.rgb, Image(10, 10, 0.3f).rgb);
+  const Image square = pattern(9, 9);
+  EXPECT_EQ(pad_to_square(square).rgb, square.rgb);
+}
+
 TEST_F(ImageTest, UnreadableFilesAreErrorsNamingTheFile) {
   expect_named_error(path("missing.png"));
   write_text(path("notes.png"), "this is a text file, not a picture\n");
