@@ -2,6 +2,9 @@
 // cache per device context); an on-disk cache of program binaries is keyed by device name,
 // driver version, rayonet version, source hash and options. Disk entries carry a checksum,
 // are written atomically, and an entry that fails to verify or load is rebuilt from source.
+// Compiling from source is announced on stderr (the device and the cache folder, then a line
+// per program), since a cold cache takes seconds to minutes on a CPU device; cache hits are
+// silent.
 #pragma once
 
 #include <CL/cl.h>

@@ -37,6 +37,10 @@ set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.d
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")
 
+# The first run on a fresh cache says it compiles the kernels; the second says nothing.
+add_test(NAME cli.first_run_compile_notice
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/runtime/test_first_run.sh" $<TARGET_FILE:rayonet>)
+
 # tools/convert_torchvision_resnet18.py against a PyTorch-written state dict; needs torch
 # (RAYONET_PYTHON=/path/to/python with torch), reported as skipped without it.
 add_test(NAME converter.torchvision_resnet18
