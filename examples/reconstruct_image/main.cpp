@@ -1,4 +1,4 @@
-// reconstruct_image MODEL.safetensors IMAGE OUT.obj|ply|off [DEVICE]: one image to a mesh
+// reconstruct_image MODEL.safetensors IMAGE OUT.glb|obj|ply|off [DEVICE]: one image to a mesh
 // with rayonet's public API.
 #include <cstdio>
 #include <exception>
@@ -6,7 +6,7 @@
 
 int main(int argc, char** argv) {
   if (argc < 4 || argc > 5) {
-    std::fprintf(stderr, "usage: %s MODEL.safetensors IMAGE OUT.obj|ply|off [DEVICE]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s MODEL.safetensors IMAGE OUT.glb|obj|ply|off [DEVICE]\n", argv[0]);
     return 2;
   }
   try {
