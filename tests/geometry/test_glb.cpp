@@ -142,7 +142,8 @@ TEST_F(GlbTest, HoldsTheMeshInGltfFrameWithMinMaxAndUnitNormals) {
     const Eigen::Vector3f ni(n[3 * i], n[3 * i + 1], n[3 * i + 2]);
     EXPECT_NEAR(ni.norm(), 1.0f, 1e-6f);
     // A sphere's normals point away from its centre, here (0.1, -0.2, -1.5).
-    const Eigen::Vector3f radial = Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]) - Eigen::Vector3f(0.1f, -0.2f, -1.5f);
+    const Eigen::Vector3f radial =
+        Eigen::Vector3f(p[3 * i], p[3 * i + 1], p[3 * i + 2]) - Eigen::Vector3f(0.1f, -0.2f, -1.5f);
     EXPECT_GT(ni.dot(radial.normalized()), 0.99f);
   }
   EXPECT_EQ(j["accessors"][position]["min"].get<std::vector<float>>(), lo);
@@ -170,7 +171,8 @@ TEST_F(GlbTest, NormalsAreAreaWeighted) {
   mesh.faces = {{0, 1, 2}, {0, 3, 2}};  // normals (0, 0, 1) with area 8, (-1, 0, 0) with area 2
   const Glb glb = write_and_parse(mesh);
   ASSERT_TRUE(glb.json.contains("accessors"));
-  const std::vector<float> n = accessor_values<float>(glb, glb.json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"]);
+  const int normal = glb.json["meshes"][0]["primitives"][0]["attributes"]["NORMAL"];
+  const std::vector<float> n = accessor_values<float>(glb, normal);
   const Eigen::Vector3f expected = Eigen::Vector3f(-2, 0, -8).normalized();  // (-2, 0, 8) with z flipped
   EXPECT_NEAR(n[0], expected.x(), 1e-6f);
   EXPECT_NEAR(n[1], expected.y(), 1e-6f);
