@@ -167,8 +167,8 @@ cl_program ProgramCache::program(const std::string& label, const std::string& so
     // A compile takes seconds on a CPU device: say what is happening, once per cache, then
     // one line per program. A warm disk cache compiles nothing and prints nothing.
     if (stats_.builds == 0)
-      std::fprintf(stderr, "rayonet: compiling OpenCL kernels for %s (one time: %s)\n", device_.name.c_str(),
-                   disk_dir_.empty() ? "the disk cache is off" : ("cached in " + disk_dir_).c_str());
+      std::fprintf(stderr, "rayonet: compiling OpenCL kernels for %s (%s)\n", device_.name.c_str(),
+                   disk_dir_.empty() ? "the disk cache is off" : ("one time: cached in " + disk_dir_).c_str());
     const auto t0 = std::chrono::steady_clock::now();
     program = build_from_source(label, source, options);
     std::fprintf(stderr, "rayonet:   program %zu: %s%s compiled in %.1f s\n", stats_.builds, label.c_str(),
