@@ -46,11 +46,21 @@ add_test(NAME cli.import_torch_checkpoint
 set_tests_properties(cli.import_torch_checkpoint PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}"
   PASS_REGULAR_EXPRESSION "tiny_occnet_legacy.pt -> .*imported_tiny_occnet.safetensors: 180 tensors")
 
+# The first run on a fresh cache says it compiles the kernels; the second says nothing.
+add_test(NAME cli.first_run_compile_notice
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/runtime/test_first_run.sh" $<TARGET_FILE:rayonet>)
+
 # `rayonet import --encoder-init` on a committed torchvision-layout state dict that PyTorch wrote.
 add_test(NAME converter.torchvision_resnet18
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_converter.sh" "${CMAKE_SOURCE_DIR}" $<TARGET_FILE:rayonet>
           $<TARGET_FILE:rayonet_tests>)
 set_tests_properties(converter.torchvision_resnet18 PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
+
+# rayonet reconstruct -o X.glb read back by pygltflib, an independent glTF reader
+# (RAYONET_PYTHON=/path/to/python with pygltflib; .ci/run makes one), skipped without it.
+add_test(NAME cli.glb_independent_reader
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/reference/test_glb_reader.sh" $<TARGET_FILE:rayonet> "${CMAKE_SOURCE_DIR}")
+set_tests_properties(cli.glb_independent_reader PROPERTIES SKIP_RETURN_CODE 77 ENVIRONMENT "${RAYONET_TEST_ENV}")
 
 # cmake --install, then examples/reconstruct_image built against the installed package and
 # run. Not in the sanitizer build: its installed library is instrumented, and an outside

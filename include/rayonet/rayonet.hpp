@@ -45,7 +45,8 @@ struct ReconstructionResult {
               // no probability reaches the threshold
   double network_ms = 0, meshing_ms = 0;
 
-  // Writes the mesh as .obj, .ply or .off (by the extension), atomically.
+  // Writes the mesh as .obj, .ply, .off or .glb (by the extension), atomically. A .glb
+  // (glTF 2.0 binary) is turned into glTF's frame: y up, +z toward the viewer.
   void write_mesh(const std::string& path) const;
 };
 
@@ -88,9 +89,11 @@ class Reconstructor {
   Reconstructor& operator=(const Reconstructor&) = delete;
 
   std::string device_name() const;
-  int image_size() const;  // the network's square input; other sizes are resized to it
+  int image_size() const;  // the network's square input; images are padded to a square, then resized
 
-  // Any image OpenCV reads (alpha is composited onto white).
+  // Any image OpenCV reads, at any size (non-square: padded to a square in the border's
+  // median colour); alpha is the object's mask (composited onto white); a JPEG is turned
+  // upright by its EXIF orientation.
   ReconstructionResult reconstruct(const std::string& image_path, const ReconstructOptions& options = {},
                                    const ProgressCallback& progress = {});
   // planar_rgb: [3, height, width] row-major, values in [0, 1], at any size.
