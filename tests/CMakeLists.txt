@@ -54,6 +54,10 @@ if(NOT RAYONET_SANITIZE)
   set_tests_properties(install.find_package PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
 endif()
 
+# .ci/ctest_lsan_retry.sh (the sanitizer stage's ctest) on small projects that fail on purpose.
+add_test(NAME ci.lsan_retry
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/ci/test_lsan_retry.sh" "${CMAKE_SOURCE_DIR}/.ci/ctest_lsan_retry.sh")
+
 # ShapeNet's protocol end to end on tests/fixtures/shapenet_tiny: prepare --onet, train, eval --onet.
 add_test(NAME cli.shapenet_end_to_end
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/data/test_shapenet_cli.sh" $<TARGET_FILE:rayonet> "${CMAKE_SOURCE_DIR}")
