@@ -13,4 +13,9 @@ namespace rayonet {
 // temporary file is removed, `path` keeps its old content, and Error is thrown naming the path.
 void write_file_atomically(const std::string& path, const std::function<void(std::ostream&)>& write);
 
+// Removes the temporary files that writes to `path` left behind when their process was
+// killed (a kill between creating and renaming one); `path` itself is not touched. Only for
+// files that no other process is writing at the same time.
+void remove_interrupted_writes(const std::string& path);
+
 }  // namespace rayonet

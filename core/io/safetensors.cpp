@@ -5,17 +5,31 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <set>
 
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
+#include "runtime/hash.hpp"
 
 namespace rayonet {
 
 namespace {
 
 constexpr std::uint64_t kMaxHeaderBytes = 100u << 20;  // the format's own limit
+const std::string kChecksumKey = "rayonet_checksum";
+
+// FNV-1a over the header as JSON without the checksum entry, then the data area: any changed
+// byte of either changes it (each byte's step is a bijection of the hash state).
+std::string checksum(nlohmann::json header, const std::string& data) {
+  if (header.contains("__metadata__")) {
+    header["__metadata__"].erase(kChecksumKey);
+    if (header["__metadata__"].empty()) header.erase("__metadata__");
+  }
+  return hex64(fnv1a64(data, fnv1a64(header.dump())));
+}
 
 std::size_t dtype_size(DType d) {
   switch (d) {
@@ -133,6 +147,7 @@ void save_safetensors(const std::string& path, const TensorFile& file) {
     encode(t, data);
     header[t.name] = {{"dtype", dtype_name(t.dtype)}, {"shape", t.shape}, {"data_offsets", {begin, data.size()}}};
   }
+  header["__metadata__"][kChecksumKey] = checksum(header, data);
   std::string text = header.dump();
   text.append((8 - text.size() % 8) % 8, ' ');  // keep the data 8-byte aligned
   const std::uint64_t length = text.size();
@@ -168,13 +183,13 @@ TensorFile load_safetensors(const std::string& path) {
     throw fail(std::string("header is not JSON (") + e.what() + ")");
   }
   if (!header.is_object()) throw fail("header is not a JSON object");
-
   TensorFile file;
   std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
   for (const auto& [name, entry] : header.items()) {
     if (name == "__metadata__") {
       if (!entry.is_object()) throw fail("__metadata__ is not an object");
       for (const auto& [k, v] : entry.items()) {
+        if (k == kChecksumKey) continue;
         if (!v.is_string()) throw fail("metadata value of '" + k + "' is not a string");
         file.metadata[k] = v.get<std::string>();
       }
@@ -219,6 +234,23 @@ TensorFile load_safetensors(const std::string& path) {
     pos = ranges[i].second;
   }
   if (pos != data_size) throw fail("data area has " + std::to_string(data_size - pos) + " trailing bytes");
+  // Files from other writers carry no checksum; ours must match theirs. Checked last, so
+  // that the errors above name what is wrong where they can.
+  if (header.contains("__metadata__") && header["__metadata__"].is_object()) {
+    const nlohmann::json& metadata = header["__metadata__"];
+    if (metadata.contains(kChecksumKey)) {
+      const nlohmann::json& saved = metadata[kChecksumKey];
+      if (!saved.is_string() || saved.get<std::string>() != checksum(header, data))
+        throw fail("its checksum does not match its content (the file is corrupt)");
+    }
+    // A byte changed in the checksum's own key would make the file pass for one without.
+    for (const auto& [key, value] : metadata.items())
+      if (key != kChecksumKey && key.size() == kChecksumKey.size() &&
+          std::inner_product(key.begin(), key.end(), kChecksumKey.begin(), 0, std::plus<>(),
+                             std::not_equal_to<>()) == 1)
+        throw fail("metadata key '" + key + "' is its checksum key with a byte changed (the file is corrupt)");
+  }
+
   // File order = data order, as the writer lays them out.
   std::vector<HostTensor> sorted;
   for (std::size_t i : order) sorted.push_back(std::move(file.tensors[i]));

@@ -38,13 +38,13 @@ struct TensorFile {
   const HostTensor* find(const std::string& name) const;
 };
 
-// Writes atomically (see atomic_file.hpp). Throws Error on duplicate names or when values do
-// not match shapes.
+// Writes atomically (see atomic_file.hpp), with a checksum of header and data in the metadata
+// ("rayonet_checksum"). Throws Error on duplicate names or when values do not match shapes.
 void save_safetensors(const std::string& path, const TensorFile& file);
 
-// Reads and validates the whole file: header length, JSON, dtypes, shapes, offsets inside the
-// data area and covering it without overlap. A corrupt file throws Error naming the path and
-// the problem; it never crashes.
+// Reads and validates the whole file: header length, JSON, dtypes, shapes, offsets tiling the
+// data area, and the checksum where there is one (rayonet's files; not returned as metadata).
+// A corrupt file throws Error naming the path and the problem; it never crashes.
 TensorFile load_safetensors(const std::string& path);
 
 }  // namespace rayonet

@@ -154,6 +154,17 @@ struct TrainingRun::State {
     comm->broadcast(&best_iou, sizeof best_iou, 0, "broadcast of the best IoU");
   }
 
+  // A checkpoint that cannot be written (a full disk) ends the run; the file keeps the
+  // previous checkpoint (write_file_atomically).
+  void save(const char* name, const CheckpointSaveOptions& o) {
+    try {
+      save_checkpoint(ctx, path(name), net.weights(), o);
+    } catch (const Error& e) {
+      throw Error("training stopped at step " + std::to_string(step) + ", its checkpoint could not be written: " +
+                  e.what());
+    }
+  }
+
   void save_last() {
     CheckpointSaveOptions o;
     o.optimizer = &optimizer;
@@ -161,14 +172,14 @@ struct TrainingRun::State {
     o.metadata = {{"best_val_iou", format_double(best_iou)},
                   {"best_step", std::to_string(best_step)},
                   {"train_config", to_json_text(config)}};
-    save_checkpoint(ctx, path("last.safetensors"), net.weights(), o);
+    save("last.safetensors", o);
   }
 
   void save_best() {
     CheckpointSaveOptions o;
     o.training_step = step;
     o.metadata = {{"val_iou", format_double(best_iou)}, {"train_config", to_json_text(config)}};
-    save_checkpoint(ctx, path("best.safetensors"), net.weights(), o);
+    save("best.safetensors", o);
   }
 };
 
@@ -181,6 +192,9 @@ TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir,
                 std::to_string(comm->size()) + " ranks of the data-parallel run");
   if (lead) fs::create_directories(run_dir);
   const std::string last = (fs::path(run_dir) / "last.safetensors").string();
+  if (lead)  // a run killed while writing leaves its temporary files
+    for (const char* name : {"last.safetensors", "best.safetensors", "log.jsonl", "config.json", "curves.png"})
+      remove_interrupted_writes((fs::path(run_dir) / name).string());
   if (!lead) {
     // Rank 0 checks the run folder; a problem there ends the job.
   } else if (start.resume) {

@@ -2,6 +2,8 @@
 
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <string>
 
 #include "core/io/atomic_file.hpp"
 #include "core/io/safetensors.hpp"
@@ -152,6 +154,53 @@ TEST_F(SafetensorsTest, CorruptFilesAreClearErrors) {
       EXPECT_NE(std::string(e.what()).find(name), std::string::npos) << e.what();
     }
   }
+}
+
+// The checksum: a bit flipped anywhere in a file rayonet wrote, header or data, is an Error
+// naming the file (without it, a flip inside the data would load as other numbers).
+TEST_F(SafetensorsTest, EveryFlippedBitIsDetected) {
+  save_safetensors(path("good.safetensors"), sample());
+  std::string bytes;
+  {
+    std::ifstream in(path("good.safetensors"), std::ios::binary);
+    bytes.assign(std::istreambuf_iterator<char>(in), {});
+  }
+  EXPECT_EQ(load_safetensors(path("good.safetensors")).metadata.count("rayonet_checksum"), 0u);
+  for (std::size_t i = 0; i < bytes.size(); ++i) {
+    for (int bit : {0, 7}) {
+      std::string changed = bytes;
+      changed[i] = static_cast<char>(changed[i] ^ (1 << bit));
+      std::ofstream(path("flipped.safetensors"), std::ios::binary) << changed;
+      try {
+        load_safetensors(path("flipped.safetensors"));
+        ADD_FAILURE() << "bit " << bit << " of byte " << i << " of " << bytes.size() << " flipped: loaded";
+      } catch (const Error& e) {
+        EXPECT_NE(std::string(e.what()).find("flipped.safetensors"), std::string::npos) << e.what();
+      }
+    }
+  }
+}
+
+// Files of other writers (PyTorch's safetensors) have no checksum and load as before.
+TEST_F(SafetensorsTest, FilesWithoutAChecksumLoad) {
+  write_raw(path("foreign"), R"({"__metadata__":{"format":"pt"},"x":{"dtype":"F32","shape":[2],"data_offsets":[0,8]}})",
+            std::string(8, '\0'));
+  const TensorFile f = load_safetensors(path("foreign"));
+  EXPECT_EQ(f.metadata.at("format"), "pt");
+  EXPECT_EQ(f.find("x")->values, (std::vector<float>{0, 0}));
+}
+
+// What a killed writer leaves (a temporary beside the target) is removed; the target and
+// other files stay.
+TEST_F(SafetensorsTest, InterruptedWritesAreRemoved) {
+  const std::string p = path("last.safetensors");
+  save_safetensors(p, sample());
+  std::ofstream(path(".last.safetensors.tmp.123.0")) << "half";
+  std::ofstream(path(".best.safetensors.tmp.123.1")) << "other file's";
+  remove_interrupted_writes(p);
+  EXPECT_FALSE(fs::exists(path(".last.safetensors.tmp.123.0")));
+  EXPECT_TRUE(fs::exists(path(".best.safetensors.tmp.123.1")));
+  EXPECT_EQ(load_safetensors(p).tensors.size(), 4u);
 }
 
 TEST_F(SafetensorsTest, FailedWriteLeavesTheOldFileIntact) {
