@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Every tests/**/*.cpp goes into one binary; ctest runs each test in its own process.
 file(GLOB_RECURSE RAYONET_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
-list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/mpi/")  # their own binary, below
+list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/(mpi|faults)/")  # their own binaries, below
 add_executable(rayonet_tests ${RAYONET_TEST_SOURCES})
 target_link_libraries(rayonet_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
 target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
@@ -82,4 +82,21 @@ if(NOT RAYONET_SANITIZE)
     TEST_PREFIX "mpi."
     DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
+endif()
+
+# Faults in training (tests/faults): `rayonet train` killed at random moments and resumed, a
+# checkpoint write past a file size limit, a corrupt checkpoint on --resume. A binary of its own:
+# it runs the tool, and needs its path. Not in the sanitizer build (ten killed and resumed runs
+# would take most of its time budget); the Release build runs it.
+if(NOT RAYONET_SANITIZE)
+  add_executable(rayonet_fault_tests "${CMAKE_CURRENT_SOURCE_DIR}/faults/test_faults.cpp")
+  target_link_libraries(rayonet_fault_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
+  target_include_directories(rayonet_fault_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
+  target_compile_definitions(rayonet_fault_tests PRIVATE "RAYONET_TOOL=\"$<TARGET_FILE:rayonet>\"")
+  add_dependencies(rayonet_fault_tests rayonet)
+  rayonet_set_warnings(rayonet_fault_tests)
+  gtest_discover_tests(rayonet_fault_tests
+    TEST_PREFIX "faults."
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
 endif()
