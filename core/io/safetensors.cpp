@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 #include <numeric>
 #include <set>
+#include <string_view>
 
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
@@ -21,14 +22,28 @@ namespace {
 constexpr std::uint64_t kMaxHeaderBytes = 100u << 20;  // the format's own limit
 const std::string kChecksumKey = "rayonet_checksum";
 
-// FNV-1a over the header as JSON without the checksum entry, then the data area: any changed
-// byte of either changes it (each byte's step is a bijection of the hash state).
+// FNV-1a's step over 8-byte words (the tail byte by byte): 8x fewer multiplies than bytes,
+// which matters for checkpoints of hundreds of MB. Each step is a bijection of the state, so
+// a changed word always changes the result.
+std::uint64_t fnv1a64_words(std::string_view bytes, std::uint64_t h) {
+  const std::size_t words = bytes.size() / 8;
+  for (std::size_t i = 0; i < words; ++i) {
+    std::uint64_t w;
+    std::memcpy(&w, bytes.data() + 8 * i, 8);
+    h ^= w;
+    h *= 1099511628211ull;
+  }
+  return fnv1a64(bytes.substr(8 * words), h);
+}
+
+// Over the header as JSON without the checksum entry, then the data area: any changed byte
+// of either changes it.
 std::string checksum(nlohmann::json header, const std::string& data) {
   if (header.contains("__metadata__")) {
     header["__metadata__"].erase(kChecksumKey);
     if (header["__metadata__"].empty()) header.erase("__metadata__");
   }
-  return hex64(fnv1a64(data, fnv1a64(header.dump())));
+  return hex64(fnv1a64_words(data, fnv1a64(header.dump())));
 }
 
 std::size_t dtype_size(DType d) {
