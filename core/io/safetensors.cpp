@@ -198,6 +198,7 @@ TensorFile load_safetensors(const std::string& path) {
     throw fail(std::string("header is not JSON (") + e.what() + ")");
   }
   if (!header.is_object()) throw fail("header is not a JSON object");
+
   TensorFile file;
   std::vector<std::pair<std::uint64_t, std::uint64_t>> ranges;
   for (const auto& [name, entry] : header.items()) {
@@ -259,11 +260,13 @@ TensorFile load_safetensors(const std::string& path) {
         throw fail("its checksum does not match its content (the file is corrupt)");
     }
     // A byte changed in the checksum's own key would make the file pass for one without.
-    for (const auto& [key, value] : metadata.items())
-      if (key != kChecksumKey && key.size() == kChecksumKey.size() &&
+    for (const auto& item : metadata.items()) {
+      const std::string& key = item.key();
+      if (key.size() == kChecksumKey.size() &&
           std::inner_product(key.begin(), key.end(), kChecksumKey.begin(), 0, std::plus<>(),
                              std::not_equal_to<>()) == 1)
         throw fail("metadata key '" + key + "' is its checksum key with a byte changed (the file is corrupt)");
+    }
   }
 
   // File order = data order, as the writer lays them out.
