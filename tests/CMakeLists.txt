@@ -3,7 +3,7 @@ include(GoogleTest)
 
 # Every tests/**/*.cpp goes into one binary; ctest runs each test in its own process.
 file(GLOB_RECURSE RAYONET_TEST_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/*.cpp")
-list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/mpi/")  # their own binary, below
+list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/(mpi|faults)/")  # their own binaries, below
 add_executable(rayonet_tests ${RAYONET_TEST_SOURCES})
 target_link_libraries(rayonet_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
 target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
@@ -73,6 +73,10 @@ if(NOT RAYONET_SANITIZE)
   set_tests_properties(install.find_package PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
 endif()
 
+# .ci/ctest_lsan_retry.sh (the sanitizer stage's ctest) on small projects that fail on purpose.
+add_test(NAME ci.lsan_retry
+  COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/ci/test_lsan_retry.sh" "${CMAKE_SOURCE_DIR}/.ci/ctest_lsan_retry.sh")
+
 # ShapeNet's protocol end to end on tests/fixtures/shapenet_tiny: prepare --onet, train, eval --onet.
 add_test(NAME cli.shapenet_end_to_end
   COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/data/test_shapenet_cli.sh" $<TARGET_FILE:rayonet> "${CMAKE_SOURCE_DIR}")
@@ -97,4 +101,21 @@ if(NOT RAYONET_SANITIZE)
     TEST_PREFIX "mpi."
     DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
+endif()
+
+# Faults in training (tests/faults): `rayonet train` killed at random moments and resumed, a
+# checkpoint write past a file size limit, a corrupt checkpoint on --resume. A binary of its own:
+# it runs the tool, and needs its path. Not in the sanitizer build (ten killed and resumed runs
+# would take most of its time budget); the Release build runs it.
+if(NOT RAYONET_SANITIZE)
+  add_executable(rayonet_fault_tests "${CMAKE_CURRENT_SOURCE_DIR}/faults/test_faults.cpp")
+  target_link_libraries(rayonet_fault_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
+  target_include_directories(rayonet_fault_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
+  target_compile_definitions(rayonet_fault_tests PRIVATE "RAYONET_TOOL=\"$<TARGET_FILE:rayonet>\"")
+  add_dependencies(rayonet_fault_tests rayonet)
+  rayonet_set_warnings(rayonet_fault_tests)
+  gtest_discover_tests(rayonet_fault_tests
+    TEST_PREFIX "faults."
+    DISCOVERY_TIMEOUT 60
+    PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
 endif()

@@ -5,17 +5,46 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
+#include <numeric>
 #include <set>
+#include <string_view>
 
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
+#include "runtime/hash.hpp"
 
 namespace rayonet {
 
 namespace {
 
 constexpr std::uint64_t kMaxHeaderBytes = 100u << 20;  // the format's own limit
+const std::string kChecksumKey = "rayonet_checksum";
+
+// FNV-1a's step over 8-byte words (the tail byte by byte): 8x fewer multiplies than bytes,
+// which matters for checkpoints of hundreds of MB. Each step is a bijection of the state, so
+// a changed word always changes the result.
+std::uint64_t fnv1a64_words(std::string_view bytes, std::uint64_t h) {
+  const std::size_t words = bytes.size() / 8;
+  for (std::size_t i = 0; i < words; ++i) {
+    std::uint64_t w;
+    std::memcpy(&w, bytes.data() + 8 * i, 8);
+    h ^= w;
+    h *= 1099511628211ull;
+  }
+  return fnv1a64(bytes.substr(8 * words), h);
+}
+
+// Over the header as JSON without the checksum entry, then the data area: any changed byte
+// of either changes it.
+std::string checksum(nlohmann::json header, const std::string& data) {
+  if (header.contains("__metadata__")) {
+    header["__metadata__"].erase(kChecksumKey);
+    if (header["__metadata__"].empty()) header.erase("__metadata__");
+  }
+  return hex64(fnv1a64_words(data, fnv1a64(header.dump())));
+}
 
 std::size_t dtype_size(DType d) {
   switch (d) {
@@ -133,6 +162,7 @@ void save_safetensors(const std::string& path, const TensorFile& file) {
     encode(t, data);
     header[t.name] = {{"dtype", dtype_name(t.dtype)}, {"shape", t.shape}, {"data_offsets", {begin, data.size()}}};
   }
+  header["__metadata__"][kChecksumKey] = checksum(header, data);
   std::string text = header.dump();
   text.append((8 - text.size() % 8) % 8, ' ');  // keep the data 8-byte aligned
   const std::uint64_t length = text.size();
@@ -175,6 +205,7 @@ TensorFile load_safetensors(const std::string& path) {
     if (name == "__metadata__") {
       if (!entry.is_object()) throw fail("__metadata__ is not an object");
       for (const auto& [k, v] : entry.items()) {
+        if (k == kChecksumKey) continue;
         if (!v.is_string()) throw fail("metadata value of '" + k + "' is not a string");
         file.metadata[k] = v.get<std::string>();
       }
@@ -219,6 +250,25 @@ TensorFile load_safetensors(const std::string& path) {
     pos = ranges[i].second;
   }
   if (pos != data_size) throw fail("data area has " + std::to_string(data_size - pos) + " trailing bytes");
+  // Files from other writers carry no checksum; ours must match theirs. Checked last, so
+  // that the errors above name what is wrong where they can.
+  if (header.contains("__metadata__") && header["__metadata__"].is_object()) {
+    const nlohmann::json& metadata = header["__metadata__"];
+    if (metadata.contains(kChecksumKey)) {
+      const nlohmann::json& saved = metadata[kChecksumKey];
+      if (!saved.is_string() || saved.get<std::string>() != checksum(header, data))
+        throw fail("its checksum does not match its content (the file is corrupt)");
+    }
+    // A byte changed in the checksum's own key would make the file pass for one without.
+    for (const auto& item : metadata.items()) {
+      const std::string& key = item.key();
+      if (key.size() == kChecksumKey.size() &&
+          std::inner_product(key.begin(), key.end(), kChecksumKey.begin(), 0, std::plus<>(),
+                             std::not_equal_to<>()) == 1)
+        throw fail("metadata key '" + key + "' is its checksum key with a byte changed (the file is corrupt)");
+    }
+  }
+
   // File order = data order, as the writer lays them out.
   std::vector<HostTensor> sorted;
   for (std::size_t i : order) sorted.push_back(std::move(file.tensors[i]));
