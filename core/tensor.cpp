@@ -4,21 +4,6 @@
 
 namespace rayonet {
 
-std::int64_t shape_numel(const Shape& shape) {
-  std::int64_t n = 1;
-  for (std::int64_t d : shape) {
-    if (d < 0) throw Error("negative dimension in shape " + shape_string(shape));
-    n *= d;
-  }
-  return n;
-}
-
-std::string shape_string(const Shape& shape) {
-  std::string s = "[";
-  for (std::size_t i = 0; i < shape.size(); ++i) s += (i ? ", " : "") + std::to_string(shape[i]);
-  return s + "]";
-}
-
 Tensor::Tensor(Shape shape, Buffer<float> buffer) : shape_(std::move(shape)), buffer_(std::move(buffer)) {
   if (shape_numel(shape_) != static_cast<std::int64_t>(buffer_.size()))
     throw Error("tensor shape " + shape_string(shape_) + " does not match a buffer of " +

@@ -61,21 +61,6 @@ void write_text(const std::string& path, const std::string& text) {
 
 }  // namespace
 
-std::vector<std::uint8_t> pack_bits(const std::vector<std::uint8_t>& bits) {
-  std::vector<std::uint8_t> packed((bits.size() + 7) / 8, 0);
-  for (std::size_t i = 0; i < bits.size(); ++i)
-    if (bits[i]) packed[i / 8] = static_cast<std::uint8_t>(packed[i / 8] | (0x80u >> (i % 8)));
-  return packed;
-}
-
-std::vector<std::uint8_t> unpack_bits(const std::vector<std::uint8_t>& packed, std::size_t count) {
-  if (count > 8 * packed.size()) throw Error("unpack_bits: " + std::to_string(count) + " bits from " +
-                                             std::to_string(packed.size()) + " bytes");
-  std::vector<std::uint8_t> bits(count);
-  for (std::size_t i = 0; i < count; ++i) bits[i] = (packed[i / 8] >> (7 - i % 8)) & 1u;
-  return bits;
-}
-
 void prepare_object(const TriangleMesh& input, const std::string& out_dir, const PrepareOptions& o,
                     std::uint64_t seed, const std::string& source, int threads) {
   if (o.views < 1 || o.rays < 1 || o.eval_points < 1)
