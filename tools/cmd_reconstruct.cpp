@@ -28,7 +28,8 @@ struct ReconstructArgs {
   ReconstructOptions options;
 };
 
-const std::set<std::string> kImageExtensions = {".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp"};
+// What read_image decodes (core/io/image.hpp).
+const std::set<std::string> kImageExtensions = {".png", ".jpg", ".jpeg"};
 
 std::string lower(std::string s) {
   for (char& ch : s) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));

@@ -8,6 +8,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/data/prepare.hpp"
+#include "core/io/json_integer.hpp"
 #include "core/io/safetensors.hpp"
 #include "runtime/error.hpp"
 
@@ -30,7 +31,20 @@ const HostTensor& require(const TensorFile& file, const std::string& path, const
 int json_int(const nlohmann::json& meta, const std::string& path, const char* key) {
   if (!meta.contains(key) || !meta[key].is_number_integer())
     throw Error("dataset: '" + path + "' has no integer '" + key + "'");
-  return meta[key].get<int>();
+  return json_integer<int>(meta[key], "dataset: '" + path + "': '" + key + "'");
+}
+
+// A count of meta.json (views, rays, samples, points) in [1, kMaxCount]: far above what prepare
+// writes (24 views, 5000 rays, 128 samples, 100k points), low enough that sizes computed from
+// the counts cannot overflow.
+constexpr int kMaxCount = 1 << 24;
+
+int json_count(const nlohmann::json& meta, const std::string& path, const char* key) {
+  const int count = json_int(meta, path, key);
+  if (count < 1 || count > kMaxCount)
+    throw Error("dataset: '" + path + "': '" + key + "' is " + std::to_string(count) + ", not in [1, " +
+                std::to_string(kMaxCount) + "]");
+  return count;
 }
 
 // meta.json of an object, after checking its format version.
@@ -113,11 +127,9 @@ ObjectRays load_object_rays(const DatasetObject& object) {
   const std::string meta_path = object.dir + "/meta.json";
   const nlohmann::json meta = read_meta(meta_path);
   ObjectRays o;
-  o.views = json_int(meta, meta_path, "views");
-  o.rays = json_int(meta, meta_path, "rays_per_view");
-  o.samples = json_int(meta, meta_path, "samples_per_ray");
-  if (o.views < 1 || o.rays < 1 || o.samples < 1)
-    throw Error("dataset: '" + meta_path + "' has a non-positive view, ray or sample count");
+  o.views = json_count(meta, meta_path, "views");
+  o.rays = json_count(meta, meta_path, "rays_per_view");
+  o.samples = json_count(meta, meta_path, "samples_per_ray");
   const std::int64_t V = o.views, T = o.rays;
 
   const std::string cam_path = object.dir + "/cameras.safetensors";
@@ -139,8 +151,7 @@ ObjectRays load_object_rays(const DatasetObject& object) {
 EvalGroundTruth load_eval_ground_truth(const DatasetObject& object) {
   const std::string meta_path = object.dir + "/meta.json";
   const nlohmann::json meta = read_meta(meta_path);
-  const std::int64_t P = json_int(meta, meta_path, "eval_points"), Q = json_int(meta, meta_path, "surface_points");
-  if (P < 1 || Q < 1) throw Error("dataset: '" + meta_path + "' has a non-positive evaluation or surface point count");
+  const std::int64_t P = json_count(meta, meta_path, "eval_points"), Q = json_count(meta, meta_path, "surface_points");
 
   EvalGroundTruth g;
   const std::string points_path = object.dir + "/points.safetensors";

@@ -2,7 +2,9 @@
 
 // OpenMesh's vectors are deliberately left uninitialised by their default constructor, which
 // GCC reports (as maybe-uninitialized) where OpenMesh's property arrays grow.
+#if defined(__GNUC__) && !defined(__clang__)
 #pragma GCC diagnostic ignored "-Wmaybe-uninitialized"
+#endif
 
 #include <OpenMesh/Core/IO/MeshIO.hh>
 #include <OpenMesh/Core/System/omstream.hh>
@@ -14,8 +16,11 @@
 #include <cctype>
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <optional>
 #include <set>
+#include <sstream>
+#include <utility>
 
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
@@ -36,11 +41,27 @@ std::string lower_extension(const std::string& path) {
 // OpenMesh's importer silently drops faces with invalid indices and moves non-manifold ones
 // onto copies of their vertices; this one also records every face as the file gives it (in
 // file vertex numbers), so that read_mesh can reject bad indices and keep the connectivity.
+// It also checks the counts an OFF or PLY header declares before OpenMesh reserves memory for
+// them.
 class RecordingImporter : public OpenMesh::IO::ImporterT<PolyMesh> {
  public:
-  explicit RecordingImporter(PolyMesh& mesh) : ImporterT(mesh) {}
+  RecordingImporter(PolyMesh& mesh, std::string where, std::uintmax_t file_bytes)
+      : ImporterT(mesh), where_(std::move(where)), file_bytes_(file_bytes) {}
   using ImporterT::add_face;
   using ImporterT::add_vertex;
+
+  // Every vertex and face takes at least a byte of the file, and no mesh rayonet reads comes
+  // near kMaxElements (2^28, over 3 GB of vertices).
+  void reserve(unsigned int n_vertices, unsigned int n_edges, unsigned int n_faces) override {
+    constexpr std::uintmax_t kMaxElements = std::uintmax_t{1} << 28;
+    const std::uintmax_t limit = std::min(file_bytes_, kMaxElements);
+    if (n_vertices > limit || n_faces > limit || n_edges > 3 * limit)
+      throw Error(where_ + ": the header declares " + std::to_string(n_vertices) + " vertices and " +
+                  std::to_string(n_faces) + " faces, more than " +
+                  (limit == file_bytes_ ? "its " + std::to_string(file_bytes_) + " bytes can hold"
+                                        : std::to_string(kMaxElements) + ", the most rayonet reads"));
+    ImporterT::reserve(n_vertices, n_edges, n_faces);
+  }
 
   OpenMesh::VertexHandle add_vertex(const OpenMesh::Vec3f& p) override { return record(ImporterT::add_vertex(p)); }
   OpenMesh::VertexHandle add_vertex(const OpenMesh::Vec3d& p) override { return record(ImporterT::add_vertex(p)); }
@@ -67,6 +88,9 @@ class RecordingImporter : public OpenMesh::IO::ImporterT<PolyMesh> {
   std::optional<int> bad_index;
 
  private:
+  std::string where_;
+  std::uintmax_t file_bytes_;
+
   OpenMesh::VertexHandle record(OpenMesh::VertexHandle h) {
     // Copies OpenMesh made for non-manifold faces sit between file vertices: map them to -1.
     file_index.resize(static_cast<std::size_t>(h.idx()) + 1, -1);
@@ -81,6 +105,66 @@ double triangle_area(const TriangleMesh& m, const Eigen::Vector3i& f) {
   const Eigen::Vector3d b = m.vertices[static_cast<std::size_t>(f[1])].cast<double>();
   const Eigen::Vector3d c = m.vertices[static_cast<std::size_t>(f[2])].cast<double>();
   return 0.5 * (b - a).cross(c - a).norm();
+}
+
+bool is_ply_type(const std::string& type) {
+  static const std::set<std::string> kTypes = {"char",  "uchar", "short", "ushort",  "int",     "uint",
+                                               "float", "double", "int8", "uint8",   "int16",   "uint16",
+                                               "int32", "uint32", "float32", "float64"};
+  return kTypes.count(type) != 0;
+}
+
+// OpenMesh 9.0's PLY reader reads its header word by word until one is "end_header", and goes
+// on forever when a read fails first (the file ends, a count is not a number); with an unknown
+// type or a wide list count it reads faces of billions of indices. read_mesh lets through only
+// headers of the grammar this checks, lists counted in 8 bits (found by fuzz_mesh).
+void check_ply_header(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  int number = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++number;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    std::istringstream words(line);
+    std::vector<std::string> w;
+    for (std::string word; words >> word;) w.push_back(word);
+    if (number == 1) {
+      if (w != std::vector<std::string>{"ply"}) break;
+      continue;
+    }
+    if (w.size() == 1 && w[0] == "end_header") return;
+    if (!w.empty() && (w[0] == "comment" || w[0] == "obj_info")) continue;
+    const bool count = w.size() == 3 && !w[2].empty() && w[2].size() <= 10 &&
+                       std::all_of(w[2].begin(), w[2].end(), [](char c) { return c >= '0' && c <= '9'; }) &&
+                       std::stoull(w[2]) <= 0xffffffffull;  // OpenMesh reads it as an unsigned int
+    const bool known = !w.empty() && ((w.size() == 3 && w[0] == "format" && w[2] == "1.0" &&
+                        (w[1] == "ascii" || w[1] == "binary_little_endian" || w[1] == "binary_big_endian")) ||
+                       (w[0] == "element" && count) ||
+                       (w[0] == "property" && w.size() == 3 && is_ply_type(w[1])) ||
+                       (w[0] == "property" && w.size() == 5 && w[1] == "list" &&
+                        (w[2] == "uchar" || w[2] == "uint8" || w[2] == "char" || w[2] == "int8") && is_ply_type(w[3])));
+    if (!known)
+      throw Error(where + ": PLY header line " + std::to_string(number) +
+                  " is not a format, element, property (of a PLY type; lists counted in 8 bits) or comment line");
+  }
+  throw Error(where + ": not a PLY file with an end_header line");
+}
+
+// OpenMesh 9.0's OBJ reader aborts (an assertion) on a face corner without its vertex number,
+// e.g. "f /1 2 3"; read_mesh checks that every corner starts with one (found by fuzz_mesh).
+void check_obj_faces(const std::string& path, const std::string& where) {
+  std::ifstream in(path, std::ios::binary);
+  int number = 0;
+  for (std::string line; std::getline(in, line);) {
+    ++number;
+    std::istringstream words(line);
+    std::string word;
+    if (!(words >> word) || word != "f") continue;
+    while (words >> word) {
+      const std::size_t digit = word[0] == '-' ? 1 : 0;
+      if (digit >= word.size() || word[digit] < '0' || word[digit] > '9')
+        throw Error(where + ": a face corner on line " + std::to_string(number) + " does not start with a vertex number");
+    }
+  }
 }
 
 void check_indices(const std::string& where, const TriangleMesh& mesh) {
@@ -100,9 +184,14 @@ TriangleMesh read_mesh(const std::string& path) {
   if (ext != ".obj" && ext != ".off" && ext != ".ply" && ext != ".stl")
     throw Error(where + ": unsupported format '" + ext + "' (need .obj, .off, .ply or .stl)");
   if (!std::filesystem::is_regular_file(path)) throw Error(where + ": no such file");
+  std::error_code size_error;
+  const std::uintmax_t file_bytes = std::filesystem::file_size(path, size_error);
+  if (size_error) throw Error(where + ": cannot read its size: " + size_error.message());
+  if (ext == ".ply") check_ply_header(path, where);
+  if (ext == ".obj") check_obj_faces(path, where);
 
   PolyMesh poly;
-  RecordingImporter importer(poly);
+  RecordingImporter importer(poly, where, file_bytes);
   OpenMesh::IO::Options options;
   if (!OpenMesh::IO::IOManager().read(path, importer, options))
     throw Error(where + ": OpenMesh could not read or parse it");

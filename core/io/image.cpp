@@ -2,9 +2,12 @@
 
 #include <algorithm>
 #include <cctype>
+#include <cstdint>
+#include <cstring>
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <utility>
 #include <opencv2/core.hpp>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -33,6 +36,51 @@ void check_size(const Image& image, const std::string& what) {
 // A CV_32FC3 view (no copy) of the image's RGB floats.
 cv::Mat as_mat(const Image& image) {
   return cv::Mat(image.height, image.width, CV_32FC3, const_cast<float*>(image.rgb.data()));
+}
+
+// The most pixels read_image decodes: 33.5 million (a 6000 x 5000 photo fits), about 1.3 GB at
+// the peak of decoding and converting to floats. OpenCV's own limit (2^30 pixels) would let a
+// few hostile header bytes allocate 4 GB for the decoded pixels and 16 GB for the floats.
+constexpr std::uint64_t kMaxPixels = std::uint64_t{1} << 25;
+
+std::uint64_t big_endian(const unsigned char* bytes, int count) {
+  std::uint64_t v = 0;
+  for (int i = 0; i < count; ++i) v = v << 8 | bytes[i];
+  return v;
+}
+
+// The width and height that a PNG (its IHDR chunk) or a JPEG (its frame header, SOFn, found by
+// walking the markers before it as libjpeg does) declares, read before OpenCV allocates
+// anything; Error for other files and for headers that end before saying.
+std::pair<std::uint64_t, std::uint64_t> declared_size(const std::vector<char>& file, const std::string& path) {
+  const auto* b = reinterpret_cast<const unsigned char*>(file.data());
+  const std::size_t n = file.size();
+  static const unsigned char kPng[8] = {0x89, 'P', 'N', 'G', '\r', '\n', 0x1a, '\n'};
+  if (n >= 8 && std::memcmp(b, kPng, 8) == 0) {
+    if (n < 24 || std::memcmp(b + 12, "IHDR", 4) != 0)
+      throw Error("'" + path + "' is not a readable image (a PNG without its IHDR header)");
+    return {big_endian(b + 16, 4), big_endian(b + 20, 4)};
+  }
+  if (n >= 2 && b[0] == 0xff && b[1] == 0xd8) {
+    std::size_t i = 2;
+    for (;;) {
+      while (i < n && b[i] != 0xff) ++i;  // bytes between markers are skipped, as libjpeg does
+      while (i < n && b[i] == 0xff) ++i;  // fill bytes
+      if (i >= n) break;
+      const unsigned char marker = b[i++];
+      if (marker == 0x01 || marker == 0xd8 || (marker >= 0xd0 && marker <= 0xd7)) continue;  // no length field
+      if (marker == 0xd9 || marker == 0xda) break;  // end of image or start of scan: no frame header came
+      const bool frame = marker >= 0xc0 && marker <= 0xcf && marker != 0xc4 && marker != 0xc8 && marker != 0xcc;
+      if (frame) {  // length (2 bytes), precision (1), height (2), width (2)
+        if (i + 7 > n) break;
+        return {big_endian(b + i + 5, 2), big_endian(b + i + 3, 2)};
+      }
+      if (i + 2 > n) break;
+      i += big_endian(b + i, 2);
+    }
+    throw Error("'" + path + "' is not a readable image (a JPEG without a frame header before its data)");
+  }
+  throw Error("'" + path + "' is not a readable image (rayonet reads PNG and JPEG files)");
 }
 
 Image from_mat(const cv::Mat& rgb32) {
@@ -73,12 +121,15 @@ Image read_image(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in || std::filesystem::is_directory(path)) throw Error("cannot open image '" + path + "'");
   const std::vector<char> bytes((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  const auto [width, height] = declared_size(bytes, path);
+  if (width > kMaxPixels || height > kMaxPixels || width * height > kMaxPixels)
+    throw Error("'" + path + "': its header declares " + std::to_string(width) + " x " + std::to_string(height) +
+                " pixels, more than the " + std::to_string(kMaxPixels) + " rayonet reads");
   cv::Mat raw;
   try {
     // A 1-row Mat over the bytes; imdecode returns an empty Mat for anything it cannot decode.
-    if (!bytes.empty()) raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U,
-                                                   const_cast<char*>(bytes.data())),
-                                           cv::IMREAD_UNCHANGED);
+    raw = cv::imdecode(cv::Mat(1, static_cast<int>(bytes.size()), CV_8U, const_cast<char*>(bytes.data())),
+                       cv::IMREAD_UNCHANGED);
   } catch (const cv::Exception& e) {
     throw Error("'" + path + "' is not a readable image: " + e.what());
   }

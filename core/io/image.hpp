@@ -29,8 +29,9 @@ struct Image {
 // (unknown extension, empty image, unwritable folder) is an Error naming the path.
 void write_image(const std::string& path, const Image& image);
 
-// Reads any image OpenCV decodes (8- or 16-bit; grey, grey+alpha, RGB or RGBA) as RGB in
-// [0, 1]; alpha is composited onto white. A missing, unreadable or non-image file is an Error
+// Reads a PNG or JPEG file (8- or 16-bit; grey, grey+alpha, RGB or RGBA; OpenCV decodes it) as
+// RGB in [0, 1]; alpha is composited onto white. A missing, unreadable or non-image file, another
+// format, or a header declaring more than 2^25 pixels (checked before decoding) is an Error
 // naming the path.
 Image read_image(const std::string& path);
 // The same, resized to size x size (the network input; aspect ratio is not kept, inputs are

@@ -57,6 +57,8 @@ class LiteralParser {
   }
 
   PyValue value() {
+    // numpy's header nests two deep (a tuple in the dict); a hostile one must not exhaust the stack.
+    if (depth_ >= kMaxDepth) fail("nests deeper than " + std::to_string(kMaxDepth) + " levels");
     const char c = peek();
     if (c == '\'' || c == '"') return string();
     if (c == '(') return sequence(')');
@@ -126,6 +128,7 @@ class LiteralParser {
   PyValue sequence(char close) {
     PyValue v;
     v.kind = PyValue::Kind::Sequence;
+    const Nested nested(depth_);
     comma_separated(close, [&] { v.items.push_back(value()); });
     return v;
   }
@@ -133,6 +136,7 @@ class LiteralParser {
   PyValue dict() {
     PyValue v;
     v.kind = PyValue::Kind::Dict;
+    const Nested nested(depth_);
     comma_separated('}', [&] {
       const PyValue key = value();
       if (key.kind != PyValue::Kind::String) fail("has a dict key that is not a string");
@@ -143,9 +147,20 @@ class LiteralParser {
     return v;
   }
 
+  // Counts one level of brackets while it lives.
+  struct Nested {
+    explicit Nested(int& depth) : depth_(++depth) {}
+    ~Nested() { --depth_; }
+    Nested(const Nested&) = delete;
+    Nested& operator=(const Nested&) = delete;
+    int& depth_;
+  };
+  static constexpr int kMaxDepth = 32;
+
   const std::string& text_;
   const std::string& source_;
   std::size_t pos_ = 0;
+  int depth_ = 0;
 };
 
 struct TypeInfo {

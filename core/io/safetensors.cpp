@@ -16,6 +16,7 @@ namespace rayonet {
 namespace {
 
 constexpr std::uint64_t kMaxHeaderBytes = 100u << 20;  // the format's own limit
+constexpr std::int64_t kMaxElements = 1ll << 40;        // per tensor; its bytes must be in the file too
 
 std::size_t dtype_size(DType d) {
   switch (d) {
@@ -189,10 +190,15 @@ TensorFile load_safetensors(const std::string& path) {
       throw fail("tensor '" + name + "' has unsupported dtype " + dt.dump() + " (rayonet reads F32, F16, I64, U8)");
     const auto& shape = entry["shape"];
     if (!shape.is_array()) throw fail("shape of '" + name + "' is not an array");
+    std::int64_t numel = 1;  // capped as it grows, so that the product cannot overflow
     for (const auto& d : shape) {
-      if (!d.is_number_integer() || d.get<std::int64_t>() < 0 || d.get<std::int64_t>() > (1ll << 40))
+      if (!d.is_number_integer() || d.get<std::int64_t>() < 0)
         throw fail("shape of '" + name + "' has an invalid dimension " + d.dump());
-      t.shape.push_back(d.get<std::int64_t>());
+      const std::int64_t size = d.get<std::int64_t>();
+      if (size > 0 && numel > kMaxElements / size)
+        throw fail("shape of '" + name + "' " + shape.dump() + " has more than 2^40 elements");
+      numel *= size;
+      t.shape.push_back(size);
     }
     const auto& off = entry["data_offsets"];
     if (!off.is_array() || off.size() != 2 || !off[0].is_number_unsigned() || !off[1].is_number_unsigned())
@@ -201,8 +207,7 @@ TensorFile load_safetensors(const std::string& path) {
     if (begin > end || end > data_size)
       throw fail("data_offsets of '" + name + "' [" + std::to_string(begin) + ", " + std::to_string(end) +
                  ") lie outside the " + std::to_string(data_size) + "-byte data area");
-    const std::int64_t numel = t.numel();
-    if (numel > (1ll << 40) || end - begin != static_cast<std::uint64_t>(numel) * dtype_size(t.dtype))
+    if (end - begin != static_cast<std::uint64_t>(numel) * dtype_size(t.dtype))
       throw fail("tensor '" + name + "' spans " + std::to_string(end - begin) + " bytes but " + dtype_name(t.dtype) +
                  " " + shape_string(t.shape) + " needs " + std::to_string(numel * static_cast<std::int64_t>(dtype_size(t.dtype))));
     decode(data.data() + begin, t);

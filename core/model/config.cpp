@@ -3,6 +3,7 @@
 #include <nlohmann/json.hpp>
 #include <set>
 
+#include "core/io/json_integer.hpp"
 #include "runtime/error.hpp"
 
 namespace rayonet {
@@ -11,15 +12,21 @@ void ModelConfig::validate() const {
   auto require = [](bool ok, const std::string& what) {
     if (!ok) throw Error("invalid model config: " + what);
   };
-  require(image_size >= 32 && image_size % 32 == 0, "image_size must be a positive multiple of 32");
-  for (int w : widths) require(w > 0, "widths must be positive");
-  require(global_dim > 0 && local_dim > 0 && hidden_dim > 0, "global_dim, local_dim and hidden_dim must be positive");
+  // The upper bounds are far above any network rayonet runs; they keep the sums and products of
+  // the sizes below (mixer_in, local_concat_channels, weight counts) from overflowing.
+  constexpr int kMaxWidth = 1 << 16;
+  require(image_size >= 32 && image_size <= 8192 && image_size % 32 == 0,
+          "image_size must be a multiple of 32 in [32, 8192]");
+  for (int w : widths) require(w > 0 && w <= kMaxWidth, "widths must lie in [1, 65536]");
+  require(global_dim > 0 && local_dim > 0 && hidden_dim > 0 && global_dim <= kMaxWidth && local_dim <= kMaxWidth &&
+              hidden_dim <= kMaxWidth,
+          "global_dim, local_dim and hidden_dim must lie in [1, 65536]");
   // The first mixer block is ResnetBlockFC(2 + local_dim -> hidden_dim) with hidden width
   // min(in, out); the decoder implements the reference's case, in >= out (258 -> 256).
   require(mixer_in() >= hidden_dim, "hidden_dim must not exceed local_dim + 2 (the mixer's input width)");
-  require(mixer_blocks >= 1, "mixer_blocks must be at least 1");
-  require(decoder_blocks >= 1, "decoder_blocks must be at least 1");
-  require(samples >= 1, "samples must be at least 1");
+  require(mixer_blocks >= 1 && mixer_blocks <= 1024, "mixer_blocks must lie in [1, 1024]");
+  require(decoder_blocks >= 1 && decoder_blocks <= 1024, "decoder_blocks must lie in [1, 1024]");
+  require(samples >= 1 && samples <= kMaxWidth, "samples must lie in [1, 65536]");
   require(depth_min > 0 && depth_max > depth_min, "need 0 < depth_min < depth_max");
   require(default_scale > 0, "default_scale must be positive");
 }
@@ -54,14 +61,18 @@ void from_json(const nlohmann::json& j, ModelConfig& c) {
   for (const auto& [key, value] : j.items())
     if (!known.count(key)) throw Error("unknown model config key '" + key + "'");
   try {
-    c.image_size = j.value("image_size", c.image_size);
-    c.widths = j.value("widths", c.widths);
-    c.global_dim = j.value("global_dim", c.global_dim);
-    c.local_dim = j.value("local_dim", c.local_dim);
-    c.hidden_dim = j.value("hidden_dim", c.hidden_dim);
-    c.mixer_blocks = j.value("mixer_blocks", c.mixer_blocks);
-    c.decoder_blocks = j.value("decoder_blocks", c.decoder_blocks);
-    c.samples = j.value("samples", c.samples);
+    c.image_size = json_integer(j, "image_size", c.image_size);
+    if (j.contains("widths")) {
+      const nlohmann::json& widths = j["widths"];
+      if (!widths.is_array() || widths.size() != c.widths.size()) throw Error("'widths' must be an array of 4 integers");
+      for (std::size_t k = 0; k < c.widths.size(); ++k) c.widths[k] = json_integer<int>(widths[k], "'widths'");
+    }
+    c.global_dim = json_integer(j, "global_dim", c.global_dim);
+    c.local_dim = json_integer(j, "local_dim", c.local_dim);
+    c.hidden_dim = json_integer(j, "hidden_dim", c.hidden_dim);
+    c.mixer_blocks = json_integer(j, "mixer_blocks", c.mixer_blocks);
+    c.decoder_blocks = json_integer(j, "decoder_blocks", c.decoder_blocks);
+    c.samples = json_integer(j, "samples", c.samples);
     c.depth_min = j.value("depth_min", c.depth_min);
     c.depth_max = j.value("depth_max", c.depth_max);
     c.default_scale = j.value("default_scale", c.default_scale);

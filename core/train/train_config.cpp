@@ -5,6 +5,7 @@
 #include <set>
 #include <sstream>
 
+#include "core/io/json_integer.hpp"
 #include "runtime/error.hpp"
 
 namespace rayonet {
@@ -33,19 +34,19 @@ TrainOptions options_from_json(const nlohmann::json& j) {
   const nlohmann::json known = options_to_json(t);
   for (const auto& [key, value] : j.items())
     if (!known.contains(key)) throw Error("unknown train config key '" + key + "'");
-  t.batch_images = j.value("batch_images", t.batch_images);
-  t.rays_per_image = j.value("rays_per_image", t.rays_per_image);
+  t.batch_images = json_integer(j, "batch_images", t.batch_images);
+  t.rays_per_image = json_integer(j, "rays_per_image", t.rays_per_image);
   t.lr = j.value("lr", t.lr);
-  t.steps = j.value("steps", t.steps);
-  t.val_every = j.value("val_every", t.val_every);
-  t.val_rays_per_image = j.value("val_rays_per_image", t.val_rays_per_image);
-  t.val_images = j.value("val_images", t.val_images);
-  t.val_batch_images = j.value("val_batch_images", t.val_batch_images);
-  t.checkpoint_every = j.value("checkpoint_every", t.checkpoint_every);
-  t.log_every = j.value("log_every", t.log_every);
+  t.steps = json_integer(j, "steps", t.steps);
+  t.val_every = json_integer(j, "val_every", t.val_every);
+  t.val_rays_per_image = json_integer(j, "val_rays_per_image", t.val_rays_per_image);
+  t.val_images = json_integer(j, "val_images", t.val_images);
+  t.val_batch_images = json_integer(j, "val_batch_images", t.val_batch_images);
+  t.checkpoint_every = json_integer(j, "checkpoint_every", t.checkpoint_every);
+  t.log_every = json_integer(j, "log_every", t.log_every);
   t.threshold = j.value("threshold", t.threshold);
-  t.seed = j.value("seed", t.seed);
-  t.workers = j.value("workers", t.workers);
+  t.seed = json_integer(j, "seed", t.seed);
+  t.workers = json_integer(j, "workers", t.workers);
   return t;
 }
 

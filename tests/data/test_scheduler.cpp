@@ -108,6 +108,35 @@ TEST(Dataset, CorruptOrMissingFilesAreNamed) {
   }
 }
 
+// meta.json's counts are checked against a cap before anything is computed from them: 2^31 - 1
+// samples per ray overflowed the packed row size, 2^40 points wrapped into an int.
+TEST(Dataset, MetaCountsAreCappedBeforeUse) {
+  const fs::path dir = fs::temp_directory_path() / ("rayonet-meta-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const DatasetObject o{"category", "model", dir.string()};
+  const auto expect_refused = [&](const std::string& counts, const std::string& why) {
+    { std::ofstream(dir / "meta.json") << "{\"format_version\": 1, " << counts << "}"; }
+    for (const bool rays : {true, false}) {
+      try {
+        if (rays) load_object_rays(o);
+        else load_eval_ground_truth(o);
+        ADD_FAILURE() << "no error for " << counts;
+      } catch (const Error& e) {
+        const std::string message = e.what();
+        EXPECT_NE(message.find((dir / "meta.json").string()), std::string::npos) << message;
+        EXPECT_NE(message.find(why), std::string::npos) << message;
+      }
+    }
+  };
+  expect_refused(R"("views": 2147483647, "rays_per_view": 2147483647, "samples_per_ray": 2147483647,)"
+                 R"( "eval_points": 2147483647, "surface_points": 1)",
+                 "is 2147483647, not in [1, 16777216]");
+  expect_refused(R"("views": 1099511627776, "rays_per_view": 3, "samples_per_ray": 8,)"
+                 R"( "eval_points": 1099511627776, "surface_points": 1)",
+                 "must be an integer in [-2147483648, 2147483647], got 1099511627776");
+  fs::remove_all(dir);
+}
+
 TEST(Scheduler, EveryObjectOncePerEpochWithTheStoredRays) {
   testing::TinyDataset ds(2, 5, 3, 300);
   const auto objects = list_split(ds.dir(), "train");

@@ -96,7 +96,7 @@ TEST_F(MeshIoTest, BadFilesGiveErrorsNamingTheFile) {
   expect_error(path("missing.obj"), "no such file");
   expect_error(write_text("empty.obj", ""), "no faces");
   expect_error(write_text("points.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"), "no faces");
-  expect_error(write_text("garbage.ply", "this is not a ply file\n"), "could not read");
+  expect_error(write_text("garbage.ply", "this is not a ply file\n"), "not a PLY file");
   // OpenMesh's text readers do not parse "nan" or "inf": the OBJ reader skips the vertex line
   // (the face then misses its vertex), the OFF reader stops (no faces).
   expect_error(write_text("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n"), "out of range");
@@ -105,6 +105,41 @@ TEST_F(MeshIoTest, BadFilesGiveErrorsNamingTheFile) {
   expect_error(write_text("range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n"), "out of range");
   expect_error(write_text("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n"), "degenerate");
   expect_error(write_text("mesh.xyz", "1 2 3\n"), "unsupported");
+}
+
+// Counts an OFF or PLY header declares are checked before OpenMesh reserves memory for them
+// (2^40 faces, 4e9 vertices, or merely more elements than the file has bytes).
+TEST_F(MeshIoTest, DeclaredCountsAreCheckedBeforeAllocating) {
+  expect_error(write_text("faces_2_40.off", "OFF\n3 1099511627776 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+               "the header declares");
+  expect_error(write_text("faces_past_the_file.off", "OFF\n3 100000 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"),
+               "3 vertices and 100000 faces, more than its 41 bytes can hold");
+  const std::string ply_header =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 4000000000\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  expect_error(write_text("vertices_4e9.ply", ply_header), "4000000000 vertices and 1 faces, more than its");
+}
+
+// Inputs fuzz_mesh found on which OpenMesh 9.0's PLY reader never returned (its header loop
+// runs on once a read fails): a header that ends before end_header, and a vertex count mangled
+// into "vert\t\0\0\0ex 3". read_mesh refuses both before OpenMesh sees them.
+TEST_F(MeshIoTest, PlyHeadersThatHangOpenMeshAreRefused) {
+  expect_error(write_text("no_end_header.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"),
+               "not a PLY file with an end_header line");
+  const std::string mangled_count =
+      std::string("ply\nformat ascii 1.0\nelement vert\t\0\0\0ex 3\n", 38) +
+      "property float x\nproperty float y\nproperty float z\nelement face 1\n"
+      "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  expect_error(write_text("mangled_count.ply", mangled_count),
+               "PLY header line 3 is not a format, element, property");
+}
+
+// fuzz_mesh's input on which OpenMesh 9.0's OBJ reader aborted (assertion !vhandles.empty()): a
+// face corner "\t/1v" with no vertex number; the same in its shortest form, "f /1".
+TEST_F(MeshIoTest, ObjFaceCornersWithoutAVertexAreRefused) {
+  expect_error(write_text("fuzz_found.obj", std::string(" 0 0 1\nf \0\t/1v \x86\x86\x86" "0 2//1 3/d\0\xcc\n", 31)),
+               "does not start with a vertex number");
+  expect_error(write_text("slash.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf /1 2 3\n"), "a face corner on line 4 does not start");
 }
 
 TEST_F(MeshIoTest, NanVertexInBinaryPlyIsRejected) {

@@ -126,6 +126,42 @@ TEST_F(ImageTest, UnreadableFilesAreErrorsNamingTheFile) {
   expect_named_error(path("cut.png"));
 }
 
+// The size a PNG or JPEG header declares is checked before OpenCV allocates the image: a few
+// bytes claiming 100000 x 100000 pixels are refused by name, as is any other format.
+TEST_F(ImageTest, DeclaredSizeIsCheckedBeforeDecoding) {
+  const auto read_bytes = [](const std::string& p) {
+    std::ifstream in(p, std::ios::binary);
+    return std::string((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  };
+  const auto expect_refused = [](const std::string& p, const std::string& why) {
+    try {
+      read_image(p);
+      ADD_FAILURE() << "no error for " << p;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find(p), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  write_image(path("small.png"), pattern(8, 8));
+  std::string png = read_bytes(path("small.png"));
+  png.replace(16, 8, std::string("\x00\x01\x86\xa0\x00\x01\x86\xa0", 8));  // IHDR width, height: 100000
+  write_text(path("huge.png"), png);
+  expect_refused(path("huge.png"), "its header declares 100000 x 100000 pixels");
+
+  write_image(path("small.jpg"), pattern(8, 8));
+  std::string jpeg = read_bytes(path("small.jpg"));
+  const std::size_t frame = jpeg.find("\xff\xc0");  // baseline frame header: length, precision, height, width
+  ASSERT_NE(frame, std::string::npos);
+  jpeg.replace(frame + 5, 4, std::string("\x9c\x40\x9c\x40", 4));  // 40000 x 40000
+  write_text(path("huge.jpg"), jpeg);
+  expect_refused(path("huge.jpg"), "its header declares 40000 x 40000 pixels");
+
+  std::vector<unsigned char> bmp;
+  ASSERT_TRUE(cv::imencode(".bmp", cv::Mat(4, 4, CV_8UC3, cv::Scalar(1, 2, 3)), bmp));
+  write_text(path("small.bmp"), std::string(bmp.begin(), bmp.end()));
+  expect_refused(path("small.bmp"), "rayonet reads PNG and JPEG files");
+}
+
 TEST_F(ImageTest, ResizeChecksSizesAndKeepsConstantsConstant) {
   write_image(path("a.png"), Image(137, 137, 0.4f));
   const Image big = read_image(path("a.png"), 224);

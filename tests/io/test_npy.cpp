@@ -110,6 +110,28 @@ TEST(Npy, RejectsTruncatedFilesByName) {
             std::string::npos);
 }
 
+// What a header declares is checked before it is acted on: a header length past the end of the
+// file, a shape beyond 2^40 elements, brackets nested deep enough to exhaust the parser's stack.
+TEST(Npy, DeclaredSizesAreCheckedBeforeAllocating) {
+  const fs::path dir = fs::temp_directory_path() / ("rayonet-npy-sizes-" + std::to_string(::getpid()));
+  fs::create_directories(dir);
+  const auto rejects = [&](const std::string& name, const std::string& bytes, const std::string& why) {
+    const std::string path = (dir / name).string();
+    std::ofstream(path, std::ios::binary) << bytes;
+    const std::string message = error_of([&] { load_npy(path); });
+    EXPECT_NE(message.find(path), std::string::npos) << message;
+    EXPECT_NE(message.find(why), std::string::npos) << message;
+  };
+  std::string past_the_end = npy_bytes("{}", "", 2);
+  past_the_end.replace(8, 4, "\xff\xff\xff\xff");  // a 4 GiB header in a 14-byte file
+  rejects("past_the_end.npy", past_the_end, "the header needs 4294967295 bytes");
+  rejects("shape_2_31_squared.npy",
+          npy_bytes("{'descr': '<f4', 'fortran_order': False, 'shape': (2147483648, 2147483648)}", floats({1})),
+          "'shape' has more than 2^40 elements");
+  rejects("nested.npy", npy_bytes(std::string(30000, '(') + std::string(30000, ')'), "", 2), "nests deeper than 32");
+  fs::remove_all(dir);
+}
+
 TEST(Npy, HeaderIsParsedAsAPythonDict) {
   // Keys in any order, either quote, spaces and trailing commas where Python allows them.
   const NpyArray a = parse_npy(npy_bytes("{ \"shape\" : ( 2 , ) , 'fortran_order':False,\"descr\":'<f4' , }\n",

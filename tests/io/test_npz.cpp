@@ -1,8 +1,11 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <cstdint>
 #include <filesystem>
 #include <fstream>
+#include <initializer_list>
+#include <utility>
 
 #include "core/io/npz.hpp"
 #include "runtime/error.hpp"
@@ -118,6 +121,56 @@ TEST_F(NpzTest, ImplausibleUncompressedSizeIsRefused) {
   EXPECT_NE(message.find("'" + path + "' array 'points' claims 2147483648 bytes uncompressed"), std::string::npos)
       << message;
   EXPECT_EQ(npz.read("loc").shape, (Shape{3}));
+}
+
+namespace {
+
+// A one-member zip64 archive whose headers claim 100 GB uncompressed for `name`, deflated into
+// two bytes (an empty deflate stream): a small hostile file.
+std::string zip_claiming_100_gb(const std::string& name) {
+  std::string out;
+  const auto le = [&](std::uint64_t v, int bytes) {
+    for (int i = 0; i < bytes; ++i) out += static_cast<char>((v >> (8 * i)) & 0xff);
+  };
+  const std::uint64_t size = 100'000'000'000ull, compressed = 2;
+  const auto header_tail = [&] {  // name, then the zip64 extra field (0x0001): both sizes
+    out += name;
+    le(0x0001, 2);
+    le(16, 2);
+    le(size, 8);
+    le(compressed, 8);
+  };
+  for (const auto& [field, bytes] : std::initializer_list<std::pair<std::uint64_t, int>>{
+           {0x04034b50, 4}, {45, 2}, {0, 2}, {8, 2}, {0, 4}, {0, 4},  // local header: version, flags, deflate, time, crc
+           {0xffffffff, 4}, {0xffffffff, 4}, {name.size(), 2}, {20, 2}})  // sizes: in the zip64 field
+    le(field, bytes);
+  header_tail();
+  out += std::string("\x03\x00", 2);
+  const std::uint64_t central = out.size();
+  for (const auto& [field, bytes] : std::initializer_list<std::pair<std::uint64_t, int>>{
+           {0x02014b50, 4}, {45, 2}, {45, 2}, {0, 2}, {8, 2}, {0, 4}, {0, 4}, {0xffffffff, 4}, {0xffffffff, 4},
+           {name.size(), 2}, {20, 2}, {0, 2}, {0, 2}, {0, 2}, {0, 4}, {0, 4}})  // ..., local header at 0
+    le(field, bytes);
+  header_tail();
+  const std::uint64_t central_size = out.size() - central;
+  for (const auto& [field, bytes] : std::initializer_list<std::pair<std::uint64_t, int>>{
+           {0x06054b50, 4}, {0, 2}, {0, 2}, {1, 2}, {1, 2}, {central_size, 4}, {central, 4}, {0, 2}})
+    le(field, bytes);
+  return out;
+}
+
+}  // namespace
+
+// 100 GB claimed by a 160-byte file: refused by name from the headers, before allocating.
+TEST_F(NpzTest, HundredGigabyteClaimIsRefusedBeforeAllocating) {
+  const std::string path = (dir_ / "claims_100_gb.npz").string();
+  std::ofstream(path, std::ios::binary) << zip_claiming_100_gb("points.npy");
+  const NpzFile npz(path);
+  ASSERT_EQ(npz.names(), (std::vector<std::string>{"points"}));
+  const std::string message = error_of([&] { npz.read("points"); });
+  EXPECT_NE(message.find("'" + path + "' array 'points' claims 100000000000 bytes uncompressed from 2 compressed"),
+            std::string::npos)
+      << message;
 }
 
 }  // namespace rayonet

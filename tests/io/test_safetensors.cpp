@@ -154,6 +154,34 @@ TEST_F(SafetensorsTest, CorruptFilesAreClearErrors) {
   }
 }
 
+// Sizes a header declares are checked before anything is allocated for them: a shape whose
+// element count passes 2^40 (or overflows 64 bits), a header length beyond the file.
+TEST_F(SafetensorsTest, DeclaredSizesAreCheckedBeforeAllocating) {
+  const std::string data4(4, '\0');
+  write_raw(path("shape_2_31_squared"),
+            R"({"x":{"dtype":"F32","shape":[2147483648,2147483648],"data_offsets":[0,4]}})", data4);
+  write_raw(path("shape_2_120"),
+            R"({"x":{"dtype":"I64","shape":[1099511627776,1099511627776,1099511627776],"data_offsets":[0,4]}})", data4);
+  write_raw(path("header_past_the_end"), "{}", "", 4096);
+  for (const char* name : {"shape_2_31_squared", "shape_2_120"}) {
+    try {
+      load_safetensors(path(name));
+      ADD_FAILURE() << name << " loaded";
+    } catch (const Error& e) {
+      const std::string message = e.what();
+      EXPECT_NE(message.find(path(name)), std::string::npos) << message;
+      EXPECT_NE(message.find("shape of 'x'"), std::string::npos) << message;
+      EXPECT_NE(message.find("more than 2^40 elements"), std::string::npos) << message;
+    }
+  }
+  try {
+    load_safetensors(path("header_past_the_end"));
+    ADD_FAILURE() << "header_past_the_end loaded";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("header length 4096 exceeds the file"), std::string::npos) << e.what();
+  }
+}
+
 TEST_F(SafetensorsTest, FailedWriteLeavesTheOldFileIntact) {
   const std::string p = path("keep.txt");
   write_file_atomically(p, [](std::ostream& out) { out << "old"; });

@@ -202,6 +202,26 @@ TEST(TrainConfig, JsonRoundTripOverridesAndTypos) {
   EXPECT_THROW(train_config_from_json_text("{\"train\": ", "broken"), Error);
 }
 
+// Numbers a config file gives are checked against their types and caps: nlohmann's own
+// conversion of 1e300 to an int is undefined behaviour, and 2^31 - 1 channels overflowed the
+// mixer's input width.
+TEST(TrainConfig, NumbersOutsideTheirRangesAreRefused) {
+  const auto expect_refused = [](const std::string& text, const std::string& why) {
+    try {
+      train_config_from_json_text(text, "hostile.json");
+      ADD_FAILURE() << "no error for " << text;
+    } catch (const Error& e) {
+      EXPECT_NE(std::string(e.what()).find("hostile.json"), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(why), std::string::npos) << e.what();
+    }
+  };
+  expect_refused(R"({"train": {"batch_images": 1e300}})", "'batch_images' must be an integer");
+  expect_refused(R"({"train": {"steps": 18446744073709551615}})", "'steps' must be an integer");
+  expect_refused(R"({"train": {"seed": -1}})", "'seed' must be an integer in [0, 18446744073709551615]");
+  expect_refused(R"({"model": {"widths": [8, 8, 16, 1.5e10]}})", "'widths' must be an integer");
+  expect_refused(R"({"model": {"local_dim": 2147483647}})", "local_dim and hidden_dim must lie in [1, 65536]");
+}
+
 // The CI training check (issue 6): a reduced network on a small synthetic set, a few minutes at
 // most, must beat both constant predictions on the val rays: all-empty scores IoU 0, all-full
 // scores the occupied share of the samples.
