@@ -121,8 +121,9 @@ TEST_F(MeshIoTest, DeclaredCountsAreCheckedBeforeAllocating) {
 }
 
 // Inputs fuzz_mesh found on which OpenMesh 9.0's PLY reader never returned (its header loop
-// runs on once a read fails): a header that ends before end_header, and a vertex count mangled
-// into "vert\t\0\0\0ex 3". read_mesh refuses both before OpenMesh sees them.
+// runs on once a read fails: a header that ends before end_header, a vertex count mangled into
+// "vert\t\0\0\0ex 3") or ran out of memory (an unknown list type). read_mesh refuses them
+// before OpenMesh sees them.
 TEST_F(MeshIoTest, PlyHeadersThatHangOpenMeshAreRefused) {
   expect_error(write_text("no_end_header.ply", "ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\n"),
                "not a PLY file with an end_header line");
@@ -132,6 +133,12 @@ TEST_F(MeshIoTest, PlyHeadersThatHangOpenMeshAreRefused) {
       "property list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
   expect_error(write_text("mangled_count.ply", mangled_count),
                "PLY header line 3 is not a format, element, property");
+  // An index type OpenMesh does not know ("int\xff\xff\xff\xff\xff"): it read billions of indices.
+  const std::string unknown_type =
+      "ply\nformat ascii 1.0\nelement vertex 5\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int\xff\xff\xff\xff\xff vertex_indices\nend_header\n"
+      "0 0 0\n1 0at x\npr0\n3 0 1 2\n";
+  expect_error(write_text("unknown_type.ply", unknown_type), "PLY header line 8 is not a format, element, property");
 }
 
 // fuzz_mesh's input on which OpenMesh 9.0's OBJ reader aborted (assertion !vhandles.empty()): a
