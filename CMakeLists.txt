@@ -12,6 +12,7 @@ option(RAYONET_WERROR "Treat compiler warnings as errors" OFF)
 option(RAYONET_SANITIZE "Build with AddressSanitizer and UndefinedBehaviorSanitizer" OFF)
 option(RAYONET_BUILD_TESTS "Build the test suite" ON)
 option(RAYONET_MPI "Data-parallel training on MPI (mpirun -np N rayonet train); needs an MPI (libopenmpi-dev)" ON)
+option(RAYONET_FUZZ "Build only the libFuzzer targets of the file readers (fuzz/; needs clang)" OFF)
 
 list(APPEND CMAKE_MODULE_PATH "${CMAKE_CURRENT_SOURCE_DIR}/cmake")
 include(Warnings)
@@ -19,6 +20,12 @@ include(Sanitizers)
 
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
+
+# The fuzz build is the readers and their fuzz targets only, so it stays small (CI builds it).
+if(RAYONET_FUZZ)
+  add_subdirectory(fuzz)
+  return()
+endif()
 
 find_package(OpenCL REQUIRED)
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)

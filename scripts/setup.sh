@@ -17,6 +17,8 @@ packages=(
   libgtest-dev libgmock-dev libbenchmark-dev libopenblas-dev
   # Data-parallel training across processes and machines (mpirun -np N rayonet train).
   libopenmpi-dev openmpi-bin
+  # Fuzzing the file readers (fuzz/, CI's fuzz stage): clang 14 with libFuzzer and the sanitizers.
+  clang libclang-rt-14-dev
 )
 
 SUDO=""
