@@ -54,6 +54,7 @@ rayonet_fuzz_target(image)
 rayonet_fuzz_target(mesh)
 rayonet_fuzz_target(train_config)
 rayonet_fuzz_target(dataset_object)
+rayonet_fuzz_target(torch_checkpoint)
 
 # Writes the generated part of the seed corpora (fuzz/corpus/README.md).
 add_executable(write_fuzz_corpus write_corpus.cpp)
