@@ -1,5 +1,7 @@
 """Reconstruction through the Python package with the bundled model on the real device."""
 import os
+import struct
+import zlib
 from pathlib import Path
 
 import numpy as np
@@ -9,6 +11,18 @@ import rayonet
 from conftest import CHAIR, REPO
 
 RESOLUTION = 16  # 16 x 16 rays: fast, and still a mesh of the chair
+
+
+def png_bytes(pixels):
+    """An 8-bit RGB PNG of an HxWx3 uint8 array (no filter), written with zlib alone."""
+    height, width, _ = pixels.shape
+
+    def chunk(kind, data):
+        return struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+
+    rows = b"".join(b"\0" + pixels[y].tobytes() for y in range(height))
+    header = struct.pack(">IIBBBBB", width, height, 8, 2, 0, 0, 0)
+    return b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", header) + chunk(b"IDAT", zlib.compress(rows)) + chunk(b"IEND", b"")
 
 
 def test_devices_lists_the_selected_device():
@@ -55,11 +69,11 @@ def test_a_file_gives_a_mesh_and_its_probabilities(reconstructor, tmp_path):
 
 
 def test_an_array_gives_what_its_file_gives(reconstructor, tmp_path):
-    # A dark block on white, 90 x 70, written as a binary PPM (which the C++ reader reads).
+    # A dark block on white, 90 x 70, written as a PNG (which the C++ reader reads).
     pixels = np.full((70, 90, 3), 255, np.uint8)
     pixels[15:60, 25:65] = (90, 60, 40)
-    path = tmp_path / "block.ppm"
-    path.write_bytes(b"P6 90 70 255\n" + pixels.tobytes())
+    path = tmp_path / "block.png"
+    path.write_bytes(png_bytes(pixels))
     from_file = reconstructor.reconstruct(path, resolution=RESOLUTION, grid_size=32)
     from_uint8 = reconstructor.reconstruct(pixels, resolution=RESOLUTION, grid_size=32)
     from_float = reconstructor.reconstruct(pixels / 255.0, resolution=RESOLUTION, grid_size=32)
