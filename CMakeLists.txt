@@ -21,6 +21,10 @@ include(Sanitizers)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bin")
 set(CMAKE_ARCHIVE_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/lib")
 
+# The version header, which the readers need too (the glb writer names the version).
+set(RAYONET_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
+configure_file(cmake/version.hpp.in "${RAYONET_GENERATED_DIR}/rayonet/version.hpp" @ONLY)
+
 # The fuzz build is the readers and their fuzz targets only, so it stays small (CI builds it).
 if(RAYONET_FUZZ)
   add_subdirectory(fuzz)
@@ -58,10 +62,7 @@ if(NOT TARGET nanoflann::nanoflann)
   target_include_directories(nanoflann::nanoflann INTERFACE "${NANOFLANN_INCLUDE_DIR}")
 endif()
 
-# Generated files: the version header and the embedded kernel sources.
-set(RAYONET_GENERATED_DIR "${CMAKE_BINARY_DIR}/generated")
-configure_file(cmake/version.hpp.in "${RAYONET_GENERATED_DIR}/rayonet/version.hpp" @ONLY)
-
+# Generated files: the embedded kernel sources (the version header is made above).
 file(GLOB RAYONET_KERNEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl")
 list(SORT RAYONET_KERNEL_SOURCES)
 string(REPLACE ";" "|" kernel_list "${RAYONET_KERNEL_SOURCES}")

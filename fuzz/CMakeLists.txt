@@ -23,6 +23,7 @@ file(GLOB fuzz_io_sources CONFIGURE_DEPENDS "${PROJECT_SOURCE_DIR}/core/io/*.cpp
 add_library(rayonet_readers STATIC
   ${fuzz_io_sources}
   "${PROJECT_SOURCE_DIR}/core/geometry/mesh_io.cpp"
+  "${PROJECT_SOURCE_DIR}/core/geometry/glb.cpp"
   "${PROJECT_SOURCE_DIR}/core/model/config.cpp"
   "${PROJECT_SOURCE_DIR}/core/train/train_config.cpp"
   "${PROJECT_SOURCE_DIR}/core/data/dataset.cpp"
@@ -30,7 +31,7 @@ add_library(rayonet_readers STATIC
   "${PROJECT_SOURCE_DIR}/core/shape.cpp"
   "${PROJECT_SOURCE_DIR}/runtime/error.cpp"
   dataset_object.cpp)
-target_include_directories(rayonet_readers PUBLIC "${PROJECT_SOURCE_DIR}")
+target_include_directories(rayonet_readers PUBLIC "${PROJECT_SOURCE_DIR}" "${RAYONET_GENERATED_DIR}")
 target_include_directories(rayonet_readers SYSTEM PUBLIC ${OpenCV_INCLUDE_DIRS})
 target_compile_definitions(rayonet_readers PUBLIC CL_TARGET_OPENCL_VERSION=120)
 target_compile_options(rayonet_readers PUBLIC ${sanitizers} -fsanitize=fuzzer-no-link)
