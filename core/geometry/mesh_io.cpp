@@ -14,10 +14,13 @@
 #include <Eigen/Geometry>
 #include <algorithm>
 #include <cctype>
+#include <cerrno>
+#include <cstdlib>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
 #include <optional>
+#include <regex>
 #include <set>
 #include <sstream>
 #include <utility>
@@ -39,6 +42,19 @@ std::string lower_extension(const std::string& path) {
   return ext;
 }
 
+// Every vertex and face takes at least a byte of the file, and no mesh rayonet reads comes near
+// kMaxElements (2^28, over 3 GB of vertices).
+void check_declared_counts(const std::string& where, std::uintmax_t file_bytes, std::uintmax_t n_vertices,
+                           std::uintmax_t n_faces, std::uintmax_t n_edges) {
+  constexpr std::uintmax_t kMaxElements = std::uintmax_t{1} << 28;
+  const std::uintmax_t limit = std::min(file_bytes, kMaxElements);
+  if (n_vertices > limit || n_faces > limit || n_edges > 3 * limit)
+    throw Error(where + ": the header declares " + std::to_string(n_vertices) + " vertices and " +
+                std::to_string(n_faces) + " faces, more than " +
+                (limit == file_bytes ? "its " + std::to_string(file_bytes) + " bytes can hold"
+                                     : std::to_string(kMaxElements) + ", the most rayonet reads"));
+}
+
 // OpenMesh's importer silently drops faces with invalid indices and moves non-manifold ones
 // onto copies of their vertices; this one also records every face as the file gives it (in
 // file vertex numbers), so that read_mesh can reject bad indices and keep the connectivity.
@@ -51,16 +67,8 @@ class RecordingImporter : public OpenMesh::IO::ImporterT<PolyMesh> {
   using ImporterT::add_face;
   using ImporterT::add_vertex;
 
-  // Every vertex and face takes at least a byte of the file, and no mesh rayonet reads comes
-  // near kMaxElements (2^28, over 3 GB of vertices).
   void reserve(unsigned int n_vertices, unsigned int n_edges, unsigned int n_faces) override {
-    constexpr std::uintmax_t kMaxElements = std::uintmax_t{1} << 28;
-    const std::uintmax_t limit = std::min(file_bytes_, kMaxElements);
-    if (n_vertices > limit || n_faces > limit || n_edges > 3 * limit)
-      throw Error(where_ + ": the header declares " + std::to_string(n_vertices) + " vertices and " +
-                  std::to_string(n_faces) + " faces, more than " +
-                  (limit == file_bytes_ ? "its " + std::to_string(file_bytes_) + " bytes can hold"
-                                        : std::to_string(kMaxElements) + ", the most rayonet reads"));
+    check_declared_counts(where_, file_bytes_, n_vertices, n_faces, n_edges);
     ImporterT::reserve(n_vertices, n_edges, n_faces);
   }
 
@@ -168,6 +176,96 @@ void check_obj_faces(const std::string& path, const std::string& where) {
   }
 }
 
+// A number as istream reads it into a float: OpenMesh's OFF reader stops parsing at the first
+// token that is not (or that overflows a float) and then reads stale counts for every face.
+bool is_off_number(const std::string& word) {
+  const auto digits_from = [&word](std::size_t& i) {
+    const std::size_t start = i;
+    while (i < word.size() && word[i] >= '0' && word[i] <= '9') ++i;
+    return i - start;
+  };
+  std::size_t i = !word.empty() && (word[0] == '+' || word[0] == '-') ? 1 : 0;
+  std::size_t digits = digits_from(i);
+  if (i < word.size() && word[i] == '.') digits += digits_from(++i);
+  if (digits == 0) return false;
+  if (i < word.size() && (word[i] == 'e' || word[i] == 'E')) {
+    if (++i < word.size() && (word[i] == '+' || word[i] == '-')) ++i;
+    if (digits_from(i) == 0) return false;
+  }
+  if (i != word.size()) return false;
+  errno = 0;
+  const float value = std::strtof(word.c_str(), nullptr);
+  return errno != ERANGE && std::isfinite(value);
+}
+
+bool is_decimal(const std::string& word, std::size_t max_digits) {
+  return !word.empty() && word.size() <= max_digits &&
+         std::all_of(word.begin(), word.end(), [](char c) { return c >= '0' && c <= '9'; });
+}
+
+bool is_off_count(const std::string& word) {
+  return is_decimal(word, 10) && std::stoull(word) <= 0xffffffffull;  // OpenMesh reads it as an unsigned int
+}
+
+// Header counts may be larger (check_declared_counts names them), up to what stoull holds.
+bool is_off_header_count(const std::string& word) { return is_decimal(word, 19); }
+
+// OpenMesh 9.0's OFF reader takes each face's vertex count as an unsigned int and reads that
+// many indices even past the end of the file, so a count that reads as huge ("3-3") or a
+// file that ends early makes it push indices until memory or time runs out (found by
+// fuzz_mesh). read_mesh lets through only ASCII OFF files of this grammar: a [ST][C][N]OFF
+// line, a line of the three counts, one line per vertex starting with 3 numbers (6 with N),
+// and one line per face of a count n >= 3 and n vertex numbers (then colour values with C).
+void check_off_records(const std::string& path, const std::string& where, std::uintmax_t file_bytes) {
+  std::ifstream in(path, std::ios::binary);
+  std::string line;
+  std::getline(in, line);
+  if (!line.empty() && line.back() == '\r') line.pop_back();
+  static const std::regex kHeader(R"((ST)?(C)?(N)?OFF\s*)");
+  std::smatch header;
+  if (!std::regex_match(line, header, kHeader))
+    throw Error(where + ": the first line is not an ASCII OFF header ([ST][C][N]OFF; binary OFF is not read)");
+  const bool colours = header[2].matched;
+  const std::size_t vertex_numbers = header[3].matched ? 6 : 3;
+
+  int number = 1;
+  std::vector<std::string> w;
+  const auto next_record = [&]() {  // the next line with words on it
+    while (std::getline(in, line)) {
+      ++number;
+      w.clear();
+      for (std::size_t end = 0;;) {  // split at whitespace, as istream's >> does
+        const std::size_t start = line.find_first_not_of(" \t\r\n\v\f", end);
+        if (start == std::string::npos) break;
+        end = line.find_first_of(" \t\r\n\v\f", start);
+        w.push_back(line.substr(start, end == std::string::npos ? std::string::npos : end - start));
+      }
+      if (!w.empty()) return true;
+    }
+    return false;
+  };
+  const auto at_line = [&]() { return " (line " + std::to_string(number) + ")"; };
+
+  if (!next_record() || w.size() != 3 || !std::all_of(w.begin(), w.end(), is_off_header_count))
+    throw Error(where + ": the line after the header is not three counts (vertices, faces, edges)" + at_line());
+  const std::uintmax_t n_vertices = std::stoull(w[0]), n_faces = std::stoull(w[1]);
+  check_declared_counts(where, file_bytes, n_vertices, n_faces, std::stoull(w[2]));
+  for (std::uintmax_t v = 0; v < n_vertices; ++v)
+    if (!next_record() || w.size() < vertex_numbers || !std::all_of(w.begin(), w.begin() + static_cast<std::ptrdiff_t>(vertex_numbers), is_off_number))
+      throw Error(where + ": vertex " + std::to_string(v) + " of " + std::to_string(n_vertices) + " is not a line of " +
+                  std::to_string(vertex_numbers) + " numbers" + at_line());
+  for (std::uintmax_t f = 0; f < n_faces; ++f) {
+    const bool counted = next_record() && is_off_count(w[0]);
+    const std::uintmax_t corners = counted ? std::stoull(w[0]) : 0;
+    const bool complete = corners >= 3 && w.size() >= 1 + corners && (colours || w.size() == 1 + corners) &&
+                          std::all_of(w.begin() + 1, w.begin() + 1 + static_cast<std::ptrdiff_t>(corners), is_off_count);
+    if (!complete)
+      throw Error(where + ": face " + std::to_string(f) + " of " + std::to_string(n_faces) +
+                  " is not a line of a count n >= 3 and n vertex numbers" + (colours ? " (then its colour)" : "") +
+                  at_line());
+  }
+}
+
 void check_indices(const std::string& where, const TriangleMesh& mesh) {
   const int n = static_cast<int>(mesh.vertices.size());
   for (std::size_t i = 0; i < mesh.faces.size(); ++i)
@@ -190,6 +288,7 @@ TriangleMesh read_mesh(const std::string& path) {
   if (size_error) throw Error(where + ": cannot read its size: " + size_error.message());
   if (ext == ".ply") check_ply_header(path, where);
   if (ext == ".obj") check_obj_faces(path, where);
+  if (ext == ".off") check_off_records(path, where, file_bytes);
 
   PolyMesh poly;
   RecordingImporter importer(poly, where, file_bytes);

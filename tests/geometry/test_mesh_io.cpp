@@ -98,9 +98,10 @@ TEST_F(MeshIoTest, BadFilesGiveErrorsNamingTheFile) {
   expect_error(write_text("points.off", "OFF\n3 0 0\n0 0 0\n1 0 0\n0 1 0\n"), "no faces");
   expect_error(write_text("garbage.ply", "this is not a ply file\n"), "not a PLY file");
   // OpenMesh's text readers do not parse "nan" or "inf": the OBJ reader skips the vertex line
-  // (the face then misses its vertex), the OFF reader stops (no faces).
+  // (the face then misses its vertex); read_mesh refuses such an OFF vertex before OpenMesh.
   expect_error(write_text("nan.obj", "v 0 0 0\nv 1 0 0\nv nan 1 0\nf 1 2 3\n"), "out of range");
-  expect_error(write_text("inf.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 inf 0\n3 0 1 2\n"), "no faces");
+  expect_error(write_text("inf.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 inf 0\n3 0 1 2\n"),
+               "vertex 2 of 3 is not a line of 3 numbers (line 5)");
   expect_error(write_text("range.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n"), "out of range");
   expect_error(write_text("range.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 9\n"), "out of range");
   expect_error(write_text("flat.obj", "v 0 0 0\nv 1 0 0\nv 2 0 0\nf 1 2 3\nf 1 1 2\n"), "degenerate");
@@ -147,6 +148,37 @@ TEST_F(MeshIoTest, ObjFaceCornersWithoutAVertexAreRefused) {
   expect_error(write_text("fuzz_found.obj", std::string(" 0 0 1\nf \0\t/1v \x86\x86\x86" "0 2//1 3/d\0\xcc\n", 31)),
                "does not start with a vertex number");
   expect_error(write_text("slash.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf /1 2 3\n"), "a face corner on line 4 does not start");
+}
+
+// fuzz_mesh's input on which OpenMesh 9.0's OFF reader ran out of memory: the face record
+// "3 0 3-3 ..." gives a later face a count of about 4e9 (-3 read as unsigned), and OpenMesh
+// reads that many indices past the end of the file. The same flaw in shorter forms: a count
+// that no line holds, a file that ends before its last face, a vertex that is not numbers
+// (after which OpenMesh reads every face with the vertex count as its corner count).
+TEST_F(MeshIoTest, OffRecordsThatOverrunOpenMeshAreRefused) {
+  const std::string fuzz_found =
+      "OFF\n4 4 0\n0 0 0\n1 0 0\n0 1 0\n0 0 1\n3 0 2 1\n3\n3 0 3-3 0 30 0\n1 0 0\n0 1 3 0 2 1\n"
+      "3 0 1 3\n3 0 4 2\n3 1 2 3 2\n3 1 2 3\n";
+  expect_error(write_text("fuzz_found.off", fuzz_found), "face 1 of 4 is not a line of a count n >= 3 and n vertex numbers (line 8)");
+  const std::string vertices = "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n";
+  expect_error(write_text("count_past_the_line.off", vertices + "4000000000 0 1 2\n"), "face 0 of 1 is not a line");
+  expect_error(write_text("two_corners.off", vertices + "2 0 1\n"), "face 0 of 1 is not a line");
+  expect_error(write_text("trailing_words.off", vertices + "3 0 1 2 7\n"), "face 0 of 1 is not a line");
+  expect_error(write_text("ends_early.off", "OFF\n3 2 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "face 1 of 2 is not a line");
+  expect_error(write_text("short_vertex.off", "OFF\n3 1 0\n0 0 0\n1 0\n0 1 0\n3 0 1 2\n"), "vertex 1 of 3");
+  expect_error(write_text("overflow.off", "OFF\n3 1 0\n0 0 0\n1e39 0 0\n0 1 0\n3 0 1 2\n"), "vertex 1 of 3");
+  expect_error(write_text("counts.off", "OFF\n3 1\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"), "is not three counts");
+  expect_error(write_text("binary.off", "OFF BINARY\n"), "binary OFF is not read");
+  // What the grammar keeps: colours after a COFF face, blank lines, CRLF, exponents, normals.
+  const TriangleMesh coloured = read_mesh(write_text(
+      "coloured.off", "COFF\r\n3 1 0\r\n\r\n0 0 0 255 0 0 255\r\n1e0 0 0 0 255 0 255\r\n0 .5 0 0 0 255 255\r\n"
+                      "3 0 1 2 10 20 30 255\r\n"));
+  ASSERT_EQ(coloured.vertices.size(), 3u);
+  ASSERT_EQ(coloured.faces.size(), 1u);
+  EXPECT_FLOAT_EQ(coloured.vertices[2].y(), 0.5f);
+  const TriangleMesh normals = read_mesh(write_text(
+      "normals.off", "NOFF\n3 1 0\n0 0 0 0 0 1\n1 0 0 0 0 1\n0 1 0 0 0 1\n3 0 1 2\n"));
+  EXPECT_EQ(normals.faces.size(), 1u);
 }
 
 TEST_F(MeshIoTest, NanVertexInBinaryPlyIsRejected) {
