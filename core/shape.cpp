@@ -1,6 +1,4 @@
-// shape_numel and shape_string (declared in tensor.hpp) apart from the device tensor, so that
-// the file readers link without the OpenCL runtime (fuzz/CMakeLists.txt).
-#include "core/tensor.hpp"
+#include "core/shape.hpp"
 
 #include <limits>
 

@@ -7,15 +7,11 @@
 #include <string>
 #include <vector>
 
+#include "core/shape.hpp"
 #include "runtime/buffer.hpp"
 #include "runtime/context.hpp"
 
 namespace rayonet {
-
-using Shape = std::vector<std::int64_t>;
-
-std::int64_t shape_numel(const Shape& shape);
-std::string shape_string(const Shape& shape);  // "[2, 3, 4]"
 
 class Tensor {
  public:

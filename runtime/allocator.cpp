@@ -4,7 +4,7 @@
 #include <mutex>
 #include <sstream>
 
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 
 namespace rayonet {
 

@@ -15,7 +15,7 @@
 #include "runtime/allocator.hpp"
 #include "runtime/buffer.hpp"
 #include "runtime/device.hpp"
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 #include "runtime/profiler.hpp"
 #include "runtime/program_cache.hpp"
 

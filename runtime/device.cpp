@@ -6,7 +6,7 @@
 #include <filesystem>
 #include <sstream>
 
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 
 namespace rayonet {
 

@@ -1,4 +1,4 @@
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 
 namespace rayonet {
 

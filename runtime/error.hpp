@@ -1,8 +1,6 @@
-// Errors raised by the runtime. Every OpenCL call goes through RAYONET_CL_CHECK,
-// so a failure names the call and the error code by name.
+// The errors rayonet throws, without OpenCL: host-only code (file readers, geometry) includes
+// this; the OpenCL call errors are in runtime/cl_error.hpp.
 #pragma once
-
-#include <CL/cl.h>
 
 #include <stdexcept>
 #include <string>
@@ -13,16 +11,6 @@ namespace rayonet {
 class Error : public std::runtime_error {
  public:
   using std::runtime_error::runtime_error;
-};
-
-// An OpenCL call returned something other than CL_SUCCESS.
-class ClError : public Error {
- public:
-  ClError(cl_int code, const std::string& call, const std::string& detail = "");
-  cl_int code() const { return code_; }
-
- private:
-  cl_int code_;
 };
 
 // Device memory ran out (CL_MEM_OBJECT_ALLOCATION_FAILURE, CL_OUT_OF_RESOURCES on alloc,
@@ -42,13 +30,5 @@ class BuildError : public Error {
   std::string log_;
 };
 
-// The name of an OpenCL error code, e.g. "CL_OUT_OF_RESOURCES"; "CL_UNKNOWN_ERROR(-9999)"
-// for codes outside the standard.
-std::string cl_error_name(cl_int code);
-
-// Throws ClError when code is not CL_SUCCESS.
-void cl_check(cl_int code, const char* call);
-
 }  // namespace rayonet
 
-#define RAYONET_CL_CHECK(expr) ::rayonet::cl_check((expr), #expr)

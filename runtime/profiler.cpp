@@ -5,7 +5,7 @@
 #include <cstdlib>
 #include <cstring>
 
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 
 namespace rayonet {
 

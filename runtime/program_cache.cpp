@@ -12,7 +12,7 @@
 #include <vector>
 
 #include "rayonet/version.hpp"
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 #include "runtime/hash.hpp"
 #include "runtime/kernel_sources.hpp"
 

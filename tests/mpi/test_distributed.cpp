@@ -19,6 +19,7 @@
 #include "core/train/distributed.hpp"
 #include "core/train/metrics_log.hpp"
 #include "core/train/train_config.hpp"
+#include "runtime/error.hpp"
 #include "tests/data/dataset_fixture.hpp"
 
 #ifndef RAYONET_TOOL

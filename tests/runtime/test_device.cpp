@@ -3,7 +3,7 @@
 #include <cstdlib>
 
 #include "runtime/device.hpp"
-#include "runtime/error.hpp"
+#include "runtime/cl_error.hpp"
 
 namespace rayonet {
 
