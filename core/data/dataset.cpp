@@ -81,20 +81,25 @@ std::vector<std::string> read_split_list(const std::string& path) {
   return lines;
 }
 
+std::vector<std::string> split_categories(const std::string& root, const std::string& split,
+                                          const std::vector<std::string>& categories, const std::string& where,
+                                          const std::string& kind) {
+  if (!fs::is_directory(root)) throw Error(where + ": '" + root + "' is not a folder");
+  if (!categories.empty()) return categories;
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(root))
+    if (e.is_directory() && fs::exists(e.path() / (split + ".lst"))) names.push_back(e.path().filename().string());
+  std::sort(names.begin(), names.end());
+  if (names.empty())
+    throw Error(where + ": no category folder of '" + root + "' has a " + split + ".lst (is it " + kind + "?)");
+  return names;
+}
+
 std::vector<DatasetObject> list_split(const std::string& root, const std::string& split,
                                       const std::vector<std::string>& categories,
                                       std::vector<DatasetObject>* incomplete) {
-  if (!fs::is_directory(root)) throw Error("dataset: '" + root + "' is not a folder");
-  std::vector<std::string> names = categories;
-  if (names.empty()) {
-    for (const auto& e : fs::directory_iterator(root))
-      if (e.is_directory() && fs::exists(e.path() / (split + ".lst"))) names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    if (names.empty())
-      throw Error("dataset: no category folder of '" + root + "' has a " + split + ".lst (is it a prepared dataset?)");
-  }
   std::vector<DatasetObject> objects;
-  for (const std::string& category : names) {
+  for (const std::string& category : split_categories(root, split, categories, "dataset", "a prepared dataset")) {
     for (const std::string& model : read_split_list((fs::path(root) / category / (split + ".lst")).string())) {
       DatasetObject o{category, model, (fs::path(root) / category / model).string()};
       if (!fs::exists(fs::path(o.dir) / "done") && incomplete) {

@@ -26,6 +26,13 @@ struct DatasetObject {
 // CRs dropped, empty lines skipped. Error naming the file when it cannot be read.
 std::vector<std::string> read_split_list(const std::string& path);
 
+// The categories of a split: the given ones, or else every folder of root that has a
+// <split>.lst, sorted. `where` starts the errors ("dataset", "onet"); `kind` names what root
+// should be ("a prepared dataset", "the ONet layout").
+std::vector<std::string> split_categories(const std::string& root, const std::string& split,
+                                          const std::vector<std::string>& categories, const std::string& where,
+                                          const std::string& kind);
+
 // The objects of `split` ("train", "val", "test"): the models listed in
 // ROOT/<category>/<split>.lst for every category folder (sorted by name), or only the given
 // categories. Each listed object must be complete (its `done` marker), else an Error names

@@ -109,17 +109,8 @@ std::map<std::string, std::string> read_onet_metadata(const std::string& root) {
 
 OnetSplit list_onet_split(const std::string& root, const std::string& split,
                           const std::vector<std::string>& categories) {
-  if (!fs::is_directory(root)) throw Error("onet: '" + root + "' is not a folder");
-  std::vector<std::string> names = categories;
-  if (names.empty()) {
-    for (const auto& e : fs::directory_iterator(root))
-      if (e.is_directory() && fs::exists(e.path() / (split + ".lst"))) names.push_back(e.path().filename().string());
-    std::sort(names.begin(), names.end());
-    if (names.empty())
-      throw Error("onet: no category folder of '" + root + "' has a " + split + ".lst (is it the ONet layout?)");
-  }
   OnetSplit result;
-  for (const std::string& category : names) {
+  for (const std::string& category : split_categories(root, split, categories, "onet", "the ONet layout")) {
     for (const std::string& model : read_split_list((fs::path(root) / category / (split + ".lst")).string())) {
       OnetModel m{category, model, (fs::path(root) / category / model).string()};
       (fs::is_directory(m.dir) ? result.models : result.missing).push_back(std::move(m));
