@@ -1,6 +1,9 @@
 #include "core/train/metrics_log.hpp"
 
+#include <cerrno>
+#include <cstring>
 #include <fstream>
+#include <string>
 
 #include "core/io/atomic_file.hpp"
 #include "runtime/error.hpp"
@@ -8,10 +11,12 @@
 namespace rayonet {
 
 void MetricsLog::append(const nlohmann::json& record) const {
+  errno = 0;
   std::ofstream out(path_, std::ios::app);
   out << record.dump() << "\n";
   out.flush();
-  if (!out) throw Error("cannot append to the training log '" + path_ + "'");
+  if (!out)  // errno says why (ENOSPC, EACCES, ...) where the stream's last call set it
+    throw Error("cannot append to the training log '" + path_ + "'" + (errno ? std::string(": ") + std::strerror(errno) : ""));
 }
 
 std::vector<nlohmann::json> MetricsLog::read() const {
