@@ -31,6 +31,10 @@ RayBatch RayBatch::from_host(Context& ctx, std::int64_t image_size, const std::v
 
 RayONet::RayONet(Context& ctx, const ModelConfig& config) : ctx_(ctx), weights_(ctx, config) {}
 
+void RayONet::set_batchnorm_sync(BatchNormSync* sync) {
+  for (auto& [name, bn] : weights_.batchnorms()) bn.sync = sync;
+}
+
 double RayONet::lap() {
   if (!timing_) return 0;
   ctx_.finish();

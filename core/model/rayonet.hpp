@@ -43,6 +43,10 @@ class RayONet {
   // in weights().grad(name).
   void backward(const Tensor& dlogits);
 
+  // Train-mode batch norms (and CBNs) take their statistics over all processes through sync
+  // (core/ops/batchnorm.hpp); null: over this process's batch, the default.
+  void set_batchnorm_sync(BatchNormSync* sync);
+
   // Seconds spent in each part of Train-mode passes, summed since timing was switched on. With timing
   // on, the queue is drained between the parts (a little slower), so each time is its own.
   struct PartTimes {

@@ -1,7 +1,6 @@
 #include "core/ops/batchnorm.hpp"
 
 #include <algorithm>
-#include <atomic>
 #include <cmath>
 #include <string>
 #include <vector>
@@ -49,8 +48,6 @@ Rows rows_of(const ChannelLayout& l) {
   return {l.inner, l.outer * l.channels, 1};
 }
 
-std::atomic<BatchNormSync*> g_sync{nullptr};
-
 // Replaces this process's batch mean and biased variance (on the device) by those of all
 // processes; returns the values per channel over all of them.
 std::int64_t synchronise_moments(Context& ctx, BatchNormSync& sync, Tensor& mean, Tensor& var, std::int64_t count) {
@@ -78,9 +75,6 @@ std::int64_t synchronise_moments(Context& ctx, BatchNormSync& sync, Tensor& mean
 }
 
 }  // namespace
-
-BatchNormSync* set_batchnorm_sync(BatchNormSync* sync) { return g_sync.exchange(sync); }
-BatchNormSync* batchnorm_sync() { return g_sync.load(); }
 
 BatchNormState BatchNormState::create(Context& ctx, std::int64_t channels) {
   if (channels <= 0) throw Error("BatchNormState::create: channels must be positive, got " + std::to_string(channels));
@@ -115,8 +109,9 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
     channel_moments(ctx, x, l, saved.mean, var);
     double n = static_cast<double>(l.count());
     saved.global_count = 0;
-    if (BatchNormSync* sync = batchnorm_sync()) {
-      saved.global_count = synchronise_moments(ctx, *sync, saved.mean, var, l.count());
+    saved.sync = state.sync;
+    if (state.sync) {
+      saved.global_count = synchronise_moments(ctx, *state.sync, saved.mean, var, l.count());
       n = static_cast<double>(saved.global_count);
     }
     ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", kOptions), {global}, {kLocal}, as_int(C), state.momentum,
@@ -192,8 +187,8 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   if (saved.mode == BatchNormMode::Train && saved.global_count > 0) {
     // The batch-statistics path of dx over all processes: the sums of every process, over
     // the values of all of them. dgamma and dbeta above stay this process's.
-    BatchNormSync* sync = batchnorm_sync();
-    if (!sync) throw Error("batchnorm_backward: forward synchronised its statistics but no BatchNormSync is installed");
+    BatchNormSync* sync = saved.sync;
+    if (!sync) throw Error("batchnorm_backward: saved statistics of all processes without their BatchNormSync");
     const std::vector<float> a = sum_dy.to_host(ctx), b = sum_dyxmu.to_host(ctx);
     const std::size_t n = static_cast<std::size_t>(C);
     std::vector<double> sums(2 * n);

@@ -18,12 +18,17 @@ namespace rayonet {
 
 enum class BatchNormMode { Train, Eval };
 
+class BatchNormSync;  // below
+
 // The running statistics of one layer, as PyTorch keeps them.
 struct BatchNormState {
   Tensor running_mean, running_var;  // [C]
   std::int64_t num_batches_tracked = 0;
   float momentum = 0.1f;
   float eps = 1e-5f;
+  // Train-mode statistics over all processes through this (null: this process's batch), as
+  // PyTorch's SyncBatchNorm holds its process group; the model sets it (RayONet).
+  BatchNormSync* sync = nullptr;
 
   // Running mean 0 and running variance 1, as a new PyTorch layer starts.
   static BatchNormState create(Context& ctx, std::int64_t channels);
@@ -37,23 +42,21 @@ struct BatchNormSaved {
   // Train mode under a BatchNormSync: the values per channel over all processes (the
   // statistics are theirs, and backward sums its statistics path over them too); 0 otherwise.
   std::int64_t global_count = 0;
+  BatchNormSync* sync = nullptr;  // the one the statistics went through, for backward
 };
 
 // Synchronised batch statistics for data-parallel training (core/train/distributed.hpp):
-// while one is installed, train-mode statistics are taken over the batches of all processes
-// (per-channel count, sum and sum of squares summed across them, in double), and backward
+// for a layer that holds one (BatchNormState::sync), train-mode statistics are taken over the
+// batches of all processes (per-channel count, sum and sum of squares summed across them, in
+// double), and backward
 // sums sum(dy) and sum(dy * (x - mean)) across them for the batch-statistics path of dx;
-// dgamma and dbeta stay this process's share (the trainer averages gradients). With none
-// installed (the default) every op here is exactly what it was without it.
+// dgamma and dbeta stay this process's share (the trainer averages gradients). Without one
+// (the default) every op here is exactly what it was without it.
 class BatchNormSync {
  public:
   virtual ~BatchNormSync() = default;
   virtual void allreduce_sum(double* values, std::size_t n) = 0;  // in place, over processes
 };
-// Installs sync for the calling process (nullptr: per-process statistics); returns the
-// previous one.
-BatchNormSync* set_batchnorm_sync(BatchNormSync* sync);
-BatchNormSync* batchnorm_sync();
 
 // The statistics step alone (CBN uses it): train mode reduces x (count must exceed 1),
 // updates the running statistics and counts the batch; eval mode takes the running

@@ -100,8 +100,8 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
              saved.inv_std.offset(), gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(),
              dbeta.offset(), coef, 0);
   if (synced) {
-    BatchNormSync* sync = batchnorm_sync();
-    if (!sync) throw Error("cbn_backward: forward synchronised its statistics but no BatchNormSync is installed");
+    BatchNormSync* sync = saved.sync;
+    if (!sync) throw Error("cbn_backward: saved statistics of all processes without their BatchNormSync");
     std::vector<float> k = ctx.download(coef);
     std::vector<double> sums(k.begin(), k.end());
     sync->allreduce_sum(sums.data(), sums.size());

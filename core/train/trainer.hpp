@@ -12,6 +12,10 @@
 // step (the data stream, see core/data/scheduler.hpp), and every kernel is deterministic, so N
 // steps straight and N/2 + resume + N/2 give bitwise-identical weights.
 //
+// A step is the parts of core/train/step_phases.hpp (forward and backward on the local batch,
+// the gradient averaged over the ranks, the finiteness check, Adam), then those of
+// core/train/after_step.hpp (statistics, log, validation, checkpoints).
+//
 // Data parallel (TrainStart::comm, `mpirun -np N rayonet train`): N ranks share every batch;
 // with synchronised batch norm they train what one process would on the whole batch, up to
 // summation-order rounding (tests/mpi/test_distributed.cpp).
@@ -36,6 +40,7 @@ class NonFiniteError : public Error {
 };
 
 class Communicator;
+struct TrainingState;
 
 struct TrainStart {
   bool resume = false;         // continue from run/last.safetensors
@@ -107,8 +112,7 @@ class TrainingRun {
   const std::vector<data::DatasetObject>& incomplete_objects() const;
 
  private:
-  struct State;
-  std::unique_ptr<State> state_;
+  std::unique_ptr<TrainingState> state_;
 };
 
 }  // namespace rayonet

@@ -197,6 +197,57 @@ TEST(BatchNorm, RunningStatisticsOverSeveralSteps) {
   EXPECT_EQ(state.num_batches_tracked, 2);
 }
 
+// The sync a layer holds stands for N processes that all hold this batch: the sums over them
+// are N times this process's.
+class ReplicatedBatchSync final : public BatchNormSync {
+ public:
+  explicit ReplicatedBatchSync(int processes) : processes_(processes) {}
+  void allreduce_sum(double* values, std::size_t n) override {
+    for (std::size_t i = 0; i < n; ++i) values[i] *= processes_;
+    ++calls;
+  }
+  int calls = 0;
+
+ private:
+  int processes_;
+};
+
+// The sync is the layer's own (BatchNormState::sync), not the process's: in one process, a
+// layer holding one takes its statistics over the 3 processes (the same mean and variance,
+// the running variance's unbiased factor over 3n values, the same dx), while a layer beside
+// it without one keeps its own batch's.
+TEST(BatchNorm, SyncIsHeldByTheLayer) {
+  Context& ctx = testing::device();
+  const BnLayout l{9, 5, 1};
+  const auto xv = make_input(l, 50);
+  const Tensor x = Tensor::from_host(ctx, {9, 5}, xv);
+  const Tensor dout = Tensor::from_host(ctx, {9, 5}, testing::random_vector(45, 51));
+  ReplicatedBatchSync sync(3);
+  BatchNormState synced = BatchNormState::create(ctx, 5), alone = BatchNormState::create(ctx, 5);
+  synced.sync = &sync;
+  BatchNormSaved saved_synced, saved_alone;
+  Tensor out_synced = Tensor::empty(ctx, {9, 5}), out_alone = Tensor::empty(ctx, {9, 5});
+  Tensor dx_synced = Tensor::empty(ctx, {9, 5}), dx_alone = Tensor::empty(ctx, {9, 5});
+  batchnorm1d_forward(ctx, x, nullptr, nullptr, synced, BatchNormMode::Train, out_synced, saved_synced);
+  batchnorm1d_forward(ctx, x, nullptr, nullptr, alone, BatchNormMode::Train, out_alone, saved_alone);
+  batchnorm1d_backward(ctx, dout, x, nullptr, saved_synced, dx_synced, nullptr, nullptr);
+  batchnorm1d_backward(ctx, dout, x, nullptr, saved_alone, dx_alone, nullptr, nullptr);
+  EXPECT_EQ(sync.calls, 2);  // the statistics in forward, the statistics path of dx in backward
+  EXPECT_EQ(saved_synced.global_count, 27);
+  EXPECT_EQ(saved_alone.global_count, 0);
+
+  std::vector<double> rm(5, 0.0), rv(5, 1.0);
+  const std::vector<double> none;
+  reference::batchnorm_forward(to_double(xv), l, none, none, rm, rv, true);
+  EXPECT_TRUE(testing::all_close(alone.running_var.to_host(ctx), rv, 1e-6, 2e-6));
+  std::vector<double> rv_over_3(5);  // the biased batch variance, unbiased over 27 values
+  for (std::size_t c = 0; c < 5; ++c) rv_over_3[c] = 0.9 + (rv[c] - 0.9) * (8.0 / 9.0) * (27.0 / 26.0);
+  EXPECT_TRUE(testing::all_close(synced.running_var.to_host(ctx), rv_over_3, 1e-6, 2e-6));
+  EXPECT_TRUE(testing::all_close(synced.running_mean.to_host(ctx), rm, 1e-6, 2e-6));
+  EXPECT_TRUE(testing::all_close(out_synced.to_host(ctx), to_double(out_alone.to_host(ctx)), 1e-5, 2e-5));
+  EXPECT_TRUE(testing::all_close(dx_synced.to_host(ctx), to_double(dx_alone.to_host(ctx)), 1e-5, 2e-5));
+}
+
 // BatchNorm1d on the decoder's ray batch (65536 x 256) and BatchNorm2d on an NCHW map:
 // forward and backward give bitwise-identical results on repeated runs.
 TEST(BatchNorm, LargeBatchesAreBitwiseDeterministic) {
