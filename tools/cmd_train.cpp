@@ -1,17 +1,16 @@
 // rayonet train --data DIR --out RUN_DIR [--config FILE] [--resume] [--init-encoder FILE]
 //   [--steps N] [--batch B] [--rays T] [--lr LR] [--val-every N] [--val-images N] [--seed S]
 //   [--workers N] [--set section.key=value ...] [--batchnorm sync|rank] [--mpi-timeout S]:
-//   trains Ray-ONet (core/train/trainer.hpp); under `mpirun -np N`, data parallel over N
-//   ranks, one OpenCL device each (core/train/distributed.hpp).
+//   trains Ray-ONet through the public Trainer (include/rayonet/rayonet.hpp); under
+//   `mpirun -np N`, data parallel over N ranks, one OpenCL device each. This file parses the
+//   flags into TrainerOptions and shows the progress.
 #include <csignal>
 #include <cstdio>
-#include <cstdlib>
 #include <nlohmann/json.hpp>
 #include <optional>
 
-#include "core/train/distributed.hpp"
-#include "core/train/trainer.hpp"
-#include "runtime/device.hpp"
+#include "rayonet/rayonet.hpp"
+#include "runtime/error.hpp"
 #include "tools/commands.hpp"
 #include "tools/progress.hpp"
 
@@ -39,7 +38,7 @@ extern "C" void request_stop(int) {
 }
 
 // The flags are overrides like --set ones, applied first.
-TrainConfig resolve_config(const TrainArgs& a) {
+std::vector<std::string> config_overrides(const TrainArgs& a) {
   std::vector<std::string> o;
   const auto add = [&](const char* key, const auto& value) {
     if (value) o.push_back(std::string("train.") + key + "=" + nlohmann::json(*value).dump());
@@ -53,113 +52,87 @@ TrainConfig resolve_config(const TrainArgs& a) {
   add("lr", a.lr);
   add("seed", a.seed);
   o.insert(o.end(), a.overrides.begin(), a.overrides.end());
-  return resolve_train_config(a.config, a.out, a.resume, o);
+  return o;
 }
 
-// The device of this rank: --device (a comma-separated list: the local rank's entry), else
-// RAYONET_DEVICE, else with several ranks the local rank's GPU (CPU where there is none),
-// round robin; with one rank, the default device.
-std::string rank_device(const GlobalOptions& global, const Communicator& comm) {
-  std::string selector = global.device;
-  if (selector.find(',') != std::string::npos) {
-    std::vector<std::string> parts;
-    for (std::size_t at = 0;;) {
-      const std::size_t comma = selector.find(',', at);
-      parts.push_back(selector.substr(at, comma == std::string::npos ? std::string::npos : comma - at));
-      if (comma == std::string::npos) break;
-      at = comma + 1;
-    }
-    return parts[static_cast<std::size_t>(comm.local_rank()) % parts.size()];
-  }
-  const char* env = std::getenv("RAYONET_DEVICE");
-  if (!selector.empty() || (env && *env) || comm.size() == 1) return selector;
-  std::vector<DeviceInfo> gpus, cpus;
-  for (const DeviceInfo& d : list_devices()) (d.is_gpu ? gpus : cpus).push_back(d);
-  const std::vector<DeviceInfo>& pool = gpus.empty() ? cpus : gpus;
-  if (pool.empty()) return selector;
-  return std::to_string(pool[static_cast<std::size_t>(comm.local_rank()) % pool.size()].index);
+TrainerOptions trainer_options(const GlobalOptions& global, const TrainArgs& a) {
+  TrainerOptions o;
+  o.config_path = a.config;
+  o.overrides = config_overrides(a);
+  o.resume = a.resume;
+  o.device = global.device;
+  o.init_encoder = a.init_encoder;
+  o.sync_batchnorm = a.batchnorm == "sync";
+  o.mpi_timeout_s = a.mpi_timeout;
+  return o;
 }
 
-void run_train(const GlobalOptions& global, const TrainArgs& args, Communicator& comm,
-               const std::shared_ptr<Communicator>& comm_ptr) {
-  const bool lead = comm.rank() == 0;
-  // Rank 0 resolves the config (a resumed run's config.json need not be readable elsewhere)
-  // and sends it to the others.
-  TrainConfig config;
-  if (comm.size() == 1) {
-    config = resolve_config(args);
-  } else {
-    std::string text = lead ? to_json_text(resolve_config(args)) : std::string();
-    std::uint64_t length = text.size();
-    comm.broadcast(&length, sizeof length, 0, "broadcast of the config");
-    text.resize(static_cast<std::size_t>(length));
-    comm.broadcast(text.data(), text.size(), 0, "broadcast of the config");
-    config = train_config_from_json_text(text, "rank 0's config");
-  }
-  Context ctx(rank_device(global, comm));
-  TrainStart start;
-  start.resume = args.resume;
-  start.init_encoder = args.init_encoder;
-  start.comm = comm_ptr;
-  start.sync_batchnorm = args.batchnorm == "sync";
-  TrainingRun trainer(ctx, config, args.data, args.out, start);
-  const std::int64_t first = trainer.step(), steps = config.train.steps;
-  if (lead && !trainer.incomplete_objects().empty()) {
-    const auto& skipped = trainer.incomplete_objects();
+void print_start(const TrainerInfo& i, const TrainArgs& args) {
+  const bool lead = i.rank == 0;
+  if (lead && !i.incomplete_objects.empty()) {
     std::fprintf(stderr, "skipping %zu object(s) listed without their done marker (unfinished prepare):",
-                 skipped.size());
-    for (std::size_t i = 0; i < skipped.size() && i < 5; ++i)
-      std::fprintf(stderr, " %s/%s", skipped[i].category.c_str(), skipped[i].model.c_str());
-    std::fprintf(stderr, "%s\n", skipped.size() > 5 ? " ..." : "");
+                 i.incomplete_objects.size());
+    for (std::size_t k = 0; k < i.incomplete_objects.size() && k < 5; ++k)
+      std::fprintf(stderr, " %s", i.incomplete_objects[k].c_str());
+    std::fprintf(stderr, "%s\n", i.incomplete_objects.size() > 5 ? " ..." : "");
   }
-  if (comm.size() > 1)
-    std::fprintf(stderr, "rank %d of %d on %s: images [%d, %d) of each batch\n", comm.rank(), comm.size(),
-                 ctx.device().name.c_str(), comm.rank() * config.train.batch_images / comm.size(),
-                 (comm.rank() + 1) * config.train.batch_images / comm.size());
+  if (i.ranks > 1)
+    std::fprintf(stderr, "rank %d of %d on %s: images [%d, %d) of each batch\n", i.rank, i.ranks, i.device_name.c_str(),
+                 i.rank * i.batch_images / i.ranks, (i.rank + 1) * i.batch_images / i.ranks);
   if (lead)
     std::fprintf(stderr, "%s %s on %s%s: steps %lld..%lld, batch %d x %d rays, lr %g; run folder %s\n",
-                 args.resume ? "resuming" : "training", "Ray-ONet", ctx.device().name.c_str(),
-                 comm.size() > 1 ? (" and " + std::to_string(comm.size() - 1) + " more ranks (batch norm " +
-                                    args.batchnorm + ")").c_str()
-                                 : "",
-                 static_cast<long long>(first + 1), static_cast<long long>(steps), config.train.batch_images,
-                 config.train.rays_per_image, config.train.lr, args.out.c_str());
+                 args.resume ? "resuming" : "training", "Ray-ONet", i.device_name.c_str(),
+                 i.ranks > 1 ? (" and " + std::to_string(i.ranks - 1) + " more ranks (batch norm " + args.batchnorm +
+                                ")").c_str()
+                             : "",
+                 static_cast<long long>(i.first_step + 1), static_cast<long long>(i.steps), i.batch_images,
+                 i.rays_per_image, i.lr, args.out.c_str());
+}
+
+void print_times(const TrainTimes& t, int ranks) {
+  if (t.steps == 0) return;
+  const double n = static_cast<double>(t.steps);
+  std::fprintf(stderr,
+               "per step: data wait %.3fs, upload %.3fs, forward %.3fs, loss %.3fs, backward %.3fs, checks %.3fs, "
+               "Adam %.3fs\n",
+               t.data_wait / n, t.upload / n, t.forward / n, t.loss / n, t.backward / n, t.check / n, t.optimizer / n);
+  std::fprintf(stderr, "  forward = encoder %.3fs + mixer/decoder %.3fs; backward = mixer/decoder %.3fs + encoder %.3fs\n",
+               t.encoder_forward / n, t.decoder_forward / n, t.decoder_backward / n, t.encoder_backward / n);
+  if (ranks > 1)
+    std::fprintf(stderr, "  %d ranks: gradient allreduce %.3fs, batch-norm statistics allreduces %.3fs (in forward "
+                 "and backward)\n", ranks, t.allreduce / n, t.batchnorm_sync / n);
+}
+
+void run_train(const GlobalOptions& global, const TrainArgs& args) {
+  Trainer trainer(args.data, args.out, trainer_options(global, args));
+  const TrainerInfo& info = trainer.info();
+  const bool lead = info.rank == 0;
+  print_start(info, args);
   std::signal(SIGINT, request_stop);
-  ProgressBar bar("train", steps - first);
-  const TrainSummary summary = trainer.run(
-      [&](const StepReport& r) {
+  ProgressBar bar("train", info.steps - info.first_step);
+  trainer.train(
+      [&](const TrainProgress& p) {
         if (!lead) return;
         char status[256];
         std::snprintf(status, sizeof status, "step %lld loss %.4f  %.2f img/s %.0f rays/s  data wait %.0f%%%s",
-                      static_cast<long long>(r.step), r.loss, r.images_per_s, r.rays_per_s, 100 * r.data_wait_share,
-                      r.best_iou >= 0 ? ("  best val IoU " + std::to_string(r.best_iou).substr(0, 5)).c_str() : "");
-        bar.update(r.step - first, status);
-        if (r.validated)
-          std::fprintf(stderr, "\nstep %lld: val loss %.4f, val IoU %.4f (best %.4f)\n", static_cast<long long>(r.step),
-                       r.val_loss, r.val_iou, r.best_iou);
+                      static_cast<long long>(p.step), p.loss, p.images_per_s, p.rays_per_s, 100 * p.data_wait_share,
+                      p.best_val_iou >= 0 ? ("  best val IoU " + std::to_string(p.best_val_iou).substr(0, 5)).c_str()
+                                          : "");
+        bar.update(p.step - info.first_step, status);
+        if (p.validated)
+          std::fprintf(stderr, "\nstep %lld: val loss %.4f, val IoU %.4f (best %.4f)\n", static_cast<long long>(p.step),
+                       p.val_loss, p.val_iou, p.best_val_iou);
       },
       &g_stop);
   std::signal(SIGINT, SIG_DFL);
-  const StepTimes& t = summary.times;
   if (!lead) return;
-  if (t.steps > 0) {
-    const double n = static_cast<double>(t.steps);
-    std::fprintf(stderr,
-                 "per step: data wait %.3fs, upload %.3fs, forward %.3fs, loss %.3fs, backward %.3fs, checks %.3fs, "
-                 "Adam %.3fs\n",
-                 t.data_wait / n, t.upload / n, t.forward / n, t.loss / n, t.backward / n, t.check / n,
-                 t.optimizer / n);
-    std::fprintf(stderr, "  forward = encoder %.3fs + mixer/decoder %.3fs; backward = mixer/decoder %.3fs + encoder %.3fs\n",
-                 t.encoder_forward / n, t.decoder_forward / n, t.decoder_backward / n, t.encoder_backward / n);
-    if (comm.size() > 1)
-      std::fprintf(stderr, "  %d ranks: gradient allreduce %.3fs, batch-norm statistics allreduces %.3fs (in forward "
-                   "and backward)\n", comm.size(), t.allreduce / n, t.batchnorm_sync / n);
-  }
+  const TrainResult& r = trainer.result();
+  print_times(r.times, info.ranks);
   std::printf("%s at step %lld; best val IoU %.4f at step %lld; checkpoints in %s\n",
-              summary.stopped ? "stopped" : "finished", static_cast<long long>(summary.last_step), summary.best_iou,
-              static_cast<long long>(summary.best_step), args.out.c_str());
-  if (summary.stopped) throw Error("interrupted at step " + std::to_string(summary.last_step) +
-                                   "; last.safetensors holds it: continue with --resume");
+              r.stopped ? "stopped" : "finished", static_cast<long long>(r.last_step), r.best_val_iou,
+              static_cast<long long>(r.best_step), args.out.c_str());
+  if (r.stopped) throw Error("interrupted at step " + std::to_string(r.last_step) +
+                             "; last.safetensors holds it: continue with --resume");
 }
 
 }  // namespace
@@ -189,19 +162,7 @@ void add_train_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--mpi-timeout", a->mpi_timeout,
                   "With mpirun: end the job when one collective has waited this many seconds (a rank died or "
                   "hangs); 0: wait forever");
-  cmd->callback([&global, a] {
-    const std::shared_ptr<Communicator> comm = make_communicator(a->mpi_timeout);
-    if (comm->size() == 1) return run_train(global, *a, *comm, nullptr);
-    try {
-      run_train(global, *a, *comm, comm);
-      comm->barrier("barrier at the end of training");
-    } catch (const std::exception& e) {
-      // The other ranks would wait for this one in their next collective: end the job.
-      std::fprintf(stderr, "\nrayonet train: rank %d of %d: %s\nrayonet train: ending all %d ranks\n", comm->rank(),
-                   comm->size(), e.what(), comm->size());
-      comm->abort(1);
-    }
-  });
+  cmd->callback([&global, a] { run_train(global, *a); });
 }
 
 }  // namespace rayonet::tools

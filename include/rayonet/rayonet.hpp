@@ -16,6 +16,7 @@
 #pragma once
 
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <functional>
 #include <memory>
@@ -105,24 +106,71 @@ class Reconstructor {
   std::unique_ptr<Impl> impl_;
 };
 
-// After every training step.
+// After every training step (on every rank of a data-parallel run).
 struct TrainProgress {
   std::int64_t step = 0, steps = 0;
-  double loss = 0, images_per_s = 0, eta_s = 0;
+  double loss = 0, grad_norm = 0;  // averaged over the ranks
+  double images_per_s = 0, rays_per_s = 0;  // over the steps since the last log line
+  double data_wait_share = 0;               // share of step time spent waiting for batches
+  double eta_s = 0;
   bool validated = false;       // this step ran a validation
-  double val_iou = 0;           // its mean ray IoU (when validated)
+  double val_loss = 0, val_iou = 0;  // its mean loss and mean ray IoU (when validated)
   double best_val_iou = -1;     // the best so far (-1 before the first validation)
 };
 using TrainCallback = std::function<void(const TrainProgress&)>;
 
-// Training on a prepared dataset (`rayonet prepare`) into a run folder, exactly as
-// `rayonet train` does (checkpoints, log, curves; see the README's Training section).
+// How a Trainer trains: what `rayonet train`'s flags set.
+struct TrainerOptions {
+  std::string config_path;             // JSON {"model": {...}, "train": {...}}; empty: the SPEC defaults
+  std::vector<std::string> overrides;  // "section.key=value" applied on top (e.g. "train.steps=500")
+  // Continue the run in run_dir from its last.safetensors with its own config.json (then
+  // config_path must be empty; overrides still apply).
+  bool resume = false;
+  // As Reconstructor's. Data parallel: a comma-separated list gives each rank its local
+  // rank's entry, and empty (without $RAYONET_DEVICE) each rank its local GPU, round robin.
+  std::string device;
+  std::string init_encoder;  // a ResNet-18 converted by `rayonet import --encoder-init` (new runs only)
+  // Data parallel, when rayonet is built with MPI and launched by `mpirun -np N`: batch-norm
+  // statistics over the global batch (the same as one process) or over each rank's share;
+  // a collective that waits mpi_timeout_s (a rank died or hangs) ends the job, 0: never.
+  bool sync_batchnorm = true;
+  double mpi_timeout_s = 300;
+};
+
+// What a Trainer was set up with.
+struct TrainerInfo {
+  int rank = 0, ranks = 1;  // this process among those of a data-parallel run
+  std::string device_name;
+  std::int64_t first_step = 0, steps = 0;  // first_step: done before (resume)
+  int batch_images = 0, rays_per_image = 0;  // batch_images: the global batch, over all ranks
+  double lr = 0;
+  std::vector<std::string> incomplete_objects;  // "category/model" listed without their done marker, left out
+};
+
+// Seconds summed over the steps of a train() call, by phase.
+struct TrainTimes {
+  double data_wait = 0, upload = 0, forward = 0, loss = 0, backward = 0, check = 0, optimizer = 0;
+  double allreduce = 0, batchnorm_sync = 0;  // data parallel: gradients; batch norm (inside forward and backward)
+  double encoder_forward = 0, decoder_forward = 0, decoder_backward = 0, encoder_backward = 0;
+  std::int64_t steps = 0;
+};
+
+struct TrainResult {
+  std::int64_t last_step = 0;
+  bool stopped = false;  // by the stop flag, before the configured steps
+  double best_val_iou = -1;
+  std::int64_t best_step = 0;
+  TrainTimes times;
+};
+
+// Training on a prepared dataset (`rayonet prepare`) into a run folder: what `rayonet train`
+// runs (checkpoints, log, curves; see the README's Training section). Launched by `mpirun -np
+// N`, each rank's Trainer trains its share of every batch (data parallel); an error on one
+// rank then ends the whole job, since the others would wait for it.
 class Trainer {
  public:
-  // config_path: JSON {"model": {...}, "train": {...}}; empty takes the SPEC defaults.
-  // overrides: "section.key=value" strings applied on top (e.g. "train.steps=500").
-  // resume: continue the run in run_dir from its last.safetensors with its own config.json
-  // (then config_path must be empty; overrides still apply).
+  Trainer(const std::string& data_dir, const std::string& run_dir, const TrainerOptions& options);
+  // The same with TrainerOptions{config_path, overrides, resume, device}.
   Trainer(const std::string& data_dir, const std::string& run_dir, const std::string& config_path = "",
           const std::vector<std::string>& overrides = {}, bool resume = false, const std::string& device = "");
   ~Trainer();
@@ -132,9 +180,12 @@ class Trainer {
   Trainer& operator=(const Trainer&) = delete;
 
   std::int64_t step() const;  // steps taken so far (from the checkpoint when resumed)
-  // Trains to the configured number of steps; returns the best validation IoU. A non-finite
+  const TrainerInfo& info() const;
+  // Trains to the configured number of steps, or until *stop becomes true (then
+  // last.safetensors holds the step reached); returns the best validation IoU. A non-finite
   // loss or gradient throws (nothing of that step is applied or written).
-  double train(const TrainCallback& progress = {});
+  double train(const TrainCallback& progress = {}, const std::atomic<bool>* stop = nullptr);
+  const TrainResult& result() const;  // of the last train()
   std::string best_checkpoint() const;  // run_dir/best.safetensors
 
  private:

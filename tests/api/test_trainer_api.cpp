@@ -1,5 +1,6 @@
 // The public Trainer: trains a small network on a real prepared dataset through the public
 // header only, resumes, and its best checkpoint feeds a Reconstructor.
+#include <atomic>
 #include <filesystem>
 
 #include "rayonet/rayonet.hpp"
@@ -45,6 +46,47 @@ TEST(TrainerApi, TrainsResumesAndFeedsAReconstructor) {
   const std::vector<float> grey(3 * 40 * 30, 0.5f);
   const rayonet::ReconstructionResult r = reconstructor.reconstruct(grey, 40, 30, o);
   EXPECT_EQ(r.probabilities.size(), 8u * 8u * 128u);
+}
+
+// TrainerOptions reach the run (what `rayonet train` relies on), info() describes it, a stop
+// flag ends train() before the next step, and result() says how it ended.
+TEST(TrainerApi, OptionsInfoStopAndResult) {
+  rayonet::testing::TinyDataset ds(2, 5, 2, 100);
+  const std::string run = (ds.root() / "run").string();
+  rayonet::TrainerOptions o;
+  o.overrides = kTiny;
+  o.init_encoder = (ds.root() / "no-such-encoder.safetensors").string();
+  EXPECT_THROW(rayonet::Trainer(ds.dir(), run, o), std::runtime_error);  // the encoder init is read
+  o.init_encoder.clear();
+  rayonet::Trainer trainer(ds.dir(), run, o);
+  const rayonet::TrainerInfo& info = trainer.info();
+  EXPECT_EQ(info.rank, 0);
+  EXPECT_EQ(info.ranks, 1);
+  EXPECT_FALSE(info.device_name.empty());
+  EXPECT_EQ(info.first_step, 0);
+  EXPECT_EQ(info.steps, 2);
+  EXPECT_EQ(info.batch_images, 2);
+  EXPECT_EQ(info.rays_per_image, 32);
+
+  std::atomic<bool> stop{true};
+  trainer.train({}, &stop);
+  EXPECT_TRUE(trainer.result().stopped);
+  EXPECT_EQ(trainer.result().last_step, 0);
+  EXPECT_EQ(trainer.result().times.steps, 0);
+  stop = false;
+  trainer.train({}, &stop);
+  const rayonet::TrainResult& r = trainer.result();
+  EXPECT_FALSE(r.stopped);
+  EXPECT_EQ(r.last_step, 2);
+  EXPECT_EQ(r.times.steps, 2);
+  EXPECT_GT(r.times.forward, 0.0);
+  EXPECT_GE(r.best_val_iou, 0.0);
+  EXPECT_GT(r.best_step, 0);
+
+  o.resume = true;
+  o.overrides = {"train.steps=4"};
+  o.init_encoder = "encoder.safetensors";
+  EXPECT_THROW(rayonet::Trainer(ds.dir(), run, o), std::runtime_error);  // new runs only
 }
 
 }  // namespace
