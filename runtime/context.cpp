@@ -14,7 +14,8 @@ static std::string program_cache_dir(const ContextOptions& options) {
 Context::Context(const std::string& selector, const ContextOptions& options)
     : Context(select_device(selector), options) {}
 
-Context::Context(const DeviceInfo& device, const ContextOptions& options) : device_(device) {
+Context::Context(const DeviceInfo& device, const ContextOptions& options)
+    : device_(device), profile_(choose_profile(device)) {
   cl_int err = CL_SUCCESS;
   const cl_context_properties props[] = {CL_CONTEXT_PLATFORM,
                                          reinterpret_cast<cl_context_properties>(device_.platform), 0};

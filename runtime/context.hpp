@@ -1,5 +1,6 @@
-// A device context: the chosen device, its OpenCL context, one in-order profiling queue, the
-// caching allocator, the program cache and the profiler. Everything that touches the device
+// A device context: the chosen device, its profile (the kernel parameters ops use on it), its
+// OpenCL context, one in-order profiling queue, the caching allocator, the program cache and
+// the profiler. Everything that touches the device
 // goes through a Context. Launches are not thread-safe: one thread drives a context.
 #pragma once
 
@@ -15,6 +16,7 @@
 #include "runtime/allocator.hpp"
 #include "runtime/buffer.hpp"
 #include "runtime/device.hpp"
+#include "runtime/device_profile.hpp"
 #include "runtime/error.hpp"
 #include "runtime/profiler.hpp"
 #include "runtime/program_cache.hpp"
@@ -35,7 +37,7 @@ struct ContextOptions {
 
 class Context {
  public:
-  // Selects a device with select_device(selector).
+  // Selects a device with select_device(selector); the profile is choose_profile(device).
   explicit Context(const std::string& selector = "", const ContextOptions& options = {});
   Context(const DeviceInfo& device, const ContextOptions& options);
   ~Context();
@@ -43,6 +45,7 @@ class Context {
   Context& operator=(const Context&) = delete;
 
   const DeviceInfo& device() const { return device_; }
+  const DeviceProfile& profile() const { return profile_; }
   cl_context handle() const { return context_; }
   cl_command_queue queue() const { return queue_; }
   Allocator& allocator() { return *allocator_; }
@@ -142,6 +145,7 @@ class Context {
   void record(const char* name, cl_event ev);
 
   DeviceInfo device_;
+  DeviceProfile profile_;
   cl_context context_ = nullptr;
   cl_command_queue queue_ = nullptr;
   std::unique_ptr<Allocator> allocator_;

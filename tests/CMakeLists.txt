@@ -119,3 +119,10 @@ if(NOT RAYONET_SANITIZE)
     DISCOVERY_TIMEOUT 60
     PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
 endif()
+
+# The op tests of the kernels a device profile tunes (GEMM, batch norm, CBN, reductions), again
+# with the gpu profile forced: the kernels a GPU runs, tested on whatever device is here.
+add_test(NAME ops.gpu_profile
+  COMMAND rayonet_tests "--gtest_filter=*Gemm*:*BatchNorm*:*Cbn*:*Reduce*")
+set_tests_properties(ops.gpu_profile PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
+set_property(TEST ops.gpu_profile APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE_PROFILE=gpu")

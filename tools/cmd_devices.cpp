@@ -1,13 +1,21 @@
-// rayonet devices [--json]: every OpenCL platform and device, and which one rayonet would use.
+// rayonet devices [--json]: every OpenCL platform and device, which one rayonet would use, and
+// the device profile (kernel parameters) rayonet would use on each.
 #include <cstdio>
 #include <iostream>
 #include <nlohmann/json.hpp>
 
 #include "rayonet/version.hpp"
 #include "runtime/device.hpp"
+#include "runtime/device_profile.hpp"
 #include "tools/commands.hpp"
 
 namespace rayonet::tools {
+
+static nlohmann::json profile_json(const DeviceProfile& p) {
+  nlohmann::json parameters = nlohmann::json::object();
+  for (const auto& [name, value] : p.parameters()) parameters[name] = value;
+  return {{"class", p.device_class}, {"origin", p.origin}, {"parameters", parameters}};
+}
 
 static nlohmann::json device_json(const DeviceInfo& d) {
   return {{"index", d.index},
@@ -22,7 +30,8 @@ static nlohmann::json device_json(const DeviceInfo& d) {
           {"global_mem_bytes", d.global_mem_bytes},
           {"max_alloc_bytes", d.max_alloc_bytes},
           {"local_mem_bytes", d.local_mem_bytes},
-          {"max_work_group_size", d.max_work_group_size}};
+          {"max_work_group_size", d.max_work_group_size},
+          {"profile", profile_json(choose_profile(d))}};
 }
 
 void add_devices_command(CLI::App& app, const GlobalOptions& global) {
@@ -51,6 +60,8 @@ void add_devices_command(CLI::App& app, const GlobalOptions& global) {
                   d.max_alloc_bytes / 1073741824.0, d.local_mem_bytes / 1024.0);
       std::printf("      max work-group %zu, %s, driver %s\n", d.max_work_group_size, d.opencl_c_version.c_str(),
                   d.driver_version.c_str());
+      const DeviceProfile profile = choose_profile(d);
+      std::printf("      profile %s (%s)\n", profile.device_class.c_str(), profile.origin.c_str());
     }
     std::printf("* = selected (choose with --device or RAYONET_DEVICE: an index, cpu, gpu, or part of a name)\n");
   });

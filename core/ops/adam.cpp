@@ -25,7 +25,8 @@ void adam_step(Context& ctx, Tensor& params, const Tensor& grads, Tensor& m, Ten
   const double bias1 = 1.0 - std::pow(config.beta1, t);
   const double bias2 = 1.0 - std::pow(config.beta2, t);
   const auto f = [](double x) { return static_cast<float>(x); };
-  ctx.launch(ctx.kernel("adam.cl", "adam_step"), {static_cast<std::size_t>(params.numel())}, {256},
+  ctx.launch(ctx.kernel("adam.cl", "adam_step"), {static_cast<std::size_t>(params.numel())},
+             {static_cast<std::size_t>(ctx.profile().adam_local)},
              static_cast<int>(params.numel()), f(config.beta1), f(1 - config.beta1), f(config.beta2),
              f(1 - config.beta2), f(config.eps), f(config.lr / bias1), f(std::sqrt(bias2)), params.buffer(),
              params.offset(), grads.buffer(), grads.offset(), m.buffer(), m.offset(), v.buffer(), v.offset());

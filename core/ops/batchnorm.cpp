@@ -10,12 +10,21 @@ namespace rayonet {
 
 namespace {
 
-constexpr std::size_t kLocal = 64;  // per-channel kernels
-// VEC and ROWS_PER_ITEM of the elementwise kernels (kernels/batchnorm.cl), which run in groups
-// of kTile x kTile work-items.
-constexpr int kVec = 8, kRowsPerItem = 64;
-constexpr std::size_t kTile = 8;
-const std::string kOptions = "-DVEC=" + std::to_string(kVec) + " -DROWS_PER_ITEM=" + std::to_string(kRowsPerItem);
+// From the device profile: VEC and ROWS_PER_ITEM of the elementwise kernels
+// (kernels/batchnorm.cl), which run in groups of tile x tile work-items; per-channel kernels
+// run in groups of `local`.
+struct NormParams {
+  int vec, rows_per_item;
+  std::size_t tile, local;
+  std::string options;
+};
+
+NormParams norm_params(const Context& ctx) {
+  const DeviceProfile& p = ctx.profile();
+  return {p.norm_vec, p.norm_rows_per_item, static_cast<std::size_t>(p.norm_tile),
+          static_cast<std::size_t>(p.norm_local),
+          "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item)};
+}
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
@@ -93,6 +102,7 @@ BatchNormState BatchNormState::create(Context& ctx, std::int64_t channels) {
 
 void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l, BatchNormState& state,
                           BatchNormMode mode, BatchNormSaved& saved) {
+  const NormParams np = norm_params(ctx);
   const char* op = "batchnorm";
   check_input(op, x, l);
   const std::int64_t C = l.channels;
@@ -119,13 +129,13 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
       saved.global_count = synchronise_moments(ctx, *sync, saved.mean, var, l.count());
       n = static_cast<double>(saved.global_count);
     }
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", kOptions), {global}, {kLocal}, as_int(C), state.momentum,
-               state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(), var.buffer(),
-               var.offset(), state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
-               state.running_var.offset(), saved.inv_std.buffer(), saved.inv_std.offset());
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, as_int(C),
+               state.momentum, state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(),
+               var.buffer(), var.offset(), state.running_mean.buffer(), state.running_mean.offset(),
+               state.running_var.buffer(), state.running_var.offset(), saved.inv_std.buffer(), saved.inv_std.offset());
     ++state.num_batches_tracked;
   } else {
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", kOptions), {global}, {kLocal}, as_int(C), state.eps,
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, as_int(C), state.eps,
                state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
                state.running_var.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
                saved.inv_std.offset());
@@ -134,6 +144,7 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
 
 void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, const Tensor* gamma, const Tensor* beta,
                        BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+  const NormParams np = norm_params(ctx);
   const char* op = "batchnorm_forward";
   check_input(op, x, l);
   check_same_shape(op, "out", out, x);
@@ -148,8 +159,9 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   const Tensor none;
   const Tensor& g = gamma ? *gamma : none;
   const Tensor& b = beta ? *beta : none;
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_forward", kOptions),
-             {ceil_div(r.width, kVec), ceil_div(r.rows, kRowsPerItem)}, {kTile, kTile}, as_int(r.width), as_int(r.rows),
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_forward", np.options),
+             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, as_int(r.width),
+             as_int(r.rows),
              as_int(l.channels), r.planes, static_cast<int>(gamma != nullptr), x.buffer(), x.offset(),
              saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(),
              g.offset(), b.buffer(), b.offset(), out.buffer(), out.offset());
@@ -157,6 +169,7 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
 
 void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const ChannelLayout& l, const Tensor* gamma,
                         const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
+  const NormParams np = norm_params(ctx);
   const char* op = "batchnorm_backward";
   check_input(op, x, l);
   check_same_shape(op, "dout", dout, x);
@@ -183,7 +196,7 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   const Tensor& g = gamma ? *gamma : none;
   const Tensor& dg = dgamma ? *dgamma : none;
   const Tensor& db = dbeta ? *dbeta : none;
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal},
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
              as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
              static_cast<float>(1.0 / static_cast<double>(saved.count)), static_cast<int>(gamma != nullptr),
              sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(), sum_dyxmu.offset(), saved.inv_std.buffer(),
@@ -210,7 +223,7 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
     ctx.write(sum_dy.buffer(), ga.data());
     ctx.write(sum_dyxmu.buffer(), gb.data());
     Tensor scratch_g = Tensor::empty(ctx, {C}), scratch_b = Tensor::empty(ctx, {C});
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal},
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
                as_int(C), 1, static_cast<float>(1.0 / static_cast<double>(saved.global_count)),
                static_cast<int>(gamma != nullptr), sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(),
                sum_dyxmu.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(), g.offset(),
@@ -218,8 +231,9 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   }
 
   const Rows r = rows_of(l);
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", kOptions),
-             {ceil_div(r.width, kVec), ceil_div(r.rows, kRowsPerItem)}, {kTile, kTile}, as_int(r.width), as_int(r.rows),
+  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
+             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, as_int(r.width),
+             as_int(r.rows),
              as_int(C), r.planes, dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(),
              saved.mean.offset(), coef, 0, dx.buffer(), dx.offset());
 }

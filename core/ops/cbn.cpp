@@ -9,11 +9,22 @@ namespace rayonet {
 
 namespace {
 
-// VEC and ROWS_PER_ITEM of kernels/cbn.cl; elementwise kernels run in kTile x kTile groups.
-constexpr int kVec = 8, kRowsPerItem = 64;
-constexpr std::size_t kTile = 8, kLocal = 64;
 constexpr std::int64_t kRowsPerBlock = 256;  // rays per work-item in the first pass of dgamma, dbeta
-const std::string kOptions = "-DVEC=" + std::to_string(kVec) + " -DROWS_PER_ITEM=" + std::to_string(kRowsPerItem);
+
+// From the device profile: VEC and ROWS_PER_ITEM of kernels/cbn.cl; elementwise kernels run in
+// tile x tile groups, per-channel kernels in groups of `local`.
+struct NormParams {
+  int vec, rows_per_item;
+  std::size_t tile, local;
+  std::string options;
+};
+
+NormParams norm_params(const Context& ctx) {
+  const DeviceProfile& p = ctx.profile();
+  return {p.norm_vec, p.norm_rows_per_item, static_cast<std::size_t>(p.norm_tile),
+          static_cast<std::size_t>(p.norm_local),
+          "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item)};
+}
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
@@ -51,20 +62,22 @@ void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tenso
 
 void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
                bool relu, Tensor& out) {
+  const NormParams np = norm_params(ctx);
   const char* op = "cbn_apply";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
   const std::int64_t R = x.dim(0), C = x.dim(1);
   check_shape(op, "out", out, x.shape());
   check_shape(op, "saved mean", saved.mean, {C});
   check_shape(op, "saved inv_std", saved.inv_std, {C});
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
-             {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
+             {np.tile, np.tile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
              saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(),
              gamma.offset(), beta.buffer(), beta.offset(), out.buffer(), out.offset());
 }
 
 void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor& gamma, const Tensor& beta,
                   const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta) {
+  const NormParams np = norm_params(ctx);
   const char* op = "cbn_backward";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
   const std::int64_t R = x.dim(0), C = x.dim(1), B = gamma.dim(0);
@@ -81,8 +94,8 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   // dbeta and sum_t g * (x - mean) per (image, channel), which cbn_backward_params scales into dgamma.
   const std::int64_t parts = static_cast<std::int64_t>(ceil_div(T, kRowsPerBlock));
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * parts * B * C));
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_partial", kOptions),
-             {ceil_div(C, kVec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {kTile, 1, kTile},
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_partial", np.options),
+             {ceil_div(C, np.vec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {np.tile, 1, np.tile},
              as_int(B), as_int(C), as_int(T), as_int(kRowsPerBlock), as_int(parts), static_cast<int>(relu),
              dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(),
              saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(),
@@ -94,7 +107,8 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   // Under a BatchNormSync (see batchnorm.hpp) the kernel leaves the sums over this process's
   // rays (inv_count 1); they are summed over processes and scaled by the count over all here.
   const bool synced = saved.mode == BatchNormMode::Train && saved.global_count > 0;
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", kOptions), {static_cast<std::size_t>(C)}, {kLocal}, as_int(B),
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
+             as_int(B),
              as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
              synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(),
              saved.inv_std.offset(), gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(),
@@ -109,8 +123,8 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
     for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<float>(sums[i]) * inv_count;
     ctx.write(coef, k.data());
   }
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", kOptions), {ceil_div(C, kVec), ceil_div(R, kRowsPerItem)},
-             {kTile, kTile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
+  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
+             {np.tile, np.tile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
              x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
              saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(), beta.offset(), coef, 0, dx.buffer(),
              dx.offset());

@@ -51,6 +51,13 @@ std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_
          " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(vecs);
 }
 
+// The tile and work-group sizes of kernels/gemm_local.cl.
+std::string local_tile_options(const DeviceProfile& p) {
+  return " -DMWG=" + std::to_string(p.gemm_mwg) + " -DNWG=" + std::to_string(p.gemm_nwg) +
+         " -DKWG=" + std::to_string(p.gemm_kwg) + " -DMDIMC=" + std::to_string(p.gemm_mdimc) +
+         " -DNDIMC=" + std::to_string(p.gemm_ndimc);
+}
+
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 int vectors_for(std::int64_t n) { return n <= 16 ? 1 : 2; }
 int to_int(std::int64_t v) { return static_cast<int>(v); }
@@ -133,26 +140,44 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   const Buffer<std::uint32_t> no_mask;
   const auto buf = [&](const Tensor* t) -> const Buffer<float>& { return t ? t->buffer() : none; };
   const auto off = [](const Tensor* t) { return t ? t->offset() : 0; };
-  const std::initializer_list<std::size_t> global = {z(panels), z(row_tiles), z(batch * splits)};
+  const auto mask_buf = [&](const NonzeroMask* m) -> const Buffer<std::uint32_t>& { return m ? m->words : no_mask; };
+  const auto mask_off = [](const NonzeroMask* m) { return m ? static_cast<int>(m->words.offset()) : 0; };
+  // The product kernel: gemm_local where the profile asks for it, else gemm_tiled. gemm_local
+  // has no nonzero masks (their words describe gemm_tiled's 8-row tiles), so a product that
+  // reads or writes one runs gemm_tiled on every profile.
+  const DeviceProfile& p = ctx.profile();
+  const bool local_tiles = p.gemm_local == 1 && !a_mask && !e.mask;
+  const auto product = [&](const GemmEpilogue& pe, std::int64_t n_splits, float alpha, float beta,
+                           const Buffer<float>& out, std::int64_t out_off, std::int64_t ld_out, std::int64_t stride_out,
+                           std::int64_t split_stride) {
+    if (local_tiles) {
+      cl_kernel k = ctx.kernel("gemm_local.cl", "gemm_local", options(s, pe, vecs) + local_tile_options(p));
+      ctx.launch(k,
+                 {z(ceil_div(s.n, p.gemm_nwg) * p.gemm_ndimc), z(ceil_div(s.m, p.gemm_mwg) * p.gemm_mdimc),
+                  z(batch * n_splits)},
+                 {z(p.gemm_ndimc), z(p.gemm_mdimc), 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(n_splits), alpha, beta,
+                 *a.buffer, i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride),
+                 i(b.stride), out, i(out_off), i(ld_out), i(stride_out), i(split_stride), buf(pe.bias), off(pe.bias),
+                 buf(pe.scale), off(pe.scale), buf(pe.out2), off(pe.out2), i(s.n), i(s.m * s.n), buf(pe.out2_scale),
+                 off(pe.out2_scale), buf(pe.out2_shift), off(pe.out2_shift));
+      return;
+    }
+    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, pe, vecs, a_mask != nullptr));
+    ctx.launch(k, {z(panels), z(row_tiles), z(batch * n_splits)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk),
+               i(n_splits), alpha, beta, *a.buffer, i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld),
+               i(b.tile_stride), i(b.stride), out, i(out_off), i(ld_out), i(stride_out), i(split_stride), buf(pe.bias),
+               off(pe.bias), buf(pe.scale), off(pe.scale), buf(pe.out2), off(pe.out2), i(s.n), i(s.m * s.n),
+               buf(pe.out2_scale), off(pe.out2_scale), buf(pe.out2_shift), off(pe.out2_shift), mask_buf(a_mask),
+               mask_off(a_mask), mask_buf(pe.mask), mask_off(pe.mask));
+  };
   if (splits == 1) {
-    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, e, vecs, a_mask != nullptr));
-    const auto mask_buf = [&](const NonzeroMask* m) -> const Buffer<std::uint32_t>& { return m ? m->words : no_mask; };
-    const auto mask_off = [](const NonzeroMask* m) { return m ? static_cast<int>(m->words.offset()) : 0; };
-    ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), 1, s.alpha, s.beta, *a.buffer, i(a_off),
-               i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), *c.buffer, i(c_off),
-               i(c.ld), i(stride_c), 0, buf(e.bias), off(e.bias), buf(e.scale), off(e.scale), buf(e.out2),
-               off(e.out2), i(s.n), i(s.m * s.n), buf(e.out2_scale), off(e.out2_scale), buf(e.out2_shift),
-               off(e.out2_shift), mask_buf(a_mask), mask_off(a_mask), mask_buf(e.mask), mask_off(e.mask));
+    product(e, 1, s.alpha, s.beta, *c.buffer, c_off, c.ld, stride_c, 0);
     return;
   }
   // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
   const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
   Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
-  cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, {}, vecs));
-  ctx.launch(k, global, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(splits), 1.0f, 0.0f, *a.buffer,
-             i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride), i(b.stride), partial, 0,
-             i(s.n), i(stride_p), i(split_stride), none, 0, none, 0, none, 0, 0, 0, none, 0, none, 0, no_mask, 0,
-             no_mask, 0);
+  product({}, splits, 1.0f, 0.0f, partial, 0, s.n, stride_p, split_stride);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
   ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
              s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), buf(e.bias),

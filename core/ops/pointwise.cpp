@@ -6,7 +6,8 @@ namespace rayonet {
 
 namespace {
 
-constexpr std::size_t kLocal = 256;
+// Work-items per group, from the device profile.
+std::size_t local(const Context& ctx) { return static_cast<std::size_t>(ctx.profile().pointwise_local); }
 
 void check_same(const char* op, const Tensor& a, const char* a_name, const Tensor& b, const char* b_name) {
   if (a.empty() || b.empty())
@@ -24,33 +25,33 @@ int count(const Tensor& t) { return static_cast<int>(t.numel()); }
 
 void relu_forward(Context& ctx, const Tensor& x, Tensor& y) {
   check_same("relu_forward", x, "x", y, "y");
-  ctx.launch(ctx.kernel("pointwise.cl", "relu_forward"), {global(x)}, {kLocal}, count(x), x.buffer(), x.offset(),
+  ctx.launch(ctx.kernel("pointwise.cl", "relu_forward"), {global(x)}, {local(ctx)}, count(x), x.buffer(), x.offset(),
              y.buffer(), y.offset());
 }
 
 void relu_backward(Context& ctx, const Tensor& saved, const Tensor& dy, Tensor& dx) {
   check_same("relu_backward", saved, "saved", dy, "dy");
   check_same("relu_backward", dy, "dy", dx, "dx");
-  ctx.launch(ctx.kernel("pointwise.cl", "relu_backward"), {global(dy)}, {kLocal}, count(dy), saved.buffer(),
+  ctx.launch(ctx.kernel("pointwise.cl", "relu_backward"), {global(dy)}, {local(ctx)}, count(dy), saved.buffer(),
              saved.offset(), dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
 }
 
 void add_forward(Context& ctx, const Tensor& a, const Tensor& b, Tensor& out) {
   check_same("add_forward", a, "a", b, "b");
   check_same("add_forward", a, "a", out, "out");
-  ctx.launch(ctx.kernel("pointwise.cl", "add"), {global(a)}, {kLocal}, count(a), a.buffer(), a.offset(), b.buffer(),
+  ctx.launch(ctx.kernel("pointwise.cl", "add"), {global(a)}, {local(ctx)}, count(a), a.buffer(), a.offset(), b.buffer(),
              b.offset(), out.buffer(), out.offset());
 }
 
 void add_inplace(Context& ctx, Tensor& y, const Tensor& x, float alpha) {
   check_same("add_inplace", y, "y", x, "x");
-  ctx.launch(ctx.kernel("pointwise.cl", "axpy"), {global(x)}, {kLocal}, count(x), alpha, x.buffer(), x.offset(),
+  ctx.launch(ctx.kernel("pointwise.cl", "axpy"), {global(x)}, {local(ctx)}, count(x), alpha, x.buffer(), x.offset(),
              y.buffer(), y.offset());
 }
 
 void scale_forward(Context& ctx, const Tensor& x, float alpha, Tensor& y) {
   check_same("scale_forward", x, "x", y, "y");
-  ctx.launch(ctx.kernel("pointwise.cl", "scale"), {global(x)}, {kLocal}, count(x), alpha, x.buffer(), x.offset(),
+  ctx.launch(ctx.kernel("pointwise.cl", "scale"), {global(x)}, {local(ctx)}, count(x), alpha, x.buffer(), x.offset(),
              y.buffer(), y.offset());
 }
 

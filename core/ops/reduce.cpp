@@ -7,14 +7,22 @@ namespace rayonet {
 
 namespace {
 
-// LANES and VEC of kernels/reduce.cl: the planes kernels run kLanes work-items per group, and
-// every load is a vector of kVec floats.
-constexpr int kLanes = 64;
-constexpr int kVec = 8;
-constexpr int kValuesPerItem = 2048;   // values one first-pass work-item reduces, about
-constexpr std::size_t kRowsLocal = 8;  // rows kernels: groups of kRowsLocal x kRowsLocal work-items
+constexpr int kValuesPerItem = 2048;  // values one first-pass work-item reduces, about
 
-const std::string kOptions = "-DLANES=" + std::to_string(kLanes) + " -DVEC=" + std::to_string(kVec);
+// From the device profile: LANES and VEC of kernels/reduce.cl (the planes kernels run `lanes`
+// work-items per group, and every load is a vector of `vec` floats); rows kernels run in
+// groups of rows_local x rows_local work-items.
+struct ReduceParams {
+  int lanes, vec;
+  std::size_t rows_local;
+  std::string options;
+};
+
+ReduceParams reduce_params(const Context& ctx) {
+  const DeviceProfile& p = ctx.profile();
+  return {p.reduce_lanes, p.reduce_vec, static_cast<std::size_t>(p.reduce_rows_local),
+          "-DLANES=" + std::to_string(p.reduce_lanes) + " -DVEC=" + std::to_string(p.reduce_vec)};
+}
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
@@ -37,24 +45,24 @@ void check_vector(const char* op, const char* name, const Tensor& t, std::int64_
     throw Error(std::string(op) + ": " + name + " must be [" + std::to_string(n) + "], got " + shape_string(t.shape()));
 }
 
-// How the first pass splits the layout: rows kernels (inner == 1) take `block` rows of kVec
-// columns per work-item, planes kernels `block` images per group of kLanes work-items;
+// How the first pass splits the layout: rows kernels (inner == 1) take `block` rows of vec
+// columns per work-item, planes kernels `block` images per group of `lanes` work-items;
 // `parts` partials per channel.
 struct Split {
   bool rows = false;
   std::int64_t block = 0, parts = 0;
 };
 
-Split split(const ChannelLayout& l) {
+Split split(const ChannelLayout& l, const ReduceParams& rp) {
   Split s;
   s.rows = l.inner == 1;
   if (s.rows) {
-    s.block = kValuesPerItem / kVec;
+    s.block = kValuesPerItem / rp.vec;
     s.parts = ceil_div(l.outer, s.block);
   } else {
-    const std::int64_t per_plane = ceil_div(l.inner, kLanes * kVec) * kVec;  // values of a plane per work-item
+    const std::int64_t per_plane = ceil_div(l.inner, rp.lanes * rp.vec) * rp.vec;  // values of a plane per work-item
     s.block = std::max<std::int64_t>(1, ceil_div(kValuesPerItem, per_plane));
-    s.parts = ceil_div(l.outer, s.block) * kLanes;
+    s.parts = ceil_div(l.outer, s.block) * rp.lanes;
   }
   return s;
 }
@@ -72,31 +80,35 @@ ChannelLayout nchw_layout(const Tensor& x) {
 }
 
 void channel_moments(Context& ctx, const Tensor& x, const ChannelLayout& l, Tensor& mean, Tensor& var) {
+  const ReduceParams rp = reduce_params(ctx);
   const char* op = "channel_moments";
   check_layout(op, l);
   check_data(op, "x", x, l);
   check_vector(op, "mean", mean, l.channels);
   check_vector(op, "var", var, l.channels);
 
-  const Split s = split(l);
+  const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(3 * s.parts * C));
   const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
   if (s.rows) {
-    ctx.launch(ctx.kernel("reduce.cl", "moments_rows_partial", kOptions), {u(ceil_div(C, kVec)), u(s.parts)},
-               {kRowsLocal, kRowsLocal}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), x.buffer(),
+    ctx.launch(ctx.kernel("reduce.cl", "moments_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
+               {rp.rows_local, rp.rows_local}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), x.buffer(),
                x.offset(), part, 0);
   } else {
-    ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", kOptions), {kLanes, u(C), u(s.parts / kLanes)},
-               {kLanes, 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
+    ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", rp.options),
+               {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
+               {u(rp.lanes), 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
                x.buffer(), x.offset(), part, 0);
   }
-  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", kOptions), {u(C)}, {kLanes}, as_int(C), as_int(s.parts), part, 0,
+  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", rp.options), {u(C)}, {u(rp.lanes)}, as_int(C), as_int(s.parts),
+             part, 0,
              mean.buffer(), mean.offset(), var.buffer(), var.offset());
 }
 
 void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& shift, const ChannelLayout& l,
                   Tensor& sum_a, Tensor& sum_ab) {
+  const ReduceParams rp = reduce_params(ctx);
   const char* op = "channel_sums";
   check_layout(op, l);
   check_data(op, "a", a, l);
@@ -105,17 +117,17 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
   check_vector(op, "sum_a", sum_a, l.channels);
   check_vector(op, "sum_ab", sum_ab, l.channels);
 
-  const Split s = split(l);
+  const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * s.parts * C));
   const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
   if (s.rows) {
-    ctx.launch(ctx.kernel("reduce.cl", "sums_rows_partial", kOptions), {u(ceil_div(C, kVec)), u(s.parts)},
-               {kRowsLocal, kRowsLocal}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), a.buffer(),
+    ctx.launch(ctx.kernel("reduce.cl", "sums_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
+               {rp.rows_local, rp.rows_local}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), a.buffer(),
                a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   } else {
-    ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", kOptions), {kLanes, u(C), u(s.parts / kLanes)},
-               {kLanes, 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
+    ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
+               {u(rp.lanes), 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
                a.buffer(), a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   }
   merge_sums(ctx, part, s.parts, C, sum_a, sum_ab);
@@ -123,6 +135,7 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
 
 void merge_sums(Context& ctx, const Buffer<float>& partials, std::int64_t parts, std::int64_t width, Tensor& out_a,
                 Tensor& out_b) {
+  const ReduceParams rp = reduce_params(ctx);
   if (parts <= 0 || width <= 0)
     throw Error("merge_sums: empty partials (" + std::to_string(parts) + " x " + std::to_string(width) + ")");
   if (static_cast<std::int64_t>(partials.size()) < 2 * parts * width)
@@ -131,7 +144,8 @@ void merge_sums(Context& ctx, const Buffer<float>& partials, std::int64_t parts,
   if (out_a.numel() != width || out_b.numel() != width)
     throw Error("merge_sums: outputs must have " + std::to_string(width) + " values, got " +
                 shape_string(out_a.shape()) + " and " + shape_string(out_b.shape()));
-  ctx.launch(ctx.kernel("reduce.cl", "sums_merge", kOptions), {static_cast<std::size_t>(width)}, {kLanes},
+  ctx.launch(ctx.kernel("reduce.cl", "sums_merge", rp.options), {static_cast<std::size_t>(width)},
+             {static_cast<std::size_t>(rp.lanes)},
              as_int(width), as_int(parts), partials, static_cast<int>(partials.offset()), out_a.buffer(),
              out_a.offset(), out_b.buffer(), out_b.offset());
 }

@@ -106,22 +106,26 @@ SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& 
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 
+// Work-items per group along the channels, from the device profile.
+std::size_t sample_local(const Context& ctx) { return static_cast<std::size_t>(ctx.profile().sample_local); }
+
 }  // namespace
 
 void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out) {
   const SampleSizes s = check_forward("grid_sample_forward", features, coords, out);
   const auto i = as_int;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_forward"),
-             {static_cast<std::size_t>(s.ch), static_cast<std::size_t>(s.b * s.t)}, {64, 1}, i(s.ch), i(s.h), i(s.w),
-             i(s.t), i(s.b * s.t), features.buffer(), features.offset(), coords.buffer(), coords.offset(), out.buffer(),
-             out.offset());
+             {static_cast<std::size_t>(s.ch), static_cast<std::size_t>(s.b * s.t)}, {sample_local(ctx), 1}, i(s.ch),
+             i(s.h), i(s.w), i(s.t), i(s.b * s.t), features.buffer(), features.offset(), coords.buffer(), coords.offset(),
+             out.buffer(), out.offset());
 }
 
 void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
                                     float eps) {
   const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
   const auto i = as_int;
-  ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)}, {16},
+  ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
+             {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
              i(s.ch), i(s.h), i(s.w), i(s.t), i(s.b * s.t), eps, features.buffer(), features.offset(), coords.buffer(),
              coords.offset(), out.buffer(), out.offset());
 }
@@ -140,7 +144,8 @@ void grid_sample_backward(Context& ctx, const GridSampleIndex& index, const Tens
   const std::int64_t pixels = index.height * index.width;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_backward"),
              {static_cast<std::size_t>(ch), static_cast<std::size_t>(pixels), static_cast<std::size_t>(index.batch)},
-             {64, 1, 1}, static_cast<int>(ch), static_cast<int>(pixels), index.pixel_start, index.entry_row,
+             {sample_local(ctx), 1, 1}, static_cast<int>(ch), static_cast<int>(pixels), index.pixel_start,
+             index.entry_row,
              index.entry_weight, dout.buffer(), dout.offset(), dfeatures.buffer(), dfeatures.offset());
 }
 

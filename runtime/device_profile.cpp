@@ -1,0 +1,180 @@
+#include "runtime/device_profile.hpp"
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <initializer_list>
+#include <limits>
+#include <nlohmann/json.hpp>
+#include <sstream>
+
+#include "runtime/error.hpp"
+
+namespace rayonet {
+
+namespace {
+
+struct Parameter {
+  const char* name;
+  int DeviceProfile::*member;
+};
+
+constexpr Parameter kParameters[] = {
+    {"gemm_local", &DeviceProfile::gemm_local},
+    {"gemm_mwg", &DeviceProfile::gemm_mwg},
+    {"gemm_nwg", &DeviceProfile::gemm_nwg},
+    {"gemm_kwg", &DeviceProfile::gemm_kwg},
+    {"gemm_mdimc", &DeviceProfile::gemm_mdimc},
+    {"gemm_ndimc", &DeviceProfile::gemm_ndimc},
+    {"norm_vec", &DeviceProfile::norm_vec},
+    {"norm_rows_per_item", &DeviceProfile::norm_rows_per_item},
+    {"norm_tile", &DeviceProfile::norm_tile},
+    {"norm_local", &DeviceProfile::norm_local},
+    {"reduce_lanes", &DeviceProfile::reduce_lanes},
+    {"reduce_vec", &DeviceProfile::reduce_vec},
+    {"reduce_rows_local", &DeviceProfile::reduce_rows_local},
+    {"pointwise_local", &DeviceProfile::pointwise_local},
+    {"sample_local", &DeviceProfile::sample_local},
+    {"sample_rays_local", &DeviceProfile::sample_rays_local},
+    {"adam_local", &DeviceProfile::adam_local},
+};
+
+bool is_vector_width(int v) { return v == 1 || v == 2 || v == 4 || v == 8 || v == 16; }
+
+DeviceProfile profile_for_class(const std::string& device_class, const DeviceInfo& device, const std::string& where) {
+  if (device_class == "cpu") return cpu_profile();
+  if (device_class == "gpu") return gpu_profile(device);
+  throw Error(where + ": unknown device class '" + device_class + "' (expected cpu or gpu)");
+}
+
+}  // namespace
+
+std::vector<std::pair<std::string, int>> DeviceProfile::parameters() const {
+  std::vector<std::pair<std::string, int>> out;
+  for (const Parameter& p : kParameters) out.emplace_back(p.name, this->*p.member);
+  return out;
+}
+
+void DeviceProfile::set(const std::string& name, int value) {
+  for (const Parameter& p : kParameters)
+    if (name == p.name) {
+      this->*p.member = value;
+      return;
+    }
+  throw Error("device profile: unknown parameter '" + name + "'");
+}
+
+void DeviceProfile::check(const DeviceInfo& device, const std::string& where) const {
+  const auto require = [&](bool ok, const std::string& what) {
+    if (!ok) throw Error(where + ": " + what);
+  };
+  for (const auto& [name, value] : parameters()) require(value >= 0, name + " is negative");
+  require(gemm_local == 0 || gemm_local == 1, "gemm_local must be 0 or 1");
+  require(gemm_mdimc > 0 && gemm_ndimc > 0 && gemm_kwg > 0, "gemm_mdimc, gemm_ndimc and gemm_kwg must be positive");
+  require(gemm_mwg > 0 && gemm_mwg % gemm_mdimc == 0, "gemm_mwg must be a positive multiple of gemm_mdimc");
+  require(gemm_nwg > 0 && gemm_nwg % gemm_ndimc == 0, "gemm_nwg must be a positive multiple of gemm_ndimc");
+  require(is_vector_width(norm_vec) && is_vector_width(reduce_vec), "norm_vec and reduce_vec must be 1, 2, 4, 8 or 16");
+  require(norm_rows_per_item > 0, "norm_rows_per_item must be positive");
+  const std::size_t max_group = device.max_work_group_size;
+  const auto fits = [&](std::size_t items) { return items > 0 && (max_group == 0 || items <= max_group); };
+  const std::string limit = " (the device allows " + std::to_string(max_group) + " work-items per group)";
+  if (gemm_local)
+    require(fits(static_cast<std::size_t>(gemm_mdimc) * static_cast<std::size_t>(gemm_ndimc)),
+            "gemm work-groups of " + std::to_string(gemm_mdimc * gemm_ndimc) + " work-items are too large" + limit);
+  require(fits(static_cast<std::size_t>(norm_tile) * static_cast<std::size_t>(norm_tile)) && fits(norm_local),
+          "norm_tile^2 and norm_local must lie in [1, max work-group size]" + limit);
+  require(fits(reduce_lanes) && fits(static_cast<std::size_t>(reduce_rows_local) * reduce_rows_local),
+          "reduce_lanes and reduce_rows_local^2 must lie in [1, max work-group size]" + limit);
+  require(fits(pointwise_local) && fits(sample_local) && fits(sample_rays_local) && fits(adam_local),
+          "pointwise_local, sample_local, sample_rays_local and adam_local must lie in [1, max work-group size]" +
+              limit);
+  const std::uint64_t tile_bytes = static_cast<std::uint64_t>(gemm_kwg) * (gemm_mwg + gemm_nwg) * sizeof(float);
+  if (gemm_local)
+    require(device.local_mem_bytes == 0 || tile_bytes <= device.local_mem_bytes,
+            "gemm tiles take " + std::to_string(tile_bytes) + " bytes of __local memory, the device has " +
+                std::to_string(device.local_mem_bytes));
+}
+
+DeviceProfile cpu_profile() {
+  DeviceProfile p;
+  p.device_class = "cpu";
+  return p;
+}
+
+DeviceProfile gpu_profile(const DeviceInfo& device) {
+  DeviceProfile p;
+  p.device_class = "gpu";
+  p.gemm_local = 1;
+  // 16 x 16 groups computing 64 x 64 tiles (4 x 4 per work-item) with K in steps of 16: 8 KiB
+  // of __local memory. Smaller devices get 8 x 8 groups and 32 x 32 tiles (4 KiB).
+  const bool small = (device.max_work_group_size != 0 && device.max_work_group_size < 256) ||
+                     (device.local_mem_bytes != 0 && device.local_mem_bytes < 16 * 1024);
+  const int dim = small ? 8 : 16;
+  p.gemm_mdimc = p.gemm_ndimc = dim;
+  p.gemm_mwg = p.gemm_nwg = 4 * dim;
+  p.gemm_kwg = 16;
+  // GPUs want many short work-items with narrow loads rather than few long ones.
+  p.norm_vec = 4;
+  p.norm_rows_per_item = 16;
+  p.reduce_vec = 4;
+  p.sample_rays_local = 64;
+  if (device.max_work_group_size != 0) {  // one-dimensional groups no larger than the device allows
+    const int most = static_cast<int>(std::min<std::size_t>(device.max_work_group_size, 256));
+    for (int* local : {&p.pointwise_local, &p.adam_local, &p.sample_local, &p.sample_rays_local})
+      *local = std::min(*local, most);
+  }
+  return p;
+}
+
+DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device) {
+  const std::string where = "device profile file " + path;
+  std::ifstream in(path);
+  if (!in) throw Error(where + ": cannot be read");
+  std::stringstream text;
+  text << in.rdbuf();
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text.str());
+  } catch (const nlohmann::json::parse_error& e) {
+    throw Error(where + ": not valid JSON (" + e.what() + ")");
+  }
+  if (!j.is_object() || !j.contains("class") || !j["class"].is_string())
+    throw Error(where + ": expected an object with a \"class\" string (cpu or gpu)");
+  for (const auto& [key, value] : j.items())
+    if (key != "class" && key != "parameters") throw Error(where + ": unknown key '" + key + "'");
+  DeviceProfile p = profile_for_class(j["class"].get<std::string>(), device, where);
+  if (j.contains("parameters")) {
+    const auto& params = j["parameters"];
+    if (!params.is_object()) throw Error(where + ": \"parameters\" must be an object of integers");
+    for (const auto& [key, value] : params.items()) {
+      if (!value.is_number_integer() || value.get<long long>() < 0 ||
+          value.get<long long>() > std::numeric_limits<int>::max())
+        throw Error(where + ": parameter '" + key + "' must be a non-negative integer");
+      try {
+        p.set(key, value.get<int>());
+      } catch (const Error&) {
+        throw Error(where + ": unknown parameter '" + key + "'");
+      }
+    }
+  }
+  p.origin = "file " + path;
+  p.check(device, where);
+  return p;
+}
+
+DeviceProfile choose_profile(const DeviceInfo& device) {
+  const char* env = std::getenv("RAYONET_DEVICE_PROFILE");
+  const std::string forced = env ? env : "";
+  if (forced.empty()) {
+    DeviceProfile p = device.is_gpu ? gpu_profile(device) : cpu_profile();
+    p.origin = "device type";
+    return p;
+  }
+  if (forced != "cpu" && forced != "gpu") return read_profile_file(forced, device);
+  DeviceProfile p = profile_for_class(forced, device, "RAYONET_DEVICE_PROFILE");
+  p.origin = "RAYONET_DEVICE_PROFILE=" + forced;
+  p.check(device, "RAYONET_DEVICE_PROFILE=" + forced + " on " + device.name);
+  return p;
+}
+
+}  // namespace rayonet

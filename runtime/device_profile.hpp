@@ -1,0 +1,59 @@
+// A device profile: the class of device a kernel variant is tuned for and the -D parameters
+// and local sizes each kernel family is built and launched with. The Context holds one; ops
+// take their parameters from it, and the parameters reach programs through build options, so
+// the program cache (keyed by source hash and options) keeps the variants apart.
+#pragma once
+
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "runtime/device.hpp"
+
+namespace rayonet {
+
+struct DeviceProfile {
+  // "cpu": PoCL-on-a-CPU tuning (work-items as loops, caches instead of __local memory).
+  // "gpu": work-group tiles staged in __local memory, wider groups.
+  std::string device_class = "cpu";
+  std::string origin;  // how it was chosen: "device type", "RAYONET_DEVICE_PROFILE=gpu", "file X"
+
+  // GEMM (core/ops/gemm.cpp). gemm_local 0: gemm_tiled (kernels/gemm.cl), a TM x 32 register
+  // tile per work-item; 1: gemm_local (kernels/gemm_local.cl), an MWG x NWG tile per group of
+  // NDIMC x MDIMC work-items, KWG values of K at a time in __local memory.
+  int gemm_local = 0;
+  int gemm_mwg = 64, gemm_nwg = 64, gemm_kwg = 16, gemm_mdimc = 16, gemm_ndimc = 16;
+  // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
+  // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
+  int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;
+  // Channel reductions (kernels/reduce.cl): LANES work-items per planes group, VEC-float loads,
+  // rows kernels in reduce_rows_local x reduce_rows_local groups.
+  int reduce_lanes = 64, reduce_vec = 8, reduce_rows_local = 8;
+  // Local sizes of the one-dimensional kernels.
+  int pointwise_local = 256, sample_local = 64, sample_rays_local = 16, adam_local = 256;
+
+  // Every parameter by name (the names a profile file uses), in a fixed order.
+  std::vector<std::pair<std::string, int>> parameters() const;
+  // Sets a parameter by name; throws Error for a name that is not one.
+  void set(const std::string& name, int value);
+  // Throws Error (naming `where`) when the parameters cannot run on the device: sizes that do
+  // not divide, groups larger than the device allows, tiles larger than its __local memory.
+  void check(const DeviceInfo& device, const std::string& where) const;
+};
+
+// The built-in profiles. cpu_profile's parameters are the ones each kernel had before
+// profiles existed; gpu_profile picks 16 x 16 work-groups, or 8 x 8 when the device's group
+// or __local limits are smaller.
+DeviceProfile cpu_profile();
+DeviceProfile gpu_profile(const DeviceInfo& device);
+
+// A profile file: {"class": "cpu" | "gpu", "parameters": {"gemm_mwg": 32, ...}}: the class's
+// built-in profile with the given parameters replaced. Throws Error naming the file for an
+// unreadable file, bad JSON, an unknown class or parameter, or parameters that cannot run.
+DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device);
+
+// The profile a Context on `device` uses: RAYONET_DEVICE_PROFILE (cpu, gpu, or a profile
+// file's path) when set, else gpu for GPUs and cpu for every other device.
+DeviceProfile choose_profile(const DeviceInfo& device);
+
+}  // namespace rayonet

@@ -1,0 +1,103 @@
+// The gpu profile's GEMM (gemm_local, tiles in __local memory) against the cpu profile's
+// (gemm_tiled) on the same device: both add each output's terms in increasing k with one fma
+// each, so the products agree bit for bit; only the sigmoid's exp may differ in the last place.
+#include <cstring>
+#include <map>
+
+#include "core/ops/gemm.hpp"
+#include "tests/testing.hpp"
+
+namespace rayonet {
+
+namespace {
+
+// A context on the test device with RAYONET_DEVICE_PROFILE=profile, made once and kept (see
+// testing::device() for why it is never destroyed).
+Context& context_with(const std::string& profile) {
+  static std::map<std::string, Context*> contexts;
+  Context*& ctx = contexts[profile];
+  if (!ctx) {
+    testing::ScopedVariable forced("RAYONET_DEVICE_PROFILE", profile);
+    ctx = new Context(testing::device().device(), ContextOptions{});
+  }
+  return *ctx;
+}
+
+struct ProfileCase {
+  int m, n, k, batch;
+  bool ta, tb;
+  float alpha, beta;
+  bool bias, relu, scale, out2, sigmoid;
+};
+
+struct Outputs {
+  std::vector<float> c, out2;
+};
+
+Outputs run_case(Context& ctx, const ProfileCase& p) {
+  const std::int64_t a_size = std::int64_t{p.m} * p.k, b_size = std::int64_t{p.k} * p.n;
+  const std::int64_t c_size = std::int64_t{p.m} * p.n;
+  const Tensor a = Tensor::from_host(ctx, {p.batch * a_size}, testing::random_vector(p.batch * a_size, 1));
+  const Tensor b = Tensor::from_host(ctx, {p.batch * b_size}, testing::random_vector(p.batch * b_size, 2));
+  Tensor c = Tensor::from_host(ctx, {p.batch * c_size}, testing::random_vector(p.batch * c_size, 3));
+  const Tensor bias = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 4));
+  const Tensor scale = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 5, 0.5f, 2.0f));
+  const Tensor shift = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 6));
+  Tensor out2 = Tensor::zeros(ctx, {p.batch * c_size});
+  GemmEpilogue e;
+  e.bias = p.bias ? &bias : nullptr;
+  e.relu = p.relu;
+  e.scale = p.scale ? &scale : nullptr;
+  e.sigmoid = p.sigmoid;
+  if (p.out2) {
+    e.out2 = &out2;
+    e.out2_scale = &scale;
+    e.out2_shift = &shift;
+  }
+  GemmShape s;
+  s.m = p.m;
+  s.n = p.n;
+  s.k = p.k;
+  s.trans_a = p.ta ? Transpose::Yes : Transpose::No;
+  s.trans_b = p.tb ? Transpose::Yes : Transpose::No;
+  s.alpha = p.alpha;
+  s.beta = p.beta;
+  const MatrixRef ar{&a.buffer(), 0, p.ta ? p.m : p.k}, br{&b.buffer(), 0, p.tb ? p.k : p.n}, cr{&c.buffer(), 0, p.n};
+  gemm_strided_batched(ctx, s, ar, a_size, br, b_size, cr, c_size, p.batch, e);
+  return {c.to_host(ctx), out2.to_host(ctx)};
+}
+
+bool same_bits(const std::vector<float>& x, const std::vector<float>& y) {
+  return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(float)) == 0;
+}
+
+}  // namespace
+
+TEST(GemmProfiles, LocalTilesMatchRegisterTiles) {
+  ASSERT_EQ(context_with("gpu").profile().gemm_local, 1);
+  ASSERT_EQ(context_with("cpu").profile().gemm_local, 0);
+  const ProfileCase cases[] = {
+      // m, n, k, batch, ta, tb, alpha, beta, bias, relu, scale, out2, sigmoid
+      {37, 45, 70, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // partial tiles, packed B
+      {64, 128, 64, 1, false, false, 0.5f, 0.0f, true, true, false, false, false},   // whole tiles
+      {130, 96, 33, 1, true, false, 1.0f, 0.75f, true, false, false, false, false},  // op(A) transposed, beta
+      {20, 200, 50, 1, false, true, 1.0f, 0.0f, false, true, true, true, false},     // op(B) transposed, scale, out2
+      {9, 17, 3, 3, true, true, 2.0f, -1.0f, true, false, false, false, false},      // batched, one tile
+      {8, 32, 5000, 2, false, false, 1.0f, 0.5f, true, true, false, false, false},   // split K
+      {16, 256, 4200, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // B read in place, split K
+      {33, 40, 20, 1, false, false, 1.0f, 0.0f, true, false, false, false, true},    // sigmoid
+  };
+  for (const ProfileCase& p : cases) {
+    SCOPED_TRACE(::testing::Message() << p.m << " x " << p.n << " x " << p.k << " batch " << p.batch);
+    const Outputs tiled = run_case(context_with("cpu"), p);
+    const Outputs local = run_case(context_with("gpu"), p);
+    if (p.sigmoid) {
+      EXPECT_TRUE(testing::all_close(local.c, tiled.c, 1e-6, 1e-6));
+    } else {
+      EXPECT_TRUE(same_bits(local.c, tiled.c)) << testing::all_close(local.c, tiled.c, 0, 0).message();
+    }
+    EXPECT_TRUE(same_bits(local.out2, tiled.out2)) << testing::all_close(local.out2, tiled.out2, 0, 0).message();
+  }
+}
+
+}  // namespace rayonet
