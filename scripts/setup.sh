@@ -10,6 +10,9 @@ packages=(
   python3-dev python3-venv
   # OpenCL: the ICD loader, headers, and PoCL as the CPU device everywhere.
   ocl-icd-opencl-dev opencl-headers opencl-clhpp-headers pocl-opencl-icd clinfo
+  # Oclgrind, the OpenCL simulator: kernels checked for data races and uninitialised reads
+  # (ctest -L oclgrind).
+  oclgrind
   # Host math, images, meshes.
   libeigen3-dev libopencv-dev libopenmesh-dev libnanoflann-dev
   # .npz archives (the ONet / 3D-R2N2 ShapeNet layout).

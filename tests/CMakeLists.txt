@@ -126,3 +126,45 @@ add_test(NAME ops.gpu_profile
   COMMAND rayonet_tests "--gtest_filter=*Gemm*:*BatchNorm*:*Cbn*:*Reduce*")
 set_tests_properties(ops.gpu_profile PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
 set_property(TEST ops.gpu_profile APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE_PROFILE=gpu")
+
+# Label oclgrind (ctest -L oclgrind): each kernel family's tests at small shapes under Oclgrind,
+# the OpenCL simulator, with each device profile forced; any diagnostic fails the test
+# (tests/oclgrind/run_oclgrind.sh). Registered where oclgrind is installed (scripts/setup.sh),
+# not in the sanitizer build (Oclgrind's runtime is preloaded into the process).
+# --without-uninitialized, Oclgrind 21.10's limits: its uninitialised-value check aborts on
+# LLVM's freeze instruction (gemm_pack_b, gemm_local, im2col_panels), and it does not see
+# clEnqueueFillBuffer, so memory set by Context::fill (Tensor::zeros, batch norm's running
+# statistics, Adam's m and v) reads as uninitialised; those families run with the other checks.
+find_program(RAYONET_OCLGRIND oclgrind)
+if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
+  function(rayonet_oclgrind_test family filter)  # ARGN: run_oclgrind.sh flags
+    foreach(profile cpu gpu)
+      set(name "oclgrind.${family}.${profile}")
+      add_test(NAME ${name}
+        COMMAND bash "${CMAKE_CURRENT_SOURCE_DIR}/oclgrind/run_oclgrind.sh" ${ARGN} $<TARGET_FILE:rayonet_tests>
+                "--gtest_filter=${filter}")
+      set_tests_properties(${name} PROPERTIES LABELS oclgrind ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 300)
+      set_property(TEST ${name} APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE_PROFILE=${profile}")
+    endforeach()
+  endfunction()
+  rayonet_oclgrind_test(gemm
+    "AwkwardSizes/GemmTest.*/7x7x7_TA_TB_7:AwkwardSizes/GemmTest.*/33x7x1_TA_2:Views/GemmStridedTest.*/TT_packed:Gemm.OutputMaskMarksExactlyTheNonzeroBlocks:Gemm.NonzeroMaskOfAnyMatrixMatchesTheHost"
+    --without-uninitialized)
+  rayonet_oclgrind_test(conv2d
+    "ResNetShapes/Conv2dTest.*/k3s1p1_n1c33_7x7_o7:ResNetShapes/Conv2dTest.*/k3s2p1_n1c7_7x13_o1"
+    --without-uninitialized)
+  rayonet_oclgrind_test(batchnorm
+    "AwkwardSizes/BatchNormTest.*/1d_7x7_plain_train:AwkwardSizes/BatchNormTest.*/2d_3x7x5x5_affine_train:AwkwardSizes/BatchNormTest.*/1d_1x7_affine_eval"
+    --without-uninitialized)
+  rayonet_oclgrind_test(cbn
+    "AwkwardSizes/CbnTest.*/3x7x7_train_relu:AwkwardSizes/CbnTest.*/1x1x7_eval_relu" --without-uninitialized)
+  rayonet_oclgrind_test(adam "Adam.SeveralStepsMatchTorchFormulaInDouble:Adam.ZeroGrad" --without-uninitialized)
+  rayonet_oclgrind_test(reduce "AwkwardSizes/ReduceTest.*/rows_3x7:AwkwardSizes/ReduceTest.*/nchw_3x7x5x5")
+  rayonet_oclgrind_test(pointwise
+    "AwkwardSizes/PointwiseTest.MatchesDoubleReference/7:AwkwardSizes/PointwiseTest.MatchesDoubleReference/3x7x13")
+  rayonet_oclgrind_test(sample "Sizes/SampleTest.*/1x7_7x13_33rays")
+  rayonet_oclgrind_test(upsample "Upsample.AccumulatesThreeMapsOfDifferentSizes")
+  rayonet_oclgrind_test(pool "GlobalAvgPool.ForwardAndBackwardMatchReference")
+  rayonet_oclgrind_test(loss "AwkwardSizes/LossTest.MatchesDoubleReference/5x37")
+  rayonet_oclgrind_test(concat "Concat.ColumnsRoundTrip:Concat.ChannelsRoundTrip")
+endif()
