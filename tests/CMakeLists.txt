@@ -121,11 +121,15 @@ if(NOT RAYONET_SANITIZE)
 endif()
 
 # The op tests of the kernels a device profile tunes (GEMM, batch norm, CBN, reductions), again
-# with the gpu profile forced: the kernels a GPU runs, tested on whatever device is here.
-add_test(NAME ops.gpu_profile
-  COMMAND rayonet_tests "--gtest_filter=*Gemm*:*BatchNorm*:*Cbn*:*Reduce*")
-set_tests_properties(ops.gpu_profile PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
-set_property(TEST ops.gpu_profile APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE_PROFILE=gpu")
+# with the gpu profile forced: the kernels a GPU runs, tested on whatever device is here. Not in
+# the sanitizer build: it runs the same wrappers under the cpu profile (only the GEMM launches a
+# different kernel), and these 2 minutes here would be several under the sanitizers.
+if(NOT RAYONET_SANITIZE)
+  add_test(NAME ops.gpu_profile
+    COMMAND rayonet_tests "--gtest_filter=*Gemm*:*BatchNorm*:*Cbn*:*Reduce*")
+  set_tests_properties(ops.gpu_profile PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}" TIMEOUT 600)
+  set_property(TEST ops.gpu_profile APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE_PROFILE=gpu")
+endif()
 
 # Label oclgrind (ctest -L oclgrind): each kernel family's tests at small shapes under Oclgrind,
 # the OpenCL simulator, with each device profile forced; any diagnostic fails the test
