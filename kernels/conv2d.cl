@@ -4,8 +4,7 @@
 //   im2col_panels:    x -> col, laid out as the panels the forward GEMM reads
 //   im2col_rows:      x -> col^T (rows = output pixels), read in place by the weight gradient
 //   col2im:           col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
-//   conv2d_bias_fill: y[n][c][p] = bias[c] (the GEMM then accumulates onto it)
-//   conv2d_bias_grad: db[c] = sum over n, p of dy[n][c][p], one work-group per channel
+// (The bias kernels, which no kernel size changes, are in conv2d_bias.cl.)
 // All sums run in a fixed order: no atomics, bitwise-reproducible results.
 
 // The kernel size and stride are compile-time constants, so that the tap loops unroll and the
@@ -18,9 +17,6 @@
 #endif
 #ifndef STRIDE
 #define STRIDE 1
-#endif
-#ifndef BIAS_GRAD_LOCAL
-#define BIAS_GRAD_LOCAL 64  // work-group size of conv2d_bias_grad; a power of two
 #endif
 
 // im2col straight into the GEMM's panel layout (core/ops/gemm.hpp: gemm_panel_layout):
@@ -94,32 +90,4 @@ __kernel void col2im(const int H, const int W, const int pad, const int OH, cons
       if (ow >= 0 && ow < OW) acc += src[(kh * KW + kw) * P + oh * OW + ow];
   }
   dx[dx_off + (nc * H + h) * W + w] = acc;
-}
-
-__kernel void conv2d_bias_fill(const int C, const int P, __global const float* bias, const int bias_off,
-                               __global float* y, const int y_off) {
-  const int p = get_global_id(0);
-  const int c = get_global_id(1);
-  const int n = get_global_id(2);
-  if (p >= P || c >= C) return;
-  y[y_off + (n * C + c) * P + p] = bias[bias_off + c];
-}
-
-// Each lane sums a STRIDEd slice of the channel, then a tree reduction in local memory.
-__kernel __attribute__((reqd_work_group_size(BIAS_GRAD_LOCAL, 1, 1))) void conv2d_bias_grad(
-    const int N, const int C, const int P, __global const float* dy, const int dy_off, __global float* db,
-    const int db_off) {
-  __local float partial[BIAS_GRAD_LOCAL];
-  const int lane = get_local_id(0);
-  const int c = get_group_id(1);
-  float acc = 0.0f;
-  for (int n = 0; n < N; ++n)
-    for (int p = lane; p < P; p += BIAS_GRAD_LOCAL) acc += dy[dy_off + (n * C + c) * P + p];
-  partial[lane] = acc;
-  barrier(CLK_LOCAL_MEM_FENCE);
-  for (int s = BIAS_GRAD_LOCAL / 2; s > 0; s >>= 1) {
-    if (lane < s) partial[lane] += partial[lane + s];
-    barrier(CLK_LOCAL_MEM_FENCE);
-  }
-  if (lane == 0) db[db_off + c] = partial[0];
 }

@@ -2,13 +2,17 @@
 
 #include <unistd.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <filesystem>
+#include <exception>
 #include <fstream>
+#include <set>
 #include <sstream>
+#include <thread>
 #include <vector>
 
 #include "rayonet/version.hpp"
@@ -38,6 +42,18 @@ std::string build_log(cl_program program, cl_device_id device) {
   clGetProgramBuildInfo(program, device, CL_PROGRAM_BUILD_LOG, size, log.data(), nullptr);
   while (!log.empty() && (log.back() == '\0' || log.back() == '\n')) log.pop_back();
   return log;
+}
+
+// The program's binary for its one device ("" when the driver gives none). On PoCL this
+// compiles every kernel of the program.
+std::string program_binary(cl_program program) {
+  size_t size = 0;
+  if (clGetProgramInfo(program, CL_PROGRAM_BINARY_SIZES, sizeof size, &size, nullptr) != CL_SUCCESS || size == 0)
+    return "";
+  std::string binary(size, '\0');
+  unsigned char* ptr = reinterpret_cast<unsigned char*>(binary.data());
+  if (clGetProgramInfo(program, CL_PROGRAM_BINARIES, sizeof ptr, &ptr, nullptr) != CL_SUCCESS) return "";
+  return binary;
 }
 
 std::string choose_base_options(const DeviceInfo& d) {
@@ -74,12 +90,12 @@ std::string ProgramCache::disk_entry_path(const std::string& source, const std::
   return (fs::path(disk_dir_) / ("program-" + hex64(h) + ".bin")).string();
 }
 
-cl_program ProgramCache::build_from_source(const std::string& label, const std::string& source,
+cl_program ProgramCache::build_from_source(cl_context context, const std::string& label, const std::string& source,
                                            const std::string& options) {
   const char* text = source.c_str();
   const size_t length = source.size();
   cl_int err = CL_SUCCESS;
-  cl_program program = clCreateProgramWithSource(context_, 1, &text, &length, &err);
+  cl_program program = clCreateProgramWithSource(context, 1, &text, &length, &err);
   RAYONET_CL_CHECK(err);
   const std::string all_options = base_options_ + " " + options;
   err = clBuildProgram(program, 1, &device_.id, all_options.c_str(), nullptr, nullptr);
@@ -89,7 +105,6 @@ cl_program ProgramCache::build_from_source(const std::string& label, const std::
     if (err == CL_BUILD_PROGRAM_FAILURE || err == CL_INVALID_BUILD_OPTIONS) throw BuildError(label, all_options, log);
     throw ClError(err, "clBuildProgram", label);
   }
-  stats_.builds++;
   return program;
 }
 
@@ -103,9 +118,12 @@ cl_program ProgramCache::load_from_disk(const std::string& path, const std::stri
   std::string payload(header.size, '\0');
   if (!in.read(payload.data(), static_cast<std::streamsize>(header.size))) return nullptr;
   if (fnv1a64(payload) != header.checksum) return nullptr;
+  return load_binary(payload, options);
+}
 
-  const auto* bytes = reinterpret_cast<const unsigned char*>(payload.data());
-  const size_t size = payload.size();
+cl_program ProgramCache::load_binary(const std::string& binary, const std::string& options) {
+  const auto* bytes = reinterpret_cast<const unsigned char*>(binary.data());
+  const size_t size = binary.size();
   cl_int binary_status = CL_SUCCESS, err = CL_SUCCESS;
   cl_program program = clCreateProgramWithBinary(context_, 1, &device_.id, &size, &bytes, &binary_status, &err);
   if (err != CL_SUCCESS || binary_status != CL_SUCCESS) {
@@ -120,14 +138,8 @@ cl_program ProgramCache::load_from_disk(const std::string& path, const std::stri
   return program;
 }
 
-void ProgramCache::store_to_disk(const std::string& path, cl_program program) {
-  size_t size = 0;
-  if (clGetProgramInfo(program, CL_PROGRAM_BINARY_SIZES, sizeof size, &size, nullptr) != CL_SUCCESS || size == 0)
-    return;
-  std::string payload(size, '\0');
-  unsigned char* ptr = reinterpret_cast<unsigned char*>(payload.data());
-  if (clGetProgramInfo(program, CL_PROGRAM_BINARIES, sizeof ptr, &ptr, nullptr) != CL_SUCCESS) return;
-
+void ProgramCache::store_to_disk(const std::string& path, const std::string& payload) {
+  if (path.empty() || payload.empty()) return;
   // The disk cache is an optimisation: any failure here leaves the cache without the entry.
   std::error_code ec;
   fs::create_directories(disk_dir_, ec);
@@ -139,12 +151,25 @@ void ProgramCache::store_to_disk(const std::string& path, cl_program program) {
   header.checksum = fnv1a64(payload);
   FILE* f = std::fopen(tmp.c_str(), "wb");
   if (!f) return;
-  bool ok = std::fwrite(&header, sizeof header, 1, f) == 1 && std::fwrite(payload.data(), 1, size, f) == size;
+  bool ok = std::fwrite(&header, sizeof header, 1, f) == 1 &&
+            std::fwrite(payload.data(), 1, payload.size(), f) == payload.size();
   ok = (std::fflush(f) == 0) && ok;
   ok = (fsync(fileno(f)) == 0) && ok;
   ok = (std::fclose(f) == 0) && ok;
   if (ok) fs::rename(tmp, path, ec);
   if (!ok || ec) fs::remove(tmp, ec);
+}
+
+void ProgramCache::announce_build(const std::string& label, const std::string& options, double seconds) {
+  // A compile takes seconds on a CPU device: say what is happening, once per cache, then one
+  // line per program. A warm disk cache compiles nothing and prints nothing. Called with
+  // mutex_ held.
+  if (stats_.builds == 0)
+    std::fprintf(stderr, "rayonet: compiling OpenCL kernels for %s (%s)\n", device_.name.c_str(),
+                 disk_dir_.empty() ? "the disk cache is off" : ("one time: cached in " + disk_dir_).c_str());
+  stats_.builds++;
+  std::fprintf(stderr, "rayonet:   program %zu: %s%s compiled in %.1f s\n", stats_.builds, label.c_str(),
+               options.empty() ? "" : (" " + options).c_str(), seconds);
 }
 
 cl_program ProgramCache::program(const std::string& label, const std::string& source, const std::string& options) {
@@ -164,20 +189,84 @@ cl_program ProgramCache::program(const std::string& label, const std::string& so
       stats_.disk_rejects++;
   }
   if (!program) {
-    // A compile takes seconds on a CPU device: say what is happening, once per cache, then
-    // one line per program. A warm disk cache compiles nothing and prints nothing.
-    if (stats_.builds == 0)
-      std::fprintf(stderr, "rayonet: compiling OpenCL kernels for %s (%s)\n", device_.name.c_str(),
-                   disk_dir_.empty() ? "the disk cache is off" : ("one time: cached in " + disk_dir_).c_str());
     const auto t0 = std::chrono::steady_clock::now();
-    program = build_from_source(label, source, options);
-    std::fprintf(stderr, "rayonet:   program %zu: %s%s compiled in %.1f s\n", stats_.builds, label.c_str(),
-                 options.empty() ? "" : (" " + options).c_str(),
-                 std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    if (!path.empty()) store_to_disk(path, program);
+    program = build_from_source(context_, label, source, options);
+    announce_build(label, options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    if (!path.empty()) store_to_disk(path, program_binary(program));
   }
   programs_.emplace(key, program);
   return program;
+}
+
+struct ProgramCache::Build {
+  std::string label, source, options, path;
+  std::string binary;  // filled by a worker
+  std::exception_ptr error;
+};
+
+void ProgramCache::compile_in_workers(std::vector<Build>& builds) {
+  std::atomic<std::size_t> next{0};
+  const auto work = [&] {
+    const cl_context_properties props[] = {CL_CONTEXT_PLATFORM,
+                                           reinterpret_cast<cl_context_properties>(device_.platform), 0};
+    cl_int err = CL_SUCCESS;
+    cl_context context = clCreateContext(props, 1, &device_.id, nullptr, nullptr, &err);
+    for (std::size_t i = next++; i < builds.size(); i = next++) {
+      Build& b = builds[i];
+      try {
+        RAYONET_CL_CHECK(err);
+        const auto t0 = std::chrono::steady_clock::now();
+        cl_program program = build_from_source(context, b.label, b.source, b.options);
+        // The binary holds every kernel of the program compiled, the larger part of the work.
+        b.binary = program_binary(program);
+        clReleaseProgram(program);
+        store_to_disk(b.path, b.binary);
+        std::lock_guard<std::mutex> lock(mutex_);
+        announce_build(b.label, b.options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+      } catch (...) {
+        b.error = std::current_exception();
+      }
+    }
+    if (context) clReleaseContext(context);
+  };
+  const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  std::vector<std::thread> workers;
+  for (std::size_t t = 1; t < std::min<std::size_t>(cores, builds.size()); ++t) workers.emplace_back(work);
+  work();
+  for (std::thread& w : workers) w.join();
+}
+
+void ProgramCache::prebuild(const std::vector<ProgramRequest>& requests) {
+  std::vector<Build> builds;
+  std::set<std::pair<std::string, std::string>> queued;
+  {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const ProgramRequest& r : requests) {
+      std::string source = kernel_source(r.source_name);
+      const auto key = std::make_pair(hex64(fnv1a64(source)), r.options);
+      if (programs_.count(key) || !queued.insert(key).second) continue;
+      const std::string path = disk_entry_path(source, r.options);
+      if (!path.empty() && fs::exists(path)) {
+        if (cl_program program = load_from_disk(path, r.options)) {
+          stats_.disk_hits++;
+          programs_.emplace(key, program);
+          continue;
+        }
+        stats_.disk_rejects++;
+      }
+      builds.push_back({r.source_name, std::move(source), r.options, path, "", nullptr});
+    }
+  }
+  compile_in_workers(builds);
+  for (const Build& b : builds)
+    if (b.error) std::rethrow_exception(b.error);
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Build& b : builds) {
+    // A driver that gives no binary, or one this context does not take, compiles here again.
+    cl_program program = b.binary.empty() ? nullptr : load_binary(b.binary, b.options);
+    if (!program) program = build_from_source(context_, b.label, b.source, b.options);
+    programs_.emplace(std::make_pair(hex64(fnv1a64(b.source)), b.options), program);
+  }
 }
 
 cl_kernel ProgramCache::kernel_from_source(const std::string& label, const std::string& source,

@@ -4,7 +4,8 @@
 // are written atomically, and an entry that fails to verify or load is rebuilt from source.
 // Compiling from source is announced on stderr (the device and the cache folder, then a line
 // per program), since a cold cache takes seconds to minutes on a CPU device; cache hits are
-// silent.
+// silent. prebuild() compiles the programs a command is known to need up front, one per core
+// at a time.
 #pragma once
 
 #include <CL/cl.h>
@@ -15,10 +16,17 @@
 #include <string>
 #include <tuple>
 #include <utility>
+#include <vector>
 
 #include "runtime/device.hpp"
 
 namespace rayonet {
+
+// One program of an embedded kernel file (kernel_sources.hpp): the file and its options.
+struct ProgramRequest {
+  std::string source_name;
+  std::string options;
+};
 
 struct ProgramCacheStats {
   std::size_t memory_hits = 0;
@@ -43,6 +51,12 @@ class ProgramCache {
   // A kernel of the embedded source file `source_name` (see kernel_sources.hpp).
   cl_kernel kernel(const std::string& source_name, const std::string& kernel_name, const std::string& options = "");
 
+  // Builds, or loads from disk, every program of `requests` that is not in memory yet, up to
+  // one per core at a time. PoCL compiles on the thread that asks and one compile at a time
+  // per OpenCL context, so each worker compiles in an OpenCL context of its own and the
+  // binary is then loaded into this cache's context. Throws BuildError as program() does.
+  void prebuild(const std::vector<ProgramRequest>& requests);
+
   // A kernel from source text given directly (tests, generated code).
   cl_kernel kernel_from_source(const std::string& label, const std::string& source,
                                const std::string& kernel_name, const std::string& options = "");
@@ -57,9 +71,16 @@ class ProgramCache {
   ProgramCacheStats stats() const;
 
  private:
-  cl_program build_from_source(const std::string& label, const std::string& source, const std::string& options);
+  struct Build;  // one program compiled from source in a worker's context, for prebuild()
+
+  cl_program build_from_source(cl_context context, const std::string& label, const std::string& source,
+                               const std::string& options);
   cl_program load_from_disk(const std::string& path, const std::string& options);
-  void store_to_disk(const std::string& path, cl_program program);
+  cl_program load_binary(const std::string& binary, const std::string& options);
+  void store_to_disk(const std::string& path, const std::string& binary);
+  // The compile-from-source notice: the banner before the first, then this program's line.
+  void announce_build(const std::string& label, const std::string& options, double seconds);
+  void compile_in_workers(std::vector<Build>& builds);
 
   cl_context context_;
   DeviceInfo device_;

@@ -7,6 +7,7 @@
 #include "core/inference/reconstruct.hpp"
 #include "core/io/image.hpp"
 #include "core/model/checkpoint.hpp"
+#include "core/model/network_programs.hpp"
 #include "rayonet/rayonet.hpp"
 
 namespace rayonet {
@@ -19,6 +20,7 @@ struct Reconstructor::Impl {
   Impl(const std::string& model_path, const std::string& device)
       : ctx(device), net(ctx, checkpoint_config(model_path)) {
     load_checkpoint(ctx, model_path, net.weights());
+    ctx.programs().prebuild(inference_programs());
   }
 
   ReconstructionResult run(const Image& image, const ReconstructOptions& options, const ProgressCallback& progress) {

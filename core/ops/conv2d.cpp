@@ -30,10 +30,12 @@ struct Geometry {
   Shape w_shape() const { return {cout, cin, kh, kw}; }
   // conv2d.cl is compiled for each kernel size and stride.
   std::string options() const {
-    return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride) +
-           " -DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
+    return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride);
   }
 };
+
+// conv2d_bias.cl, one program for every geometry.
+const std::string kBiasOptions = "-DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
 
 Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dParams& p) {
   check_nchw(op, "input", x);
@@ -101,7 +103,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   s.n = g.p();
   s.k = g.k();
   if (bias) {
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_fill", g.options()), {sz(g.p()), sz(g.cout), sz(g.n)},
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions), {sz(g.p()), sz(g.cout), sz(g.n)},
                {kLocal, 1, 1}, i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
     s.beta = 1.0f;
   }
@@ -192,7 +194,7 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     }
   }
   if (with_bias)
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_grad", g.options()), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
                i32(g.cout), i32(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(), grads.bias.offset());
   return grads;
 }

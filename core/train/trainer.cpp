@@ -13,6 +13,7 @@
 #include "core/data/scheduler.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/model/checkpoint.hpp"
+#include "core/model/network_programs.hpp"
 #include "core/model/rayonet.hpp"
 #include "core/ops/adam.hpp"
 #include "core/ops/loss.hpp"
@@ -235,6 +236,7 @@ TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir,
   }
   if (comm->size() > 1) s.broadcast_state();
   if (lead) write_file_atomically(s.path("config.json"), [&](std::ostream& out) { out << to_json_text(c); });
+  ctx.programs().prebuild(training_programs());
 }
 
 TrainingRun::~TrainingRun() = default;

@@ -63,6 +63,36 @@ TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
   fs::remove_all(dir);
 }
 
+TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
+  const std::string dir = fresh_dir("prebuild");
+  const std::vector<ProgramRequest> requests = {{"selftest.cl", ""},
+                                                {"pool.cl", "-DPOOL_K=2 -DPOOL_STRIDE=2 -DPOOL_PAD=0"},
+                                                {"selftest.cl", ""},
+                                                {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=1 -DPOOL_PAD=1"}};
+  {
+    Context ctx("", ContextOptions{dir, false});
+    ctx.programs().prebuild(requests);
+    EXPECT_EQ(ctx.programs().stats().builds, 3u);  // the repeated request is built once
+    for (const ProgramRequest& r : requests)
+      EXPECT_TRUE(fs::exists(ctx.programs().disk_entry_path(kernel_source(r.source_name), r.options)));
+    // The prebuilt programs serve kernels without another build, and they run.
+    cl_kernel saxpy = ctx.kernel("selftest.cl", "saxpy");
+    ctx.kernel("pool.cl", "maxpool2d_forward", requests[1].options);
+    EXPECT_EQ(ctx.programs().stats().builds, 3u);
+    Buffer<float> x = ctx.upload(std::vector<float>{1, 2, 3, 4});
+    Buffer<float> y = ctx.upload(std::vector<float>{10, 20, 30, 40});
+    ctx.launch(saxpy, {4}, {}, 4, 2.0f, x, 0, y, 0);
+    EXPECT_EQ(ctx.download(y), (std::vector<float>{12, 24, 36, 48}));
+    ctx.programs().prebuild(requests);  // all in memory: nothing to do
+    EXPECT_EQ(ctx.programs().stats().builds, 3u);
+  }
+  Context second("", ContextOptions{dir, false});
+  second.programs().prebuild(requests);
+  EXPECT_EQ(second.programs().stats().builds, 0u);
+  EXPECT_EQ(second.programs().stats().disk_hits, 3u);
+  fs::remove_all(dir);
+}
+
 TEST(ProgramCache, CorruptDiskEntryIsRebuiltNotCrashedOn) {
   const std::string dir = fresh_dir("corrupt");
   std::string path;

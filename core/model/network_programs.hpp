@@ -1,0 +1,21 @@
+// The OpenCL programs the network's passes build with the default model's shapes, for
+// ProgramCache::prebuild: compiled up front on every core instead of one after another as
+// the first forward or training step reaches each kernel (a first run on a fresh cache is
+// almost all compiling). A program missing here is still built when first used, and one
+// listed but unused costs only its compile; tests/model/test_network_programs.cpp checks
+// that an inference pass builds nothing past the list.
+#pragma once
+
+#include <vector>
+
+#include "runtime/program_cache.hpp"
+
+namespace rayonet {
+
+// The encoder and the decoder's inference path (reconstruct, eval).
+std::vector<ProgramRequest> inference_programs();
+
+// A training step: forward and backward of the training path, losses, Adam.
+std::vector<ProgramRequest> training_programs();
+
+}  // namespace rayonet
