@@ -28,11 +28,13 @@ ProgramRequest conv(int kernel, int stride) {
 }
 
 // The ResNet-18 encoder's forward: conv1 7x7/2, 3x3/1 and 3x3/2 blocks, 1x1/2 downsamples,
+// the 1x1 projections (the ImageNet normalisation, conv_local),
 // batch norm, ReLU and adds, the stem's max pool, the global average pool.
 std::vector<ProgramRequest> encoder_forward() {
   return {{"conv2d_bias.cl", "-DBIAS_GRAD_LOCAL=64"},
           gemm({}),
           conv(7, 2),
+          conv(1, 1),
           conv(3, 1),
           conv(3, 2),
           conv(1, 2),

@@ -23,7 +23,8 @@ struct Geometry {
   int stride, pad;
   std::int64_t k() const { return cin * kh * kw; }  // GEMM depth of the forward pass
   std::int64_t p() const { return oh * ow; }        // output pixels per image
-  // A 1x1 stride-1 unpadded conv reads x as the column matrix itself.
+  // A 1x1 stride-1 unpadded conv's column matrix is x itself, which the backward passes read
+  // in place.
   bool needs_im2col() const { return !(kh == 1 && kw == 1 && stride == 1 && pad == 0); }
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
@@ -95,9 +96,11 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
 
   const std::int64_t chunk = chunk_images(g, params);
-  // im2col writes the columns in the GEMM's panel layout (no packing pass).
+  // im2col writes the columns in the GEMM's panel layout (no packing pass). A 1x1 stride-1
+  // conv, whose columns are x itself, goes the same way: read in place, a wide x (conv_local,
+  // 512 x 12544 per image) left the product at a third of its packed speed.
   const PanelLayout panels = gemm_panel_layout(g.k(), g.p());
-  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, panels.floats()}) : Tensor();
+  const Tensor col = Tensor::empty(ctx, {chunk, panels.floats()});
   GemmShape s;  // y_n [Cout, P] = W [Cout, K] x col_n [K, P] (+ y_n, which holds the bias)
   s.m = g.cout;
   s.n = g.p();
@@ -109,11 +112,6 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
-  if (!g.needs_im2col()) {
-    gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), 0, g.p()}, g.cin * g.p(),
-                         {&y.buffer(), 0, g.p()}, y_stride, g.n);
-    return;
-  }
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},

@@ -1,8 +1,8 @@
 // 2-D convolution, NCHW, fp32: y = conv(x, weight) + bias, with zero padding.
 // x is [N, Cin, H, W], weight [Cout, Cin, KH, KW] (PyTorch layout), bias [Cout] (optional),
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
-// Implemented as im2col + gemm() per image (a 1x1 stride-1 unpadded conv is a plain GEMM);
-// the backward passes use the same GEMMs transposed and a gather col2im, so every result is
+// Implemented as im2col + gemm() per image (the backward passes of a 1x1 stride-1 unpadded
+// conv are plain GEMMs on x and dy); the backward passes use the same GEMMs transposed and a gather col2im, so every result is
 // bitwise reproducible. Each function throws Error on invalid shapes or parameters before
 // anything is enqueued.
 #pragma once
