@@ -23,17 +23,20 @@ struct Geometry {
   int stride, pad;
   std::int64_t k() const { return cin * kh * kw; }  // GEMM depth of the forward pass
   std::int64_t p() const { return oh * ow; }        // output pixels per image
-  // A 1x1 stride-1 unpadded conv reads x as the column matrix itself.
+  // A 1x1 stride-1 unpadded conv's column matrix is x itself, which the backward passes read
+  // in place.
   bool needs_im2col() const { return !(kh == 1 && kw == 1 && stride == 1 && pad == 0); }
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
   Shape w_shape() const { return {cout, cin, kh, kw}; }
   // conv2d.cl is compiled for each kernel size and stride.
   std::string options() const {
-    return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride) +
-           " -DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
+    return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride);
   }
 };
+
+// conv2d_bias.cl, one program for every geometry.
+const std::string kBiasOptions = "-DBIAS_GRAD_LOCAL=" + std::to_string(kLocal);
 
 Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dParams& p) {
   check_nchw(op, "input", x);
@@ -93,25 +96,22 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
 
   const std::int64_t chunk = chunk_images(g, params);
-  // im2col writes the columns in the GEMM's panel layout (no packing pass).
+  // im2col writes the columns in the GEMM's panel layout (no packing pass). A 1x1 stride-1
+  // conv, whose columns are x itself, goes the same way: read in place, a wide x (conv_local,
+  // 512 x 12544 per image) left the product at a third of its packed speed.
   const PanelLayout panels = gemm_panel_layout(g.k(), g.p());
-  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, panels.floats()}) : Tensor();
+  const Tensor col = Tensor::empty(ctx, {chunk, panels.floats()});
   GemmShape s;  // y_n [Cout, P] = W [Cout, K] x col_n [K, P] (+ y_n, which holds the bias)
   s.m = g.cout;
   s.n = g.p();
   s.k = g.k();
   if (bias) {
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_fill", g.options()), {sz(g.p()), sz(g.cout), sz(g.n)},
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions), {sz(g.p()), sz(g.cout), sz(g.n)},
                {kLocal, 1, 1}, i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
     s.beta = 1.0f;
   }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
-  if (!g.needs_im2col()) {
-    gemm_strided_batched(ctx, s, w_ref, 0, {&x.buffer(), 0, g.p()}, g.cin * g.p(),
-                         {&y.buffer(), 0, g.p()}, y_stride, g.n);
-    return;
-  }
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
@@ -192,7 +192,7 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     }
   }
   if (with_bias)
-    ctx.launch(ctx.kernel("conv2d.cl", "conv2d_bias_grad", g.options()), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
                i32(g.cout), i32(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(), grads.bias.offset());
   return grads;
 }

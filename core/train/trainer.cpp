@@ -8,6 +8,7 @@
 #include <thread>
 
 #include "core/io/atomic_file.hpp"
+#include "core/model/network_programs.hpp"
 #include "core/train/after_step.hpp"
 #include "core/train/plot.hpp"
 #include "core/train/step_phases.hpp"
@@ -149,6 +150,7 @@ TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir,
   }
   if (comm->size() > 1) s.broadcast_state();
   if (lead) write_file_atomically(s.path("config.json"), [&](std::ostream& out) { out << to_json_text(c); });
+  ctx.programs().prebuild(training_programs());
 }
 
 TrainingRun::~TrainingRun() = default;
