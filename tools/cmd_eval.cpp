@@ -1,8 +1,10 @@
 // rayonet eval --data DIR | --onet ONET_DIR [--model M] [--split test] [--view 0] [--resolution S]
-//   [--threshold T] [--json FILE] [--csv FILE] [--limit N]: the ONet evaluation protocol
-//   (SPEC.md section 4) over the objects of DIR/<category>/<split>.lst of a prepared dataset,
-//   or of ONet's preprocessed ShapeNet directly (points.npz, pointcloud.npz, img_choy2016).
-//   Categories in the papers' order (core/data/shapenet), named.
+//   [--threshold T] [--json FILE] [--csv FILE] [--limit N] [--baseline extrude]: the ONet
+//   evaluation protocol (SPEC.md section 4) over the objects of DIR/<category>/<split>.lst of a
+//   prepared dataset, or of ONet's preprocessed ShapeNet directly (points.npz, pointcloud.npz,
+//   img_choy2016). Categories in the papers' order (core/data/shapenet), named. With
+//   --baseline extrude (prepared data only) every object is also scored as the oracle-depth
+//   extrusion of its silhouette (core/eval/extrusion_baseline), reported beside the model.
 #include <unistd.h>
 
 #include <algorithm>
@@ -13,6 +15,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/data/shapenet.hpp"
+#include "core/eval/extrusion_baseline.hpp"
 #include "core/eval/summary.hpp"
 #include "core/io/atomic_file.hpp"
 #include "core/model/checkpoint.hpp"
@@ -26,6 +29,7 @@ namespace {
 
 struct EvalArgs {
   std::string data, onet, split = "test", model, json, csv;
+  std::string baseline;  // "" or "extrude"
   int limit = 0;  // objects per category; 0: all
   EvalOptions options;
 };
@@ -105,8 +109,10 @@ nlohmann::json summary_json(const CategorySummary& c, const std::string& name = 
 
 std::string status(const ObjectRecord& r) { return r.failed ? "failed" : r.evaluation.metrics.empty ? "empty" : "ok"; }
 
+// baseline_records: empty, or one per record (same order) for the baseline.
 void write_json(const std::string& path, const EvalArgs& args, const std::vector<ObjectRecord>& records,
-                const EvalSummary& s, const std::map<std::string, std::string>& metadata) {
+                const EvalSummary& s, const std::vector<ObjectRecord>& baseline_records, const EvalSummary& bs,
+                const std::map<std::string, std::string>& metadata) {
   const ReconstructOptions& ro = args.options.reconstruct;
   nlohmann::json j = {{"data", args.onet.empty() ? args.data : args.onet},
                       {"layout", args.onet.empty() ? "prepared" : "onet"},
@@ -123,10 +129,18 @@ void write_json(const std::string& path, const EvalArgs& args, const std::vector
   j["categories"] = nlohmann::json::object();
   for (const CategorySummary& c : s.categories)
     j["categories"][c.category] = summary_json(c, data::shapenet_category_name(c.category, metadata));
+  if (!baseline_records.empty()) {
+    j["baseline"] = {{"name", args.baseline}, {"mean", summary_json(bs.overall)}};
+    j["baseline"]["mean"]["categories"] = bs.averaged_categories;
+    j["baseline"]["categories"] = nlohmann::json::object();
+    for (const CategorySummary& c : bs.categories)
+      j["baseline"]["categories"][c.category] = summary_json(c, data::shapenet_category_name(c.category, metadata));
+  }
   j["category_order"] = nlohmann::json::array();
   for (const CategorySummary& c : s.categories) j["category_order"].push_back(c.category);
   j["objects"] = nlohmann::json::array();
-  for (const ObjectRecord& r : records) {
+  for (std::size_t i = 0; i < records.size(); ++i) {
+    const ObjectRecord& r = records[i];
     nlohmann::json o = {{"category", r.object.category},
                         {"model", r.object.model},
                         {"status", status(r)},
@@ -140,6 +154,14 @@ void write_json(const std::string& path, const EvalArgs& args, const std::vector
       o["network_ms"] = r.evaluation.network_ms;
       o["meshing_ms"] = r.evaluation.meshing_ms;
       o["metrics_ms"] = r.evaluation.metrics_ms;
+    }
+    if (!baseline_records.empty()) {
+      const ObjectRecord& b = baseline_records[i];
+      o["baseline"] = {{"status", status(b)}};
+      if (b.failed)
+        o["baseline"]["error"] = b.error;
+      else
+        o["baseline"]["metrics"] = metrics_json(b.evaluation.metrics);
     }
     j["objects"].push_back(o);
   }
@@ -180,27 +202,36 @@ void write_csv(const std::string& path, const std::vector<ObjectRecord>& records
   });
 }
 
-void print_row(const CategorySummary& c) {
+void print_scores(const CategorySummary& c) {
   const Metrics& m = c.mean;
-  if (c.evaluated() == 0) {
-    std::printf("%-16s %7d %6d %5d %7s %9s %7s %7s\n", c.category.c_str(), c.objects, c.failed, c.empty, "-", "-", "-",
-                "-");
-    return;
-  }
-  std::printf("%-16s %7d %6d %5d %7.4f %9.4f %7.4f %7.4f\n", c.category.c_str(), c.objects, c.failed, c.empty, m.iou,
-              m.chamfer_l1_x10(), m.normal_consistency, m.fscore);
+  if (c.evaluated() == 0)
+    std::printf(" %7s %9s %7s %7s", "-", "-", "-", "-");
+  else
+    std::printf(" %7.4f %9.4f %7.4f %7.4f", m.iou, m.chamfer_l1_x10(), m.normal_consistency, m.fscore);
 }
 
-void print_table(const EvalSummary& s, const std::map<std::string, std::string>& metadata) {
-  std::printf("%-16s %7s %6s %5s %7s %9s %7s %7s\n", "category", "objects", "failed", "empty", "IoU", "CD-L1x10",
-              "NC", "F@0.01");
-  for (CategorySummary c : s.categories) {
-    c.category = data::shapenet_category_name(c.category, metadata);
-    print_row(c);
+// The model's row, and the baseline's scores beside it when there is one.
+void print_row(const std::string& name, const CategorySummary& c, const CategorySummary* baseline) {
+  std::printf("%-16s %7d %6d %5d", name.c_str(), c.objects, c.failed, c.empty);
+  print_scores(c);
+  if (baseline) {
+    std::printf(" |%6d %5d", baseline->failed, baseline->empty);
+    print_scores(*baseline);
   }
-  CategorySummary mean = s.overall;
-  mean.category = "mean (" + std::to_string(s.averaged_categories) + " cat.)";
-  print_row(mean);
+  std::printf("\n");
+}
+
+void print_table(const EvalSummary& s, const EvalSummary* baseline, const std::map<std::string, std::string>& metadata) {
+  if (baseline) std::printf("%-16s %7s %6s %5s %33s | %-47s\n", "", "", "", "", "model", "baseline (extrude)");
+  std::printf("%-16s %7s %6s %5s %7s %9s %7s %7s", "category", "objects", "failed", "empty", "IoU", "CD-L1x10", "NC",
+              "F@0.01");
+  if (baseline)
+    std::printf(" |%6s %5s %7s %9s %7s %7s", "failed", "empty", "IoU", "CD-L1x10", "NC", "F@0.01");
+  std::printf("\n");
+  for (std::size_t i = 0; i < s.categories.size(); ++i)
+    print_row(data::shapenet_category_name(s.categories[i].category, metadata), s.categories[i],
+              baseline ? &baseline->categories[i] : nullptr);
+  print_row("mean (" + std::to_string(s.averaged_categories) + " cat.)", s.overall, baseline ? &baseline->overall : nullptr);
 }
 
 void run_eval(const GlobalOptions& global, EvalArgs args) {
@@ -224,9 +255,14 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
                args.options.view, args.options.reconstruct.resolution);
 
   const bool tty = isatty(fileno(stderr));
+  std::vector<ObjectRecord> baseline_records;
+  FrustumDepths depths;
+  depths.d_min = net.config().depth_min;
+  depths.d_max = net.config().depth_max;
   ProgressBar bar("eval", static_cast<std::int64_t>(records.size()));
   for (std::size_t i = 0; i < records.size(); ++i) {
     ObjectRecord& r = records[i];
+    const std::string listing_error = r.failed ? r.error : "";  // listed but absent or unfinished
     const auto start = std::chrono::steady_clock::now();
     try {
       if (r.failed) throw Error(r.error);  // listed but absent or unfinished
@@ -239,17 +275,36 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
                    r.object.model.c_str(), e.what());
     }
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    if (!args.baseline.empty()) {
+      ObjectRecord& b = baseline_records.emplace_back();
+      b.object = r.object;
+      const auto baseline_start = std::chrono::steady_clock::now();
+      try {
+        if (!listing_error.empty()) throw Error(listing_error);
+        b.evaluation = evaluate_extrusion(r.object, args.options, static_cast<int>(net.config().samples), depths);
+      } catch (const std::exception& e) {
+        b.failed = true;
+        b.error = e.what();
+        std::fprintf(stderr, "%srayonet: error: baseline: %s/%s: %s\n", tty ? "\n" : "", r.object.category.c_str(),
+                     r.object.model.c_str(), e.what());
+      }
+      b.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - baseline_start).count();
+    }
     bar.update(static_cast<std::int64_t>(i + 1));
   }
 
   const EvalSummary s = summarize(records);
-  print_table(s, metadata);
-  if (!args.json.empty()) write_json(args.json, args, records, s, metadata);
+  const EvalSummary bs = summarize(baseline_records);
+  print_table(s, args.baseline.empty() ? nullptr : &bs, metadata);
+  if (!args.json.empty()) write_json(args.json, args, records, s, baseline_records, bs, metadata);
   if (!args.csv.empty()) write_csv(args.csv, records);
   std::fflush(stdout);  // the table before the error below when both go to one log
   if (s.overall.failed)
     throw Error(std::to_string(s.overall.failed) + " of " + std::to_string(s.overall.objects) +
                 " objects failed (reported above; not in the means)");
+  if (bs.overall.failed)
+    throw Error("the baseline failed on " + std::to_string(bs.overall.failed) + " of " +
+                std::to_string(bs.overall.objects) + " objects (reported above; not in its means)");
 }
 
 }  // namespace
@@ -275,8 +330,14 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--limit", args->limit, "At most N objects per category (0: all)")->check(CLI::NonNegativeNumber);
   cmd->add_option("--json", args->json, "Write per-object, per-category and mean results as JSON");
   cmd->add_option("--csv", args->csv, "Write one row per object as CSV");
+  cmd->add_option("--baseline", args->baseline,
+                  "Also score a baseline on the same objects and points, side by side: extrude = the view's "
+                  "silhouette extruded between the true nearest and farthest depth on each ray")
+      ->check(CLI::IsMember({"extrude"}));
   cmd->callback([&global, args] {
     if (args->data.empty() && args->onet.empty()) throw Error("eval needs --data PREPARED_DIR or --onet ONET_DIR");
+    if (!args->baseline.empty() && !args->onet.empty())
+      throw Error("--baseline extrude needs --data: a prepared dataset whose meta.json names each object's mesh");
     run_eval(global, *args);
   });
 }

@@ -1,7 +1,8 @@
 // rayonet synth OUT_DIR [--per-category N] [--seed S] [--categories chair,mug,...]
 //   [--prepare DATA_DIR [--views V] [--rays T] [--eval-points P] [--threads N]]:
-// procedural watertight object meshes, OUT_DIR/<category>/<NNNN>.obj, for working without
-// ShapeNet (categories: core/data/synth.hpp), optionally prepared into a dataset right away.
+// procedural watertight object meshes, OUT_DIR/<category>/<NNNN>.obj with their materials
+// (<NNNN>.appearance.json), for working without ShapeNet (categories: core/data/synth.hpp),
+// optionally prepared into a dataset right away.
 #include <cstdio>
 
 #include "core/data/synth.hpp"
@@ -25,8 +26,8 @@ void add_synth_command(CLI::App& app, const GlobalOptions&) {
   auto args = std::make_shared<SynthArgs>();
   std::string names;
   for (const std::string& c : data::synth_categories()) names += (names.empty() ? "" : ", ") + c;
-  std::string primitives;
-  for (const std::string& c : data::synth_primitive_categories()) primitives += (primitives.empty() ? "" : ", ") + c;
+  std::string primitives = "shelf, mug";  // the demo model's categories not among the 13
+  for (const std::string& c : data::synth_primitive_categories()) primitives += ", " + c;
   cmd->add_option("out_dir", args->output, "Output folder")->required();
   cmd->add_option("--per-category", args->options.per_category, "Objects per category")->check(CLI::Range(1, 1000000));
   cmd->add_option("--seed", args->options.seed, "Random seed (the same seed gives the same meshes)");

@@ -62,7 +62,7 @@ void write_text(const std::string& path, const std::string& text) {
 }  // namespace
 
 void prepare_object(const TriangleMesh& input, const std::string& out_dir, const PrepareOptions& o,
-                    std::uint64_t seed, const std::string& source, int threads) {
+                    std::uint64_t seed, const std::string& source, int threads, const Appearance* appearance) {
   if (o.views < 1 || o.rays < 1 || o.eval_points < 1)
     throw Error("prepare: need at least one view, ray and evaluation point");
   TriangleMesh mesh = input;
@@ -70,6 +70,14 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   const InsideTester tester(mesh);
   const RaySampling sampling;  // SPEC 2: 128 z-depths in [0.63, 2.16]
   std::mt19937_64 rng(seed);
+  std::mt19937_64 light_rng(derive_seed(seed, "lighting"));
+  RenderOptions render;
+  if (appearance) {
+    if (appearance->face_material.size() != mesh.faces.size())
+      throw Error("prepare: the appearance has " + std::to_string(appearance->face_material.size()) +
+                  " face materials for a mesh of " + std::to_string(mesh.faces.size()) + " faces");
+    render.albedo = [appearance](int face, const Eigen::Vector3f& p) { return appearance->albedo(face, p); };
+  }
   fs::create_directories(fs::path(out_dir) / "images");
 
   std::vector<float> K, R, t, viewpoints, uv_all;
@@ -81,7 +89,12 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
     const Camera camera = camera_from_viewpoint(az, el, dist);
     char name[32];
     std::snprintf(name, sizeof name, "%02d.png", v);
-    write_image((fs::path(out_dir) / "images" / name).string(), render_mesh(mesh, camera).image);
+    if (appearance) {
+      const Lighting light = random_lighting(light_rng);
+      render.light_direction = light.direction;
+      render.ambient = light.ambient;
+    }
+    write_image((fs::path(out_dir) / "images" / name).string(), render_mesh(mesh, camera, render).image);
     for (int i = 0; i < 3; ++i) {
       for (int j = 0; j < 3; ++j) {
         K.push_back(static_cast<float>(camera.K(i, j)));
@@ -126,7 +139,7 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   files.surface_normals = std::move(surface.normals);
 
   const bool parity = tester.resolve(InsideMethod::Automatic) == InsideMethod::RayParity;
-  const nlohmann::json meta = {
+  nlohmann::json meta = {
       {"format_version", kDatasetFormatVersion},
       {"rayonet_version", RAYONET_VERSION},
       {"source", source},
@@ -145,6 +158,7 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
         {"elevation", {o.ranges.elevation_min, o.ranges.elevation_max}},
         {"distance", {o.ranges.distance_min, o.ranges.distance_max}}}},
       {"bit_order", "big"}};
+  if (appearance) meta["appearance"] = true;  // materials per part, a random light per view
   write_object_files(out_dir, files, sampling, meta);
 }
 
@@ -256,8 +270,15 @@ PrepareSummary prepare_dataset(const std::string& mesh_dir, const std::string& o
   const PrepareSummary summary = prepare_objects(
       objects, out_dir, options.threads,
       [&](const ObjectResult& r, const std::string& dir, int inner) {
-        prepare_object(read_mesh(r.source), dir, options, derive_seed(options.seed, r.category + "/" + r.model),
-                       r.source, inner);
+        const TriangleMesh mesh = read_mesh(r.source);
+        const std::string look = appearance_path(r.source);
+        if (!fs::exists(look)) {
+          prepare_object(mesh, dir, options, derive_seed(options.seed, r.category + "/" + r.model), r.source, inner);
+          return;
+        }
+        const Appearance appearance = read_appearance(look, mesh.faces.size());
+        prepare_object(mesh, dir, options, derive_seed(options.seed, r.category + "/" + r.model), r.source, inner,
+                       &appearance);
       },
       on_result);
 

@@ -11,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "core/data/appearance.hpp"
 #include "core/geometry/mesh.hpp"
 #include "core/geometry/rays.hpp"
 
@@ -37,9 +38,12 @@ struct PrepareOptions {
 };
 
 // Writes one object's folder (images/, cameras, rays, points, surface, meta.json, then the
-// `done` marker). `mesh` is normalised here; `seed` drives every random choice.
+// `done` marker). `mesh` is normalised here; `seed` drives every random choice. With an
+// appearance (synth's materials) the renders use it under a random light per view
+// (random_lighting, from a stream of its own: cameras, rays and points stay those of `seed`).
 void prepare_object(const TriangleMesh& mesh, const std::string& out_dir, const PrepareOptions& options,
-                    std::uint64_t seed, const std::string& source = "", int threads = 1);
+                    std::uint64_t seed, const std::string& source = "", int threads = 1,
+                    const Appearance* appearance = nullptr);
 
 // One object's arrays in the dataset format (docs/DATASET_FORMAT.md) as prepare and prepare
 // --onet make them, for write_object_files. V views of T rays, P evaluation points, Q surface
@@ -82,7 +86,8 @@ PrepareSummary prepare_objects(
     const std::function<void(const ObjectResult&, const std::string& dir, int inner_threads)>& prepare_one,
     const std::function<void(const ObjectResult&, int done, int total)>& on_result);
 
-// MESH_DIR/<category>/<model>.{obj,off,ply,stl} (any case) -> OUT_DIR/<category>/<model>/.
+// MESH_DIR/<category>/<model>.{obj,off,ply,stl} (any case) -> OUT_DIR/<category>/<model>/,
+// rendered with MESH_DIR/<category>/<model>.appearance.json where there is one.
 // Objects whose folder has the `done` marker are skipped; objects run in parallel on
 // options.threads workers; a mesh that cannot be read or prepared is reported through
 // on_result (status Failed, with the error) and the others go on. on_result is called once per

@@ -9,6 +9,7 @@
 #include <functional>
 #include <map>
 
+#include "core/data/appearance.hpp"
 #include "core/data/random.hpp"
 #include "core/geometry/grid.hpp"
 #include "core/geometry/icosphere.hpp"
@@ -25,6 +26,18 @@ constexpr double kPi = 3.14159265358979323846;
 struct Box {
   Eigen::Vector3d lo, hi;
 };
+
+// A design's surface and, per face, the part it bounds (for the per-part materials).
+struct Shape {
+  TriangleMesh mesh;
+  std::vector<int> face_part;
+  int parts = 1;
+};
+
+Shape one_part(TriangleMesh mesh) {
+  const std::size_t faces = mesh.faces.size();
+  return {std::move(mesh), std::vector<int>(faces, 0), 1};
+}
 
 // A uniformly random rotation (Shoemake's unit quaternion from three uniforms).
 Eigen::Matrix3d random_rotation(std::mt19937_64& rng) {
@@ -43,8 +56,8 @@ void transform(TriangleMesh& m, const Eigen::Matrix3d& R) {
 // space into cells that are wholly inside or outside; each face between an inside and an
 // outside cell becomes two triangles on shared grid vertices, so the surface is closed and
 // oriented. (Parts meeting only along an edge would make it non-manifold; the designs below
-// avoid that.)
-TriangleMesh union_of_boxes(const std::vector<Box>& boxes) {
+// avoid that.) A face belongs to the first box that holds its inside cell.
+Shape union_of_boxes(const std::vector<Box>& boxes) {
   std::vector<double> axis[3];
   for (const Box& b : boxes)
     for (int a = 0; a < 3; ++a) axis[a].insert(axis[a].end(), {b.lo[a], b.hi[a]});
@@ -56,16 +69,19 @@ TriangleMesh union_of_boxes(const std::vector<Box>& boxes) {
   }
   const int n[3] = {static_cast<int>(axis[0].size()) - 1, static_cast<int>(axis[1].size()) - 1,
                     static_cast<int>(axis[2].size()) - 1};
-  const auto inside = [&](Eigen::Vector3i c) {
+  const auto owner = [&](Eigen::Vector3i c) {  // the first box holding cell c, -1 for none
     for (int a = 0; a < 3; ++a)
-      if (c[a] < 0 || c[a] >= n[a]) return false;
+      if (c[a] < 0 || c[a] >= n[a]) return -1;
     const Eigen::Vector3d centre(0.5 * (axis[0][c[0]] + axis[0][c[0] + 1]), 0.5 * (axis[1][c[1]] + axis[1][c[1] + 1]),
                                  0.5 * (axis[2][c[2]] + axis[2][c[2] + 1]));
-    for (const Box& b : boxes)
-      if ((centre.array() > b.lo.array()).all() && (centre.array() < b.hi.array()).all()) return true;
-    return false;
+    for (std::size_t b = 0; b < boxes.size(); ++b)
+      if ((centre.array() > boxes[b].lo.array()).all() && (centre.array() < boxes[b].hi.array()).all())
+        return static_cast<int>(b);
+    return -1;
   };
-  TriangleMesh m;
+  Shape shape;
+  shape.parts = static_cast<int>(boxes.size());
+  TriangleMesh& m = shape.mesh;
   std::map<std::array<int, 3>, int> ids;  // grid point -> vertex, made on first use
   const auto vertex = [&](Eigen::Vector3i g) {
     const auto [it, added] = ids.try_emplace({g[0], g[1], g[2]}, static_cast<int>(m.vertices.size()));
@@ -76,12 +92,13 @@ TriangleMesh union_of_boxes(const std::vector<Box>& boxes) {
     for (int j = 0; j < n[1]; ++j)
       for (int k = 0; k < n[2]; ++k) {
         const Eigen::Vector3i cell(i, j, k);
-        if (!inside(cell)) continue;
+        const int part = owner(cell);
+        if (part < 0) continue;
         for (int a = 0; a < 3; ++a)
           for (int side = 0; side < 2; ++side) {
             Eigen::Vector3i next = cell;
             next[a] += side ? 1 : -1;
-            if (inside(next)) continue;
+            if (owner(next) >= 0) continue;
             // Corners in the plane of axes b, c (cyclic after a): this order is CCW seen from
             // +a (e_b x e_c = e_a), reversed for the face towards -a.
             const int b = (a + 1) % 3, c = (a + 2) % 3;
@@ -96,9 +113,10 @@ TriangleMesh union_of_boxes(const std::vector<Box>& boxes) {
             const int v0 = vertex(q[0]), v1 = vertex(q[1]), v2 = vertex(q[2]), v3 = vertex(q[3]);
             m.faces.emplace_back(v0, v1, v2);
             m.faces.emplace_back(v0, v2, v3);
+            shape.face_part.insert(shape.face_part.end(), {part, part});
           }
       }
-  return m;
+  return shape;
 }
 
 Box box(double x0, double x1, double y0, double y1, double z0, double z1) { return {{x0, y0, z0}, {x1, y1, z1}}; }
@@ -113,11 +131,11 @@ void add_legs(std::vector<Box>& parts, double hx, double hz, double inset, doubl
     }
 }
 
-TriangleMesh make_box(std::mt19937_64& rng) {
+Shape make_box(std::mt19937_64& rng) {
   const double hx = uniform(rng, 0.15, 0.5), hy = uniform(rng, 0.15, 0.5), hz = uniform(rng, 0.15, 0.5);
-  TriangleMesh m = union_of_boxes({box(-hx, hx, -hy, hy, -hz, hz)});
-  transform(m, Eigen::AngleAxisd(uniform(rng, 0, 2 * kPi), Eigen::Vector3d::UnitY()).toRotationMatrix());
-  return m;
+  Shape s = union_of_boxes({box(-hx, hx, -hy, hy, -hz, hz)});
+  transform(s.mesh, Eigen::AngleAxisd(uniform(rng, 0, 2 * kPi), Eigen::Vector3d::UnitY()).toRotationMatrix());
+  return s;
 }
 
 // --- Signed distance fields -----------------------------------------------------------------
@@ -220,8 +238,9 @@ Part prism(std::vector<Vec2> polygon, int u, int v, float w0, float w1) {
 }
 
 // The boundary of the union of the parts, sampled with spacing h (over the parts' bounds with a
-// margin) and extracted by marching cubes: closed, manifold, outward counter-clockwise.
-TriangleMesh sdf_union_mesh(const std::vector<Part>& parts, float h) {
+// margin) and extracted by marching cubes: closed, manifold, outward counter-clockwise. A face
+// belongs to the part nearest its centre.
+Shape sdf_union_mesh(const std::vector<Part>& parts, float h) {
   Eigen::AlignedBox3f bounds;
   for (const Part& part : parts) bounds.extend(part.bounds);
   const Vec3 lo = bounds.min() - Vec3::Constant(2 * h);
@@ -249,7 +268,21 @@ TriangleMesh sdf_union_mesh(const std::vector<Part>& parts, float h) {
   options.iso = 0;
   TriangleMesh m = marching_cubes(grid, options);
   for (Vec3& v : m.vertices) v = lo + h * v;
-  return m;
+  Shape shape{std::move(m), {}, static_cast<int>(parts.size())};
+  for (const Eigen::Vector3i& f : shape.mesh.faces) {
+    const Vec3 centre = (shape.mesh.vertices[f[0]] + shape.mesh.vertices[f[1]] + shape.mesh.vertices[f[2]]) / 3;
+    int nearest = 0;
+    float best = parts[0].sdf(centre);
+    for (std::size_t i = 1; i < parts.size(); ++i) {
+      const float d = parts[i].sdf(centre);
+      if (d < best) {
+        best = d;
+        nearest = static_cast<int>(i);
+      }
+    }
+    shape.face_part.push_back(nearest);
+  }
+  return shape;
 }
 
 // The grid spacing: a third of the thinnest part's thickness (so thin parts neither vanish nor
@@ -269,7 +302,7 @@ bool chance(std::mt19937_64& rng, double p) { return uniform01(rng) < p; }
 
 // Seat on four legs with a backrest (a slab, or two posts with a top rail); optional arm rests
 // and stretchers between the legs.
-TriangleMesh make_chair(std::mt19937_64& rng) {
+Shape make_chair(std::mt19937_64& rng) {
   const double hx = uniform(rng, 0.2, 0.3), hz = uniform(rng, 0.2, 0.3), height = uniform(rng, 0.38, 0.5);
   const double seat = uniform(rng, 0.03, 0.08), leg = uniform(rng, 0.03, 0.07), back = uniform(rng, 0.03, 0.08);
   const double top = height + seat + uniform(rng, 0.25, 0.6), inset = chance(rng, 0.5) ? uniform(rng, 0, 0.04) : 0;
@@ -304,7 +337,7 @@ TriangleMesh make_chair(std::mt19937_64& rng) {
 
 // A rectangular or round top on four legs (with an optional lower shelf) or on a central
 // pedestal standing on a disc or a cross foot.
-TriangleMesh make_table(std::mt19937_64& rng) {
+Shape make_table(std::mt19937_64& rng) {
   const bool round_top = chance(rng, 0.4), pedestal = chance(rng, 0.35);
   const double height = uniform(rng, 0.45, 0.8), leg = uniform(rng, 0.045, 0.1);
   // Sampled tops are thicker, for a grid coarse enough to keep the triangle count moderate.
@@ -357,7 +390,7 @@ TriangleMesh make_table(std::mt19937_64& rng) {
 }
 
 // A base between two arm rests, a backrest, 1 to 3 seat cushions, optional feet.
-TriangleMesh make_sofa(std::mt19937_64& rng) {
+Shape make_sofa(std::mt19937_64& rng) {
   const double hx = uniform(rng, 0.7, 1.2), hz = uniform(rng, 0.35, 0.5);
   const double feet = chance(rng, 0.5) ? uniform(rng, 0.04, 0.12) : 0, seat = feet + uniform(rng, 0.25, 0.4);
   const double back = uniform(rng, 0.12, 0.28), back_top = seat + uniform(rng, 0.3, 0.55);
@@ -384,7 +417,7 @@ TriangleMesh make_sofa(std::mt19937_64& rng) {
 
 // Bookcase: two sides, top and bottom boards, 2 to 5 shelves between, optional back panel and
 // plinth.
-TriangleMesh make_shelf(std::mt19937_64& rng) {
+Shape make_shelf(std::mt19937_64& rng) {
   const double hx = uniform(rng, 0.3, 0.65), hz = uniform(rng, 0.12, 0.25), height = uniform(rng, 0.6, 2.0);
   const double t = uniform(rng, 0.018, 0.04), plinth = chance(rng, 0.5) ? uniform(rng, 0.03, 0.1) : 0;
   const bool back = chance(rng, 0.6);
@@ -404,7 +437,7 @@ TriangleMesh make_shelf(std::mt19937_64& rng) {
 
 // Base disc, thin pole and a shade (a cone frustum or cylinder); a floor/table lamp with a
 // straight pole or a desk lamp with a two-segment arm and a tilted shade.
-TriangleMesh make_lamp(std::mt19937_64& rng) {
+Shape make_lamp(std::mt19937_64& rng) {
   const bool desk = chance(rng, 0.3);
   const double size = desk ? uniform(rng, 0.4, 0.9) : uniform(rng, 0.3, 1.6);  // about the height
   const double pole = size * uniform(rng, 0.012, 0.02), base_r = size * uniform(rng, 0.1, 0.25);
@@ -437,7 +470,7 @@ TriangleMesh make_lamp(std::mt19937_64& rng) {
 
 // A hollow cylinder (possibly tapered) with a bottom and an open top, and a handle: part of a
 // torus, cut where it enters the wall.
-TriangleMesh make_mug(std::mt19937_64& rng) {
+Shape make_mug(std::mt19937_64& rng) {
   const double height = uniform(rng, 0.07, 0.13), r = uniform(rng, 0.03, 0.055), taper = uniform(rng, 0.8, 1.05);
   const double wall = uniform(rng, 0.007, 0.011), bottom = uniform(rng, 0.007, 0.014);
   const double rb = r * taper;  // bottom radius; r at the top
@@ -470,7 +503,7 @@ TriangleMesh make_mug(std::mt19937_64& rng) {
 }
 
 // A rounded body, a cabin (trapezoid profile) and four wheels.
-TriangleMesh make_car(std::mt19937_64& rng) {
+Shape make_car(std::mt19937_64& rng) {
   const double hl = uniform(rng, 1.8, 2.5), hw = uniform(rng, 0.8, 1.0);  // half length (x), half width (z)
   const double wheel = uniform(rng, 0.3, 0.45), tyre = uniform(rng, 0.18, 0.3);
   const double clearance = uniform(rng, 0.15, 0.45) * wheel + 0.05, body_top = clearance + uniform(rng, 0.45, 0.8);
@@ -499,7 +532,7 @@ TriangleMesh make_car(std::mt19937_64& rng) {
 
 // Fuselage (a capsule narrowing and rising to the tail), swept tapered wings, a tail fin and
 // horizontal stabilisers (low or on top of the fin), optional engines under the wings.
-TriangleMesh make_airplane(std::mt19937_64& rng) {
+Shape make_airplane(std::mt19937_64& rng) {
   const double half = 0.5, r = uniform(rng, 0.035, 0.07);  // fuselage length 1, nose at +x
   const double tail_r = r * uniform(rng, 0.3, 0.5), tail_up = uniform(rng, 0, 0.6) * (r - tail_r);
   const double body_end = -half * uniform(rng, 0.1, 0.5);  // where the tail cone starts
@@ -557,16 +590,290 @@ TriangleMesh make_airplane(std::mt19937_64& rng) {
   return sdf_union_mesh(parts, spacing(parts, std::min({thick, fin_t, stab_t})));
 }
 
-TriangleMesh make_ellipsoid(std::mt19937_64& rng) {
+// A long seat of one board or 2-4 slats on two cross beams, on four or six legs or two side
+// panels; optional backrest (a board or slats between two posts) and arm rests.
+Shape make_bench(std::mt19937_64& rng) {
+  const double hx = uniform(rng, 0.5, 1.0), hz = uniform(rng, 0.15, 0.3), seat_y = uniform(rng, 0.35, 0.5);
+  const double t = uniform(rng, 0.025, 0.06), beam = uniform(rng, 0.03, 0.06), leg = uniform(rng, 0.04, 0.08);
+  const double inset = uniform(rng, 0.02, 0.15);
+  const double x0 = -hx + inset, x1 = hx - inset;  // outer faces of the end beams
+  std::vector<Box> parts = {box(x0, x0 + leg, seat_y - beam, seat_y, -hz, hz),
+                            box(x1 - leg, x1, seat_y - beam, seat_y, -hz, hz)};
+  const int slats = chance(rng, 0.5) ? 1 : 2 + static_cast<int>(uniform_index(rng, 3));
+  const double gap = slats > 1 ? uniform(rng, 0.01, 0.03) : 0, w = (2 * hz - (slats - 1) * gap) / slats;
+  for (int i = 0; i < slats; ++i)
+    parts.push_back(box(-hx, hx, seat_y, seat_y + t, -hz + i * (w + gap), -hz + i * (w + gap) + w));
+  const double legs = uniform01(rng);
+  if (legs < 0.35) {  // side panels
+    for (double x : {x0, x1 - leg}) parts.push_back(box(x, x + leg, 0, seat_y - beam, -hz, hz));
+  } else {
+    const double lz = hz - uniform(rng, 0, 0.4) * hz;  // legs' outer z
+    std::vector<double> xs = {x0, x1 - leg};
+    if (legs > 0.8 && hx > 0.7) {  // a middle pair on a centre beam
+      xs.push_back(-leg / 2);
+      parts.push_back(box(-leg / 2, leg / 2, seat_y - beam, seat_y, -hz, hz));
+    }
+    for (double x : xs)
+      for (double s : {-1.0, 1.0})
+        parts.push_back(box(x, x + leg, 0, seat_y - beam, std::min(s * lz, s * (lz - leg)), std::max(s * lz, s * (lz - leg))));
+  }
+  if (chance(rng, 0.6)) {  // backrest between posts over the end beams
+    const double top = seat_y + t + uniform(rng, 0.25, 0.5), post = uniform(rng, 0.03, 0.05);
+    for (double x : {x0, x1 - leg}) parts.push_back(box(x, x + leg, seat_y, top, -hz, -hz + post));
+    const int boards = 1 + static_cast<int>(uniform_index(rng, 3));
+    const double bh = (top - seat_y - t - 0.05) / (2 * boards - 1);
+    for (int i = 0; i < boards; ++i) {
+      const double y = top - bh * (2 * i + 1);
+      parts.push_back(box(x0, x1, y, y + bh, -hz, -hz + post * uniform(rng, 0.5, 1.0)));
+    }
+    if (chance(rng, 0.4)) {  // arm rests on front supports
+      const double arm_y = seat_y + t + uniform(rng, 0.15, 0.22), at = uniform(rng, 0.025, 0.04);
+      for (double x : {x0, x1 - leg}) {
+        parts.push_back(box(x, x + leg, seat_y - beam, arm_y, hz - post, hz));
+        parts.push_back(box(x, x + leg, arm_y - at, arm_y, -hz, hz));
+      }
+    }
+  }
+  return union_of_boxes(parts);
+}
+
+// A body on a plinth, on short legs or on the floor, with a front of 1-2 doors, 2-5 drawers
+// or drawers over doors, each panel standing out with a knob; optional overhanging top.
+Shape make_cabinet(std::mt19937_64& rng) {
+  const double hx = uniform(rng, 0.25, 0.6), hz = uniform(rng, 0.18, 0.35), height = uniform(rng, 0.4, 1.5);
+  const double base = uniform01(rng) < 0.4 ? 0 : uniform(rng, 0.04, 0.15);
+  const bool legs = base > 0 && chance(rng, 0.5);
+  std::vector<Box> parts = {box(-hx, hx, base, height, -hz, hz)};
+  if (legs) {
+    add_legs(parts, hx, hz, uniform(rng, 0, 0.04), uniform(rng, 0.03, 0.06), base);
+  } else if (base > 0) {
+    const double in = uniform(rng, 0.01, 0.04);
+    parts.push_back(box(-hx + in, hx - in, 0, base, -hz + in, hz - in));
+  }
+  double front_top = height;
+  if (chance(rng, 0.5)) {
+    const double over = uniform(rng, 0.005, 0.04), tt = uniform(rng, 0.02, 0.05);
+    parts.push_back(box(-hx - over, hx + over, height, height + tt, -hz - over, hz + over * 2));
+  }
+  const double d = uniform(rng, 0.006, 0.02), gap = uniform(rng, 0.006, 0.015), margin = uniform(rng, 0.01, 0.03);
+  const double knob = uniform(rng, 0.015, 0.03), knob_d = uniform(rng, 0.01, 0.03);
+  // Rows of panels from the top; each row has 1 or 2 panels.
+  const double kind = uniform01(rng);
+  const int drawers = kind < 0.35 ? 0 : kind < 0.7 ? 2 + static_cast<int>(uniform_index(rng, 4)) : 1 + static_cast<int>(uniform_index(rng, 2));
+  const bool doors = kind < 0.35 || kind >= 0.7;
+  const double y_lo = base + margin, y_hi = front_top - margin;
+  const double door_h = doors ? (drawers ? uniform(rng, 0.4, 0.7) : 1.0) * (y_hi - y_lo) : 0;
+  const double drawer_h = drawers ? (y_hi - y_lo - door_h - (doors ? gap : 0) - (drawers - 1) * gap) / drawers : 0;
+  const auto panel = [&](double xa, double xb, double ya, double yb, bool centre_knob) {
+    parts.push_back(box(xa, xb, ya, yb, hz, hz + d));
+    const double kx = centre_knob ? (xa + xb) / 2 : (xa < 0 ? xb - 2 * knob : xa + 2 * knob);
+    const double ky = centre_knob ? yb - std::min(0.5 * (yb - ya), 0.06) : (ya + yb) / 2;
+    parts.push_back(box(kx - knob / 2, kx + knob / 2, ky - knob / 2, ky + knob / 2, hz + d, hz + d + knob_d));
+  };
+  double y = y_hi;
+  for (int i = 0; i < drawers; ++i, y -= drawer_h + gap) panel(-hx + margin, hx - margin, y - drawer_h, y, true);
+  if (doors) {
+    const double ya = y_lo, yb = y_lo + door_h;
+    if (chance(rng, 0.5) || hx < 0.3) {
+      panel(-hx + margin, hx - margin, ya, yb, false);
+    } else {
+      panel(-hx + margin, -gap / 2, ya, yb, false);
+      panel(gap / 2, hx - margin, ya, yb, false);
+    }
+  }
+  return union_of_boxes(parts);
+}
+
+// A flat panel (optionally with a deep back, CRT-like) with a recessed-looking glass, on a
+// neck and foot, on two feet, or standing on its own base.
+Shape make_display(std::mt19937_64& rng) {
+  const double hx = uniform(rng, 0.25, 0.6), hy = hx * uniform(rng, 0.5, 0.85), t = uniform(rng, 0.015, 0.05);
+  const double bezel = uniform(rng, 0.01, 0.04), lift = uniform(rng, 0.04, 0.25);
+  const double y0 = lift, y1 = lift + 2 * hy;
+  std::vector<Box> parts = {box(-hx, hx, y0, y1, -t, 0), box(-hx + bezel, hx - bezel, y0 + bezel, y1 - bezel, 0, 0.004)};
+  if (chance(rng, 0.35)) {  // a deep back
+    const double depth = uniform(rng, 0.05, 0.35), shrink = uniform(rng, 0.5, 0.85);
+    parts.push_back(box(-hx * shrink, hx * shrink, y0 + hy * (1 - shrink), y1 - hy * (1 - shrink), -t - depth, -t));
+  }
+  const double stand = uniform01(rng), foot_t = uniform(rng, 0.015, 0.04);
+  if (stand < 0.55) {  // neck behind the panel, on a foot plate
+    const double nw = uniform(rng, 0.02, 0.08), nd = uniform(rng, 0.02, 0.05);
+    const double fw = uniform(rng, 0.12, 0.5) * hx + nw, fd = uniform(rng, 0.08, 0.2);
+    const double nz0 = -t - nd, nz1 = -t / 2;
+    parts.push_back(box(-nw, nw, foot_t, y0 + hy * uniform(rng, 0.3, 1.2), nz0, nz1));
+    parts.push_back(box(-fw, fw, 0, foot_t, (nz0 + nz1) / 2 - fd, (nz0 + nz1) / 2 + fd));
+  } else if (stand < 0.8) {  // two feet under the panel's ends
+    const double fx = hx * uniform(rng, 0.6, 0.9), fw = uniform(rng, 0.02, 0.05), fd = uniform(rng, 0.06, 0.15);
+    for (double s : {-1.0, 1.0}) {
+      parts.push_back(box(s * fx - fw, s * fx + fw, foot_t, y0 + bezel, -t, 0));
+      parts.push_back(box(s * fx - fw, s * fx + fw, 0, foot_t, -t / 2 - fd, -t / 2 + fd));
+    }
+  } else {  // a box base the panel stands on
+    const double bw = hx * uniform(rng, 0.3, 1.0), bd = uniform(rng, 0.04, 0.12);
+    parts.push_back(box(-bw, bw, 0, y0, -t / 2 - bd, -t / 2 + bd));
+  }
+  return union_of_boxes(parts);
+}
+
+// A rounded box (bookshelf or tower proportions) or a cylinder, with 1-3 drivers on the front
+// (cones standing out), an optional tweeter and feet.
+Shape make_loudspeaker(std::mt19937_64& rng) {
+  const auto f = [](double x) { return static_cast<float>(x); };
+  const double hx = uniform(rng, 0.1, 0.25), height = uniform(rng, 0.25, 1.1), hz = uniform(rng, 0.1, 0.25);
+  const double base = chance(rng, 0.35) ? uniform(rng, 0.02, 0.06) : 0;
+  const bool cylinder = chance(rng, 0.25);
+  std::vector<Part> parts;
+  const double front = cylinder ? hx : hz;
+  if (cylinder)
+    parts.push_back(cone(v3(0, base, 0), v3(0, base + height, 0), f(hx), f(hx * uniform(rng, 0.8, 1)), f(0.02)));
+  else
+    parts.push_back(round_box(v3(-hx, base, -hz), v3(hx, base + height, hz), f(uniform(rng, 0.005, 0.3 * std::min(hx, hz)))));
+  const int drivers = 1 + static_cast<int>(uniform_index(rng, std::min<std::uint64_t>(3, 1 + static_cast<std::uint64_t>(height / (1.5 * hx)))));
+  const double r = hx * uniform(rng, 0.55, 0.85), out = uniform(rng, 0.01, 0.03);
+  const double pitch = std::min(2.3 * r, (height - 0.1) / drivers);
+  const double r_fit = std::min(r, 0.45 * pitch);
+  for (int i = 0; i < drivers; ++i) {
+    const double y = base + 0.05 + pitch * (i + 0.5);
+    parts.push_back(cone(v3(0, y, front - 0.02), v3(0, y, front + out), f(r_fit), f(r_fit * uniform(rng, 0.7, 1)), f(0.005)));
+  }
+  if (chance(rng, 0.6)) {  // tweeter above the drivers
+    const double y = base + 0.05 + pitch * drivers + 0.3 * r_fit;
+    if (y + 0.4 * r_fit < base + height - 0.01)
+      parts.push_back(round_cone(v3(0, y, front - 0.02), v3(0, y, front + out * 0.5), f(0.35 * r_fit), f(0.3 * r_fit)));
+  }
+  if (base > 0)
+    for (double sx : {-1.0, 1.0})
+      for (double sz : {-1.0, 1.0})
+        parts.push_back(cone(v3(sx * hx * 0.7, 0, sz * front * 0.7), v3(sx * hx * 0.7, base + 0.01, sz * front * 0.7),
+                             f(0.2 * std::min(hx, front)), f(0.2 * std::min(hx, front)), f(0.004)));
+  return sdf_union_mesh(parts, spacing(parts, 0.045, 64, 128));  // drivers may blur: they sit on the body
+}
+
+// Barrel along +x from a receiver, a stock (trapezoid profile) and a slanted grip; optional
+// magazine, handguard and scope on two mounts.
+Shape make_rifle(std::mt19937_64& rng) {
+  const auto f = [](double x) { return static_cast<float>(x); };
+  const double rl = uniform(rng, 0.2, 0.35), rh = uniform(rng, 0.05, 0.08), rw = uniform(rng, 0.025, 0.04);
+  const double barrel = uniform(rng, 0.3, 0.6), br = uniform(rng, 0.01, 0.018), by = rh * uniform(rng, 0.55, 0.8);
+  std::vector<Part> parts = {round_box(v3(0, 0, -rw), v3(rl, rh, rw), f(0.006)),
+                             cone(v3(rl - 0.02, by, 0), v3(rl + barrel, by, 0), f(br), f(br * uniform(rng, 0.7, 1)))};
+  // Stock: from the receiver's back, dropping towards the butt.
+  const double sl = uniform(rng, 0.2, 0.35), drop = uniform(rng, 0.0, 0.08), butt = uniform(rng, 0.08, 0.15);
+  const double sw = rw * uniform(rng, 0.6, 0.9);
+  parts.push_back(prism({Vec2(f(0.02), f(rh)), Vec2(f(-sl), f(rh - drop)), Vec2(f(-sl), f(rh - drop - butt)),
+                         Vec2(f(0.02), f(rh * 0.3))},
+                        0, 1, f(-sw), f(sw)));
+  // Grip below the receiver's back half, slanted backwards.
+  const double gx = rl * uniform(rng, 0.2, 0.4), gl = uniform(rng, 0.07, 0.12), gw = uniform(rng, 0.025, 0.04);
+  parts.push_back(prism({Vec2(f(gx), f(0.01)), Vec2(f(gx + gw), f(0.01)), Vec2(f(gx + gw - 0.4 * gl), f(-gl)),
+                         Vec2(f(gx - 0.4 * gl), f(-gl))},
+                        0, 1, f(-rw * 0.8), f(rw * 0.8)));
+  if (chance(rng, 0.7)) {  // magazine, straight or raked forward
+    const double mx = rl * uniform(rng, 0.55, 0.75), ml = uniform(rng, 0.06, 0.18), mw = uniform(rng, 0.03, 0.05),
+                 rake = uniform(rng, 0, 0.5) * ml;
+    parts.push_back(prism({Vec2(f(mx), f(0.01)), Vec2(f(mx + mw), f(0.01)), Vec2(f(mx + mw + rake), f(-ml)),
+                           Vec2(f(mx + rake), f(-ml))},
+                          0, 1, f(-rw * 0.7), f(rw * 0.7)));
+  }
+  if (chance(rng, 0.6)) {  // handguard around the barrel's first part
+    const double hl = barrel * uniform(rng, 0.3, 0.7), hr = br + uniform(rng, 0.01, 0.025);
+    parts.push_back(round_cone(v3(rl - 0.01, by, 0), v3(rl + hl, by, 0), f(hr), f(hr * 0.9)));
+  }
+  if (chance(rng, 0.5)) {  // scope on two mounts
+    const double sr = uniform(rng, 0.015, 0.03), sy = rh + 0.02 + sr, s0 = rl * 0.1, s1 = rl * uniform(rng, 0.8, 1.2);
+    parts.push_back(round_cone(v3(s0, sy, 0), v3(s1, sy, 0), f(sr), f(sr * uniform(rng, 1.0, 1.4))));
+    for (double x : {s0 + 0.03, s1 - 0.03}) parts.push_back(round_box(v3(x - 0.012, rh - 0.005, -0.01), v3(x + 0.012, sy, 0.01), f(0.003)));
+  }
+  return sdf_union_mesh(parts, spacing(parts, std::min(2 * br, 0.02)));
+}
+
+// A handset standing upright, screen to +z: a rounded slab with a screen standing out a
+// little, or a keypad phone (screen above a grid of keys); optional camera bump and side
+// buttons.
+Shape make_telephone(std::mt19937_64& rng) {
+  const auto f = [](double x) { return static_cast<float>(x); };
+  const double h = 1.0, hw = h * uniform(rng, 0.22, 0.36), th = h * uniform(rng, 0.035, 0.1);
+  const double round = std::min(hw, th / 2) * uniform(rng, 0.3, 0.9);
+  std::vector<Part> parts = {round_box(v3(-hw, 0, -th / 2), v3(hw, h, th / 2), f(round))};
+  const double bezel = uniform(rng, 0.02, 0.06), out = uniform(rng, 0.006, 0.012);
+  const bool keypad = chance(rng, 0.3);
+  const double screen_lo = keypad ? h * uniform(rng, 0.45, 0.6) : bezel * 2;
+  parts.push_back(round_box(v3(-hw + bezel, screen_lo, th / 2 - 0.01), v3(hw - bezel, h - bezel * 2, th / 2 + out), f(0.004)));
+  if (keypad) {
+    const double kw = (2 * (hw - bezel) - 2 * 0.02) / 3, kh = (screen_lo - 0.08) / 4 - 0.02;
+    for (int row = 0; row < 4; ++row)
+      for (int col = 0; col < 3; ++col) {
+        const double x = -hw + bezel + col * (kw + 0.02), y = 0.05 + row * (kh + 0.02);
+        parts.push_back(round_box(v3(x, y, th / 2 - 0.01), v3(x + kw, y + kh, th / 2 + out), f(0.004)));
+      }
+  }
+  if (chance(rng, 0.5)) {  // camera bump on the back
+    const double cs = hw * uniform(rng, 0.25, 0.6), cy = h * uniform(rng, 0.75, 0.88);
+    const double cx = chance(rng, 0.5) ? 0.0 : -hw + bezel + cs / 2 + 0.02;
+    parts.push_back(round_box(v3(cx - cs / 2, cy - cs / 2, -th / 2 - out * 1.5), v3(cx + cs / 2, cy + cs / 2, -th / 2 + 0.01),
+                              f(std::min(0.3 * cs, 0.004))));
+  }
+  if (chance(rng, 0.5)) {  // side buttons
+    const double bl = uniform(rng, 0.05, 0.12);
+    for (double y : {h * 0.7, h * 0.55})
+      parts.push_back(round_box(v3(hw - 0.01, y - bl / 2, -th * 0.2), v3(hw + 0.01, y + bl / 2, th * 0.2), f(0.004)));
+  }
+  return sdf_union_mesh(parts, spacing(parts, std::max(0.02, std::min(th, 3 * out)), 64, 160));
+}
+
+// A hull (pointed bow at +x, a narrower lower part), 1-3 stepped deck cabins, and a funnel,
+// a mast with a sail, or neither.
+Shape make_vessel(std::mt19937_64& rng) {
+  const auto f = [](double x) { return static_cast<float>(x); };
+  const double hl = 0.5, hw = uniform(rng, 0.07, 0.16), hh = uniform(rng, 0.05, 0.15);
+  const double bow = hl - uniform(rng, 0.15, 0.35), stern = uniform(rng, 0.6, 1.0) * hw;
+  const auto hull = [&](double s) {  // the hull's plan (x, z), scaled across by s
+    return std::vector<Vec2>{Vec2(f(-hl), f(-stern * s)), Vec2(f(bow), f(-hw * s)), Vec2(f(hl), 0), Vec2(f(bow), f(hw * s)),
+                             Vec2(f(-hl), f(stern * s))};
+  };
+  const double keel = uniform(rng, 0.5, 0.8);
+  std::vector<Part> parts = {prism(hull(1), 0, 2, f(hh * 0.45), f(hh)), prism(hull(keel), 0, 2, 0, f(hh * 0.5))};
+  double thinnest = hh * 0.45;
+  const int cabins = static_cast<int>(uniform_index(rng, 4));  // 0-3, each above and shorter than the last
+  double cx0 = -hl * uniform(rng, 0.5, 0.85), cx1 = cx0 + uniform(rng, 0.25, 0.6), cy = hh, cw = hw * uniform(rng, 0.5, 0.8);
+  for (int i = 0; i < cabins; ++i) {
+    const double ch = uniform(rng, 0.03, 0.07);
+    parts.push_back(round_box(v3(cx0, cy - 0.01, -cw), v3(cx1, cy + ch, cw), f(0.006)));
+    cy += ch;
+    const double shrink = uniform(rng, 0.1, 0.3) * (cx1 - cx0);
+    cx0 += shrink * uniform(rng, 0.3, 0.7);
+    cx1 -= shrink * uniform(rng, 0.3, 0.7);
+    cw *= uniform(rng, 0.7, 0.95);
+    thinnest = std::min(thinnest, ch);
+  }
+  const double top = uniform01(rng);
+  if (top < 0.35 && cabins > 0) {  // funnel on the top cabin
+    const double fr = uniform(rng, 0.02, 0.04), fx = (cx0 + cx1) / 2;
+    parts.push_back(cone(v3(fx, cy - 0.01, 0), v3(fx, cy + uniform(rng, 0.05, 0.12), 0), f(fr), f(fr * 0.85), f(0.004)));
+  } else if (top < 0.75) {  // mast and a triangular sail behind it
+    const double mr = uniform(rng, 0.01, 0.015), mx = uniform(rng, -0.05, 0.2), mh = uniform(rng, 0.3, 0.7);
+    parts.push_back(cone(v3(mx, hh * 0.5, 0), v3(mx, hh + mh, 0), f(mr), f(mr * 0.8)));
+    if (chance(rng, 0.7)) {
+      const double boom = uniform(rng, 0.2, 0.45), st = 0.02;
+      parts.push_back(prism({Vec2(f(mx), f(hh + 0.04)), Vec2(f(mx - boom), f(hh + 0.04)), Vec2(f(mx), f(hh + mh * 0.95))},
+                            0, 1, f(-st / 2), f(st / 2)));
+      thinnest = std::min(thinnest, st);
+    }
+    thinnest = std::min(thinnest, 1.6 * mr);
+  }
+  return sdf_union_mesh(parts, spacing(parts, thinnest, 64, 160));
+}
+
+Shape make_ellipsoid(std::mt19937_64& rng) {
   TriangleMesh m = icosphere(3);  // 1280 triangles on the unit sphere
   const Eigen::Vector3f axes(static_cast<float>(uniform(rng, 0.3, 1)), static_cast<float>(uniform(rng, 0.3, 1)),
                              static_cast<float>(uniform(rng, 0.3, 1)));
   for (Eigen::Vector3f& v : m.vertices) v = v.cwiseProduct(axes);
   transform(m, random_rotation(rng));
-  return m;
+  return one_part(std::move(m));
 }
 
-TriangleMesh make_cylinder(std::mt19937_64& rng) {
+Shape make_cylinder(std::mt19937_64& rng) {
   constexpr int kSides = 48;
   const double r = uniform(rng, 0.2, 0.5), h = uniform(rng, 0.3, 1.2);
   TriangleMesh m;
@@ -586,10 +893,10 @@ TriangleMesh make_cylinder(std::mt19937_64& rng) {
     m.faces.emplace_back(bottom, b1, b0);
   }
   transform(m, random_rotation(rng));
-  return m;
+  return one_part(std::move(m));
 }
 
-TriangleMesh make_torus(std::mt19937_64& rng) {
+Shape make_torus(std::mt19937_64& rng) {
   constexpr int kRing = 48, kTube = 24;
   const double R = uniform(rng, 0.3, 0.5), r = R * uniform(rng, 0.15, 0.6);
   TriangleMesh m;
@@ -605,12 +912,19 @@ TriangleMesh make_torus(std::mt19937_64& rng) {
       m.faces.emplace_back(id(i, j), id(i + 1, j + 1), id(i + 1, j));
     }
   transform(m, random_rotation(rng));
-  return m;
+  return one_part(std::move(m));
 }
 
 }  // namespace
 
 const std::vector<std::string>& synth_categories() {
+  static const std::vector<std::string> names = {"airplane", "bench",    "cabinet", "car",   "chair",
+                                                 "display",  "lamp",     "loudspeaker", "rifle", "sofa",
+                                                 "table",    "telephone", "vessel"};
+  return names;
+}
+
+const std::vector<std::string>& synth_demo_categories() {
   static const std::vector<std::string> names = {"chair", "table", "sofa", "shelf", "lamp", "mug", "car", "airplane"};
   return names;
 }
@@ -620,28 +934,49 @@ const std::vector<std::string>& synth_primitive_categories() {
   return names;
 }
 
-TriangleMesh synth_mesh(const std::string& category, std::uint64_t seed) {
-  using Maker = TriangleMesh (*)(std::mt19937_64&);
+SynthObject synth_object(const std::string& category, std::uint64_t seed) {
+  using Maker = Shape (*)(std::mt19937_64&);
   static const std::map<std::string, Maker> makers = {
-      {"chair", make_chair}, {"table", make_table}, {"sofa", make_sofa},         {"shelf", make_shelf},
-      {"lamp", make_lamp},   {"mug", make_mug},     {"car", make_car},           {"airplane", make_airplane},
-      {"box", make_box},     {"ellipsoid", make_ellipsoid}, {"cylinder", make_cylinder}, {"torus", make_torus}};
+      {"chair", make_chair},         {"table", make_table},       {"sofa", make_sofa},
+      {"shelf", make_shelf},         {"lamp", make_lamp},         {"mug", make_mug},
+      {"car", make_car},             {"airplane", make_airplane}, {"bench", make_bench},
+      {"cabinet", make_cabinet},     {"display", make_display},   {"loudspeaker", make_loudspeaker},
+      {"rifle", make_rifle},         {"telephone", make_telephone}, {"vessel", make_vessel},
+      {"box", make_box},             {"ellipsoid", make_ellipsoid}, {"cylinder", make_cylinder},
+      {"torus", make_torus}};
   const auto it = makers.find(category);
   if (it == makers.end()) throw Error("synth: unknown category '" + category + "'");
   std::mt19937_64 rng(seed);
-  TriangleMesh m = it->second(rng);
-  normalize_mesh(m);
-  return m;
+  Shape shape = it->second(rng);
+  normalize_mesh(shape.mesh);
+  // Faces that repeat a vertex are dropped by the mesh writer; dropped here too, the face
+  // materials stay aligned with the faces a reader sees.
+  std::size_t kept = 0;
+  for (std::size_t f = 0; f < shape.mesh.faces.size(); ++f) {
+    const Eigen::Vector3i& v = shape.mesh.faces[f];
+    if (v[0] == v[1] || v[1] == v[2] || v[0] == v[2]) continue;
+    shape.mesh.faces[kept] = v;
+    shape.face_part[kept++] = shape.face_part[f];
+  }
+  shape.mesh.faces.resize(kept);
+  shape.face_part.resize(kept);
+  // Materials from a stream of their own, so that the shapes stay those of earlier versions.
+  std::mt19937_64 look(derive_seed(seed, "appearance"));
+  return {std::move(shape.mesh), {random_materials(shape.parts, look), std::move(shape.face_part)}};
 }
+
+TriangleMesh synth_mesh(const std::string& category, std::uint64_t seed) { return synth_object(category, seed).mesh; }
 
 std::vector<std::string> write_synth_dataset(const std::string& out_dir, const SynthOptions& options) {
   if (options.per_category < 1)
     throw Error("synth: need at least one object per category, got " + std::to_string(options.per_category));
   const std::vector<std::string>& categories = options.categories.empty() ? synth_categories() : options.categories;
+  const auto listed = [](const std::vector<std::string>& names, const std::string& c) {
+    return std::find(names.begin(), names.end(), c) != names.end();
+  };
   for (const std::string& c : categories)
-    if (std::find(synth_categories().begin(), synth_categories().end(), c) == synth_categories().end() &&
-        std::find(synth_primitive_categories().begin(), synth_primitive_categories().end(), c) ==
-            synth_primitive_categories().end())
+    if (!listed(synth_categories(), c) && !listed(synth_demo_categories(), c) &&
+        !listed(synth_primitive_categories(), c))
       throw Error("synth: unknown category '" + c + "'");
   std::vector<std::string> written;
   for (const std::string& category : categories) {
@@ -651,7 +986,9 @@ std::vector<std::string> write_synth_dataset(const std::string& out_dir, const S
       char id[16];
       std::snprintf(id, sizeof id, "%04d", i);
       const std::string path = (dir / (std::string(id) + ".obj")).string();
-      write_mesh(path, synth_mesh(category, derive_seed(options.seed, category + "/" + id)));
+      const SynthObject object = synth_object(category, derive_seed(options.seed, category + "/" + id));
+      write_mesh(path, object.mesh);
+      write_appearance(appearance_path(path), object.appearance);
       written.push_back(path);
     }
   }

@@ -126,7 +126,7 @@ Render render_mesh(const TriangleMesh& mesh, const Camera& camera, const RenderO
   for (std::size_t i = 0; i < cam.size(); ++i) cam[i] = camera.to_camera(mesh.vertices[i].cast<double>());
 
   const Vector3d light = options.light_direction.cast<double>().normalized();
-  std::vector<Eigen::Vector3f> face_color(mesh.faces.size());
+  std::vector<float> face_intensity(mesh.faces.size());
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     const std::array<Vector3d, 3> tri{cam[mesh.faces[f][0]], cam[mesh.faces[f][1]], cam[mesh.faces[f][2]]};
     Vector3d normal = (tri[1] - tri[0]).cross(tri[2] - tri[0]);
@@ -137,7 +137,7 @@ Render render_mesh(const TriangleMesh& mesh, const Camera& camera, const RenderO
       normal = -normal;
     }
     const double lambert = std::max(0.0, normal.dot(light));
-    face_color[f] = options.color * static_cast<float>(options.ambient + (1.0 - options.ambient) * lambert);
+    face_intensity[f] = static_cast<float>(options.ambient + (1.0 - options.ambient) * lambert);
 
     std::array<Vector3d, 4> poly;
     const int n = clip_to_near(tri, options.near, poly);
@@ -157,6 +157,15 @@ Render render_mesh(const TriangleMesh& mesh, const Camera& camera, const RenderO
   out.depth.assign(static_cast<std::size_t>(camera.width) * camera.height, std::numeric_limits<float>::infinity());
   out.coverage.assign(out.depth.size(), 0.0f);
   const float per_sample = 1.0f / static_cast<float>(ss * ss);
+  const Eigen::Matrix3d K_inv = camera.K.inverse();
+  // A sample's colour: its face's shading times the albedo, there (the object point back from
+  // the sample's pixel position and camera depth) or everywhere the same.
+  const auto sample_color = [&](int face, int sx, int sy, float z) -> Eigen::Vector3f {
+    if (!options.albedo) return options.color * face_intensity[face];
+    const Vector3d pixel((sx + 0.5) / ss, (sy + 0.5) / ss, 1.0);
+    const Eigen::Vector3f p = camera.to_object(K_inv * pixel * static_cast<double>(z)).cast<float>();
+    return options.albedo(face, p) * face_intensity[face];
+  };
   for (int y = 0; y < camera.height; ++y)
     for (int x = 0; x < camera.width; ++x) {
       Eigen::Vector3f sum = Eigen::Vector3f::Zero();
@@ -169,7 +178,7 @@ Render render_mesh(const TriangleMesh& mesh, const Camera& camera, const RenderO
             sum += options.background;
             continue;
           }
-          sum += face_color[buf.face[s]];
+          sum += sample_color(buf.face[s], x * ss + i, y * ss + j, buf.depth[s]);
           nearest = std::min(nearest, buf.depth[s]);
           ++hits;
         }

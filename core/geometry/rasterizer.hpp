@@ -18,6 +18,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <functional>
 #include <vector>
 
 #include "core/geometry/camera.hpp"
@@ -28,6 +29,9 @@ namespace rayonet {
 
 struct RenderOptions {
   Eigen::Vector3f color{0.62f, 0.68f, 0.78f};     // the object's constant RGB albedo
+  // When set, the albedo of face f at object point p (each sample's own point, for textures)
+  // instead of `color`.
+  std::function<Eigen::Vector3f(int face, const Eigen::Vector3f& p)> albedo;
   Eigen::Vector3f background{1.0f, 1.0f, 1.0f};   // white
   // Direction towards the light in camera coordinates (normalised internally). The default is
   // behind the camera, a little above and to the left, so faces turned to the viewer are lit

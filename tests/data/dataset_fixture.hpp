@@ -15,7 +15,7 @@ namespace rayonet::testing {
 
 class TinyDataset {
  public:
-  // `categories` first synth categories, `per_category` objects each; prepare with few views,
+  // `categories` first demo synth categories, `per_category` objects each; prepare with few views,
   // rays and evaluation points so it takes well under a second.
   TinyDataset(int categories, int per_category, int views = 3, int rays = 300) {
     const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
@@ -24,7 +24,7 @@ class TinyDataset {
     data::SynthOptions synth;
     synth.per_category = per_category;
     synth.seed = 3;
-    const auto& all = data::synth_categories();
+    const auto& all = data::synth_demo_categories();
     synth.categories.assign(all.begin(), all.begin() + categories);
     data::write_synth_dataset((root_ / "meshes").string(), synth);
     data::PrepareOptions prepare;

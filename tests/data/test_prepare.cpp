@@ -1,6 +1,8 @@
 #include <gtest/gtest.h>
 #include <unistd.h>
 
+#include <algorithm>
+#include <array>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -174,6 +176,65 @@ TEST_F(PrepareTest, SameSeedSameData) {
   const TensorFile b = load_safetensors((root_ / "again" / "torus" / "b" / "rays.safetensors").string());
   EXPECT_EQ(a.find("uv")->values, b.find("uv")->values);
   EXPECT_EQ(a.find("occupancy")->bytes, b.find("occupancy")->bytes);
+}
+
+}  // namespace rayonet::data
+
+namespace rayonet::data {
+
+// Synth's appearance files make the renders colourful (several hues, not one grey), and the
+// same seed renders the same bytes.
+TEST_F(PrepareTest, SynthAppearanceRendersInColourDeterministically) {
+  fs::remove_all(meshes());
+  SynthOptions synth;
+  synth.per_category = 1;
+  synth.seed = 11;
+  synth.categories = {"cabinet", "vessel"};
+  write_synth_dataset(meshes().string(), synth);
+  prepare_dataset(meshes().string(), out().string(), options_);
+  prepare_dataset(meshes().string(), (root_ / "again").string(), options_);
+  // Per image, the hue sectors (60 degrees) holding over 5% of the object's pixels among the
+  // clearly coloured ones: a single tint shaded (the plain albedo) fills one in every image;
+  // materials fill more (an object of one plain colour can fill one too, so they are counted
+  // over all four images).
+  long filled = 0;
+  for (const char* object : {"cabinet/0000", "vessel/0000"}) {
+    SCOPED_TRACE(object);
+    std::ifstream meta_file(out() / object / "meta.json");
+    EXPECT_TRUE(nlohmann::json::parse(meta_file).value("appearance", false));
+    for (const char* view : {"images/00.png", "images/01.png"}) {
+      const Image image = read_image((out() / object / view).string());
+      std::array<int, 6> sectors{};
+      int object_pixels = 0;
+      for (int y = 0; y < image.height; ++y)
+        for (int x = 0; x < image.width; ++x) {
+          const float* p = image.pixel(x, y);
+          if (p[0] == 1 && p[1] == 1 && p[2] == 1) continue;  // background
+          ++object_pixels;
+          const float hi = std::max({p[0], p[1], p[2]}), lo = std::min({p[0], p[1], p[2]}), c = hi - lo;
+          if (c < 0.1f) continue;
+          float hue = hi == p[0] ? (p[1] - p[2]) / c : hi == p[1] ? 2 + (p[2] - p[0]) / c : 4 + (p[0] - p[1]) / c;
+          if (hue < 0) hue += 6;
+          ++sectors[std::min(5, static_cast<int>(hue))];
+        }
+      ASSERT_GT(object_pixels, 200);
+      filled += std::count_if(sectors.begin(), sectors.end(), [&](int n) { return n > object_pixels / 20; });
+      const Image again = read_image((root_ / "again" / object / view).string());
+      EXPECT_EQ(image.rgb, again.rgb);
+    }
+  }
+  EXPECT_GT(filled, 4);
+  // Without the appearance file the same mesh renders in the one grey-blue albedo: shaded and
+  // blended with the white background, every pixel keeps its order red <= green <= blue.
+  fs::remove(appearance_path((meshes() / "cabinet" / "0000.obj").string()));
+  prepare_dataset(meshes().string(), (root_ / "plain").string(), options_);
+  const Image plain = read_image((root_ / "plain" / "cabinet" / "0000" / "images" / "00.png").string());
+  for (int y = 0; y < plain.height; ++y)
+    for (int x = 0; x < plain.width; ++x) {
+      const float* p = plain.pixel(x, y);
+      ASSERT_LE(p[0], p[1] + 1.5f / 255) << x << ", " << y;
+      ASSERT_LE(p[1], p[2] + 1.5f / 255) << x << ", " << y;
+    }
 }
 
 }  // namespace rayonet::data

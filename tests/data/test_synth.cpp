@@ -57,8 +57,12 @@ Eigen::AlignedBox3f bounds(const TriangleMesh& m) {
 
 constexpr int kSeeds = 6;
 
+// Every category that can be asked for: the 13 default ones, the demo model's two others
+// (shelf, mug) and the primitives.
 std::vector<std::string> all_categories() {
   std::vector<std::string> all = synth_categories();
+  for (const std::string& c : synth_demo_categories())
+    if (std::find(all.begin(), all.end(), c) == all.end()) all.push_back(c);
   all.insert(all.end(), synth_primitive_categories().begin(), synth_primitive_categories().end());
   return all;
 }
@@ -73,8 +77,11 @@ const TriangleMesh& mesh(const std::string& category, std::uint64_t seed) {
 
 }  // namespace
 
-TEST(Synth, DefaultCategoriesAreTheEightObjects) {
-  EXPECT_EQ(synth_categories(),
+TEST(Synth, DefaultCategoriesAreShapeNetsThirteen) {
+  EXPECT_EQ(synth_categories(), (std::vector<std::string>{"airplane", "bench", "cabinet", "car", "chair", "display",
+                                                          "lamp", "loudspeaker", "rifle", "sofa", "table",
+                                                          "telephone", "vessel"}));
+  EXPECT_EQ(synth_demo_categories(),
             (std::vector<std::string>{"chair", "table", "sofa", "shelf", "lamp", "mug", "car", "airplane"}));
   EXPECT_EQ(synth_primitive_categories(), (std::vector<std::string>{"box", "ellipsoid", "cylinder", "torus"}));
 }
@@ -95,11 +102,12 @@ TEST(Synth, EveryCategoryIsOneWatertightOutwardNormalisedPiece) {
 }
 
 TEST(Synth, SdfMeshesHaveModerateTriangleCounts) {
-  for (const std::string category : {"table", "lamp", "mug", "car", "airplane"})
+  for (const std::string category :
+       {"table", "lamp", "mug", "car", "airplane", "loudspeaker", "rifle", "telephone", "vessel"})
     for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
       SCOPED_TRACE(category + " seed " + std::to_string(seed));
       const std::size_t faces = mesh(category, seed).faces.size();
-      EXPECT_LT(faces, 60000u);
+      EXPECT_LT(faces, 80000u);
       EXPECT_GT(faces, 12u);  // at least a box's worth (four-legged tables are exact boxes)
     }
   // A rounded design is sampled finely enough to be smooth.
@@ -108,7 +116,10 @@ TEST(Synth, SdfMeshesHaveModerateTriangleCounts) {
 }
 
 TEST(Synth, CategoriesVaryWithinThemselves) {
-  for (const std::string& category : synth_categories()) {
+  for (const std::string& category : all_categories()) {
+    if (std::find(synth_primitive_categories().begin(), synth_primitive_categories().end(), category) !=
+        synth_primitive_categories().end())
+      continue;
     Eigen::Vector3f lo = Eigen::Vector3f::Constant(2), hi = Eigen::Vector3f::Constant(-1);
     std::set<std::size_t> face_counts;
     for (std::uint64_t seed = 0; seed < kSeeds; ++seed) {
@@ -117,7 +128,10 @@ TEST(Synth, CategoriesVaryWithinThemselves) {
       hi = hi.cwiseMax(sizes);
       face_counts.insert(mesh(category, seed).faces.size());
     }
-    EXPECT_GT((hi - lo).maxCoeff(), 0.1f) << category << ": bounding-box proportions hardly change";
+    // Long thin designs (rifles) vary less in absolute terms: a quarter of their own size will do.
+    const float relative = ((hi - lo).array() / hi.array()).maxCoeff();
+    EXPECT_TRUE((hi - lo).maxCoeff() > 0.1f || relative > 0.25f)
+        << category << ": bounding-box proportions hardly change (" << (hi - lo).maxCoeff() << ", " << relative << ")";
     EXPECT_GE(face_counts.size(), 3u) << category;
   }
 }
@@ -173,6 +187,28 @@ TEST(Synth, SameSeedSameMeshOtherSeedOtherMesh) {
   EXPECT_THROW(synth_mesh("spaceship", 0), Error);
 }
 
+TEST(Synth, EveryFaceHasAMaterialAndPartsDiffer) {
+  for (const std::string& category : all_categories())
+    for (std::uint64_t seed = 0; seed < 3; ++seed) {
+      SCOPED_TRACE(category + " seed " + std::to_string(seed));
+      const SynthObject object = synth_object(category, seed);
+      EXPECT_EQ(object.mesh.faces, mesh(category, seed).faces);  // the same shape as synth_mesh
+      ASSERT_EQ(object.appearance.face_material.size(), object.mesh.faces.size());
+      ASSERT_FALSE(object.appearance.materials.empty());
+      for (const int m : object.appearance.face_material) {
+        ASSERT_GE(m, 0);
+        ASSERT_LT(m, static_cast<int>(object.appearance.materials.size()));
+      }
+    }
+  // Designs of several parts give their faces several materials.
+  for (const std::string category : {"chair", "cabinet", "rifle", "vessel", "display"}) {
+    std::set<int> used;
+    for (std::uint64_t seed = 0; seed < 3; ++seed)
+      for (const int m : synth_object(category, seed).appearance.face_material) used.insert(m);
+    EXPECT_GE(used.size(), 2u) << category;
+  }
+}
+
 TEST(Synth, WritesObjFilesPerCategoryThatReadBack) {
   const fs::path dir = fs::temp_directory_path() / ("rayonet-synth-" + std::to_string(::getpid()));
   fs::remove_all(dir);
@@ -188,6 +224,10 @@ TEST(Synth, WritesObjFilesPerCategoryThatReadBack) {
   const TriangleMesh expected = synth_mesh("table", derive_seed(7, "table/0001"));
   EXPECT_EQ(back.faces.size(), expected.faces.size());
   EXPECT_TRUE(is_watertight(back));
+  // The appearance file beside the mesh matches the faces read back.
+  const Appearance look = read_appearance(appearance_path((dir / "table" / "0001.obj").string()), back.faces.size());
+  EXPECT_EQ(look.face_material, synth_object("table", derive_seed(7, "table/0001")).appearance.face_material);
+  EXPECT_THROW(read_appearance(appearance_path((dir / "table" / "0001.obj").string()), back.faces.size() + 1), Error);
   options.categories = {"spaceship"};
   EXPECT_THROW(write_synth_dataset(dir.string(), options), Error);
   fs::remove_all(dir);
