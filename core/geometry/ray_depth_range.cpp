@@ -37,10 +37,14 @@ RayDepthRanges ray_depth_ranges(const TriangleMesh& mesh, const Camera& camera, 
     }
     const double area = (gu[1] - gu[0]) * (gv[2] - gv[0]) - (gu[2] - gu[0]) * (gv[1] - gv[0]);
     if (!(std::abs(area) > 0)) continue;  // edge-on: the neighbouring faces give its depths
-    const int u0 = std::max(0, static_cast<int>(std::ceil(std::min({gu[0], gu[1], gu[2]}))));
-    const int u1 = std::min(S - 1, static_cast<int>(std::floor(std::max({gu[0], gu[1], gu[2]}))));
-    const int v0 = std::max(0, static_cast<int>(std::ceil(std::min({gv[0], gv[1], gv[2]}))));
-    const int v1 = std::min(S - 1, static_cast<int>(std::floor(std::max({gv[0], gv[1], gv[2]}))));
+    // Clamped before converting: a vertex close to the camera plane projects very far out.
+    const auto first = [S](double lo) { return static_cast<int>(std::ceil(std::clamp(lo, 0.0, S - 1.0))); };
+    const auto last = [S](double hi) { return static_cast<int>(std::floor(std::clamp(hi, 0.0, S - 1.0))); };
+    const int u0 = first(std::min({gu[0], gu[1], gu[2]})), u1 = last(std::max({gu[0], gu[1], gu[2]}));
+    const int v0 = first(std::min({gv[0], gv[1], gv[2]})), v1 = last(std::max({gv[0], gv[1], gv[2]}));
+    if (std::max({gu[0], gu[1], gu[2]}) < 0 || std::min({gu[0], gu[1], gu[2]}) > S - 1 ||
+        std::max({gv[0], gv[1], gv[2]}) < 0 || std::min({gv[0], gv[1], gv[2]}) > S - 1)
+      continue;  // wholly beside the ray grid
     for (int v = v0; v <= v1; ++v)
       for (int u = u0; u <= u1; ++u) {
         // Barycentric weights; all of one sign (or zero, on an edge) inside.
