@@ -110,13 +110,16 @@ class Trainer:
     """Training on a prepared dataset (`rayonet prepare`) into a run folder, as `rayonet train` does.
 
     config: a JSON config file (None: the SPEC defaults); overrides: "section.key=value"
-    strings applied on top (e.g. "train.steps=500"); resume: continue the run in run_dir.
+    strings applied on top (e.g. "train.steps=500"); resume: continue the run in run_dir;
+    init_encoder: a ResNet-18 converted by `rayonet import --encoder-init` (new runs only).
     """
 
     def __init__(self, data_dir: PathLike, run_dir: PathLike, config: Optional[PathLike] = None,
-                 overrides: Sequence[str] = (), resume: bool = False, device: str = "") -> None:
+                 overrides: Sequence[str] = (), resume: bool = False, device: str = "",
+                 init_encoder: Optional[PathLike] = None) -> None:
         self._impl = _rayonet.Trainer(os.fspath(data_dir), os.fspath(run_dir),
-                                      "" if config is None else os.fspath(config), list(overrides), resume, device)
+                                      "" if config is None else os.fspath(config), list(overrides), resume, device,
+                                      "" if init_encoder is None else os.fspath(init_encoder))
 
     @property
     def step(self) -> int:

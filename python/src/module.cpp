@@ -131,17 +131,32 @@ NB_MODULE(_rayonet, m) {
       .def_ro("step", &rayonet::TrainProgress::step)
       .def_ro("steps", &rayonet::TrainProgress::steps)
       .def_ro("loss", &rayonet::TrainProgress::loss)
+      .def_ro("grad_norm", &rayonet::TrainProgress::grad_norm)
       .def_ro("images_per_s", &rayonet::TrainProgress::images_per_s)
+      .def_ro("rays_per_s", &rayonet::TrainProgress::rays_per_s)
+      .def_ro("data_wait_share", &rayonet::TrainProgress::data_wait_share)
       .def_ro("eta_s", &rayonet::TrainProgress::eta_s)
       .def_ro("validated", &rayonet::TrainProgress::validated)
+      .def_ro("val_loss", &rayonet::TrainProgress::val_loss)
       .def_ro("val_iou", &rayonet::TrainProgress::val_iou)
       .def_ro("best_val_iou", &rayonet::TrainProgress::best_val_iou);
 
   nb::class_<rayonet::Trainer>(m, "Trainer")
-      .def(nb::init<const std::string&, const std::string&, const std::string&, const std::vector<std::string>&, bool,
-                    const std::string&>(),
-           "data_dir"_a, "run_dir"_a, "config_path"_a, "overrides"_a, "resume"_a, "device"_a,
-           nb::call_guard<nb::gil_scoped_release>())
+      .def(
+          "__init__",
+          [](rayonet::Trainer* t, const std::string& data_dir, const std::string& run_dir, const std::string& config_path,
+             const std::vector<std::string>& overrides, bool resume, const std::string& device,
+             const std::string& init_encoder) {
+            rayonet::TrainerOptions options;
+            options.config_path = config_path;
+            options.overrides = overrides;
+            options.resume = resume;
+            options.device = device;
+            options.init_encoder = init_encoder;
+            nb::gil_scoped_release release;
+            new (t) rayonet::Trainer(data_dir, run_dir, options);
+          },
+          "data_dir"_a, "run_dir"_a, "config_path"_a, "overrides"_a, "resume"_a, "device"_a, "init_encoder"_a)
       .def_prop_ro("step", &rayonet::Trainer::step)
       .def_prop_ro("best_checkpoint", &rayonet::Trainer::best_checkpoint)
       .def(

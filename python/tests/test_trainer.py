@@ -33,7 +33,8 @@ def test_trains_reports_progress_and_leaves_a_model(dataset, tmp_path):
     best = trainer.train(progress=reports.append)
     assert [p.step for p in reports] == [1, 2]
     assert all(p.steps == 2 and math.isfinite(p.loss) and p.loss > 0 for p in reports)
-    assert reports[-1].validated and 0.0 <= reports[-1].val_iou <= 1.0
+    assert all(math.isfinite(p.grad_norm) and p.grad_norm > 0 and p.rays_per_s > 0 for p in reports)
+    assert reports[-1].validated and 0.0 <= reports[-1].val_iou <= 1.0 and reports[-1].val_loss > 0
     assert best == reports[-1].best_val_iou
     assert trainer.step == 2
     assert (run / "last.safetensors").is_file() and (run / "log.jsonl").is_file()
@@ -55,3 +56,5 @@ def test_errors_carry_the_cpp_message(dataset, tmp_path):
         rayonet.Trainer(tmp_path / "nosuch", tmp_path / "run", overrides=TINY)
     with pytest.raises(rayonet.Error, match="train.nosuchkey"):
         rayonet.Trainer(dataset, tmp_path / "run2", overrides=TINY + ["train.nosuchkey=1"])
+    with pytest.raises(rayonet.Error, match="cannot initialise the encoder from '.*nosuch.safetensors'"):
+        rayonet.Trainer(dataset, tmp_path / "run3", overrides=TINY, init_encoder=tmp_path / "nosuch.safetensors")
