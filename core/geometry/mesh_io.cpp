@@ -125,11 +125,15 @@ bool is_ply_type(const std::string& type) {
 
 // OpenMesh 9.0's PLY reader reads its header word by word until one is "end_header", and goes
 // on forever when a read fails first (the file ends, a count is not a number); with an unknown
-// type or a wide list count it reads faces of billions of indices. read_mesh lets through only
-// headers of the grammar this checks, lists counted in 8 bits (found by fuzz_mesh).
+// type or a wide list count it reads faces of billions of indices; a property before any
+// element line writes through an empty element list; the words after an unknown keyword
+// (obj_info) are read as keywords. read_mesh lets through only headers of the grammar this
+// checks: lists counted in 8 bits, properties after an element, obj_info lines without
+// header keywords (all found by fuzz_mesh).
 void check_ply_header(const std::string& path, const std::string& where) {
   std::ifstream in(path, std::ios::binary);
   int number = 0;
+  bool element_seen = false;
   for (std::string line; std::getline(in, line);) {
     ++number;
     if (!line.empty() && line.back() == '\r') line.pop_back();
@@ -141,19 +145,25 @@ void check_ply_header(const std::string& path, const std::string& where) {
       continue;
     }
     if (w.size() == 1 && w[0] == "end_header") return;
-    if (!w.empty() && (w[0] == "comment" || w[0] == "obj_info")) continue;
+    if (!w.empty() && w[0] == "comment") continue;  // OpenMesh skips the rest of the line
+    const bool keyword_free = std::none_of(w.begin(), w.end(), [](const std::string& word) {
+      return word == "element" || word == "property" || word == "end_header";
+    });
+    if (!w.empty() && w[0] == "obj_info" && keyword_free) continue;
     const bool count = w.size() == 3 && !w[2].empty() && w[2].size() <= 10 &&
                        std::all_of(w[2].begin(), w[2].end(), [](char c) { return c >= '0' && c <= '9'; }) &&
                        std::stoull(w[2]) <= 0xffffffffull;  // OpenMesh reads it as an unsigned int
     const bool known = !w.empty() && ((w.size() == 3 && w[0] == "format" && w[2] == "1.0" &&
                         (w[1] == "ascii" || w[1] == "binary_little_endian" || w[1] == "binary_big_endian")) ||
                        (w[0] == "element" && count) ||
-                       (w[0] == "property" && w.size() == 3 && is_ply_type(w[1])) ||
-                       (w[0] == "property" && w.size() == 5 && w[1] == "list" &&
+                       (w[0] == "property" && element_seen && w.size() == 3 && is_ply_type(w[1])) ||
+                       (w[0] == "property" && element_seen && w.size() == 5 && w[1] == "list" &&
                         (w[2] == "uchar" || w[2] == "uint8" || w[2] == "char" || w[2] == "int8") && is_ply_type(w[3])));
     if (!known)
       throw Error(where + ": PLY header line " + std::to_string(number) +
-                  " is not a format, element, property (of a PLY type; lists counted in 8 bits) or comment line");
+                  " is not a format, element, property (of a PLY type, after an element; lists counted in 8 bits), "
+                  "comment or obj_info line");
+    element_seen = element_seen || w[0] == "element";
   }
   throw Error(where + ": not a PLY file with an end_header line");
 }

@@ -142,6 +142,28 @@ TEST_F(MeshIoTest, PlyHeadersThatHangOpenMeshAreRefused) {
   expect_error(write_text("unknown_type.ply", unknown_type), "PLY header line 8 is not a format, element, property");
 }
 
+// fuzz_mesh's inputs on which OpenMesh 9.0's PLY reader wrote through an empty element list
+// (SEGV): a property line before any element line, here because the vertex element line was
+// cut into a comment ("comment ve\0...\1rtex 4"), and the same reached through obj_info, whose
+// words OpenMesh reads as header keywords.
+TEST_F(MeshIoTest, PlyPropertiesBeforeAnElementAreRefused) {
+  const std::string cut_element =
+      std::string("ply\nformat binary_little_endian 1.0\ncomment ve\0\0\0\0\0\0\0\1rtex 4\n", 61) +
+      "property float x\nproperty float y\nproperty float z\nelement face 3\n"
+      "property list uchar int vertex_indices\nend_header\n" + std::string(74, '\0');
+  expect_error(write_text("cut_element.ply", cut_element),
+               "PLY header line 4 is not a format, element, property (of a PLY type, after an element;");
+  expect_error(write_text("obj_info.ply", "ply\nformat ascii 1.0\nobj_info property float x\nelement vertex 3\n"
+                                          "property float x\nproperty float y\nproperty float z\nend_header\n"),
+               "PLY header line 3 is not");
+  // obj_info without header keywords stays readable.
+  const TriangleMesh info = read_mesh(write_text(
+      "info.ply", "ply\nformat ascii 1.0\nobj_info made by hand\nelement vertex 3\nproperty float x\n"
+                  "property float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\n"
+                  "end_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n"));
+  EXPECT_EQ(info.faces.size(), 1u);
+}
+
 // fuzz_mesh's input on which OpenMesh 9.0's OBJ reader aborted (assertion !vhandles.empty()): a
 // face corner "\t/1v" with no vertex number; the same in its shortest form, "f /1".
 TEST_F(MeshIoTest, ObjFaceCornersWithoutAVertexAreRefused) {
