@@ -16,7 +16,9 @@ namespace rayonet::testing {
 class TinyDataset {
  public:
   // `categories` first demo synth categories, `per_category` objects each; prepare with few views,
-  // rays and evaluation points so it takes well under a second.
+  // rays and evaluation points so it takes well under a second. The renders are synth's flat
+  // grey-blue (its appearance files are removed before prepare): the training checks that use
+  // this were sized for those, and coloured renders under random light learn more slowly.
   TinyDataset(int categories, int per_category, int views = 3, int rays = 300) {
     const std::string test = ::testing::UnitTest::GetInstance()->current_test_info()->name();
     root_ = std::filesystem::temp_directory_path() / ("rayonet-ds-" + std::to_string(::getpid()) + "-" + test);
@@ -26,7 +28,8 @@ class TinyDataset {
     synth.seed = 3;
     const auto& all = data::synth_demo_categories();
     synth.categories.assign(all.begin(), all.begin() + categories);
-    data::write_synth_dataset((root_ / "meshes").string(), synth);
+    for (const std::string& mesh : data::write_synth_dataset((root_ / "meshes").string(), synth))
+      EXPECT_TRUE(std::filesystem::remove(data::appearance_path(mesh))) << mesh;
     data::PrepareOptions prepare;
     prepare.views = views;
     prepare.rays = rays;
