@@ -25,8 +25,8 @@ PyTorch configurations (each case reports every one, and PyTorch's best):
                   the reference module builds conv_local's full 112 x 112 map per image
   compile         torch.compile of the model (forward under inference_mode); a failure is
                   reported as skipped with its reason
-The forward runs the decoder in 1024-ray chunks and as one 16384-ray batch (as rayonet does by default);
-each is a separate row.
+The forward runs the decoder in 1024-ray chunks and as one 16384-ray batch, each a separate
+row (rayonet's default is 4096-ray passes: ReconstructOptions::ray_batch).
 
 Each run calls `rayonet bench model --json` first, then times PyTorch, one after the other
 (never at the same time; both use every core). --runs K repeats the whole comparison and
