@@ -5,25 +5,11 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/norm_params.hpp"
+
 namespace rayonet {
 
 namespace {
-
-// From the device profile: VEC and ROWS_PER_ITEM of the elementwise kernels
-// (kernels/batchnorm.cl), which run in groups of tile x tile work-items; per-channel kernels
-// run in groups of `local`.
-struct NormParams {
-  int vec, rows_per_item;
-  std::size_t tile, local;
-  std::string options;
-};
-
-NormParams norm_params(const Context& ctx) {
-  const DeviceProfile& p = ctx.profile();
-  return {p.norm_vec, p.norm_rows_per_item, static_cast<std::size_t>(p.norm_tile),
-          static_cast<std::size_t>(p.norm_local),
-          "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item)};
-}
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }

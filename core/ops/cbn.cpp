@@ -3,6 +3,7 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/norm_params.hpp"
 #include "core/ops/reduce.hpp"
 
 namespace rayonet {
@@ -10,21 +11,6 @@ namespace rayonet {
 namespace {
 
 constexpr std::int64_t kRowsPerBlock = 256;  // rays per work-item in the first pass of dgamma, dbeta
-
-// From the device profile: VEC and ROWS_PER_ITEM of kernels/cbn.cl; elementwise kernels run in
-// tile x tile groups, per-channel kernels in groups of `local`.
-struct NormParams {
-  int vec, rows_per_item;
-  std::size_t tile, local;
-  std::string options;
-};
-
-NormParams norm_params(const Context& ctx) {
-  const DeviceProfile& p = ctx.profile();
-  return {p.norm_vec, p.norm_rows_per_item, static_cast<std::size_t>(p.norm_tile),
-          static_cast<std::size_t>(p.norm_local),
-          "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item)};
-}
 
 int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
