@@ -26,5 +26,5 @@ for name in $targets; do
     echo "fuzz_$name failed (exit $status); its input is in $build/fuzz-artifacts/"
     exit "$status"
   fi
-  grep -E '^(INFO: Seed|Done|stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb))' "$work/$name.log"
+  grep -aE '^(INFO: Seed|Done|stat::(number_of_executed_units|average_exec_per_sec|peak_rss_mb))' "$work/$name.log"
 done
