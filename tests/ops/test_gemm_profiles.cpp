@@ -12,10 +12,11 @@ namespace rayonet {
 namespace {
 
 // A context on the test device with RAYONET_DEVICE_PROFILE=profile, made once and kept (see
-// testing::device() for why it is never destroyed).
+// testing::device() for why it is never destroyed). The map is never destroyed either: its
+// destructor at exit would leave the contexts unreachable, a leak to LeakSanitizer.
 Context& context_with(const std::string& profile) {
-  static std::map<std::string, Context*> contexts;
-  Context*& ctx = contexts[profile];
+  static auto* contexts = new std::map<std::string, Context*>;
+  Context*& ctx = (*contexts)[profile];
   if (!ctx) {
     testing::ScopedVariable forced("RAYONET_DEVICE_PROFILE", profile);
     ctx = new Context(testing::device().device(), ContextOptions{});
