@@ -81,13 +81,7 @@ void test_fault_hooks(const Communicator& comm, std::int64_t step) {
 
 data::SchedulerOptions train_scheduler_options(const TrainingState& s) {
   const TrainConfig& c = s.config;
-  data::SchedulerOptions o;
-  o.batch_images = c.train.batch_images;
-  o.rays_per_image = c.train.rays_per_image;
-  o.image_size = c.model.image_size;
-  o.seed = c.train.seed;
-  o.train = true;
-  o.workers = c.train.workers;
+  data::SchedulerOptions o = s.scheduler_options(c.train.batch_images, c.train.rays_per_image, true);
   o.first_batch = s.step;  // step k (from 1) trains on stream batch k - 1
   if (const int ranks = s.comm->size(); ranks > 1) {  // this rank's share of every global batch
     o.shard_images = c.train.batch_images / ranks;

@@ -80,4 +80,15 @@ void TrainingState::save_best() {
   save("best.safetensors", o);
 }
 
+data::SchedulerOptions TrainingState::scheduler_options(int batch_images, int rays_per_image, bool train) const {
+  data::SchedulerOptions o;
+  o.batch_images = batch_images;
+  o.rays_per_image = rays_per_image;
+  o.image_size = config.model.image_size;
+  o.seed = config.train.seed;
+  o.train = train;
+  o.workers = config.train.workers;
+  return o;
+}
+
 }  // namespace rayonet

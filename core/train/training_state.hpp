@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/data/dataset.hpp"
+#include "core/data/scheduler.hpp"
 #include "core/model/checkpoint.hpp"
 #include "core/model/rayonet.hpp"
 #include "core/train/distributed.hpp"
@@ -43,6 +44,10 @@ struct TrainingState {
   void save_last();
   // best.safetensors: the weights of the best validation IoU.
   void save_best();
+
+  // The loader settings the config gives every scheduler (image size, seed, workers), with
+  // the batch shape and mode of this one.
+  data::SchedulerOptions scheduler_options(int batch_images, int rays_per_image, bool train) const;
 
  private:
   void broadcast_tensor(const Tensor& t, const char* what);

@@ -10,13 +10,7 @@ namespace rayonet {
 
 TrainingRun::Validation validate_run(TrainingState& s) {
   const TrainConfig& c = s.config;
-  data::SchedulerOptions o;
-  o.batch_images = c.train.val_batch_images;
-  o.rays_per_image = c.train.val_rays_per_image;
-  o.image_size = c.model.image_size;
-  o.seed = c.train.seed;
-  o.train = false;
-  o.workers = c.train.workers;
+  const data::SchedulerOptions o = s.scheduler_options(c.train.val_batch_images, c.train.val_rays_per_image, false);
   const std::size_t n = s.val_objects.size(), R = static_cast<std::size_t>(s.comm->rank()),
                     N = static_cast<std::size_t>(s.comm->size());
   const std::vector<data::DatasetObject> mine(s.val_objects.begin() + static_cast<std::ptrdiff_t>(R * n / N),
