@@ -1,10 +1,11 @@
 // rayonet eval --data DIR | --onet ONET_DIR [--model M] [--split test] [--view 0] [--resolution S]
-//   [--threshold T] [--json FILE] [--csv FILE] [--limit N] [--baseline extrude]: the ONet
+//   [--threshold T] [--json FILE] [--csv FILE] [--limit N] [--baseline extrude|extrude-per-ray]: the ONet
 //   evaluation protocol (SPEC.md section 4) over the objects of DIR/<category>/<split>.lst of a
 //   prepared dataset, or of ONet's preprocessed ShapeNet directly (points.npz, pointcloud.npz,
 //   img_choy2016). Categories in the papers' order (core/data/shapenet), named. With
-//   --baseline extrude (prepared data only) every object is also scored as the oracle-depth
-//   extrusion of its silhouette (core/eval/extrusion_baseline), reported beside the model.
+//   --baseline (prepared data only) every object is also scored as an oracle-depth extrusion
+//   of its silhouette (core/eval/extrusion_baseline.hpp says which is which), reported beside
+//   the model.
 #include <unistd.h>
 
 #include <algorithm>
@@ -29,7 +30,7 @@ namespace {
 
 struct EvalArgs {
   std::string data, onet, split = "test", model, json, csv;
-  std::string baseline;  // "" or "extrude"
+  std::string baseline;  // "", "extrude" or "extrude-per-ray"
   int limit = 0;  // objects per category; 0: all
   EvalOptions options;
 };
@@ -221,8 +222,10 @@ void print_row(const std::string& name, const CategorySummary& c, const Category
   std::printf("\n");
 }
 
-void print_table(const EvalSummary& s, const EvalSummary* baseline, const std::map<std::string, std::string>& metadata) {
-  if (baseline) std::printf("%-16s %7s %6s %5s %33s | %-47s\n", "", "", "", "", "model", "baseline (extrude)");
+void print_table(const EvalSummary& s, const EvalSummary* baseline, const std::string& baseline_name,
+                 const std::map<std::string, std::string>& metadata) {
+  if (baseline)
+    std::printf("%-16s %7s %6s %5s %33s | %-47s\n", "", "", "", "", "model", ("baseline (" + baseline_name + ")").c_str());
   std::printf("%-16s %7s %6s %5s %7s %9s %7s %7s", "category", "objects", "failed", "empty", "IoU", "CD-L1x10", "NC",
               "F@0.01");
   if (baseline)
@@ -281,7 +284,8 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
       const auto baseline_start = std::chrono::steady_clock::now();
       try {
         if (!listing_error.empty()) throw Error(listing_error);
-        b.evaluation = evaluate_extrusion(r.object, args.options, static_cast<int>(net.config().samples), depths);
+        b.evaluation = evaluate_extrusion(r.object, args.options, static_cast<int>(net.config().samples), depths,
+                                          args.baseline == "extrude" ? ExtrusionDepth::object : ExtrusionDepth::per_ray);
       } catch (const std::exception& e) {
         b.failed = true;
         b.error = e.what();
@@ -295,7 +299,7 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
 
   const EvalSummary s = summarize(records);
   const EvalSummary bs = summarize(baseline_records);
-  print_table(s, args.baseline.empty() ? nullptr : &bs, metadata);
+  print_table(s, args.baseline.empty() ? nullptr : &bs, args.baseline, metadata);
   if (!args.json.empty()) write_json(args.json, args, records, s, baseline_records, bs, metadata);
   if (!args.csv.empty()) write_csv(args.csv, records);
   std::fflush(stdout);  // the table before the error below when both go to one log
@@ -331,13 +335,15 @@ void add_eval_command(CLI::App& app, const GlobalOptions& global) {
   cmd->add_option("--json", args->json, "Write per-object, per-category and mean results as JSON");
   cmd->add_option("--csv", args->csv, "Write one row per object as CSV");
   cmd->add_option("--baseline", args->baseline,
-                  "Also score a baseline on the same objects and points, side by side: extrude = the view's "
-                  "silhouette extruded between the true nearest and farthest depth on each ray")
-      ->check(CLI::IsMember({"extrude"}));
+                  "Also score a baseline on the same objects and points, side by side, the view's silhouette "
+                  "extruded between true depths: extrude = the object's nearest and farthest depth (knows "
+                  "nothing of the shape in depth), extrude-per-ray = each ray's own (knows front and back "
+                  "surfaces)")
+      ->check(CLI::IsMember({"extrude", "extrude-per-ray"}));
   cmd->callback([&global, args] {
     if (args->data.empty() && args->onet.empty()) throw Error("eval needs --data PREPARED_DIR or --onet ONET_DIR");
     if (!args->baseline.empty() && !args->onet.empty())
-      throw Error("--baseline extrude needs --data: a prepared dataset whose meta.json names each object's mesh");
+      throw Error("--baseline needs --data: a prepared dataset whose meta.json names each object's mesh");
     run_eval(global, *args);
   });
 }

@@ -29,6 +29,7 @@ BatchScheduler::BatchScheduler(std::vector<DatasetObject> objects, SchedulerOpti
   if (options_.batch_images < 1 || options_.rays_per_image < 1 || options_.image_size < 1 || options_.workers < 1 ||
       options_.queue_batches < 1 || options_.first_batch < 0)
     throw Error("scheduler: batch size, rays, image size, workers and queue length must be positive");
+  options_.color_jitter.validate();
   if (options_.shard_images < 0 || options_.shard_begin < 0 ||
       (options_.shard_images > 0 && options_.shard_begin + options_.shard_images > options_.batch_images))
     throw Error("scheduler: the shard [" + std::to_string(options_.shard_begin) + ", " +
@@ -92,6 +93,7 @@ BatchPlan BatchScheduler::plan(std::int64_t index) const {
       p.object.push_back(object);
       p.view.push_back(static_cast<int>(uniform_index(rng, static_cast<std::uint64_t>(views_[object]))));
       p.rays.push_back(first_of_shuffle(rng, rays_[object], static_cast<int>(T)));
+      p.slot.push_back(g);
     }
   } else {
     for (std::int64_t i = index * B; i < std::min(n, (index + 1) * B); ++i) {
@@ -128,7 +130,11 @@ HostBatch BatchScheduler::build(std::int64_t index) const {
     const ObjectRays r = load_object_rays(o);
     if (view >= r.views || r.rays != rays_[p.object[i]] || r.samples != b.samples)
       throw Error("scheduler: object " + o.category + "/" + o.model + " changed on disk during the run");
-    const std::vector<float> planar = to_planar_rgb(read_image(view_image_path(o, view), options_.image_size));
+    std::vector<float> planar = to_planar_rgb(read_image(view_image_path(o, view), options_.image_size));
+    if (options_.train && options_.color_jitter.enabled()) {
+      std::mt19937_64 rng(derive_seed(options_.seed, "jitter/" + std::to_string(p.slot[static_cast<std::size_t>(i)])));
+      apply_color_jitter(planar, draw_jitter_factors(options_.color_jitter, rng));
+    }
     b.image.insert(b.image.end(), planar.begin(), planar.end());
     b.scales.push_back(r.scale(view));
     for (int ray : p.rays[static_cast<std::size_t>(i)]) {

@@ -17,6 +17,7 @@
 #include <thread>
 #include <vector>
 
+#include "core/data/color_jitter.hpp"
 #include "core/data/dataset.hpp"
 
 namespace rayonet::data {
@@ -31,6 +32,9 @@ struct SchedulerOptions {
   // order, the last batch possibly smaller, each object with a view and rays fixed by the seed,
   // so every validation sees the same rays.
   bool train = true;
+  // Train: each image jittered with factors drawn from its stream slot's own seed (so the
+  // views and rays drawn are the same with and without it). Ignored otherwise.
+  ColorJitter color_jitter;
   int workers = 2;           // threads building batches
   int queue_batches = 2;     // ready or in-progress batches ahead of the consumer (back-pressure)
   std::int64_t first_batch = 0;  // start of the stream (resume)
@@ -57,6 +61,7 @@ struct BatchPlan {
   std::int64_t epoch = 0;
   std::vector<int> object, view;
   std::vector<std::vector<int>> rays;  // per image
+  std::vector<std::int64_t> slot;      // train: each image's position in the stream
 };
 
 class BatchScheduler {

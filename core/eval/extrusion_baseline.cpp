@@ -1,7 +1,9 @@
 #include "core/eval/extrusion_baseline.hpp"
 
+#include <algorithm>
 #include <chrono>
 #include <fstream>
+#include <limits>
 #include <nlohmann/json.hpp>
 
 #include "core/geometry/marching_cubes.hpp"
@@ -12,8 +14,22 @@
 namespace rayonet {
 
 std::vector<float> extrusion_frustum(const TriangleMesh& object_mesh, const Camera& camera, int S, int M,
-                                     const FrustumDepths& depths) {
-  const RayDepthRanges ranges = ray_depth_ranges(object_mesh, camera, S);
+                                     const FrustumDepths& depths, ExtrusionDepth range) {
+  RayDepthRanges ranges = ray_depth_ranges(object_mesh, camera, S);
+  if (range == ExtrusionDepth::object) {
+    // The range over the rays that meet the object, given to each of them.
+    float near = std::numeric_limits<float>::infinity(), far = -near;
+    for (int ray = 0; ray < S * S; ++ray)
+      if (ranges.hit(ray)) {
+        near = std::min(near, ranges.near[static_cast<std::size_t>(ray)]);
+        far = std::max(far, ranges.far[static_cast<std::size_t>(ray)]);
+      }
+    for (int ray = 0; ray < S * S; ++ray)
+      if (ranges.hit(ray)) {
+        ranges.near[static_cast<std::size_t>(ray)] = near;
+        ranges.far[static_cast<std::size_t>(ray)] = far;
+      }
+  }
   std::vector<float> probs(static_cast<std::size_t>(S) * static_cast<std::size_t>(S) * static_cast<std::size_t>(M), 0.0f);
   for (int ray = 0; ray < S * S; ++ray) {
     if (!ranges.hit(ray)) continue;
@@ -47,14 +63,14 @@ TriangleMesh load_source_mesh(const data::DatasetObject& object) {
 }
 
 ObjectEvaluation evaluate_extrusion(const data::DatasetObject& object, const EvalOptions& options, int M,
-                                    const FrustumDepths& depths) {
+                                    const FrustumDepths& depths, ExtrusionDepth range) {
   const data::EvalGroundTruth truth = data::load_eval_ground_truth(object);
   const Camera camera = view_camera(object, data::load_object_rays(object), options.view);
   const TriangleMesh source = load_source_mesh(object);
   const ReconstructOptions& ro = options.reconstruct;
   const auto t0 = std::chrono::steady_clock::now();
   const TriangleMesh mesh =
-      occupancy_to_mesh(extrusion_frustum(source, camera, ro.resolution, M, depths), ro.resolution, M, ro.grid_size,
+      occupancy_to_mesh(extrusion_frustum(source, camera, ro.resolution, M, depths, range), ro.resolution, M, ro.grid_size,
                         ro.threshold, depths, static_cast<float>(camera.normalized_focal()));
   ObjectEvaluation e;
   e.vertices = mesh.vertices.size();

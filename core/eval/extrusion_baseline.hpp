@@ -1,11 +1,15 @@
-// The extrusion baseline of `rayonet eval --baseline extrude`: the input view's silhouette
-// extruded, along each ray of reconstruct's S x S grid, between the object's true nearest and
-// farthest surface depth on that ray. It knows the depth range exactly (an oracle) and nothing
-// about the shape within it: the best a method can do that gets the silhouette right and
-// learns nothing about depth. A ray meets a convex object in one interval, so for convex
-// shapes (a box, a sphere) it is exact up to the meshing's resolution; it fills every gap a ray
-// crosses inside the object's depth range (between a chair's back and its front legs, a
-// mug's cavity), which is where a single-view method has to infer depth.
+// The extrusion baselines of `rayonet eval --baseline`: the input view's silhouette extruded along
+// each ray of reconstruct's S x S grid between true depths (an oracle), for comparing a model
+// with what the silhouette alone gives.
+//  - extrude: between the object's nearest and farthest surface depth, the same range on every
+//    ray. It knows how deep the object is and nothing of its shape in depth: the best a method
+//    can do that gets the silhouette right and learns nothing about depth (in perspective a
+//    face-on box becomes a truncated pyramid, IoU about 0.65). A model has to beat it to show
+//    it learned depth.
+//  - extrude-per-ray: between the nearest and farthest surface depth on each ray. It knows the
+//    front and back surfaces (two depth maps), so it is exact up to meshing for convex shapes
+//    and wrong only in the gaps a ray crosses inside the object (between a chair's back and its
+//    front legs); an upper bound rather than a bar.
 #pragma once
 
 #include <vector>
@@ -17,10 +21,16 @@
 
 namespace rayonet {
 
+enum class ExtrusionDepth {
+  object,   // extrude: one depth range, the object's
+  per_ray,  // extrude-per-ray: each ray's own range
+};
+
 // The baseline's occupancy frustum [S * S rays (v * S + u), M] (frustum.hpp's layout) for the
-// mesh `object_mesh` seen by `camera`: 1 where depth d_k lies in the ray's [near, far], else 0.
+// mesh `object_mesh` seen by `camera`: 1 on rays that meet the mesh, where depth d_k lies in the
+// [near, far] that `range` says, else 0.
 std::vector<float> extrusion_frustum(const TriangleMesh& object_mesh, const Camera& camera, int S, int M,
-                                     const FrustumDepths& depths);
+                                     const FrustumDepths& depths, ExtrusionDepth range);
 
 // The source mesh named by the object's meta.json ("source"), normalised as prepare did: the
 // frame of its cameras. Error naming meta.json when it names none or the file is gone.
@@ -30,6 +40,6 @@ TriangleMesh load_source_mesh(const data::DatasetObject& object);
 // frustum (options.reconstruct's resolution, grid and threshold; M samples over `depths`),
 // scored like the model's reconstruction on the same evaluation points.
 ObjectEvaluation evaluate_extrusion(const data::DatasetObject& object, const EvalOptions& options, int M,
-                                    const FrustumDepths& depths);
+                                    const FrustumDepths& depths, ExtrusionDepth range);
 
 }  // namespace rayonet

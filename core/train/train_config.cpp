@@ -25,7 +25,11 @@ nlohmann::json options_to_json(const TrainOptions& t) {
           {"log_every", t.log_every},
           {"threshold", t.threshold},
           {"seed", t.seed},
-          {"workers", t.workers}};
+          {"workers", t.workers},
+          {"jitter_brightness", t.color_jitter.brightness},
+          {"jitter_contrast", t.color_jitter.contrast},
+          {"jitter_saturation", t.color_jitter.saturation},
+          {"jitter_hue", t.color_jitter.hue}};
 }
 
 TrainOptions options_from_json(const nlohmann::json& j) {
@@ -47,6 +51,10 @@ TrainOptions options_from_json(const nlohmann::json& j) {
   t.threshold = j.value("threshold", t.threshold);
   t.seed = json_integer(j, "seed", t.seed);
   t.workers = json_integer(j, "workers", t.workers);
+  t.color_jitter.brightness = j.value("jitter_brightness", t.color_jitter.brightness);
+  t.color_jitter.contrast = j.value("jitter_contrast", t.color_jitter.contrast);
+  t.color_jitter.saturation = j.value("jitter_saturation", t.color_jitter.saturation);
+  t.color_jitter.hue = j.value("jitter_hue", t.color_jitter.hue);
   return t;
 }
 
@@ -87,6 +95,7 @@ void TrainConfig::validate() const {
   positive("workers", t.workers);
   if (t.val_images < 0) throw Error("train.val_images must be 0 (all) or positive");
   if (!(t.threshold > 0 && t.threshold < 1)) throw Error("train.threshold must lie in (0, 1)");
+  t.color_jitter.validate();
 }
 
 std::string to_json_text(const TrainConfig& config) { return to_json(config).dump(2) + "\n"; }

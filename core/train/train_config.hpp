@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "core/data/color_jitter.hpp"
 #include "core/model/config.hpp"
 
 namespace rayonet {
@@ -26,6 +27,9 @@ struct TrainOptions {
   float threshold = 0.2f;            // IoU threshold on probabilities
   std::uint64_t seed = 0;            // weight initialisation and the data stream
   int workers = 2;                   // data loader threads
+  // Training images' augmentation; off by default (SPEC has none). JSON keys jitter_brightness,
+  // jitter_contrast, jitter_saturation, jitter_hue.
+  data::ColorJitter color_jitter;
 };
 
 struct TrainConfig {

@@ -83,6 +83,7 @@ data::SchedulerOptions train_scheduler_options(const TrainingState& s) {
   const TrainConfig& c = s.config;
   data::SchedulerOptions o = s.scheduler_options(c.train.batch_images, c.train.rays_per_image, true);
   o.first_batch = s.step;  // step k (from 1) trains on stream batch k - 1
+  o.color_jitter = c.train.color_jitter;
   if (const int ranks = s.comm->size(); ranks > 1) {  // this rank's share of every global batch
     o.shard_images = c.train.batch_images / ranks;
     o.shard_begin = s.comm->rank() * o.shard_images;

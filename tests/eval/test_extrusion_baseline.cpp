@@ -1,8 +1,10 @@
-// The extrusion baseline of `rayonet eval --baseline extrude` (core/eval/extrusion_baseline) on
-// real prepared objects seen face-on, where its answer is known: a ray meets a box or a sphere
-// in one interval, so extruding between the true nearest and farthest depth gives the shape
-// back (IoU near 1, short of it only by the meshing's grid); two boxes one behind the other get
-// the gap between them filled (IoU about their volume over the filled block's, 0.6).
+// The extrusion baselines of `rayonet eval --baseline` (core/eval/extrusion_baseline) on real
+// prepared objects seen face-on, where their answers are known. Per ray: a ray meets a box or a
+// sphere in one interval, so extruding between its true nearest and farthest depth gives the
+// shape back (IoU near 1, short of it only by the meshing's grid), and two boxes one behind the
+// other get the gap between them filled (IoU about their volume over the block's, 0.6). The
+// object's one range fills the silhouette's whole cone between the object's nearest and
+// farthest depth, much more than a box or a sphere.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -65,8 +67,8 @@ class ExtrusionBaseline : public ::testing::Test {
     return {"test", "object", (root_ / "object").string()};
   }
 
-  Metrics score(const TriangleMesh& mesh) {
-    return evaluate_extrusion(prepare(mesh), options_, 128, FrustumDepths{}).metrics;
+  Metrics score(const TriangleMesh& mesh, ExtrusionDepth range) {
+    return evaluate_extrusion(prepare(mesh), options_, 128, FrustumDepths{}, range).metrics;
   }
 
   fs::path root_;
@@ -75,16 +77,32 @@ class ExtrusionBaseline : public ::testing::Test {
 
 }  // namespace
 
-TEST_F(ExtrusionBaseline, ConvexShapesComeBackWhole) {
+TEST_F(ExtrusionBaseline, PerRayGivesConvexShapesBackWhole) {
   TriangleMesh box;
   add_box(box, Eigen::Vector3f(-0.5f, -0.3f, -0.4f), Eigen::Vector3f(0.5f, 0.3f, 0.4f));
-  const Metrics b = score(box);
+  const Metrics b = score(box, ExtrusionDepth::per_ray);
   EXPECT_FALSE(b.empty);
   EXPECT_GT(b.iou, 0.95);
   EXPECT_LT(b.chamfer_l1, 0.01);
-  const Metrics s = score(icosphere(3));
+  const Metrics s = score(icosphere(3), ExtrusionDepth::per_ray);
   EXPECT_GT(s.iou, 0.93);
   EXPECT_LT(s.chamfer_l1, 0.01);
+}
+
+TEST_F(ExtrusionBaseline, ObjectRangeKnowsNothingOfTheShapeInDepth) {
+  // Seen in perspective, the silhouette's cone between the nearest and farthest depth is wider
+  // than the object behind its front: a box becomes a truncated pyramid, a sphere a truncated
+  // cone, each well below what the per-ray extrusion gives back.
+  TriangleMesh box;
+  add_box(box, Eigen::Vector3f(-0.5f, -0.3f, -0.4f), Eigen::Vector3f(0.5f, 0.3f, 0.4f));
+  for (const TriangleMesh& mesh : {box, icosphere(3)}) {
+    const Metrics object = score(mesh, ExtrusionDepth::object);
+    const Metrics per_ray = score(mesh, ExtrusionDepth::per_ray);
+    EXPECT_FALSE(object.empty);
+    EXPECT_GT(object.iou, 0.4);
+    EXPECT_LT(object.iou, 0.75);
+    EXPECT_GT(per_ray.iou - object.iou, 0.2);
+  }
 }
 
 TEST_F(ExtrusionBaseline, FillsTheGapBetweenPartsOneBehindTheOther) {
@@ -93,7 +111,7 @@ TEST_F(ExtrusionBaseline, FillsTheGapBetweenPartsOneBehindTheOther) {
   TriangleMesh slabs;
   add_box(slabs, Eigen::Vector3f(-0.5f, -0.5f, -0.5f), Eigen::Vector3f(0.5f, 0.5f, -0.2f));
   add_box(slabs, Eigen::Vector3f(-0.5f, -0.5f, 0.2f), Eigen::Vector3f(0.5f, 0.5f, 0.5f));
-  const Metrics m = score(slabs);
+  const Metrics m = score(slabs, ExtrusionDepth::per_ray);
   EXPECT_GT(m.iou, 0.55);
   EXPECT_LT(m.iou, 0.72);
 }
@@ -116,7 +134,7 @@ TEST_F(ExtrusionBaseline, NeedsTheSourceMesh) {
   add_box(box, Eigen::Vector3f(-0.5f, -0.3f, -0.4f), Eigen::Vector3f(0.5f, 0.3f, 0.4f));
   const data::DatasetObject object = prepare(box);
   fs::remove(root_ / "mesh.obj");
-  EXPECT_THROW(evaluate_extrusion(object, options_, 128, FrustumDepths{}), Error);
+  EXPECT_THROW(evaluate_extrusion(object, options_, 128, FrustumDepths{}, ExtrusionDepth::object), Error);
 }
 
 }  // namespace rayonet

@@ -191,12 +191,15 @@ TEST(TrainConfig, JsonRoundTripOverridesAndTypos) {
   TrainConfig c = small_config();
   apply_override(c, "train.lr=0.003");
   apply_override(c, "model.widths=[8,8,16,32]");
+  apply_override(c, "train.jitter_hue=0.05");
   EXPECT_DOUBLE_EQ(c.train.lr, 0.003);
   EXPECT_EQ(c.model.widths[3], 32);
+  EXPECT_FLOAT_EQ(c.train.color_jitter.hue, 0.05f);
   const TrainConfig back = train_config_from_json_text(to_json_text(c), "test");
   EXPECT_EQ(to_json_text(back), to_json_text(c));
   EXPECT_THROW(apply_override(c, "train.learning_rate=1"), Error);
   EXPECT_THROW(apply_override(c, "train.lr=-1"), Error);
+  EXPECT_THROW(apply_override(c, "train.jitter_brightness=2"), Error);
   EXPECT_THROW(apply_override(c, "lr=1"), Error);
   EXPECT_THROW(train_config_from_json_text("{\"train\": {\"stpes\": 3}}", "typo"), Error);
   EXPECT_THROW(train_config_from_json_text("{\"train\": ", "broken"), Error);
