@@ -3,6 +3,7 @@
 #include <map>
 #include <mutex>
 #include <sstream>
+#include <utility>
 
 #include "runtime/cl_error.hpp"
 
@@ -10,6 +11,7 @@ namespace rayonet {
 
 struct Allocator::State {
   cl_context context = nullptr;
+  std::string device_name;
   std::uint64_t max_alloc_bytes = 0;
   std::uint64_t global_mem_bytes = 0;
   mutable std::mutex mutex;
@@ -45,10 +47,12 @@ static std::string mib(std::uint64_t bytes) {
   return s.str();
 }
 
-Allocator::Allocator(cl_context context, std::uint64_t max_alloc_bytes, std::uint64_t global_mem_bytes)
+Allocator::Allocator(cl_context context, std::string device_name, std::uint64_t max_alloc_bytes,
+                     std::uint64_t global_mem_bytes)
     : state_(std::make_shared<State>()) {
   RAYONET_CL_CHECK(clRetainContext(context));
   state_->context = context;
+  state_->device_name = std::move(device_name);
   state_->max_alloc_bytes = max_alloc_bytes;
   state_->global_mem_bytes = global_mem_bytes;
 }
@@ -71,8 +75,8 @@ std::shared_ptr<DeviceBlock> Allocator::allocate(std::size_t bytes) {
   std::unique_lock<std::mutex> lock(state->mutex);
 
   if (size > state->max_alloc_bytes)
-    throw OutOfMemoryError("device buffer of " + mib(size) + " exceeds the device's largest allocation (" +
-                           mib(state->max_alloc_bytes) + ")");
+    throw OutOfMemoryError("device buffer of " + mib(size) + " exceeds the largest allocation of " +
+                           state->device_name + " (" + mib(state->max_alloc_bytes) + ")");
 
   cl_mem mem = nullptr;
   auto it = state->free_blocks.find(size);
@@ -94,7 +98,7 @@ std::shared_ptr<DeviceBlock> Allocator::allocate(std::size_t bytes) {
     }
     if (err != CL_SUCCESS) {
       if (err == CL_MEM_OBJECT_ALLOCATION_FAILURE || err == CL_OUT_OF_RESOURCES || err == CL_OUT_OF_HOST_MEMORY)
-        throw OutOfMemoryError("out of device memory: requested " + mib(size) + " with " +
+        throw OutOfMemoryError("out of device memory on " + state->device_name + ": requested " + mib(size) + " with " +
                                mib(state->stats.bytes_in_use) + " in use of " + mib(state->global_mem_bytes) +
                                " (" + cl_error_name(err) + ")");
       throw ClError(err, "clCreateBuffer", std::to_string(size) + " bytes");

@@ -8,6 +8,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <memory>
+#include <string>
 
 namespace rayonet {
 
@@ -27,7 +28,8 @@ struct AllocatorStats {
 
 class Allocator {
  public:
-  Allocator(cl_context context, std::uint64_t max_alloc_bytes, std::uint64_t global_mem_bytes);
+  // device_name: named in out-of-memory errors.
+  Allocator(cl_context context, std::string device_name, std::uint64_t max_alloc_bytes, std::uint64_t global_mem_bytes);
   ~Allocator();
   Allocator(const Allocator&) = delete;
   Allocator& operator=(const Allocator&) = delete;

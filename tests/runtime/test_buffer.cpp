@@ -130,6 +130,7 @@ TEST(Allocator, ImpossibleRequestIsOutOfMemoryNotACrash) {
     FAIL() << "expected OutOfMemoryError";
   } catch (const OutOfMemoryError& e) {
     EXPECT_NE(std::string(e.what()).find("MiB"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find(ctx.device().name), std::string::npos) << e.what();
   }
 }
 
