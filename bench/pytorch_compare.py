@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
-"""rayonet next to PyTorch on the CPU: the same three cases, timed the same way.
+"""rayonet next to PyTorch on the CPU or a CUDA GPU: the same three cases, timed the same way.
 
-    /work/venv-torch/bin/python bench/pytorch_compare.py [--rayonet ./build/bin/rayonet]
+    /work/venv-torch/bin/python bench/pytorch_compare.py [--rayonet ./build/bin/rayonet] [--device cpu|cuda]
         [--model CKPT.safetensors] [--runs K] [--repeats N] [--warmup W]
         [--cases forward,train8,train64] [--configs eager,inference_mode,...] [--json OUT]
 
@@ -25,6 +25,12 @@ PyTorch configurations (each case reports every one, and PyTorch's best):
                   the reference module builds conv_local's full 112 x 112 map per image
   compile         torch.compile of the model (forward under inference_mode); a failure is
                   reported as skipped with its reason
+  cudnn_benchmark CUDA only: eager with torch.backends.cudnn.benchmark = True (cuDNN times its
+                  convolution algorithms on the first calls, the warm-up, and keeps the fastest)
+With --device cuda the default configurations are eager, channels_last, compile and
+cudnn_benchmark; every tensor and the model live on the GPU, and each timed region starts
+and ends with torch.cuda.synchronize() (CUDA launches are asynchronous). rayonet picks its
+device itself (--device or $RAYONET_DEVICE of the rayonet command).
 The forward runs the decoder in 1024-ray chunks and as one 16384-ray batch, each a separate
 row (rayonet's default is 4096-ray passes: ReconstructOptions::ray_batch).
 
@@ -53,9 +59,11 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "reference"))
 from rayonet_reference import Config, RayONet, ray_loss, sample_local  # noqa: E402
 
-ALL_CONFIGS = ["eager", "inference_mode", "channels_last", "ray_path", "compile"]
-FORWARD_CONFIGS = {"eager", "inference_mode", "channels_last", "compile"}
-TRAIN_CONFIGS = {"eager", "channels_last", "ray_path", "compile"}
+ALL_CONFIGS = ["eager", "inference_mode", "channels_last", "ray_path", "compile", "cudnn_benchmark"]
+CPU_CONFIGS = ["eager", "inference_mode", "channels_last", "ray_path", "compile"]
+CUDA_CONFIGS = ["eager", "channels_last", "compile", "cudnn_benchmark"]
+FORWARD_CONFIGS = {"eager", "inference_mode", "channels_last", "compile", "cudnn_benchmark"}
+TRAIN_CONFIGS = {"eager", "channels_last", "ray_path", "compile", "cudnn_benchmark"}
 
 
 class Skipped(Exception):
@@ -90,17 +98,31 @@ def build_model(cfg, args):
     model = RayONet(cfg)
     if args.model:
         load_weights(model, args.model)
-    return model
+    return model.to(args.device)
+
+
+def cudnn_benchmark(args, config):
+    """Sets cuDNN's benchmark mode for this configuration (off for every other one)."""
+    if config == "cudnn_benchmark" and args.device != "cuda":
+        raise Skipped("cudnn_benchmark needs --device cuda")
+    torch.backends.cudnn.benchmark = config == "cudnn_benchmark"
 
 
 # ---- timing ----
-def time_median(fn, warmup, repeats):
+def synchronize(device):
+    if device == "cuda":
+        torch.cuda.synchronize()
+
+
+def time_median(fn, warmup, repeats, device):
     for _ in range(warmup):
         fn()
     ms = []
     for _ in range(max(1, repeats)):
+        synchronize(device)  # nothing queued before the region runs inside it
         t0 = time.perf_counter()
         fn()
+        synchronize(device)  # everything the region queued has run
         ms.append(1000.0 * (time.perf_counter() - t0))
     ms.sort()
     med = ms[len(ms) // 2]  # the same median as bench/harness.cpp
@@ -117,15 +139,17 @@ def shapes(args, cfg):
 def forward_rows(cfg, args, configs, gen):
     sh = shapes(args, cfg)
     S, size = sh["S"], sh["image"]
-    image = torch.rand(1, 3, size, size, generator=gen)
+    image = torch.rand(1, 3, size, size, generator=gen).to(args.device)
     ray = torch.arange(S * S)
     p_all = torch.stack([(ray % S).float() / (S - 1), (ray // S).float() / (S - 1)], dim=1).unsqueeze(0)
-    s = torch.tensor([cfg.default_scale])
+    p_all = p_all.to(args.device)
+    s = torch.tensor([cfg.default_scale]).to(args.device)
     rows = []
     for config in [c for c in configs if c in FORWARD_CONFIGS]:
         for chunk in (sh["chunk"], S * S):
             name = f"{config}/{chunk}-ray batches" if chunk < S * S else f"{config}/one {chunk}-ray batch"
             try:
+                cudnn_benchmark(args, config)
                 model = build_model(cfg, args).eval()
                 img = image
                 if config == "channels_last":
@@ -134,7 +158,7 @@ def forward_rows(cfg, args, configs, gen):
                 encoder, decoder = model.encoder, model.decoder
                 if config == "compile":
                     encoder, decoder = torch.compile(encoder), torch.compile(decoder)
-                grad_ctx = torch.no_grad if config == "eager" else torch.inference_mode
+                grad_ctx = torch.no_grad if config in ("eager", "cudnn_benchmark") else torch.inference_mode
 
                 def run():
                     with grad_ctx():
@@ -145,7 +169,7 @@ def forward_rows(cfg, args, configs, gen):
                             out.append(torch.sigmoid(decoder(p, sample_local(local, p), z, s)))
                         return torch.cat(out, dim=1)
 
-                ms, spread = time_median(run, args.warmup, args.repeats)
+                ms, spread = time_median(run, args.warmup, args.repeats, args.device)
                 rows.append({"case": "forward", "config": name, "ms": ms, "spread": spread})
             except Exception as e:  # a configuration that does not work here is reported, not fatal
                 rows.append({"case": "forward", "config": name, "skipped": reason(e)})
@@ -163,8 +187,8 @@ def ray_path_forward(model, image, p, s):
     the 512-channel concatenation and conv_local runs on the B*T sampled rows only, which
     equals sampling conv_local's full map (both steps are linear; SPEC section 1)."""
     enc = model.encoder
-    mean = torch.tensor((0.485, 0.456, 0.406), dtype=image.dtype).view(1, 3, 1, 1)
-    std = torch.tensor((0.229, 0.224, 0.225), dtype=image.dtype).view(1, 3, 1, 1)
+    mean = torch.tensor((0.485, 0.456, 0.406), dtype=image.dtype, device=image.device).view(1, 3, 1, 1)
+    std = torch.tensor((0.229, 0.224, 0.225), dtype=image.dtype, device=image.device).view(1, 3, 1, 1)
     x = (image - mean) / std
     f = enc.features
     f0 = F.relu(f.bn1(f.conv1(x)))
@@ -185,13 +209,14 @@ def ray_path_forward(model, image, p, s):
 def train_rows(cfg, args, configs, batch, gen):
     sh = shapes(args, cfg)
     T, size, M = sh["rays"], sh["image"], sh["M"]
-    image = torch.rand(batch, 3, size, size, generator=gen)
-    p = torch.rand(batch, T, 2, generator=gen)
-    s = torch.full((batch,), cfg.default_scale)
-    occ = (torch.rand(batch, T, M, generator=gen) > 0.5).float()
+    image = torch.rand(batch, 3, size, size, generator=gen).to(args.device)
+    p = torch.rand(batch, T, 2, generator=gen).to(args.device)
+    s = torch.full((batch,), cfg.default_scale).to(args.device)
+    occ = (torch.rand(batch, T, M, generator=gen) > 0.5).float().to(args.device)
     rows = []
     for config in [c for c in configs if c in TRAIN_CONFIGS]:
         try:
+            cudnn_benchmark(args, config)
             model = build_model(cfg, args).train()
             img = image
             if config == "channels_last":
@@ -211,7 +236,7 @@ def train_rows(cfg, args, configs, batch, gen):
                 loss.backward()
                 opt.step()
 
-            ms, spread = time_median(step, args.warmup, args.repeats)
+            ms, spread = time_median(step, args.warmup, args.repeats, args.device)
             rows.append({"case": f"train{batch}", "config": config, "ms": ms, "spread": spread})
         except Exception as e:
             rows.append({"case": f"train{batch}", "config": config, "skipped": reason(e)})
@@ -261,14 +286,16 @@ def main():
     ap.add_argument("--repeats", type=int, default=7, help="timed runs per case and configuration (median)")
     ap.add_argument("--warmup", type=int, default=2, help="untimed runs first")
     ap.add_argument("--cases", default="forward,train8,train64")
-    ap.add_argument("--configs", default=",".join(ALL_CONFIGS), help="PyTorch configurations to try")
+    ap.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where PyTorch runs")
+    ap.add_argument("--configs", help="PyTorch configurations to try (default: the device's, see above)")
     ap.add_argument("--threads", type=int, default=os.cpu_count(), help="torch threads (default: all cores)")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="tiny network and shapes on both sides (a smoke test)")
     ap.add_argument("--json", dest="json_out", help="write everything measured to this file")
     args = ap.parse_args()
     args.cases = [c for c in args.cases.split(",") if c]
-    args.configs = [c for c in args.configs.split(",") if c]
+    args.configs = ([c for c in args.configs.split(",") if c] if args.configs
+                    else CUDA_CONFIGS if args.device == "cuda" else CPU_CONFIGS)
     for c in args.cases:
         if c != "forward" and not (c.startswith("train") and c[5:].isdigit() and int(c[5:]) > 0):
             ap.error(f"unknown case {c!r}: forward or train<B>")
@@ -276,6 +303,8 @@ def main():
         if c not in ALL_CONFIGS:
             ap.error(f"unknown configuration {c!r}: {', '.join(ALL_CONFIGS)}")
 
+    if args.device == "cuda" and not torch.cuda.is_available():
+        ap.error(f"--device cuda: torch {torch.__version__} sees no CUDA device")
     torch.set_num_threads(args.threads)
     cfg = checkpoint_config(args.model) if args.model else (Config.tiny() if args.quick else Config())
     if args.model:  # the comparison's setup check: PyTorch takes every tensor of the checkpoint by name
@@ -283,7 +312,9 @@ def main():
         print(f"checkpoint {args.model}: {n} tensors loaded into the PyTorch reference with strict names",
               file=sys.stderr)
     n_params = sum(t.numel() for t in RayONet(cfg).parameters())
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {n_params} parameters", file=sys.stderr)
+    gpu = torch.cuda.get_device_name() if args.device == "cuda" else None
+    print(f"torch {torch.__version__} on {gpu or 'the CPU'}, {torch.get_num_threads()} threads, {n_params} parameters",
+          file=sys.stderr)
 
     runs = []
     for k in range(args.runs):
@@ -318,8 +349,8 @@ def main():
                             "ratio": statistics.median(ratios), "ratio_min": min(ratios), "ratio_max": max(ratios)})
 
     first = runs[0]["rayonet"]
-    print(f"\nrayonet {first['rayonet_version']} on {first['device']}; torch {torch.__version__} with "
-          f"{torch.get_num_threads()} threads; {args.runs} run(s), medians of {args.repeats} after {args.warmup} "
+    print(f"\nrayonet {first['rayonet_version']} on {first['device']}; torch {torch.__version__} on "
+          f"{gpu or 'the CPU'} with {torch.get_num_threads()} threads; {args.runs} run(s), medians of {args.repeats} after {args.warmup} "
           f"warm-ups; weights: {args.model or 'random (each side its own init)'}")
     print("\nPyTorch, every configuration (ms, median over runs):")
     for case in args.cases:
@@ -343,6 +374,7 @@ def main():
 
     if args.json_out:
         out = {"torch_version": torch.__version__, "torch_threads": torch.get_num_threads(),
+               "device": args.device, "gpu": gpu, "cuda_version": torch.version.cuda,
                "cpu": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
                "model": args.model, "parameters": n_params, "repeats": args.repeats, "warmup": args.warmup,
                "quick": args.quick, "runs": runs, "summary": summary}
