@@ -95,8 +95,10 @@ step() {
 # skip NAME WHY: records a step that cannot run.
 skip() {
   n=$(( n + 1 ))
-  printf '%s\t%s\t%s\t%s\n' "$(printf '%02d-%s' "$n" "$1")" skipped 0 "$2" >> "$OUT/summary.tsv"
-  echo "gpu_check: $1 skipped: $2" >&2
+  local base
+  base=$(printf '%02d-%s' "$n" "$1")
+  printf '%s\t%s\t%s\t%s\n' "$base" skipped 0 "$2" >> "$OUT/summary.tsv"
+  echo "gpu_check: $base skipped: $2" >&2
 }
 
 # ---- the machine as it is ----
@@ -165,7 +167,9 @@ step bundle-runs 30 txt "$rayonet" --version
 # that folder is not here, a link to this checkout stands in for it.
 source_dir=$(sed -n 's/^source_dir //p' "$b/manifest.txt" 2>/dev/null)
 if [[ -n "$source_dir" && ! -e "$source_dir/tests/fixtures" ]]; then
-  step source-dir 10 txt bash -c 'mkdir -p "$(dirname "$1")" && ln -sfn "$2" "$1" && echo "$1 -> $2"' \
+  step source-dir 10 txt bash -c '
+    [[ ! -e "$1" ]] || { echo "$1 exists without tests/fixtures: the tests that read fixtures will fail" >&2; exit 1; }
+    mkdir -p "$(dirname "$1")" && ln -s "$2" "$1" && echo "$1 -> $2"' \
     _ "$source_dir" "$root"
 fi
 
