@@ -149,6 +149,8 @@ for m in ("safetensors", "numpy", "triton"):
 b=$work/bundle
 step bundle 120 txt bash -c '
   set -e
+  [[ -f "$1/rayonet-bundle.tar.xz" ]] \
+    || { echo "no $1/rayonet-bundle.tar.xz: run scripts/gpu_bundle.sh and carry its folder" >&2; exit 1; }
   mkdir -p "$2"
   if command -v xz > /dev/null; then tar -C "$2" -xJf "$1/rayonet-bundle.tar.xz"
   else "$3" -c "import sys, tarfile; tarfile.open(sys.argv[1]).extractall(sys.argv[2])" \
@@ -215,7 +217,7 @@ model=models/rayonet-demo.safetensors
 if "$rayonet" tune --help 2>&1 | grep '^Usage: rayonet tune' > /dev/null; then
   step tune 120 json "$rayonet" tune --quick --json
 else
-  skip tune "this rayonet has no tune command"
+  skip tune "\`rayonet tune --help\` shows no tune command"
 fi
 step bench-kernels 120 json "$rayonet" bench kernels --json "${quick_flag[@]}"
 cases=forward,forward_dense,train8,train64
