@@ -229,9 +229,11 @@ step bench-model 150 json "$rayonet" bench model --json --model "$model" --cases
 # time is the least predictable, and a timeout loses only that step's results. The bundled
 # model's weights need safetensors; without it each side keeps its own random initialisation
 # (the JSON's "model" is then null).
-compare=(--device "$torch_device" --rayonet "$rayonet" --cases forward,train8,train64 --repeats 5 --warmup 2)
+# Where `bench model` failed, PyTorch runs alone (--rayonet none): its numbers still come back.
+compare_rayonet=$(grep -q -e $'-bench-model\tok\t' "$OUT/summary.tsv" && echo "$rayonet" || echo none)
+compare=(--device "$torch_device" --rayonet "$compare_rayonet" --cases forward,train8,train64 --repeats 5 --warmup 2)
 if [[ "$quick" == 1 ]]; then
-  compare=(--device "$torch_device" --rayonet "$rayonet" --cases forward,train8 --quick)
+  compare=(--device "$torch_device" --rayonet "$compare_rayonet" --cases forward,train8 --quick)
 elif "$python" -c 'import safetensors' 2> /dev/null; then
   compare+=(--model "$model")
 fi

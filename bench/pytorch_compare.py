@@ -267,6 +267,8 @@ def pytorch_rows(cfg, args):
 
 
 def rayonet_results(args):
+    if args.rayonet == "none":  # PyTorch alone, e.g. where rayonet does not run on the device
+        return {"rayonet_version": "(not run)", "device": "(not run)", "results": []}
     cmd = [args.rayonet, "bench", "model", "--json", "--repeats", str(args.repeats), "--warmup", str(args.warmup),
            "--cases", ",".join(args.cases), "--seed", str(args.seed)]
     if args.model:
@@ -280,7 +282,7 @@ def rayonet_results(args):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rayonet", default="./build/bin/rayonet", help="the rayonet binary")
+    ap.add_argument("--rayonet", default="./build/bin/rayonet", help="the rayonet binary ('none': PyTorch alone)")
     ap.add_argument("--model", help="a rayonet checkpoint (.safetensors): both sides run its weights")
     ap.add_argument("--runs", type=int, default=1, help="repeat the whole comparison K times")
     ap.add_argument("--repeats", type=int, default=7, help="timed runs per case and configuration (median)")
