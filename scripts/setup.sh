@@ -25,6 +25,8 @@ packages=(
   libopenmpi-dev openmpi-bin
   # Fuzzing the file readers (fuzz/, CI's fuzz stage): clang 14 with libFuzzer and the sanitizers.
   clang libclang-rt-14-dev
+  # scripts/gpu_bundle.sh: the bundle carried to a GPU machine is a tar.xz.
+  xz-utils
 )
 
 SUDO=""
