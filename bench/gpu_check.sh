@@ -43,6 +43,7 @@ mkdir -p "$OUT"
 OUT=$(cd "$OUT" && pwd)
 python=${RAYONET_GPU_CHECK_PYTHON:-python3}
 bundle=${RAYONET_GPU_CHECK_BUNDLE:-build-gpu}
+[[ "$bundle" == /* ]] || bundle=$root/$bundle
 work=${RAYONET_GPU_CHECK_WORK:-$(mktemp -d /tmp/rayonet-gpu-check.XXXXXX)}
 mkdir -p "$work"
 export RAYONET_CACHE_DIR=${RAYONET_CACHE_DIR:-$work/cache}
@@ -128,7 +129,7 @@ step opencl 30 txt bash -c '
   if command -v clinfo > /dev/null; then echo "== clinfo -l"; clinfo -l 2>&1; fi'
 
 step python 60 txt "$python" -c '
-import platform, sys
+import sys
 print("python", sys.version.replace("\n", " "), "at", sys.executable)
 try:
     import torch
@@ -155,7 +156,7 @@ step bundle 120 txt bash -c '
   if command -v xz > /dev/null; then tar -C "$2" -xJf "$1/rayonet-bundle.tar.xz"
   else "$3" -c "import sys, tarfile; tarfile.open(sys.argv[1]).extractall(sys.argv[2])" \
     "$1/rayonet-bundle.tar.xz" "$2"; fi
-  cat "$2/manifest.txt"' _ "$root/$bundle" "$b" "$python"
+  cat "$2/manifest.txt"' _ "$bundle" "$b" "$python"
 for tool in rayonet rayonet_tests; do
   printf '#!/bin/sh\nexec "%s/lib/ld-linux-x86-64.so.2" --library-path "%s/lib" "%s/bin/%s" "$@"\n' \
     "$b" "$b" "$b" "$tool" > "$work/$tool"
