@@ -5,11 +5,11 @@
 #include <utility>
 #include <vector>
 
+#include "core/model/layer_ops.hpp"
 #include "core/ops/cbn.hpp"
 #include "core/ops/concat.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/pointwise.hpp"
-#include "core/ops/reduce.hpp"
 
 namespace rayonet {
 
@@ -41,72 +41,32 @@ Batch check_inputs(const char* op, const ModelConfig& cfg, const DecoderInputs& 
   return b;
 }
 
-// A Linear or kernel-1 Conv1d weight ([out, in] or [out, in, 1]) as the [out, in] matrix.
-Tensor matrix(const Tensor& w) { return w.view({w.dim(0), w.numel() / w.dim(0)}); }
-
 // Rows of width `cols` at the start of a scratch tensor's buffer.
 Tensor scratch_view(const Tensor& scratch, std::int64_t rows, std::int64_t cols) {
   return Tensor({rows, cols}, scratch.buffer().slice(0, static_cast<std::size_t>(rows * cols)));
 }
 
-// y = x W^T [+ b] [+ beta * y], then ReLU when relu: nn.Linear and kernel-1 Conv1d on rows.
-// x_mask (x's NonzeroMask) lets the product skip x's zero blocks; y_mask receives y's.
-void linear(Context& ctx, const ModelWeights& w, const std::string& name, bool bias, const Tensor& x, float beta,
-            bool relu, Tensor& y, const NonzeroMask* x_mask = nullptr, NonzeroMask* y_mask = nullptr) {
-  GemmEpilogue e;
-  e.bias = bias ? &w.tensor(name + ".bias") : nullptr;
-  e.relu = relu;
-  e.mask = y_mask;
-  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, x, matrix(w.tensor(name + ".weight")), beta, y, e, x_mask);
-}
-
-// Column sums of dy [rows, C] (bias gradients) in channel_sums' fixed order; its second
-// output, the sums of squares, is not needed.
-void column_sums(Context& ctx, const Tensor& dy, Tensor& sums) {
-  const std::int64_t C = dy.dim(1);
-  Tensor zero = Tensor::zeros(ctx, {C}), unused = Tensor::empty(ctx, {C});
-  channel_sums(ctx, dy, dy, zero, rows_layout(dy), sums, unused);
-}
-
-// Backward of linear() without its ReLU: writes dW = dy^T x and db = column sums of dy into
-// the gradients, then dx = dy W + dx_beta * dx. dx is written last, so it may share x's
-// buffer (the in-order queue runs the dW product first). dy_mask: a NonzeroMask that covers
-// dy's nonzeros (the forward ReLU output's, for the gradient behind that ReLU).
-void linear_backward(Context& ctx, const ModelWeights& w, const std::string& name, bool bias, const Tensor& x,
-                     const Tensor& dy, float dx_beta, Tensor& dx, const NonzeroMask* dy_mask = nullptr) {
-  Tensor dweight = matrix(w.grad(name + ".weight"));
-  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
-  if (bias) {
-    Tensor dbias = w.grad(name + ".bias");
-    column_sums(ctx, dy, dbias);
-  }
-  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dy, matrix(w.tensor(name + ".weight")), dx_beta, dx, {}, dy_mask);
-}
-
-// out = relu(CBN(x, c)) for the CBatchNorm1d `name`: gamma = conv_gamma(c) and
-// beta = conv_beta(c), one row per image, around the layer's non-affine BatchNorm1d. Every
-// CBN of the decoder is followed by a ReLU, so it is always fused.
-void cbn_layer_forward(Context& ctx, ModelWeights& w, const std::string& name, const Tensor& c, const Tensor& x,
+// out = relu(CBN(x, c)): gamma = conv_gamma(c) and beta = conv_beta(c), one row per image,
+// around the layer's non-affine BatchNorm1d. Every CBN of the decoder is followed by a ReLU,
+// so it is always fused.
+void cbn_layer_forward(Context& ctx, ModelWeights& w, const CbnLayer& layer, const Tensor& c, const Tensor& x,
                        BatchNormMode mode, Tensor& out, CbnCache& cache) {
   cache.gamma = Tensor::empty(ctx, {c.dim(0), x.dim(1)});
   cache.beta = Tensor::empty(ctx, {c.dim(0), x.dim(1)});
-  linear(ctx, w, name + ".conv_gamma", true, c, 0.0f, false, cache.gamma);
-  linear(ctx, w, name + ".conv_beta", true, c, 0.0f, false, cache.beta);
-  cbn_forward(ctx, x, cache.gamma, cache.beta, w.batchnorm(name + ".bn"), mode, true, out, cache.saved);
+  linear_forward(ctx, w, layer.gamma, c, 0.0f, false, cache.gamma);
+  linear_forward(ctx, w, layer.beta, c, 0.0f, false, cache.beta);
+  cbn_forward(ctx, x, cache.gamma, cache.beta, w.batchnorm(layer.bn.name), mode, true, out, cache.saved);
 }
 
 // Backward of cbn_layer_forward from dout (the gradient of its ReLU output): dx, the
 // gradients of conv_gamma and conv_beta, and dc += the gradient through them to c.
-void cbn_layer_backward(Context& ctx, const ModelWeights& w, const std::string& name, const Tensor& c,
-                        const Tensor& x, const CbnCache& cache, const Tensor& dout, Tensor& dx, Tensor& dc) {
+void cbn_layer_backward(Context& ctx, const ModelWeights& w, const CbnLayer& layer, const Tensor& c, const Tensor& x,
+                        const CbnCache& cache, const Tensor& dout, Tensor& dx, Tensor& dc) {
   Tensor dgamma = Tensor::empty(ctx, cache.gamma.shape()), dbeta = Tensor::empty(ctx, cache.beta.shape());
   cbn_backward(ctx, dout, x, cache.gamma, cache.beta, cache.saved, true, dx, dgamma, dbeta);
-  linear_backward(ctx, w, name + ".conv_gamma", true, c, dgamma, 1.0f, dc);
-  linear_backward(ctx, w, name + ".conv_beta", true, c, dbeta, 1.0f, dc);
+  linear_backward(ctx, w, layer.gamma, c, dgamma, 1.0f, dc);
+  linear_backward(ctx, w, layer.beta, c, dbeta, 1.0f, dc);
 }
-
-std::string mixer_name(int i) { return "decoder.fc_geo" + std::to_string(i + 1); }
-std::string block_name(int i) { return "decoder.block" + std::to_string(i); }
 
 }  // namespace
 
@@ -114,6 +74,7 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
                      DecoderCache& cache) {
   const char* op = "decoder_forward";
   const ModelConfig& cfg = weights.config();
+  const NetworkLayers& layers = weights.layers();
   const Batch batch = check_inputs(op, cfg, in);
   const std::int64_t B = batch.images, R = batch.rays, H = cfg.hidden_dim;
   check_shape(op, "logits", logits, {R, cfg.samples});
@@ -132,9 +93,9 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
 
   // Mixer J: x = concat(p, C_p); per block h = fc_0(relu(x)), out = shortcut(x) + fc_1(relu(h)).
   Tensor x = Tensor::empty(ctx, {R, cfg.mixer_in()});
-  concat_columns_forward(ctx, {in.points, in.local}, x);
-  for (int i = 0; i < cfg.mixer_blocks; ++i) {
-    const std::string name = mixer_name(i);
+  mixer_input(ctx, in.points, in.local, x);
+  for (std::size_t i = 0; i < layers.mixer.size(); ++i) {
+    const MixerBlock& layer = layers.mixer[i];
     DecoderCache::MixerBlock& blk = cache.mixer.emplace_back();
     if (i > 0) blk.x = x;  // the first block's input is recomputed from `in` in backward
     Tensor a0 = scratch_view(act, R, x.dim(1));
@@ -144,13 +105,13 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
     const NonzeroMask a0_mask = i > 0 ? nonzero_mask(ctx, a0) : NonzeroMask{};
     blk.a1 = Tensor::empty(ctx, {R, H});
     blk.a1_mask = NonzeroMask::for_matrix(ctx, R, H);
-    linear(ctx, weights, name + ".fc_0", true, a0, 0.0f, true, blk.a1, i > 0 ? &a0_mask : nullptr, &blk.a1_mask);
+    linear_forward(ctx, weights, layer.fc_0, a0, 0.0f, true, blk.a1, i > 0 ? &a0_mask : nullptr, &blk.a1_mask);
     Tensor out = Tensor::empty(ctx, {R, H});
-    if (x.dim(1) != H) {
-      linear(ctx, weights, name + ".shortcut", false, x, 0.0f, false, out);
-      linear(ctx, weights, name + ".fc_1", true, blk.a1, 1.0f, false, out, &blk.a1_mask);
+    if (layer.shortcut) {
+      linear_forward(ctx, weights, *layer.shortcut, x, 0.0f, false, out);
+      linear_forward(ctx, weights, layer.fc_1, blk.a1, 1.0f, false, out, &blk.a1_mask);
     } else {
-      linear(ctx, weights, name + ".fc_1", true, blk.a1, 0.0f, false, out, &blk.a1_mask);
+      linear_forward(ctx, weights, layer.fc_1, blk.a1, 0.0f, false, out, &blk.a1_mask);
       add_inplace(ctx, out, x);
     }
     x = out;
@@ -158,40 +119,40 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
 
   // Decoder D: per block h = fc_0(relu(bn_0(x, c))), out = x + fc_1(relu(bn_1(h, c))).
   Tensor a = scratch_view(act, R, H);
-  for (int i = 0; i < cfg.decoder_blocks; ++i) {
-    const std::string name = block_name(i);
+  for (const DecoderBlock& layer : layers.decoder_blocks) {
     DecoderCache::DecoderBlock& blk = cache.blocks.emplace_back();
     blk.x = x;
-    cbn_layer_forward(ctx, weights, name + ".bn_0", c, x, mode, a, blk.bn_0);
+    cbn_layer_forward(ctx, weights, layer.bn_0, c, x, mode, a, blk.bn_0);
     blk.h = Tensor::empty(ctx, {R, H});
     const NonzeroMask a_mask0 = nonzero_mask(ctx, a);
-    linear(ctx, weights, name + ".fc_0", true, a, 0.0f, false, blk.h, &a_mask0);
-    cbn_layer_forward(ctx, weights, name + ".bn_1", c, blk.h, mode, a, blk.bn_1);
+    linear_forward(ctx, weights, layer.fc_0, a, 0.0f, false, blk.h, &a_mask0);
+    cbn_layer_forward(ctx, weights, layer.bn_1, c, blk.h, mode, a, blk.bn_1);
     Tensor out = Tensor::empty(ctx, {R, H});
     const NonzeroMask a_mask1 = nonzero_mask(ctx, a);
-    linear(ctx, weights, name + ".fc_1", true, a, 0.0f, false, out, &a_mask1);
+    linear_forward(ctx, weights, layer.fc_1, a, 0.0f, false, out, &a_mask1);
     add_inplace(ctx, out, x);
     x = out;
   }
 
   // Head: fc_out(relu(bn(x, c))).
   cache.head_x = x;
-  cbn_layer_forward(ctx, weights, "decoder.bn", c, x, mode, a, cache.head_bn);
+  cbn_layer_forward(ctx, weights, layers.head_bn, c, x, mode, a, cache.head_bn);
   const NonzeroMask head_mask = nonzero_mask(ctx, a);
-  linear(ctx, weights, "decoder.fc_out", true, a, 0.0f, false, logits, &head_mask);
+  linear_forward(ctx, weights, layers.fc_out, a, 0.0f, false, logits, &head_mask);
 }
 
 void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& in, const DecoderCache& cache,
                       const Tensor& dlogits, Tensor& dlocal, Tensor& dz) {
   const char* op = "decoder_backward";
   const ModelConfig& cfg = weights.config();
+  const NetworkLayers& layers = weights.layers();
   const Batch batch = check_inputs(op, cfg, in);
   const std::int64_t B = batch.images, R = batch.rays, H = cfg.hidden_dim;
   check_shape(op, "dlogits", dlogits, {R, cfg.samples});
   check_shape(op, "dlocal", dlocal, {R, cfg.local_dim});
   check_shape(op, "dz", dz, {B, cfg.global_dim});
-  if (cache.images != B || cache.rays != R || static_cast<int>(cache.mixer.size()) != cfg.mixer_blocks ||
-      static_cast<int>(cache.blocks.size()) != cfg.decoder_blocks)
+  if (cache.images != B || cache.rays != R || cache.mixer.size() != layers.mixer.size() ||
+      cache.blocks.size() != layers.decoder_blocks.size())
     throw Error("decoder_backward: the cache is not from a forward pass of these inputs (" +
                 std::to_string(cache.images) + " images, " + std::to_string(cache.rays) + " rays)");
   const Tensor& c = cache.condition;
@@ -203,41 +164,40 @@ void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& 
 
   // Head. The CBN + ReLU outputs are recomputed (cbn_apply) rather than kept by forward.
   cbn_apply(ctx, cache.head_x, cache.head_bn.gamma, cache.head_bn.beta, cache.head_bn.saved, true, a);
-  linear_backward(ctx, weights, "decoder.fc_out", true, a, dlogits, 0.0f, t);
-  cbn_layer_backward(ctx, weights, "decoder.bn", c, cache.head_x, cache.head_bn, t, g, dc);
+  linear_backward(ctx, weights, layers.fc_out, a, dlogits, 0.0f, t);
+  cbn_layer_backward(ctx, weights, layers.head_bn, c, cache.head_x, cache.head_bn, t, g, dc);
 
   // Decoder blocks, last first: out = x + fc_1(relu(bn_1(h))), h = fc_0(relu(bn_0(x))).
-  for (int i = cfg.decoder_blocks - 1; i >= 0; --i) {
-    const std::string name = block_name(i);
-    const DecoderCache::DecoderBlock& blk = cache.blocks[static_cast<std::size_t>(i)];
+  for (std::size_t i = layers.decoder_blocks.size(); i-- > 0;) {
+    const DecoderBlock& layer = layers.decoder_blocks[i];
+    const DecoderCache::DecoderBlock& blk = cache.blocks[i];
     cbn_apply(ctx, blk.h, blk.bn_1.gamma, blk.bn_1.beta, blk.bn_1.saved, true, a);
-    linear_backward(ctx, weights, name + ".fc_1", true, a, g, 0.0f, t);
-    cbn_layer_backward(ctx, weights, name + ".bn_1", c, blk.h, blk.bn_1, t, a, dc);  // a = dh
+    linear_backward(ctx, weights, layer.fc_1, a, g, 0.0f, t);
+    cbn_layer_backward(ctx, weights, layer.bn_1, c, blk.h, blk.bn_1, t, a, dc);  // a = dh
     cbn_apply(ctx, blk.x, blk.bn_0.gamma, blk.bn_0.beta, blk.bn_0.saved, true, t);
-    linear_backward(ctx, weights, name + ".fc_0", true, t, a, 0.0f, t);
-    cbn_layer_backward(ctx, weights, name + ".bn_0", c, blk.x, blk.bn_0, t, a, dc);
+    linear_backward(ctx, weights, layer.fc_0, t, a, 0.0f, t);
+    cbn_layer_backward(ctx, weights, layer.bn_0, c, blk.x, blk.bn_0, t, a, dc);
     add_inplace(ctx, g, a);  // the residual path adds g itself
   }
 
   // Mixer blocks, last first: out = shortcut(x) + fc_1(a1), a1 = relu(fc_0(relu(x))).
-  for (int i = cfg.mixer_blocks - 1; i >= 0; --i) {
-    const std::string name = mixer_name(i);
-    const DecoderCache::MixerBlock& blk = cache.mixer[static_cast<std::size_t>(i)];
+  for (std::size_t i = layers.mixer.size(); i-- > 0;) {
+    const MixerBlock& layer = layers.mixer[i];
+    const DecoderCache::MixerBlock& blk = cache.mixer[i];
     Tensor x = blk.x;
     if (i == 0) {
       x = Tensor::empty(ctx, {R, cfg.mixer_in()});
-      concat_columns_forward(ctx, {in.points, in.local}, x);
+      mixer_input(ctx, in.points, in.local, x);
     }
-    const std::int64_t width = x.dim(1);
-    linear_backward(ctx, weights, name + ".fc_1", true, blk.a1, g, 0.0f, t);
+    linear_backward(ctx, weights, layer.fc_1, blk.a1, g, 0.0f, t);
     relu_backward(ctx, blk.a1, t, t);
     // dx holds relu(x) for the fc_0 weight gradient, then the gradient of x.
-    Tensor dx = width == H ? a : Tensor::empty(ctx, {R, width});
+    Tensor dx = x.dim(1) == H ? a : Tensor::empty(ctx, {R, x.dim(1)});
     relu_forward(ctx, x, dx);
-    linear_backward(ctx, weights, name + ".fc_0", true, dx, t, 0.0f, dx, &blk.a1_mask);  // t is 0 where a1 is
+    linear_backward(ctx, weights, layer.fc_0, dx, t, 0.0f, dx, &blk.a1_mask);  // t is 0 where a1 is
     relu_backward(ctx, x, dx, dx);
-    if (width != H)
-      linear_backward(ctx, weights, name + ".shortcut", false, x, g, 1.0f, dx);
+    if (layer.shortcut)
+      linear_backward(ctx, weights, *layer.shortcut, x, g, 1.0f, dx);
     else
       add_inplace(ctx, dx, g);
     if (i > 0) {

@@ -3,29 +3,12 @@
 #include <algorithm>
 #include <cmath>
 
-#include "core/ops/concat.hpp"
+#include "core/model/layer_ops.hpp"
 #include "core/ops/pointwise.hpp"
 
 namespace rayonet {
 
 namespace {
-
-std::string mixer_name(int i) { return "decoder.fc_geo" + std::to_string(i + 1); }
-std::string block_name(int i) { return "decoder.block" + std::to_string(i); }
-
-// The CBNs in the order the stream meets them.
-std::vector<std::string> cbn_names(const ModelConfig& cfg) {
-  std::vector<std::string> names;
-  for (int i = 0; i < cfg.decoder_blocks; ++i) {
-    names.push_back(block_name(i) + ".bn_0");
-    names.push_back(block_name(i) + ".bn_1");
-  }
-  names.push_back("decoder.bn");
-  return names;
-}
-
-// The kernel-1 Conv1d / Linear weight as an [out, in] matrix.
-Tensor matrix(const Tensor& w) { return w.view({w.dim(0), w.numel() / w.dim(0)}); }
 
 void check_rows(const char* what, const Tensor& t, std::int64_t rows, std::int64_t cols) {
   if (t.rank() != 2 || t.dim(0) != rows || t.dim(1) != cols)
@@ -38,34 +21,38 @@ void check_rows(const char* what, const Tensor& t, std::int64_t rows, std::int64
 DecoderInference::DecoderInference(Context& ctx, ModelWeights& weights, bool skip_zeros)
     : ctx_(ctx), weights_(weights), skip_zeros_(skip_zeros) {
   const ModelConfig& cfg = weights.config();
-  const auto add = [&](const std::string& name, bool bias) {
+  const NetworkLayers& layers = weights.layers();
+  // The training decoder's weight matrices (weight_matrix), packed once.
+  const auto add = [&](const LinearLayer& layer) {
     Linear l;
-    l.weight = gemm_pack_b(ctx, Transpose::Yes, matrix(weights.tensor(name + ".weight")));
-    l.bias = bias ? &weights.tensor(name + ".bias") : nullptr;
-    layers_.emplace(name, std::move(l));
+    l.weight = gemm_pack_b(ctx, Transpose::Yes, weight_matrix(weights, layer));
+    l.bias = layer.bias ? &weights.tensor(layer.name + ".bias") : nullptr;
+    layers_.emplace(layer.name, std::move(l));
   };
-  for (int i = 0; i < cfg.mixer_blocks; ++i) {
-    const std::string name = mixer_name(i);
-    add(name + ".fc_0", true);
-    add(name + ".fc_1", true);
-    if ((i == 0 ? cfg.mixer_in() : cfg.hidden_dim) != cfg.hidden_dim) add(name + ".shortcut", false);
+  for (const MixerBlock& block : layers.mixer) {
+    add(block.fc_0);
+    add(block.fc_1);
+    if (block.shortcut) add(*block.shortcut);
   }
-  for (int i = 0; i < cfg.decoder_blocks; ++i) {
-    add(block_name(i) + ".fc_0", true);
-    add(block_name(i) + ".fc_1", true);
+  for (const DecoderBlock& block : layers.decoder_blocks) {
+    add(block.fc_0);
+    add(block.fc_1);
   }
-  add("decoder.fc_out", true);
+  add(layers.fc_out);
   // What set_condition folds, copied once.
   const auto keep = [&](const std::string& name) {
     const std::vector<float> v = weights.tensor(name).to_host(ctx);
     host_[name] = std::vector<double>(v.begin(), v.end());
   };
-  for (const std::string& name : cbn_names(cfg)) {
-    for (const char* part : {".conv_gamma.weight", ".conv_gamma.bias", ".conv_beta.weight", ".conv_beta.bias",
-                             ".bn.running_mean", ".bn.running_var"})
-      keep(name + part);
+  for (const CbnLayer* cbn : cbn_layers(layers)) {
+    for (const LinearLayer* l : {&cbn->gamma, &cbn->beta}) {
+      keep(l->name + ".weight");
+      keep(l->name + ".bias");
+    }
+    keep(cbn->bn.name + ".running_mean");
+    keep(cbn->bn.name + ".running_var");
   }
-  for (int i = 0; i < cfg.decoder_blocks; ++i) keep(block_name(i) + ".fc_0.bias");
+  for (const DecoderBlock& block : layers.decoder_blocks) keep(block.fc_0.name + ".bias");
   const std::int64_t H = cfg.hidden_dim;
   identity_relu_ = {Tensor::from_host(ctx, {H}, std::vector<float>(static_cast<std::size_t>(H), 1.0f)),
                     Tensor::zeros(ctx, {H})};
@@ -84,8 +71,8 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
   // gamma = conv_gamma(c), beta = conv_beta(c), then relu(gamma * (x - mean) * inv_std + beta)
   // = relu(a * x + b) with a = gamma * inv_std and b = beta - mean * a; in double.
   const auto host = [&](const std::string& name) -> const std::vector<double>& { return host_.at(name); };
-  const auto conv = [&](const std::string& name) {
-    const std::vector<double>&w = host(name + ".weight"), &b = host(name + ".bias");
+  const auto conv = [&](const LinearLayer& layer) {
+    const std::vector<double>&w = host(layer.name + ".weight"), &b = host(layer.name + ".bias");
     std::vector<double> out(H);
     for (std::size_t o = 0; o < H; ++o) {
       double acc = b[o];
@@ -96,12 +83,12 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
   };
   std::map<std::string, std::vector<double>> a_of, b_of;
   cbn_.clear();
-  for (const std::string& name : cbn_names(cfg)) {
-    const std::vector<double> gamma = conv(name + ".conv_gamma"), beta = conv(name + ".conv_beta");
-    const BatchNormState& bn = weights_.batchnorm(name + ".bn");
-    const std::vector<double>&mean = host(name + ".bn.running_mean"), &var = host(name + ".bn.running_var");
-    std::vector<double>& a = a_of[name];
-    std::vector<double>& b = b_of[name];
+  for (const CbnLayer* cbn : cbn_layers(weights_.layers())) {
+    const std::vector<double> gamma = conv(cbn->gamma), beta = conv(cbn->beta);
+    const BatchNormState& bn = weights_.batchnorm(cbn->bn.name);
+    const std::vector<double>&mean = host(cbn->bn.name + ".running_mean"), &var = host(cbn->bn.name + ".running_var");
+    std::vector<double>& a = a_of[cbn->name];
+    std::vector<double>& b = b_of[cbn->name];
     a.resize(H);
     b.resize(H);
     for (std::size_t j = 0; j < H; ++j) {
@@ -109,27 +96,27 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
       b[j] = beta[j] - mean[j] * a[j];
     }
     const std::vector<float> af(a.begin(), a.end()), bf(b.begin(), b.end());
-    cbn_[name] = {Tensor::from_host(ctx_, {cfg.hidden_dim}, af), Tensor::from_host(ctx_, {cfg.hidden_dim}, bf)};
+    cbn_[cbn->name] = {Tensor::from_host(ctx_, {cfg.hidden_dim}, af), Tensor::from_host(ctx_, {cfg.hidden_dim}, bf)};
   }
   // fc_0 followed by bn_1 + ReLU: relu(a * (x W^T + bias) + b) = relu(a * (x W^T) + (a * bias + b)).
   fc0_scale_.clear();
   fc0_bias_.clear();
-  for (int i = 0; i < cfg.decoder_blocks; ++i) {
-    const std::string name = block_name(i);
-    const std::vector<double>&bias = host(name + ".fc_0.bias"), &a = a_of[name + ".bn_1"], &b = b_of[name + ".bn_1"];
+  for (const DecoderBlock& block : weights_.layers().decoder_blocks) {
+    const std::vector<double>&bias = host(block.fc_0.name + ".bias"), &a = a_of[block.bn_1.name],
+                               &b = b_of[block.bn_1.name];
     std::vector<float> folded(H);
     for (std::size_t j = 0; j < H; ++j) folded[j] = static_cast<float>(a[j] * bias[j] + b[j]);
-    fc0_scale_[name] = cbn_[name + ".bn_1"].scale;
-    fc0_bias_[name] = Tensor::from_host(ctx_, {cfg.hidden_dim}, folded);
+    fc0_scale_[block.name] = cbn_[block.bn_1.name].scale;
+    fc0_bias_[block.name] = Tensor::from_host(ctx_, {cfg.hidden_dim}, folded);
   }
   have_condition_ = true;
 }
 
 const DecoderInference::AffineRelu& DecoderInference::next_activation(int mixer, int block) const {
-  const ModelConfig& cfg = weights_.config();
-  if (mixer >= 0 && mixer + 1 < cfg.mixer_blocks) return identity_relu_;
-  const int next = mixer >= 0 ? 0 : block + 1;
-  return cbn_.at(next < cfg.decoder_blocks ? block_name(next) + ".bn_0" : "decoder.bn");
+  const NetworkLayers& layers = weights_.layers();
+  if (mixer >= 0 && mixer + 1 < static_cast<int>(layers.mixer.size())) return identity_relu_;
+  const auto next = static_cast<std::size_t>(mixer >= 0 ? 0 : block + 1);
+  return cbn_.at(next < layers.decoder_blocks.size() ? layers.decoder_blocks[next].bn_0.name : layers.head_bn.name);
 }
 
 void DecoderInference::ensure_scratch(std::int64_t rays) {
@@ -190,35 +177,36 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
   };
 
   // Mixer J: x = concat(p, C_p); per block h = fc_0(relu(x)), x = shortcut(x) + fc_1(relu(h)).
-  concat_columns_forward(ctx_, {points, local}, x0);
+  const NetworkLayers& layers = weights_.layers();
+  mixer_input(ctx_, points, local, x0);
   Tensor a0 = rows(a_, cfg.mixer_in());
   relu_forward(ctx_, x0, a0);
   // Neighbouring rays sample C nearby, so relu(C_p) shares its zeros too.
   const NonzeroMask a0_mask = skip_zeros_ ? nonzero_mask(ctx_, a0) : NonzeroMask{};
-  for (int i = 0; i < cfg.mixer_blocks; ++i) {
-    const std::string name = mixer_name(i);
+  for (std::size_t i = 0; i < layers.mixer.size(); ++i) {
+    const MixerBlock& block = layers.mixer[i];
     const Tensor& in_act = i == 0 ? a0 : a;
     const NonzeroMask* in_mask = !skip_zeros_ ? nullptr : i == 0 ? &a0_mask : &a_mask;
-    product(name + ".fc_0", in_act, in_mask, t, false, true, nullptr, nullptr, nullptr, nullptr, mask(t_mask));
+    product(block.fc_0.name, in_act, in_mask, t, false, true, nullptr, nullptr, nullptr, nullptr, mask(t_mask));
     if (i == 0) {
-      if (cfg.mixer_in() != H)
-        product(name + ".shortcut", x0, nullptr, x, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
+      if (block.shortcut)
+        product(block.shortcut->name, x0, nullptr, x, false, false, nullptr, nullptr, nullptr, nullptr, nullptr);
       else
         x = x0;  // same width: the stream starts as the input itself
     }
-    product(name + ".fc_1", t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(i, -1), &a,
-            mask(a_mask));
+    product(block.fc_1.name, t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(static_cast<int>(i), -1),
+            &a, mask(a_mask));
   }
 
   // Decoder D: per block t = relu(bn_1(fc_0(a))), x += fc_1(t); a = relu(next CBN(x)).
-  for (int i = 0; i < cfg.decoder_blocks; ++i) {
-    const std::string name = block_name(i);
-    product(name + ".fc_0", a, mask(a_mask), t, false, true, &fc0_scale_.at(name), &fc0_bias_.at(name), nullptr,
-            nullptr, mask(t_mask));
-    product(name + ".fc_1", t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(-1, i), &a,
-            mask(a_mask));
+  for (std::size_t i = 0; i < layers.decoder_blocks.size(); ++i) {
+    const DecoderBlock& block = layers.decoder_blocks[i];
+    product(block.fc_0.name, a, mask(a_mask), t, false, true, &fc0_scale_.at(block.name), &fc0_bias_.at(block.name),
+            nullptr, nullptr, mask(t_mask));
+    product(block.fc_1.name, t, mask(t_mask), x, true, false, nullptr, nullptr,
+            &next_activation(-1, static_cast<int>(i)), &a, mask(a_mask));
   }
-  const Linear& head = layer("decoder.fc_out");
+  const Linear& head = layer(layers.fc_out.name);
   GemmEpilogue e;
   e.bias = head.bias;
   e.sigmoid = what == Output::Probabilities;

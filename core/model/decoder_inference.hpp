@@ -10,7 +10,10 @@
 //     two GEMM launches and nothing else.
 //   - Each ReLU output is written with its NonzeroMask, and the next product skips the
 //     8-ray blocks of its zero columns (skip_zeros; exact, the skipped terms are zeros).
-// Training and validation keep decoder_forward: train mode needs the batch statistics.
+// The layers come from the same table (weights.layers()), and the weight matrices and the
+// mixer input from the training path's wrappers (core/model/layer_ops); only the fusions
+// above differ. Training and validation keep decoder_forward: train mode needs the batch
+// statistics.
 #pragma once
 
 #include <map>

@@ -4,12 +4,11 @@
 #include <string>
 #include <vector>
 
+#include "core/model/layer_ops.hpp"
 #include "core/ops/concat.hpp"
 #include "core/ops/conv2d.hpp"
-#include "core/ops/gemm.hpp"
 #include "core/ops/pointwise.hpp"
 #include "core/ops/pool.hpp"
-#include "core/ops/reduce.hpp"
 #include "core/ops/sparse_sample.hpp"
 #include "core/ops/upsample.hpp"
 
@@ -17,19 +16,10 @@ namespace rayonet {
 
 namespace {
 
-constexpr int kStages = 4, kBlocksPerStage = 2;
-
 void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
   if (t.shape() != want)
     throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
 }
-
-std::string block_name(int stage, int block) {
-  return "encoder.features.layer" + std::to_string(stage + 1) + "." + std::to_string(block);
-}
-// As in core/model/parameters.cpp: the first block of layers 2-4 halves the resolution and
-// changes the width, so its shortcut is downsample (1x1/2 conv + BN).
-int block_stride(int stage, int block) { return stage > 0 && block == 0 ? 2 : 1; }
 
 // Image n of an NCHW tensor, as a [1, C, H, W] view.
 Tensor image_of(const Tensor& t, std::int64_t n) { return t.slice_rows(n, 1); }
@@ -55,20 +45,19 @@ Tensor imagenet_normalize(Context& ctx, const Tensor& image) {
   return conv2d_forward(ctx, image, w, &b, {});
 }
 
-// ResNet's convs pad by kernel / 2 (7x7: 3, 3x3: 1, 1x1: 0).
-Conv2dParams conv_params(const Tensor& weight, int stride) {
+Conv2dParams conv_params(const Conv2dLayer& conv) {
   Conv2dParams p;
-  p.stride = stride;
-  p.padding = static_cast<int>(weight.dim(2) / 2);
+  p.stride = conv.stride;
+  p.padding = conv.padding();
   return p;
 }
 
-// BatchNorm2d `bn` of conv `conv` (no bias) of x. Keeps the conv output (BN's input) and BN's
+// The BatchNorm2d of a bias-free conv of x. Keeps the conv output (BN's input) and BN's
 // statistics for backward.
-Tensor conv_bn_forward(Context& ctx, ModelWeights& w, const std::string& conv, const std::string& bn, const Tensor& x,
-                       int stride, BatchNormMode mode, Tensor& conv_out, BatchNormSaved& saved) {
-  const Tensor& weight = w.tensor(conv + ".weight");
-  conv_out = conv2d_forward(ctx, x, weight, nullptr, conv_params(weight, stride));
+Tensor conv_bn_forward(Context& ctx, ModelWeights& w, const ConvBnLayer& layer, const Tensor& x, BatchNormMode mode,
+                       Tensor& conv_out, BatchNormSaved& saved) {
+  const std::string& bn = layer.bn.name;
+  conv_out = conv2d_forward(ctx, x, w.tensor(layer.conv.name + ".weight"), nullptr, conv_params(layer.conv));
   Tensor out = Tensor::empty(ctx, conv_out.shape());
   batchnorm2d_forward(ctx, conv_out, &w.tensor(bn + ".weight"), &w.tensor(bn + ".bias"), w.batchnorm(bn), mode, out,
                       saved);
@@ -77,35 +66,31 @@ Tensor conv_bn_forward(Context& ctx, ModelWeights& w, const std::string& conv, c
 
 // Backward of conv_bn_forward from dout: writes the gradients of the conv weight and of BN's
 // gamma and beta; returns dx, unless need_dx is false (conv1 of the stem: the image gets none).
-Tensor conv_bn_backward(Context& ctx, const ModelWeights& w, const std::string& conv, const std::string& bn,
-                        const Tensor& x, const Tensor& conv_out, const BatchNormSaved& saved, int stride,
-                        const Tensor& dout, bool need_dx = true) {
+Tensor conv_bn_backward(Context& ctx, const ModelWeights& w, const ConvBnLayer& layer, const Tensor& x,
+                        const Tensor& conv_out, const BatchNormSaved& saved, const Tensor& dout, bool need_dx = true) {
+  const std::string& bn = layer.bn.name;
   Tensor dconv = Tensor::empty(ctx, conv_out.shape());
   Tensor dgamma = w.grad(bn + ".weight"), dbeta = w.grad(bn + ".bias");
   batchnorm2d_backward(ctx, dout, conv_out, &w.tensor(bn + ".weight"), saved, dconv, &dgamma, &dbeta);
-  const Tensor& weight = w.tensor(conv + ".weight");
-  const Conv2dParams p = conv_params(weight, stride);
+  const Tensor& weight = w.tensor(layer.conv.name + ".weight");
+  const Conv2dParams p = conv_params(layer.conv);
   const Conv2dWeightGrads g = conv2d_backward_weights(ctx, x, dconv, weight.shape(), false, p);
-  ctx.copy(g.weight.buffer(), w.grad(conv + ".weight").buffer());
+  ctx.copy(g.weight.buffer(), w.grad(layer.conv.name + ".weight").buffer());
   if (!need_dx) return {};
   return conv2d_backward_data(ctx, dconv, weight, x.shape(), p);
 }
 
 // BasicBlock: y = relu(bn2(conv2(relu(bn1(conv1(x))))) + shortcut(x)).
-Tensor block_forward(Context& ctx, ModelWeights& w, const std::string& name, const Tensor& x, int stride,
-                     BatchNormMode mode, EncoderCache::Block& c) {
-  c.stride = stride;
+Tensor block_forward(Context& ctx, ModelWeights& w, const EncoderBlock& layer, const Tensor& x, BatchNormMode mode,
+                     EncoderCache::Block& c) {
   c.x = x;
-  c.a1 = conv_bn_forward(ctx, w, name + ".conv1", name + ".bn1", x, stride, mode, c.c1, c.bn1);
+  c.a1 = conv_bn_forward(ctx, w, layer.conv1, x, mode, c.c1, c.bn1);
   relu_forward(ctx, c.a1, c.a1);
-  Tensor y = conv_bn_forward(ctx, w, name + ".conv2", name + ".bn2", c.a1, 1, mode, c.c2, c.bn2);
-  if (stride != 1) {
-    add_inplace(ctx, y,
-                conv_bn_forward(ctx, w, name + ".downsample.0", name + ".downsample.1", x, stride, mode, c.down,
-                                c.bn_down));
-  } else {
+  Tensor y = conv_bn_forward(ctx, w, layer.conv2, c.a1, mode, c.c2, c.bn2);
+  if (layer.downsample)
+    add_inplace(ctx, y, conv_bn_forward(ctx, w, *layer.downsample, x, mode, c.down, c.bn_down));
+  else
     add_inplace(ctx, y, x);
-  }
   relu_forward(ctx, y, y);
   c.y = y;
   return y;
@@ -113,47 +98,23 @@ Tensor block_forward(Context& ctx, ModelWeights& w, const std::string& name, con
 
 // Backward of block_forward from dy (overwritten: it becomes the gradient before the final
 // ReLU); returns dx, the sum of the main path's and the shortcut's gradients.
-Tensor block_backward(Context& ctx, const ModelWeights& w, const std::string& name, const EncoderCache::Block& c,
+Tensor block_backward(Context& ctx, const ModelWeights& w, const EncoderBlock& layer, const EncoderCache::Block& c,
                       Tensor& dy) {
   relu_backward(ctx, c.y, dy, dy);
-  Tensor da1 = conv_bn_backward(ctx, w, name + ".conv2", name + ".bn2", c.a1, c.c2, c.bn2, 1, dy);
+  Tensor da1 = conv_bn_backward(ctx, w, layer.conv2, c.a1, c.c2, c.bn2, dy);
   relu_backward(ctx, c.a1, da1, da1);
-  Tensor dx = conv_bn_backward(ctx, w, name + ".conv1", name + ".bn1", c.x, c.c1, c.bn1, c.stride, da1);
-  if (c.down.empty()) {
+  Tensor dx = conv_bn_backward(ctx, w, layer.conv1, c.x, c.c1, c.bn1, da1);
+  if (layer.downsample)
+    add_inplace(ctx, dx, conv_bn_backward(ctx, w, *layer.downsample, c.x, c.down, c.bn_down, dy));
+  else
     add_inplace(ctx, dx, dy);
-  } else {
-    add_inplace(ctx, dx,
-                conv_bn_backward(ctx, w, name + ".downsample.0", name + ".downsample.1", c.x, c.down, c.bn_down,
-                                 c.stride, dy));
-  }
-  return dx;
-}
-
-// y = x W^T + b (nn.Linear on rows).
-void linear_forward(Context& ctx, const ModelWeights& w, const std::string& name, const Tensor& x, Tensor& y) {
-  GemmEpilogue e;
-  e.bias = &w.tensor(name + ".bias");
-  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, x, w.tensor(name + ".weight"), 0.0f, y, e);
-}
-
-// Backward of linear_forward: writes dW = dy^T x and db = the column sums of dy (channel_sums'
-// fixed order; its second output is not needed) into the gradients; returns dx = dy W.
-Tensor linear_backward(Context& ctx, const ModelWeights& w, const std::string& name, const Tensor& x,
-                       const Tensor& dy) {
-  Tensor dweight = w.grad(name + ".weight"), dbias = w.grad(name + ".bias");
-  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
-  const std::int64_t n = dy.dim(1);
-  const Tensor zero = Tensor::zeros(ctx, {n});
-  Tensor unused = Tensor::empty(ctx, {n});
-  channel_sums(ctx, dy, dy, zero, rows_layout(dy), dbias, unused);
-  Tensor dx = Tensor::empty(ctx, x.shape());
-  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dy, w.tensor(name + ".weight"), 0.0f, dx);
   return dx;
 }
 
 // The maps the local feature comes from: f0 and the outputs of layer1, layer2 and layer3.
 std::array<Tensor, 4> local_sources(const EncoderCache& c) {
-  return {c.f0, c.blocks[1].y, c.blocks[3].y, c.blocks[5].y};
+  const auto last_of = [&](int stage) { return c.blocks[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)].y; };
+  return {c.f0, last_of(0), last_of(1), last_of(2)};
 }
 
 // conv_local's input for image n into cat [1, local_concat_channels, S/2, S/2]: f0 as it is,
@@ -194,8 +155,9 @@ std::array<Tensor, 4> local_backward(Context& ctx, const ModelWeights& w, const 
   const std::array<Tensor, 4> sources = local_sources(cache);
   std::array<Tensor, 4> dsources;
   for (std::size_t i = 0; i < sources.size(); ++i) dsources[i] = Tensor::empty(ctx, sources[i].shape());
-  const Tensor& weight = w.tensor("encoder.conv_local.weight");
-  Tensor dweight = w.grad("encoder.conv_local.weight"), dbias = w.grad("encoder.conv_local.bias");
+  const std::string& conv_local = w.layers().conv_local.name;
+  const Tensor& weight = w.tensor(conv_local + ".weight");
+  Tensor dweight = w.grad(conv_local + ".weight"), dbias = w.grad(conv_local + ".bias");
   Tensor cat = Tensor::empty(ctx, {1, weight.dim(1), cache.f0.dim(2), cache.f0.dim(3)});
   for (std::int64_t n = 0; n < dlocal.dim(0); ++n) {
     build_local_input(ctx, sources, n, cat);
@@ -219,6 +181,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
                      Tensor& local, EncoderCache& cache) {
   const char* op = "encoder_forward";
   const ModelConfig& cfg = weights.config();
+  const NetworkLayers& layers = weights.layers();
   const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
   if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
   check_shape(op, "image", image, {B, 3, S, S});
@@ -233,24 +196,21 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   cache.input = imagenet_normalize(ctx, image);
 
   // Stem: f0 = relu(bn1(conv1(x))), then the 3x3/2 max pool.
-  cache.f0 = conv_bn_forward(ctx, weights, "encoder.features.conv1", "encoder.features.bn1", cache.input, 2, mode,
-                             cache.c0, cache.bn0);
+  cache.f0 = conv_bn_forward(ctx, weights, layers.stem, cache.input, mode, cache.c0, cache.bn0);
   relu_forward(ctx, cache.f0, cache.f0);
   MaxPool2dResult pool = maxpool2d_forward(ctx, cache.f0);
   cache.pool_indices = pool.indices;
 
   // layer1..layer4.
   Tensor x = pool.output;
-  for (int stage = 0; stage < kStages; ++stage)
-    for (int block = 0; block < kBlocksPerStage; ++block)
-      x = block_forward(ctx, weights, block_name(stage, block), x, block_stride(stage, block), mode,
-                        cache.blocks.emplace_back());
+  for (const EncoderBlock& block : layers.encoder_blocks)
+    x = block_forward(ctx, weights, block, x, mode, cache.blocks.emplace_back());
 
   // Global feature: z = fc_global(fc(avgpool(f4))), no activation between.
   cache.pooled = global_avgpool_forward(ctx, x);
   cache.h = Tensor::empty(ctx, {B, cfg.global_dim});
-  linear_forward(ctx, weights, "encoder.fc", cache.pooled, cache.h);
-  linear_forward(ctx, weights, "encoder.fc_global", cache.h, z);
+  linear_forward(ctx, weights, layers.fc, cache.pooled, 0.0f, false, cache.h);
+  linear_forward(ctx, weights, layers.fc_global, cache.h, 0.0f, false, z);
 
   // Local feature map: conv_local of the multi-scale concatenation. conv_local (1x1) and the
   // bilinear upsampling are both linear and commute, so each source is projected to
@@ -260,8 +220,9 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   // 512-channel concatenation is never built.
   if (local.empty()) return;
   const std::array<Tensor, 4> sources = local_sources(cache);
-  const Tensor& bias = weights.tensor("encoder.conv_local.bias");
-  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, cfg.local_concat_channels()});
+  const LinearLayer conv_local = as_linear(layers.conv_local);
+  const Tensor& bias = weights.tensor(conv_local.name + ".bias");
+  const Tensor weight = weight_matrix(weights, conv_local);
   std::vector<Tensor> slices;
   for (const Tensor& src : sources) slices.push_back(Tensor::empty(ctx, {cfg.local_dim, src.dim(1)}));
   concat_columns_backward(ctx, weight, slices);  // the split of W's columns, i.e. concat's backward
@@ -278,29 +239,31 @@ namespace {
 // The trunk's backward from dz and the gradients of the four local sources (f0, layer1..3).
 void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
                     const std::array<Tensor, 4>& dsources) {
+  const NetworkLayers& layers = weights.layers();
   // Global branch, back to the gradient of f4.
-  const Tensor dh = linear_backward(ctx, weights, "encoder.fc_global", cache.h, dz);
-  const Tensor dpooled = linear_backward(ctx, weights, "encoder.fc", cache.pooled, dh);
+  Tensor dh = Tensor::empty(ctx, cache.h.shape()), dpooled = Tensor::empty(ctx, cache.pooled.shape());
+  linear_backward(ctx, weights, layers.fc_global, cache.h, dz, 0.0f, dh);
+  linear_backward(ctx, weights, layers.fc, cache.pooled, dh, 0.0f, dpooled);
   Tensor g = global_avgpool_backward(ctx, dpooled, cache.blocks.back().y.shape());
 
   // layer4..layer1, last block first; the outputs of layer1..3 also feed the local map.
-  for (int stage = kStages - 1; stage >= 0; --stage) {
-    if (stage < kStages - 1) add_inplace(ctx, g, dsources[static_cast<std::size_t>(stage + 1)]);
-    for (int block = kBlocksPerStage - 1; block >= 0; --block)
-      g = block_backward(ctx, weights, block_name(stage, block),
-                         cache.blocks[static_cast<std::size_t>(stage * kBlocksPerStage + block)], g);
+  for (int stage = kEncoderStages - 1; stage >= 0; --stage) {
+    if (stage < kEncoderStages - 1) add_inplace(ctx, g, dsources[static_cast<std::size_t>(stage + 1)]);
+    for (int block = kBlocksPerStage - 1; block >= 0; --block) {
+      const auto i = static_cast<std::size_t>(stage * kBlocksPerStage + block);
+      g = block_backward(ctx, weights, layers.encoder_blocks[i], cache.blocks[i], g);
+    }
   }
 
   // Stem: f0 feeds the max pool and the local map.
   Tensor df0 = maxpool2d_backward(ctx, g, cache.pool_indices, cache.f0.shape());
   add_inplace(ctx, df0, dsources[0]);
   relu_backward(ctx, cache.f0, df0, df0);
-  conv_bn_backward(ctx, weights, "encoder.features.conv1", "encoder.features.bn1", cache.input, cache.c0, cache.bn0, 2,
-                   df0, false);
+  conv_bn_backward(ctx, weights, layers.stem, cache.input, cache.c0, cache.bn0, df0, false);
 }
 
 void check_backward_cache(const ModelConfig& cfg, const EncoderCache& cache, const Tensor& dz) {
-  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
+  if (cache.blocks.size() != static_cast<std::size_t>(kEncoderStages * kBlocksPerStage))
     throw Error("encoder_backward: the cache is not from a forward pass");
   check_shape("encoder_backward", "dz", dz, {cache.f0.dim(0), cfg.global_dim});
 }
@@ -320,7 +283,7 @@ void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std:
                            EncoderCache& cache, Tensor& out) {
   const char* op = "encoder_local_at_rays";
   const ModelConfig& cfg = weights.config();
-  if (cache.blocks.size() != static_cast<std::size_t>(kStages * kBlocksPerStage))
+  if (cache.blocks.size() != static_cast<std::size_t>(kEncoderStages * kBlocksPerStage))
     throw Error(std::string(op) + ": the cache is not from a forward pass");
   const std::int64_t B = cache.f0.dim(0), K = cfg.local_concat_channels();
   if (coords.empty() || coords.size() % static_cast<std::size_t>(2 * B) != 0)
@@ -338,10 +301,7 @@ void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std:
     sparse_sample_forward(ctx, cache.rays_index[i], sources[i], cache.rays_input, first);
     first += sources[i].dim(1);
   }
-  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
-  GemmEpilogue e;
-  e.bias = &weights.tensor("encoder.conv_local.bias");
-  gemm(ctx, Transpose::No, Transpose::Yes, 1.0f, cache.rays_input, weight, 0.0f, out, e);
+  linear_forward(ctx, weights, as_linear(weights.layers().conv_local), cache.rays_input, 0.0f, false, out);
 }
 
 void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
@@ -356,15 +316,8 @@ void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const Encoder
   check_shape(op, "dout", dout, {B * T, cfg.local_dim});
 
   // conv_local as a linear map on the sampled rows: dW = dout^T X, db = column sums, dX = dout W.
-  const Tensor weight = weights.tensor("encoder.conv_local.weight").view({cfg.local_dim, K});
-  Tensor dweight = weights.grad("encoder.conv_local.weight").view({cfg.local_dim, K});
-  Tensor dbias = weights.grad("encoder.conv_local.bias");
-  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dout, cache.rays_input, 0.0f, dweight);
-  const Tensor zero = Tensor::zeros(ctx, {cfg.local_dim});
-  Tensor unused = Tensor::empty(ctx, {cfg.local_dim});
-  channel_sums(ctx, dout, dout, zero, rows_layout(dout), dbias, unused);
   Tensor drows = Tensor::empty(ctx, {B * T, K});
-  gemm(ctx, Transpose::No, Transpose::No, 1.0f, dout, weight, 0.0f, drows);
+  linear_backward(ctx, weights, as_linear(weights.layers().conv_local), cache.rays_input, dout, 0.0f, drows);
 
   // Each source's columns of drows, through the transposed sampling, to the source's gradient.
   const std::array<Tensor, 4> sources = local_sources(cache);

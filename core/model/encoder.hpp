@@ -26,7 +26,6 @@ struct EncoderCache {
   BatchNormSaved bn0;
   Buffer<int> pool_indices;  // maxpool's argmax per output
   struct Block {
-    int stride = 1;
     Tensor x;       // block input (the previous block's y, or the maxpool output)
     Tensor c1, a1;  // conv1's output and relu(bn1(c1)), conv2's input
     Tensor c2;      // conv2's output

@@ -1,6 +1,7 @@
 // The named tensors of Ray-ONet: every parameter and buffer of the reference state_dict, with
-// its shape and initialisation. Names match the reference exactly, so a checkpoint key says
-// which layer owns it (e.g. encoder.features.layer1.0.conv1.weight, decoder.block0.bn_0.conv_gamma.weight).
+// its shape and initialisation, as the layers of core/model/layers give them. Names match the
+// reference exactly, so a checkpoint key says which layer owns it (e.g.
+// encoder.features.layer1.0.conv1.weight, decoder.block0.bn_0.conv_gamma.weight).
 #pragma once
 
 #include <cstdint>
@@ -8,6 +9,7 @@
 #include <vector>
 
 #include "core/model/config.hpp"
+#include "core/model/layers.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -17,13 +19,6 @@ enum class ParamKind {
   RunningMean,        // BatchNorm buffers ...
   RunningVar,
   NumBatchesTracked,  // int64 scalar in the reference
-};
-
-enum class ParamInit {
-  KaimingNormalFanOut,  // torchvision ResNet convolutions: N(0, sqrt(2 / fan_out))
-  UniformFanIn,         // PyTorch Linear/Conv default: U(-1/sqrt(fan_in), 1/sqrt(fan_in))
-  Zeros,
-  Ones,
 };
 
 struct ParamSpec {

@@ -43,7 +43,7 @@ std::vector<float> initial_values(const ParamSpec& s, std::uint64_t seed) {
 }  // namespace
 
 ModelWeights::ModelWeights(Context& ctx, const ModelConfig& config)
-    : config_(config), specs_(model_parameters(config)) {
+    : config_(config), layers_(network_layers(config)), specs_(model_parameters(config)) {
   std::int64_t n_params = 0, n_stats = 0;
   for (const auto& s : specs_) {
     if (s.trainable())

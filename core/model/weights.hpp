@@ -12,6 +12,7 @@
 
 #include "core/io/safetensors.hpp"
 #include "core/model/config.hpp"
+#include "core/model/layers.hpp"
 #include "core/model/parameters.hpp"
 #include "core/ops/batchnorm.hpp"
 #include "core/tensor.hpp"
@@ -23,6 +24,8 @@ class ModelWeights {
   ModelWeights(Context& ctx, const ModelConfig& config);
 
   const ModelConfig& config() const { return config_; }
+  // The layers of config(), whose names the accessors below take.
+  const NetworkLayers& layers() const { return layers_; }
   const std::vector<ParamSpec>& specs() const { return specs_; }
 
   // A trainable parameter or a running statistic by its state_dict name; throws Error naming
@@ -59,6 +62,7 @@ class ModelWeights {
 
  private:
   ModelConfig config_;
+  NetworkLayers layers_;
   std::vector<ParamSpec> specs_;
   Tensor params_, grads_, stats_;
   std::map<std::string, Tensor> tensors_;
