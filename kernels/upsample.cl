@@ -1,8 +1,7 @@
 // Bilinear resize of NCHW maps with align_corners=True (PyTorch's upsample_bilinear2d):
 // output index o reads the input at s = o * scale, scale = (in - 1) / (out - 1) (0 when
 // out == 1), between i0 = min(floor(s), in - 1) and i1 = min(i0 + 1, in - 1) with weight
-// s - i0 on i1. Both kernels derive their per-axis weights from src_index, so the backward
-// uses exactly the taps and weights of the forward.
+// s - i0 on i1.
 
 // Input index and the weight of its upper neighbour for output index o.
 inline int src_index(const int o, const float scale, const int in_size, float* w1) {
@@ -12,52 +11,10 @@ inline int src_index(const int o, const float scale, const int in_size, float* w
   return i0;
 }
 
-// Weight of input index i in output index o: 1 - w1 on i0, w1 on i1 (both when they coincide
-// at the last index, where w1 is 0).
-inline float tap_weight(const int o, const int i, const float scale, const int in_size) {
-  float w1;
-  const int i0 = src_index(o, scale, in_size, &w1);
-  const int i1 = min(i0 + 1, in_size - 1);
-  return (i0 == i ? 1.0f - w1 : 0.0f) + (i1 == i ? w1 : 0.0f);
-}
-
-// Outputs whose taps can reach input index i: o * scale in (i - 1, i + 1), widened by one
-// on each side against rounding (tap_weight then decides exactly).
-inline void reaching_outputs(const int i, const float scale, const int out_size, int* lo, int* hi) {
-  if (scale == 0.0f) {
-    *lo = 0;
-    *hi = out_size - 1;
-    return;
-  }
-  *lo = max(0, (int)floor((float)(i - 1) / scale) - 1);
-  *hi = min(out_size - 1, (int)floor((float)(i + 1) / scale) + 1);
-}
-
-// The bilinear value of plane `in` (in_h x in_w) at output pixel (oy, ox).
-inline float bilinear_at(__global const float* in, const int in_h, const int in_w, const float scale_h,
-                         const float scale_w, const int oy, const int ox) {
-  float wy1, wx1;
-  const int y0 = src_index(oy, scale_h, in_h, &wy1), x0 = src_index(ox, scale_w, in_w, &wx1);
-  const int y1 = min(y0 + 1, in_h - 1), x1 = min(x0 + 1, in_w - 1);
-  const float top = (1.0f - wx1) * in[y0 * in_w + x0] + wx1 * in[y0 * in_w + x1];
-  const float bottom = (1.0f - wx1) * in[y1 * in_w + x0] + wx1 * in[y1 * in_w + x1];
-  return (1.0f - wy1) * top + wy1 * bottom;
-}
-
-// One work-item per output element: (x, y, plane = n * C + c).
-__kernel void upsample_bilinear_forward(const int in_h, const int in_w, const int out_h, const int out_w,
-                                        const float scale_h, const float scale_w, __global const float* x,
-                                        const int x_off, __global float* y, const int y_off) {
-  const int ox = get_global_id(0), oy = get_global_id(1), plane = get_global_id(2);
-  if (ox >= out_w || oy >= out_h) return;
-  y[y_off + (plane * out_h + oy) * out_w + ox] =
-      bilinear_at(x + x_off + plane * in_h * in_w, in_h, in_w, scale_h, scale_w, oy, ox);
-}
-
 // The local map's y += up(a) + up(b) + up(c), separably (a fifth of the gathers of a direct
 // bilinear tap per output): upsample_rows resizes each source along x only, then
 // upsample_columns_accumulate3 blends two of those rows per output row (contiguous reads) and
-// adds the three into y. Same products and sums as bilinear_at, so bitwise the same values.
+// adds the three into y.
 // Work-item (ox, iy, plane): row iy of plane `plane` at output width.
 __kernel void upsample_rows(const int in_h, const int in_w, const int out_w, const float scale_w,
                             __global const float* x, const int x_off, __global float* t, const int t_off) {
@@ -91,26 +48,4 @@ __kernel void upsample_columns_accumulate3(const int out_h, const int out_w,
   if (b_h > 0) v += blend_rows(b + b_off + plane * b_h * out_w, b_h, out_w, b_sh, oy, ox);
   if (c_h > 0) v += blend_rows(c + c_off + plane * c_h * out_w, c_h, out_w, c_sh, oy, ox);
   *out = v;
-}
-
-// One work-item per input element: a gather over the outputs that reach it, rows then
-// columns in increasing order (deterministic, no atomics).
-__kernel void upsample_bilinear_backward(const int in_h, const int in_w, const int out_h, const int out_w,
-                                         const float scale_h, const float scale_w, __global const float* dy,
-                                         const int dy_off, __global float* dx, const int dx_off) {
-  const int ix = get_global_id(0), iy = get_global_id(1), plane = get_global_id(2);
-  if (ix >= in_w || iy >= in_h) return;
-  int oy_lo, oy_hi, ox_lo, ox_hi;
-  reaching_outputs(iy, scale_h, out_h, &oy_lo, &oy_hi);
-  reaching_outputs(ix, scale_w, out_w, &ox_lo, &ox_hi);
-  __global const float* g = dy + dy_off + plane * out_h * out_w;
-  float acc = 0.0f;
-  for (int oy = oy_lo; oy <= oy_hi; ++oy) {
-    const float wy = tap_weight(oy, iy, scale_h, in_h);
-    if (wy == 0.0f) continue;
-    float row = 0.0f;
-    for (int ox = ox_lo; ox <= ox_hi; ++ox) row += tap_weight(ox, ix, scale_w, in_w) * g[oy * out_w + ox];
-    acc += wy * row;
-  }
-  dx[dx_off + (plane * in_h + iy) * in_w + ix] = acc;
 }

@@ -194,8 +194,8 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
       else
         x = x0;  // same width: the stream starts as the input itself
     }
-    product(block.fc_1.name, t, mask(t_mask), x, true, false, nullptr, nullptr, &next_activation(static_cast<int>(i), -1),
-            &a, mask(a_mask));
+    product(block.fc_1.name, t, mask(t_mask), x, true, false, nullptr, nullptr,
+            &next_activation(static_cast<int>(i), -1), &a, mask(a_mask));
   }
 
   // Decoder D: per block t = relu(bn_1(fc_0(a))), x += fc_1(t); a = relu(next CBN(x)).

@@ -21,16 +21,6 @@ void check_shape(const char* op, const char* name, const Tensor& t, const Shape&
     throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
 }
 
-// Image n of an NCHW tensor, as a [1, C, H, W] view.
-Tensor image_of(const Tensor& t, std::int64_t n) { return t.slice_rows(n, 1); }
-
-// Channels [first, first + count) of a one-image NCHW tensor (contiguous), as a view.
-Tensor channels_of(const Tensor& t, std::int64_t first, std::int64_t count) {
-  const std::int64_t plane = t.dim(2) * t.dim(3);
-  return Tensor({1, count, t.dim(2), t.dim(3)},
-                t.buffer().slice(static_cast<std::size_t>(first * plane), static_cast<std::size_t>(count * plane)));
-}
-
 // (image - mean) / std per channel, as a 1x1 conv with the diagonal weight 1 / std and the
 // bias -mean / std (no elementwise op takes per-channel constants). It cannot be folded into
 // conv1: conv1 zero-pads the normalised image, not the raw one.
@@ -113,66 +103,10 @@ Tensor block_backward(Context& ctx, const ModelWeights& w, const EncoderBlock& l
 
 // The maps the local feature comes from: f0 and the outputs of layer1, layer2 and layer3.
 std::array<Tensor, 4> local_sources(const EncoderCache& c) {
-  const auto last_of = [&](int stage) { return c.blocks[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)].y; };
+  const auto last_of = [&](int stage) {
+    return c.blocks[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)].y;
+  };
   return {c.f0, last_of(0), last_of(1), last_of(2)};
-}
-
-// conv_local's input for image n into cat [1, local_concat_channels, S/2, S/2]: f0 as it is,
-// the others upsampled to S/2, concatenated along channels. One image at a time, so the
-// full-batch concatenation (the largest tensor of the encoder) never exists.
-void build_local_input(Context& ctx, const std::array<Tensor, 4>& sources, std::int64_t n, Tensor& cat) {
-  std::int64_t first = 0;
-  for (std::size_t i = 0; i < sources.size(); ++i) {
-    const Tensor src = image_of(sources[i], n);
-    Tensor part = channels_of(cat, first, src.dim(1));
-    if (i == 0)
-      ctx.copy(src.buffer(), part.buffer());
-    else
-      upsample_bilinear_forward(ctx, src, part);
-    first += src.dim(1);
-  }
-}
-
-// Backward of build_local_input: the gradient of image n's concatenated map dcat
-// [1, local_concat_channels, S/2, S/2] into image n of each source's gradient (overwritten).
-void scatter_local_input(Context& ctx, const Tensor& dcat, std::int64_t n, std::array<Tensor, 4>& dsources) {
-  std::int64_t first = 0;
-  for (Tensor& dsource : dsources) {
-    Tensor dst = image_of(dsource, n);
-    const Tensor part = channels_of(dcat, first, dst.dim(1));
-    if (first == 0)
-      ctx.copy(part.buffer(), dst.buffer());
-    else
-      upsample_bilinear_backward(ctx, part, dst);
-    first += dst.dim(1);
-  }
-}
-
-// The gradients of the four local sources from dlocal, and conv_local's weight and bias
-// gradients (summed over images 0, 1, ..., B - 1).
-std::array<Tensor, 4> local_backward(Context& ctx, const ModelWeights& w, const EncoderCache& cache,
-                                     const Tensor& dlocal) {
-  const std::array<Tensor, 4> sources = local_sources(cache);
-  std::array<Tensor, 4> dsources;
-  for (std::size_t i = 0; i < sources.size(); ++i) dsources[i] = Tensor::empty(ctx, sources[i].shape());
-  const std::string& conv_local = w.layers().conv_local.name;
-  const Tensor& weight = w.tensor(conv_local + ".weight");
-  Tensor dweight = w.grad(conv_local + ".weight"), dbias = w.grad(conv_local + ".bias");
-  Tensor cat = Tensor::empty(ctx, {1, weight.dim(1), cache.f0.dim(2), cache.f0.dim(3)});
-  for (std::int64_t n = 0; n < dlocal.dim(0); ++n) {
-    build_local_input(ctx, sources, n, cat);
-    const Tensor dl = image_of(dlocal, n);
-    const Conv2dWeightGrads g = conv2d_backward_weights(ctx, cat, dl, weight.shape(), true, {});
-    if (n == 0) {
-      ctx.copy(g.weight.buffer(), dweight.buffer());
-      ctx.copy(g.bias.buffer(), dbias.buffer());
-    } else {
-      add_inplace(ctx, dweight, g.weight);
-      add_inplace(ctx, dbias, g.bias);
-    }
-    scatter_local_input(ctx, conv2d_backward_data(ctx, dl, weight, cat.shape(), {}), n, dsources);
-  }
-  return dsources;
 }
 
 }  // namespace
@@ -264,20 +198,11 @@ void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cac
 
 void check_backward_cache(const ModelConfig& cfg, const EncoderCache& cache, const Tensor& dz) {
   if (cache.blocks.size() != static_cast<std::size_t>(kEncoderStages * kBlocksPerStage))
-    throw Error("encoder_backward: the cache is not from a forward pass");
-  check_shape("encoder_backward", "dz", dz, {cache.f0.dim(0), cfg.global_dim});
+    throw Error("encoder_backward_at_rays: the cache is not from a forward pass");
+  check_shape("encoder_backward_at_rays", "dz", dz, {cache.f0.dim(0), cfg.global_dim});
 }
 
 }  // namespace
-
-void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
-                      const Tensor& dlocal) {
-  const ModelConfig& cfg = weights.config();
-  check_backward_cache(cfg, cache, dz);
-  const std::int64_t half = cfg.image_size / 2;
-  check_shape("encoder_backward", "dlocal", dlocal, {cache.f0.dim(0), cfg.local_dim, half, half});
-  trunk_backward(ctx, weights, cache, dz, local_backward(ctx, weights, cache, dlocal));
-}
 
 void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std::vector<float>& coords,
                            EncoderCache& cache, Tensor& out) {

@@ -17,8 +17,8 @@
 namespace rayonet {
 
 // What backward needs: every conv's input and output (BN's input), the ReLU outputs, the BN
-// statistics. The concatenated multi-scale map (512 channels at S/2, the largest tensor of the
-// encoder) is not kept; backward rebuilds it one image at a time.
+// statistics, and the multi-scale concatenation at the rays (the full 512-channel map at S/2
+// is never built).
 struct EncoderCache {
   Tensor input;  // the normalised image, conv1's input [B, 3, S, S]
   Tensor c0;     // conv1's output
@@ -47,16 +47,10 @@ struct EncoderCache {
 // empty (the map is then not built: encoder_local_at_rays gives C at the rays instead).
 // Train mode normalises with batch statistics and updates the running statistics in weights
 // (weights.batchnorm("encoder.features.bn1"), "encoder.features.layer1.0.bn1", ...); Eval uses
-// them. Fills cache for encoder_backward. Throws Error on mismatched shapes before anything is
-// enqueued.
+// them. Fills cache for encoder_local_at_rays and encoder_backward_at_rays. Throws Error on
+// mismatched shapes before anything is enqueued.
 void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, BatchNormMode mode, Tensor& z,
                      Tensor& local, EncoderCache& cache);
-
-// From dz [B, global_dim] and dlocal [B, local_dim, S/2, S/2]: writes (overwrites) the
-// gradient of every encoder.* parameter into weights.grad(name). cache must be from the
-// forward pass (weights unchanged since). The image gets no gradient.
-void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
-                      const Tensor& dlocal);
 
 // C sampled at rays without the full map: the bilinear upsampling and the sampling at the rays
 // are linear and conv_local is a 1x1 conv, so
@@ -68,8 +62,10 @@ void encoder_backward(Context& ctx, ModelWeights& weights, const EncoderCache& c
 void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std::vector<float>& coords,
                            EncoderCache& cache, Tensor& out);
 
-// encoder_backward for the ray path, from dout [B * T, local_dim], the gradient of
-// encoder_local_at_rays' out.
+// From dz [B, global_dim] and dout [B * T, local_dim], the gradient of encoder_local_at_rays'
+// out: writes (overwrites) the gradient of every encoder.* parameter into weights.grad(name).
+// cache must be from the forward pass and encoder_local_at_rays (weights unchanged since).
+// The image gets no gradient.
 void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const EncoderCache& cache, const Tensor& dz,
                               const Tensor& dout);
 

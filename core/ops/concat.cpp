@@ -74,12 +74,4 @@ void concat_columns_backward(Context& ctx, const Tensor& dout, std::vector<Tenso
   split(ctx, "concat_columns_backward", dout, dparts, 2);
 }
 
-void concat_channels_forward(Context& ctx, const std::vector<Tensor>& parts, Tensor& out) {
-  concat(ctx, "concat_channels_forward", parts, out, 4);
-}
-
-void concat_channels_backward(Context& ctx, const Tensor& dout, std::vector<Tensor>& dparts) {
-  split(ctx, "concat_channels_backward", dout, dparts, 4);
-}
-
 }  // namespace rayonet

@@ -1,8 +1,5 @@
-// Concatenation and its backward, splitting:
-// - along the last dimension of row-major matrices: [R, a_0], [R, a_1], ... -> [R, sum a_i]
-//   (e.g. p [R, 2] and C_p [R, 256] -> [R, 258]);
-// - along the channels of NCHW maps: [N, C_i, H, W] -> [N, sum C_i, H, W]
-//   (e.g. 64, 64, 128 and 256 channels -> 512).
+// Concatenation and its backward, splitting, along the last dimension of row-major matrices:
+// [R, a_0], [R, a_1], ... -> [R, sum a_i] (e.g. p [R, 2] and C_p [R, 256] -> [R, 258]).
 // Parts keep their order. The backward writes each part's slice of the gradient into the
 // corresponding tensor of dparts (overwritten), whose shapes are those of the parts.
 #pragma once
@@ -15,8 +12,5 @@ namespace rayonet {
 
 void concat_columns_forward(Context& ctx, const std::vector<Tensor>& parts, Tensor& out);
 void concat_columns_backward(Context& ctx, const Tensor& dout, std::vector<Tensor>& dparts);
-
-void concat_channels_forward(Context& ctx, const std::vector<Tensor>& parts, Tensor& out);
-void concat_channels_backward(Context& ctx, const Tensor& dout, std::vector<Tensor>& dparts);
 
 }  // namespace rayonet

@@ -33,14 +33,6 @@ std::size_t planes(const Tensor& t) { return static_cast<std::size_t>(t.dim(0) *
 
 }  // namespace
 
-void upsample_bilinear_forward(Context& ctx, const Tensor& x, Tensor& y) {
-  const Sizes s = check("upsample_bilinear_forward", x, y);
-  ctx.launch(ctx.kernel("upsample.cl", "upsample_bilinear_forward"),
-             {static_cast<std::size_t>(s.out_w), static_cast<std::size_t>(s.out_h), planes(y)}, {16, 4, 1}, s.in_h,
-             s.in_w, s.out_h, s.out_w, scale(s.in_h, s.out_h), scale(s.in_w, s.out_w), x.buffer(), x.offset(),
-             y.buffer(), y.offset());
-}
-
 void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, Tensor& y) {
   const char* op = "upsample_bilinear_accumulate";
   if (xs.empty() || xs.size() > 3)
@@ -69,14 +61,6 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
              {16, 4, 1}, o.out_h, o.out_w, rows[0].h, rows[0].sh, rows[0].t.buffer(), rows[0].t.offset(), rows[1].h,
              rows[1].sh, rows[1].t.buffer(), rows[1].t.offset(), rows[2].h, rows[2].sh, rows[2].t.buffer(),
              rows[2].t.offset(), y.buffer(), y.offset());
-}
-
-void upsample_bilinear_backward(Context& ctx, const Tensor& dy, Tensor& dx) {
-  const Sizes s = check("upsample_bilinear_backward", dx, dy);
-  ctx.launch(ctx.kernel("upsample.cl", "upsample_bilinear_backward"),
-             {static_cast<std::size_t>(s.in_w), static_cast<std::size_t>(s.in_h), planes(dx)}, {16, 4, 1}, s.in_h,
-             s.in_w, s.out_h, s.out_w, scale(s.in_h, s.out_h), scale(s.in_w, s.out_w), dy.buffer(), dy.offset(),
-             dx.buffer(), dx.offset());
 }
 
 }  // namespace rayonet

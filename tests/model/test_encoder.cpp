@@ -56,17 +56,51 @@ Outputs empty_outputs(Context& ctx) {
   return {Tensor::empty(ctx, {B, cfg.global_dim}), Tensor::empty(ctx, {B, cfg.local_dim, half, half})};
 }
 
-// A train-mode forward and backward from the fixture's initial state, fed the reference's
-// dLoss/dz and dLoss/dC.
+// Rays at every pixel of the S/2 local map, (u, v) = (x, y) / (S/2 - 1) (align_corners), in
+// rows b * T + y * S/2 + x: sampling C there is C itself, so the ray path the network trains
+// with takes the reference's full-map dLoss/dC as it is. For the fixture, 2 images x 1024
+// rays: the training size.
+std::vector<float> pixel_rays(std::int64_t images, std::int64_t side) {
+  std::vector<float> coords;
+  for (std::int64_t b = 0; b < images; ++b)
+    for (std::int64_t y = 0; y < side; ++y)
+      for (std::int64_t x = 0; x < side; ++x) {
+        coords.push_back(static_cast<float>(x) / static_cast<float>(side - 1));
+        coords.push_back(static_cast<float>(y) / static_cast<float>(side - 1));
+      }
+  return coords;
+}
+
+// An NCHW map [B, C, H, W] as the rows of pixel_rays, [B * H * W, C].
+std::vector<float> map_as_rays(const HostTensor& map) {
+  const std::int64_t B = map.shape[0], C = map.shape[1], HW = map.shape[2] * map.shape[3];
+  std::vector<float> rows(map.values.size());
+  for (std::int64_t b = 0; b < B; ++b)
+    for (std::int64_t c = 0; c < C; ++c)
+      for (std::int64_t q = 0; q < HW; ++q)
+        rows[static_cast<std::size_t>((b * HW + q) * C + c)] =
+            map.values[static_cast<std::size_t>((b * C + c) * HW + q)];
+  return rows;
+}
+
+// A train-mode forward and backward from the fixture's initial state on the path training
+// runs (C at the rays, encoder_local_at_rays / encoder_backward_at_rays), at every pixel, fed
+// the reference's dLoss/dz and dLoss/dC.
 struct TrainStep {
   std::vector<float> z, local, grads;
 };
 TrainStep train_step(Context& ctx, ModelWeights& w) {
+  const ModelConfig& cfg = w.config();
   Outputs out = empty_outputs(ctx);
+  Tensor no_map;
   EncoderCache cache;
-  encoder_forward(ctx, w, upload(ctx, "in.image"), BatchNormMode::Train, out.z, out.local, cache);
-  encoder_backward(ctx, w, cache, upload(ctx, "grad.out.z"), upload(ctx, "grad.out.local"));
-  return {out.z.to_host(ctx), out.local.to_host(ctx), w.flat_grads().to_host(ctx)};
+  encoder_forward(ctx, w, upload(ctx, "in.image"), BatchNormMode::Train, out.z, no_map, cache);
+  const std::int64_t B = out.z.dim(0), half = cfg.image_size / 2;
+  Tensor local = Tensor::empty(ctx, {B * half * half, cfg.local_dim});
+  encoder_local_at_rays(ctx, w, pixel_rays(B, half), cache, local);
+  const Tensor dlocal = Tensor::from_host(ctx, local.shape(), map_as_rays(fixture_tensor("grad.out.local")));
+  encoder_backward_at_rays(ctx, w, cache, upload(ctx, "grad.out.z"), dlocal);
+  return {out.z.to_host(ctx), local.to_host(ctx), w.flat_grads().to_host(ctx)};
 }
 
 }  // namespace
@@ -132,7 +166,8 @@ TEST(EncoderParity, TrainForwardMatchesReferenceAndUpdatesRunningStatistics) {
   report("running_stats", stats_err, stats_scale);
 }
 
-// Every encoder parameter gradient from the reference's dLoss/dz and dLoss/dC (train mode).
+// Every encoder parameter gradient from the reference's dLoss/dz and dLoss/dC (train mode),
+// through the ray path at every pixel; C there is the reference's full map.
 // Each tensor is compared with one atol = kGradTol * its largest |reference| value, not a
 // per-element rtol: an element is a sum of many products of both signs, so a small element
 // carries the rounding error of the large terms, and the tiny network's train-mode BNs (as
@@ -146,7 +181,10 @@ TEST(EncoderParity, BackwardMatchesReferenceGradients) {
   Context& ctx = testing::device();
   ModelWeights w(ctx, ModelConfig::tiny());
   load_initial_state(ctx, w);
-  train_step(ctx, w);
+  const TrainStep step = train_step(ctx, w);
+  const HostTensor& want_local = fixture_tensor("out.train.local");
+  report("local_train_at_rays", max_abs_diff(step.local, map_as_rays(want_local)), max_abs(want_local.values));
+  EXPECT_TRUE(testing::all_close(step.local, map_as_rays(want_local), 1e-5, 1e-5));
 
   int compared = 0;
   for (const auto& s : w.specs()) {
@@ -215,11 +253,16 @@ TEST(EncoderParity, RejectsMismatchedShapesBeforeRunning) {
                Error);
   EXPECT_EQ(ws.num_batches_tracked("encoder.features.bn1"), 0);
 
-  // Backward without a forward pass, or with gradients of the wrong shape.
-  EXPECT_THROW(encoder_backward(ctx, w, EncoderCache{}, out.z, out.local), Error);
+  // Backward without a forward pass or ray samples, or with gradients of the wrong shape.
+  const std::int64_t rays = B * 4;
+  Tensor local = Tensor::empty(ctx, {rays, cfg.local_dim});
+  Tensor small_dlocal = Tensor::empty(ctx, {rays, cfg.local_dim - 1});
+  EXPECT_THROW(encoder_backward_at_rays(ctx, w, EncoderCache{}, out.z, local), Error);
   encoder_forward(ctx, w, image, BatchNormMode::Eval, out.z, out.local, cache);
-  EXPECT_THROW(encoder_backward(ctx, w, cache, small_z, out.local), Error);
-  EXPECT_THROW(encoder_backward(ctx, w, cache, out.z, small_local), Error);
+  EXPECT_THROW(encoder_backward_at_rays(ctx, w, cache, out.z, local), Error);
+  encoder_local_at_rays(ctx, w, pixel_rays(B, 2), cache, local);
+  EXPECT_THROW(encoder_backward_at_rays(ctx, w, cache, small_z, local), Error);
+  EXPECT_THROW(encoder_backward_at_rays(ctx, w, cache, out.z, small_dlocal), Error);
 }
 
 }  // namespace rayonet

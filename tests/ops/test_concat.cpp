@@ -18,7 +18,7 @@ Shape concatenated(const std::vector<Shape>& parts) {
 // Concatenates random parts on the device, checks the result and its split against the
 // reference; both are plain copies, so equality is exact. The parts and the whole are views at
 // an offset inside larger buffers, as real activations often are.
-void check_round_trip(const std::vector<Shape>& shapes, bool channels) {
+void check_round_trip(const std::vector<Shape>& shapes) {
   Context& ctx = testing::device();
   const Shape whole_shape = concatenated(shapes);
   const std::size_t rows = static_cast<std::size_t>(whole_shape[0]);
@@ -37,13 +37,8 @@ void check_round_trip(const std::vector<Shape>& shapes, bool channels) {
   const std::size_t total = static_cast<std::size_t>(shape_numel(whole_shape));
   Tensor whole_buffer = Tensor::empty(ctx, {static_cast<std::int64_t>(total + 5)});
   Tensor out(whole_shape, whole_buffer.buffer().slice(5, total));
-  if (channels) {
-    concat_channels_forward(ctx, parts, out);
-    concat_channels_backward(ctx, out, dparts);
-  } else {
-    concat_columns_forward(ctx, parts, out);
-    concat_columns_backward(ctx, out, dparts);
-  }
+  concat_columns_forward(ctx, parts, out);
+  concat_columns_backward(ctx, out, dparts);
   const auto want = reference::concat_forward(host_parts, widths, rows);
   EXPECT_TRUE(testing::all_close(out.to_host(ctx), want, 0, 0));
   const auto want_split = reference::concat_backward(want, widths, rows);
@@ -54,16 +49,16 @@ void check_round_trip(const std::vector<Shape>& shapes, bool channels) {
 }  // namespace
 
 TEST(Concat, ColumnsRoundTrip) {
-  check_round_trip({{7, 2}, {7, 256}}, false);  // concat(p, C_p) -> 258
-  check_round_trip({{257, 2}, {257, 256}}, false);
-  check_round_trip({{33, 1}, {33, 7}, {33, 3}}, false);
-  check_round_trip({{1, 1}}, false);
+  check_round_trip({{7, 2}, {7, 256}});
+  check_round_trip({{33, 1}, {33, 7}, {33, 3}});
+  check_round_trip({{1, 1}});
 }
 
-TEST(Concat, ChannelsRoundTrip) {
-  check_round_trip({{2, 64, 7, 13}, {2, 64, 7, 13}, {2, 128, 7, 13}, {2, 256, 7, 13}}, true);  // -> 512
-  check_round_trip({{3, 1, 5, 3}, {3, 2, 5, 3}}, true);
-  check_round_trip({{1, 3, 1, 1}}, true);
+// The network's concatenations and splits at the sizes it runs them.
+TEST(Concat, NetworkSizesRoundTrip) {
+  check_round_trip({{8 * 1024, 2}, {8 * 1024, 256}});  // concat(p, C_p) -> 258, a training batch
+  check_round_trip({{8, 256}, {8, 1}});                // the condition c = (z, s)
+  check_round_trip({{256, 64}, {256, 64}, {256, 128}, {256, 256}});  // conv_local's weight by source
 }
 
 // The reference split is the gradient of <concat(parts), g> (linear: exact up to rounding).
@@ -94,13 +89,6 @@ TEST(Concat, RejectsMismatchedParts) {
   EXPECT_THROW(concat_columns_forward(ctx, {a.view({4, 2, 1, 1}), b}, out), Error);  // rank
   std::vector<Tensor> dparts{a, short_b};
   EXPECT_THROW(concat_columns_backward(ctx, out, dparts), Error);
-
-  Tensor maps = Tensor::zeros(ctx, {2, 5, 3, 3}), m2 = Tensor::zeros(ctx, {2, 2, 3, 3});
-  Tensor m3 = Tensor::zeros(ctx, {2, 3, 3, 3}), m3_other_size = Tensor::zeros(ctx, {2, 3, 3, 4});
-  EXPECT_THROW(concat_channels_forward(ctx, {m2, m3_other_size}, maps), Error);
-  EXPECT_THROW(concat_channels_forward(ctx, {m2, m3}, out), Error);  // not NCHW
-  std::vector<Tensor> dmaps{m2, m2};
-  EXPECT_THROW(concat_channels_backward(ctx, maps, dmaps), Error);
 }
 
 }  // namespace rayonet

@@ -15,44 +15,22 @@ struct UpsampleCase {
 class UpsampleTest : public ::testing::TestWithParam<UpsampleCase> {};
 
 // The fp32 source position o * scale (scale rounded in fp32, as PyTorch does) is off by up to
-// pos = 2 * in * 2^-24, which moves a weight by pos. Forward: values in [-1, 1] differ by up
-// to 2 between neighbours, so atol 2 * pos + 1e-6. Backward: each input gathers at most
-// (2 * out / in + 2)^2 terms per axis pair with |g| <= 1, each weight off by <= pos (plus
-// fp32 rounding of the sum): atol terms * pos + 1e-5.
-TEST_P(UpsampleTest, ForwardAndBackwardMatchDoubleReference) {
+// pos = 2 * in * 2^-24, which moves a weight by pos; values in [-1, 1] differ by up to 2
+// between neighbours, so atol 2 * pos plus the rounding of the sum onto the base map.
+TEST_P(UpsampleTest, AccumulateMatchesDoubleReference) {
   Context& ctx = testing::device();
   const UpsampleCase p = GetParam();
   const int planes = p.n * p.c;
   const double pos = 2.0 * std::max(p.h, p.w) * std::ldexp(1.0, -24);
-  const double terms = (2.0 * p.out_h / p.h + 2) * (2.0 * p.out_w / p.w + 2);
   const auto xv = testing::random_vector(static_cast<std::size_t>(planes) * p.h * p.w, 101);
-  const auto gv = testing::random_vector(static_cast<std::size_t>(planes) * p.out_h * p.out_w, 102);
-  Tensor x = Tensor::from_host(ctx, {p.n, p.c, p.h, p.w}, xv);
-  Tensor y = Tensor::empty(ctx, {p.n, p.c, p.out_h, p.out_w});
-  upsample_bilinear_forward(ctx, x, y);
-  EXPECT_TRUE(testing::all_close(
-      y.to_host(ctx),
-      reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w),
-      2 * pos + 1e-6, 0));
-
-  // Accumulating onto a map that holds values already adds exactly that map.
   const auto base = testing::random_vector(static_cast<std::size_t>(planes) * p.out_h * p.out_w, 103);
-  Tensor acc = Tensor::from_host(ctx, y.shape(), base);
+  Tensor x = Tensor::from_host(ctx, {p.n, p.c, p.h, p.w}, xv);
+  Tensor acc = Tensor::from_host(ctx, {p.n, p.c, p.out_h, p.out_w}, base);
   upsample_bilinear_accumulate(ctx, {x}, acc);
-  std::vector<double> want_acc =
+  std::vector<double> want =
       reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w);
-  for (std::size_t i = 0; i < want_acc.size(); ++i) want_acc[i] += base[i];
-  EXPECT_TRUE(testing::all_close(acc.to_host(ctx), want_acc, 2 * pos + 2e-6, 0));
-
-  Tensor g = Tensor::from_host(ctx, {p.n, p.c, p.out_h, p.out_w}, gv);
-  Tensor dx = Tensor::empty(ctx, {p.n, p.c, p.h, p.w});
-  upsample_bilinear_backward(ctx, g, dx);
-  const auto first = dx.to_host(ctx);
-  EXPECT_TRUE(testing::all_close(
-      first, reference::upsample_bilinear_backward(reference::to_double(gv), planes, p.h, p.w, p.out_h, p.out_w),
-      terms * pos + 1e-5, 0));
-  upsample_bilinear_backward(ctx, g, dx);
-  EXPECT_EQ(dx.to_host(ctx), first) << "backward is not deterministic";
+  for (std::size_t i = 0; i < want.size(); ++i) want[i] += base[i];
+  EXPECT_TRUE(testing::all_close(acc.to_host(ctx), want, 2 * pos + 2e-6, 0));
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, UpsampleTest,
@@ -69,8 +47,8 @@ INSTANTIATE_TEST_SUITE_P(Sizes, UpsampleTest,
                                   std::to_string(p.out_w);
                          });
 
-// The reference backward is the gradient of <forward(x), g> (linear in x, so central
-// differences are exact up to rounding: 1e-8).
+// The reference backward (tests/ops/test_sparse_sample composes it) is the gradient of
+// <forward(x), g> (linear in x, so central differences are exact up to rounding: 1e-8).
 TEST(Upsample, ReferenceBackwardMatchesFiniteDifferences) {
   const int planes = 2, h = 3, w = 4, out_h = 7, out_w = 5;
   const auto x = reference::to_double(testing::random_vector(planes * h * w, 111));
@@ -84,27 +62,48 @@ TEST(Upsample, ReferenceBackwardMatchesFiniteDifferences) {
   for (std::size_t i = 0; i < x.size(); ++i) EXPECT_NEAR(fd[i], want[i], 1e-8) << i;
 }
 
-// Three maps of different sizes summed into one in a single pass, against the reference
-// upsampling of each.
-TEST(Upsample, AccumulatesThreeMapsOfDifferentSizes) {
+namespace {
+
+// Three maps of the given sizes summed into one [n, c, oh, ow] in a single pass, against the
+// reference upsampling of each; each source errs by up to 2 * pos (as in
+// AccumulateMatchesDoubleReference). Returns the sources.
+std::vector<Tensor> check_three_maps(int n, int c, int oh, int ow, const int (&sizes)[3][2]) {
   Context& ctx = testing::device();
-  const int planes = 2 * 3, oh = 29, ow = 17;
-  const int sizes[3][2] = {{15, 9}, {8, 5}, {4, 3}};
+  const int planes = n * c;
   const auto base = testing::random_vector(static_cast<std::size_t>(planes) * oh * ow, 140);
   std::vector<double> want(base.begin(), base.end());
   std::vector<Tensor> xs;
+  double atol = 2e-6;
   for (int i = 0; i < 3; ++i) {
+    atol += 4.0 * std::max(sizes[i][0], sizes[i][1]) * std::ldexp(1.0, -24);
     const auto xv = testing::random_vector(static_cast<std::size_t>(planes) * sizes[i][0] * sizes[i][1], 141 + i);
-    xs.push_back(Tensor::from_host(ctx, {2, 3, sizes[i][0], sizes[i][1]}, xv));
-    const auto up = reference::upsample_bilinear_forward(reference::to_double(xv), planes, sizes[i][0], sizes[i][1], oh, ow);
+    xs.push_back(Tensor::from_host(ctx, {n, c, sizes[i][0], sizes[i][1]}, xv));
+    const auto up =
+        reference::upsample_bilinear_forward(reference::to_double(xv), planes, sizes[i][0], sizes[i][1], oh, ow);
     for (std::size_t j = 0; j < want.size(); ++j) want[j] += up[j];
   }
-  Tensor y = Tensor::from_host(ctx, {2, 3, oh, ow}, base);
+  Tensor y = Tensor::from_host(ctx, {n, c, oh, ow}, base);
   upsample_bilinear_accumulate(ctx, xs, y);
-  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, 1e-5, 0));
-  Tensor wrong = Tensor::empty(ctx, {2, 4, 3, 3});
+  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, atol, 0));
+  return xs;
+}
+
+}  // namespace
+
+TEST(Upsample, AccumulatesThreeMapsOfDifferentSizes) {
+  Context& ctx = testing::device();
+  const int sizes[3][2] = {{15, 9}, {8, 5}, {4, 3}};
+  const std::vector<Tensor> xs = check_three_maps(2, 3, 29, 17, sizes);
+  Tensor y = Tensor::empty(ctx, {2, 3, 29, 17}), wrong = Tensor::empty(ctx, {2, 4, 3, 3});
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], wrong}, y), Error);
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], xs[1], xs[2], xs[0]}, y), Error);
+}
+
+// The encoder's full local map at 224 px: layer1..3 projected to 256 channels at 56, 28 and
+// 14, summed at 112.
+TEST(Upsample, AccumulatesTheEncoderLocalMap) {
+  const int sizes[3][2] = {{56, 56}, {28, 28}, {14, 14}};
+  check_three_maps(1, 256, 112, 112, sizes);
 }
 
 TEST(Upsample, RejectsBadShapes) {
@@ -112,12 +111,11 @@ TEST(Upsample, RejectsBadShapes) {
   Tensor x = Tensor::zeros(ctx, {2, 3, 7, 7}), y = Tensor::zeros(ctx, {2, 3, 14, 14});
   Tensor other_c = Tensor::zeros(ctx, {2, 4, 14, 14}), other_n = Tensor::zeros(ctx, {1, 3, 14, 14});
   Tensor flat = Tensor::zeros(ctx, {6, 49}), e = Tensor::zeros(ctx, {2, 3, 0, 14});
-  EXPECT_THROW(upsample_bilinear_forward(ctx, x, other_c), Error);
-  EXPECT_THROW(upsample_bilinear_forward(ctx, x, other_n), Error);
-  EXPECT_THROW(upsample_bilinear_forward(ctx, flat, y), Error);
-  EXPECT_THROW(upsample_bilinear_forward(ctx, x, e), Error);
-  EXPECT_THROW(upsample_bilinear_backward(ctx, other_c, x), Error);
-  EXPECT_THROW(upsample_bilinear_backward(ctx, e, x), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {x}, other_c), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {x}, other_n), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {flat}, y), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {x}, e), Error);
+  EXPECT_THROW(upsample_bilinear_accumulate(ctx, {}, y), Error);
 }
 
 }  // namespace rayonet
