@@ -120,7 +120,7 @@ namespace rayonet {
 
 void load_encoder_init(Context& ctx, const std::string& path, ModelWeights& weights) {
   try {
-    weights.load_tensor_file(ctx, load_safetensors(path), "encoder.features.");
+    weights.load_tensor_file(ctx, load_safetensors(path), kEncoderTrunk + ".");
   } catch (const Error& e) {
     throw Error("cannot initialise the encoder from '" + path + "': " + e.what());
   }

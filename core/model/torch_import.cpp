@@ -11,7 +11,7 @@ namespace rayonet {
 namespace {
 
 const std::string kDataParallel = "module.";
-const std::string kTrunk = "encoder.features.";
+const std::string kTrunk = kEncoderTrunk + ".";
 
 bool starts_with(const std::string& s, const std::string& prefix) { return s.rfind(prefix, 0) == 0; }
 
