@@ -6,6 +6,7 @@
 #include <random>
 
 #include "core/inference/reconstruct.hpp"
+#include "core/io/image.hpp"
 #include "core/model/checkpoint.hpp"
 #include "core/model/rayonet.hpp"
 #include "core/ops/adam.hpp"
@@ -59,6 +60,7 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
   ModelBenchReport report;
   report.config = !o.model.empty() ? checkpoint_config(o.model) : o.quick ? ModelConfig::tiny() : ModelConfig{};
   report.weights = o.model.empty() ? "random init (seed " + std::to_string(o.seed) + ")" : o.model;
+  report.input = o.image.empty() ? "random (seed " + std::to_string(o.seed) + ")" : o.image;
   report.resolution = o.quick ? 16 : 128;
   report.ray_batch = o.ray_batch > 0 ? o.ray_batch : o.quick ? 64 : ReconstructOptions{}.ray_batch;
   report.train_rays = o.quick ? 64 : 1024;
@@ -73,12 +75,14 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
     ModelBenchRow row;
     row.name = name;
     if (B == 0) {
-      // reconstruct()'s network part on one random image: encoder, then S x S rays in batches.
+      // reconstruct()'s network part on one image (random or o.image): encoder, then S x S rays in batches.
       ReconstructOptions ro;
       ro.resolution = report.resolution;
       ro.ray_batch = report.ray_batch;
       ro.skip_zero_activations = name != "forward_dense";
-      const std::vector<float> image = uniform(rng, static_cast<std::size_t>(3 * size * size), 0.0f, 1.0f);
+      const std::vector<float> image =
+          o.image.empty() ? uniform(rng, static_cast<std::size_t>(3 * size * size), 0.0f, 1.0f)
+                          : to_planar_rgb(read_image(o.image, static_cast<int>(size)));
       row.images = 1;
       row.rays_per_image = static_cast<std::int64_t>(ro.resolution) * ro.resolution;
       row.description = std::string(ro.skip_zero_activations ? "" : "dense products, ") +

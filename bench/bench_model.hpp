@@ -19,6 +19,10 @@ struct ModelBenchOptions {
   std::vector<std::string> cases = {"forward", "train8", "train64"};
   std::string model;        // checkpoint whose weights and config are used; empty: random init
   std::uint64_t seed = 1;   // of the random init and of the synthetic inputs
+  // forward cases: this image (PNG or JPEG, read as reconstruct reads it: core/io/image's
+  // read_image at the encoder's input size) instead of a random one, since what the zero
+  // skipping saves depends on the activations a real object gives; empty: random.
+  std::string image;
   // Full size: the default config (or the checkpoint's), S = 128, 1024 rays per image and per
   // ray batch. quick: ModelConfig::tiny() (unless a checkpoint is given), S = 16, 64 rays.
   bool quick = false;
@@ -43,6 +47,7 @@ struct ModelBenchRow {
 struct ModelBenchReport {
   ModelConfig config;
   std::string weights;      // "random init (seed 1)" or the checkpoint path
+  std::string input;        // the forward cases' image: "random (seed 1)" or its path
   std::int64_t parameters = 0;
   int resolution = 0, ray_batch = 0, train_rays = 0;
   std::vector<ModelBenchRow> rows;

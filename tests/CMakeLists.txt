@@ -32,8 +32,16 @@ add_test(NAME cli.devices_bad_selector_exit COMMAND rayonet devices --device nos
 set_tests_properties(cli.devices_bad_selector_exit PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.selftest COMMAND rayonet selftest)
 add_test(NAME cli.bench_model_quick COMMAND sh -c "$<TARGET_FILE:rayonet> bench model --quick --skip-stats --json | python3 -m json.tool > /dev/null")
+# --image: the forward runs that image, not the random one, so the share of zeros skipped
+# (which depends on the activations) must change.
+add_test(NAME cli.bench_model_image
+         COMMAND sh -c [=[
+           random=$("$1" bench model --quick --cases forward --skip-stats | grep "skipped as zeros") &&
+           image=$("$1" bench model --quick --cases forward --skip-stats --image "$2" | grep "skipped as zeros") &&
+           echo "random: $random" && echo "image: $image" && test "$random" != "$image"]=]
+         sh $<TARGET_FILE:rayonet> ${PROJECT_SOURCE_DIR}/examples/images/chair.png)
 set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
-                     cli.bench_model_quick
+                     cli.bench_model_quick cli.bench_model_image
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")
 

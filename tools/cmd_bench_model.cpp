@@ -1,5 +1,5 @@
 // rayonet bench model [--json] [--repeats N] [--cases forward,train8,train64] [--model CKPT]
-// [--ray-batch N] [--quick]: the whole network's time, as medians after warm-up (bench/bench_model.hpp):
+// [--ray-batch N] [--image PNG] [--quick]: the whole network's time, as medians after warm-up (bench/bench_model.hpp):
 // the eval forward of one image at S = 128 as reconstruct() runs it (marching cubes not
 // included), and training steps at B = 8 and 64 images x 1024 rays on synthetic inputs.
 // bench/pytorch_compare.py runs this with --json next to the PyTorch reference.
@@ -27,6 +27,7 @@ struct ModelArgs {
   std::uint64_t seed = 1;
   int ray_batch = 0;
   bool skip_stats = false;
+  std::string image;
 };
 
 void run_model(const GlobalOptions& global, const ModelArgs& a) {
@@ -41,6 +42,7 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
   o.seed = a.seed;
   o.ray_batch = a.ray_batch;
   o.skip_stats = a.skip_stats;
+  o.image = a.image;
   const bench::ModelBenchReport r = bench::model_benchmarks(ctx, o);
 
   if (a.json) {
@@ -50,6 +52,7 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
                           {"warmup", o.timing.warmup},
                           {"quick", o.quick},
                           {"weights", r.weights},
+                          {"input", r.input},
                           {"parameters", r.parameters},
                           {"config", r.config},
                           {"resolution", r.resolution},
@@ -70,8 +73,9 @@ void run_model(const GlobalOptions& global, const ModelArgs& a) {
     std::cout << out.dump(2) << "\n";
     return;
   }
-  std::printf("device: %s; %s, %lld parameters; medians of %d runs after %d warm-up runs\n", ctx.device().name.c_str(),
-              r.weights.c_str(), static_cast<long long>(r.parameters), o.timing.repeats, o.timing.warmup);
+  std::printf("device: %s; %s, %lld parameters; forward input %s; medians of %d runs after %d warm-up runs\n",
+              ctx.device().name.c_str(), r.weights.c_str(), static_cast<long long>(r.parameters), r.input.c_str(),
+              o.timing.repeats, o.timing.warmup);
   std::printf("%-10s %12s %8s  %s\n", "case", "ms", "spread", "what");
   for (const auto& row : r.rows)
     std::printf("%-10s %12.2f %7.0f%%  %s\n", row.name.c_str(), row.timing.median_ms, 100 * row.timing.spread,
@@ -102,6 +106,8 @@ void add_bench_model_command(CLI::App& bench, const GlobalOptions& global) {
       ->check(CLI::ExistingFile);
   cmd->add_option("--ray-batch", a->ray_batch, "Rays per decoder pass in the forward case (default: reconstruct's)")
       ->check(CLI::PositiveNumber);
+  cmd->add_option("--image", a->image, "Forward cases: this image instead of a random one (read as reconstruct reads it)")
+      ->check(CLI::ExistingFile);
   cmd->add_option("--seed", a->seed, "Seed of the random init and the synthetic inputs");
   cmd->add_flag("--skip-stats", a->skip_stats,
                 "Forward cases: count the multiply-adds skipped as zeros (one more, untimed run)");
