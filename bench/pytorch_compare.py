@@ -1,48 +1,75 @@
 #!/usr/bin/env python3
-"""rayonet next to PyTorch on the CPU: the same three cases, timed the same way.
+"""rayonet next to PyTorch (and ONNX Runtime, OpenVINO) on the CPU: the same cases, inputs and weights.
 
     /work/venv-torch/bin/python bench/pytorch_compare.py [--rayonet ./build/bin/rayonet]
-        [--model CKPT.safetensors] [--runs K] [--repeats N] [--warmup W]
-        [--cases forward,train8,train64] [--configs eager,inference_mode,...] [--json OUT]
+        [--model CKPT.safetensors] [--image examples/images/chair.png] [--pairs N] [--repeats R]
+        [--warmup W] [--cases forward,train8,train64] [--configs same,same+compile,...]
+        [--chunks 1024,4096,16384] [--peers onnxruntime,openvino] [--threads T] [--json OUT]
 
 Cases (as `rayonet bench model`, see bench/bench_model.hpp):
   forward  eval forward of one image at S = 128: the encoder once, then the decoder over the
-           16384 rays (128 samples each), sigmoid included; no marching cubes.
+           16384 rays (128 samples each), sigmoid included; no marching cubes. rayonet runs it
+           with its zero skipping ("forward") and without ("forward_dense"), both timed.
   trainB   one training step at B images x 1024 rays: train-mode forward, BCE on logits
-           (summed over samples, averaged over rays), backward, torch.optim.Adam(lr=1e-4).
-Inputs are synthetic (random image, uv in [0, 1], 0/1 occupancies), built before timing.
+           (summed over samples, averaged over rays), backward, Adam (lr 1e-4).
+The forward's input is a real image, --image (default the bundled examples/images/chair.png),
+which both sides read the same way: rayonet with `bench model --image`, this script as
+core/io/image's read_image does (8-bit RGB to [0, 1], bilinear enlargement with pixel-centre
+alignment to the encoder's size). The training inputs are synthetic (random images, uv in
+[0, 1], 0/1 occupancies: a training step's time does not depend on the image).
 
-The network is tests/reference/rayonet_reference.py (imported, not copied). With --model its
-weights are the checkpoint's, loaded with strict names; otherwise it keeps PyTorch's own
-initialisation (not rayonet's): the time of these dense kernels does not depend on the values.
+Weights: --model (default the bundled models/rayonet-demo.safetensors), loaded into the
+reference with strict names on every peer; rayonet loads the same file.
 
-PyTorch configurations (each case reports every one, and PyTorch's best):
-  eager           plain eager mode (forward under torch.no_grad())
-  inference_mode  forward under torch.inference_mode()
-  channels_last   encoder weights and image in channels_last (forward under inference_mode)
-  ray_path        training only: the reference modules, but C sampled at the rays before
-                  conv_local, as rayonet trains (core/model/encoder.hpp: encoder_local_at_rays);
-                  the reference module builds conv_local's full 112 x 112 map per image
-  compile         torch.compile of the model (forward under inference_mode); a failure is
-                  reported as skipped with its reason
-The forward runs the decoder in 1024-ray chunks and as one 16384-ray batch, each a separate
-row (rayonet's default is 4096-ray passes: ReconstructOptions::ray_batch).
+PyTorch configurations, "+"-joined: an algorithm, then options.
+  reference  tests/reference/rayonet_reference.py as it is: the forward builds conv_local's
+             512-channel input at S/2, training runs conv_local on the full map of each image;
+             Conv1d decoder; torch.optim.Adam's default (foreach) step
+  same       rayonet's algorithms (bench/same_algorithms.py): the forward projects each source
+             map before upsampling and runs the decoder as Linear layers with the eval CBNs
+             folded in; training samples the source maps at the rays, Linear decoder with
+             batch statistics, fused Adam (foreach where this torch has no fused CPU Adam)
+  +channels_last  encoder weights and image in channels_last
+  +compile        torch.compile (inductor) of the encoder and decoder, or of the training forward
+  +freezing       with torch._inductor.config.freezing (weights as constants; forward only,
+                  under torch.no_grad())
+  +max-autotune   torch.compile(mode="max-autotune")
+The forward runs every configuration at each --chunks size (rays per decoder call; rayonet's
+is ReconstructOptions::ray_batch, 4096). Eager forwards run under torch.inference_mode(),
+compiled ones under torch.no_grad(). Before any timing each configuration's output is checked
+against the plain reference on the same input (forward: the probabilities; training: the
+logits and every parameter's gradient), the max abs difference printed, and a configuration
+over --tolerance is an error: a fast wrong variant cannot win.
 
-Each run calls `rayonet bench model --json` first, then times PyTorch, one after the other
-(never at the same time; both use every core). --runs K repeats the whole comparison and
-reports the median ratio and its range over the runs. ratio = PyTorch best / rayonet: above 1
-means rayonet is faster.
+--peers onnxruntime,openvino: the forward of "same" exported to ONNX (two graphs: the encoder
+with the folding, and one decoder chunk; opset 17), run in ONNX Runtime (all graph
+optimisations) and OpenVINO (CPU, latency hint), outputs checked against PyTorch's.
+
+Timing is interleaved: each of --pairs rounds runs `rayonet bench model --json` (a
+subprocess), then every peer configuration, never two at once (each uses every core).
+Reported per case: medians over the rounds, and the ratio rayonet / best peer taken per round
+(below 1: rayonet is faster). Each round's time of a configuration is itself the median of
+--repeats calls after --warmup. rayonet's share of skipped multiply-adds (`--skip-stats`) is
+measured once on these weights and once at rayonet's random initialisation, on the same image.
+
+The JSON (default: bench/results/<UTC date and time>-<machine>.json) holds every measurement,
+the machine (lscpu's model name), the load average before and after, the commit, the versions
+and the command line.
 """
 import argparse
+import contextlib
 import dataclasses
+import datetime
 import gc
 import json
 import os
 import pathlib
-import platform
+import re
+import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 import traceback
 
@@ -51,18 +78,26 @@ import torch.nn.functional as F
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests" / "reference"))
+sys.path.insert(0, str(ROOT / "bench"))
 from rayonet_reference import Config, RayONet, ray_loss, sample_local  # noqa: E402
+from same_algorithms import SameForward, SameTrain  # noqa: E402
 
-ALL_CONFIGS = ["eager", "inference_mode", "channels_last", "ray_path", "compile"]
-FORWARD_CONFIGS = {"eager", "inference_mode", "channels_last", "compile"}
-TRAIN_CONFIGS = {"eager", "channels_last", "ray_path", "compile"}
+FORWARD_CONFIGS = ["reference", "reference+compile", "same", "same+channels_last", "same+compile",
+                   "same+compile+freezing", "same+max-autotune"]
+TRAIN_CONFIGS = ["reference", "reference+compile", "same", "same+channels_last", "same+compile"]
+OPTIONS = {"channels_last", "compile", "freezing", "max-autotune"}
+PEERS = ["onnxruntime", "openvino"]
 
 
 class Skipped(Exception):
     pass
 
 
-# ---- the network and its weights ----
+class WrongResult(Exception):
+    pass
+
+
+# ---- the network, its weights and inputs ----
 def checkpoint_config(path):
     from safetensors import safe_open
     with safe_open(path, framework="pt") as f:
@@ -75,22 +110,44 @@ def checkpoint_config(path):
     return cfg
 
 
-def load_weights(model, path):
-    """The checkpoint's state_dict with strict names (every name on both sides must match)."""
+def load_state(path):
     from safetensors.torch import load_file
     state = {k: v for k, v in load_file(path).items() if not k.startswith("optimizer.")}
-    state = {k: v.to(torch.int64) if k.endswith("num_batches_tracked") else v.float() for k, v in state.items()}
+    return {k: v.to(torch.int64) if k.endswith("num_batches_tracked") else v.float() for k, v in state.items()}
+
+
+def build_model(cfg, state):
+    """The reference network with the checkpoint's tensors, strict names (every name on both sides)."""
+    model = RayONet(cfg)
     result = model.load_state_dict(state, strict=True)
     assert not result.missing_keys and not result.unexpected_keys, result
-    return len(state)
-
-
-def build_model(cfg, args):
-    torch.manual_seed(args.seed)
-    model = RayONet(cfg)
-    if args.model:
-        load_weights(model, args.model)
     return model
+
+
+def read_image(path, size):
+    """As core/io/image's read_image(path, size): RGB in [0, 1], alpha composited onto white,
+    resized to size x size (bilinear, pixel-centre alignment, as OpenCV's INTER_LINEAR when
+    enlarging). [1, 3, size, size]."""
+    import numpy as np
+    from PIL import Image
+    with Image.open(path) as im:
+        if im.mode not in ("RGB", "RGBA", "L", "LA"):
+            raise ValueError(f"{path}: mode {im.mode}: only 8-bit grey or RGB images are read here")
+        rgba = np.asarray(im.convert("RGBA"), dtype=np.float32) / 255.0
+    rgb = rgba[..., :3] * rgba[..., 3:] + (1.0 - rgba[..., 3:])
+    x = torch.from_numpy(np.ascontiguousarray(rgb)).permute(2, 0, 1).unsqueeze(0)
+    if x.shape[-2:] == (size, size):
+        return x
+    if x.shape[-1] > size or x.shape[-2] > size:
+        raise ValueError(f"{path}: {x.shape[-1]} x {x.shape[-2]} is larger than {size}: rayonet shrinks by pixel "
+                         "area, which this script does not reproduce; give an image at most the encoder's size")
+    return F.interpolate(x, size=(size, size), mode="bilinear", align_corners=False)
+
+
+def frustum_rays(S):
+    """The S x S rays of core/inference/reconstruct.cpp: ray v * S + u at ((u, v) / (S - 1))."""
+    ray = torch.arange(S * S)
+    return torch.stack([(ray % S).float() / (S - 1), (ray // S).float() / (S - 1)], dim=1)
 
 
 # ---- timing ----
@@ -107,120 +164,260 @@ def time_median(fn, warmup, repeats):
     return med, (ms[-1] - ms[0]) / med if med > 0 else 0.0
 
 
-def shapes(args, cfg):
-    quick = args.quick
-    return {"S": 16 if quick else 128, "chunk": 64 if quick else 1024, "rays": 64 if quick else 1024,
-            "image": cfg.image_size, "M": cfg.samples}
+def parse_config(name):
+    algorithm, *options = name.split("+")
+    if algorithm not in ("reference", "same") or not set(options) <= OPTIONS:
+        raise ValueError(f"unknown configuration {name!r}: reference or same, then +{', +'.join(sorted(OPTIONS))}")
+    return algorithm, set(options)
+
+
+def compiler(options):
+    if "max-autotune" in options:
+        return lambda f: torch.compile(f, mode="max-autotune")
+    if "compile" in options or "freezing" in options:
+        return torch.compile
+    return lambda f: f
+
+
+@contextlib.contextmanager
+def inductor_freezing(on):
+    """freezing is read when a graph compiles (the first calls, which build() makes)."""
+    if not on:
+        yield
+        return
+    import torch._inductor.config as inductor_config
+    with inductor_config.patch(freezing=True):
+        yield
+
+
+def adam(params, fused):
+    if fused:
+        try:
+            return torch.optim.Adam(params, lr=1e-4, fused=True), "fused"
+        except (RuntimeError, TypeError):
+            pass
+    return torch.optim.Adam(params, lr=1e-4, foreach=True), "foreach"
 
 
 # ---- forward: one image at S = 128, as core/inference/reconstruct.cpp ----
-def forward_rows(cfg, args, configs, gen):
-    sh = shapes(args, cfg)
-    S, size = sh["S"], sh["image"]
-    image = torch.rand(1, 3, size, size, generator=gen)
-    ray = torch.arange(S * S)
-    p_all = torch.stack([(ray % S).float() / (S - 1), (ray // S).float() / (S - 1)], dim=1).unsqueeze(0)
-    s = torch.tensor([cfg.default_scale])
-    rows = []
-    for config in [c for c in configs if c in FORWARD_CONFIGS]:
-        for chunk in (sh["chunk"], S * S):
-            name = f"{config}/{chunk}-ray batches" if chunk < S * S else f"{config}/one {chunk}-ray batch"
-            try:
-                model = build_model(cfg, args).eval()
-                img = image
-                if config == "channels_last":
-                    model.encoder = model.encoder.to(memory_format=torch.channels_last)
-                    img = image.contiguous(memory_format=torch.channels_last)
-                encoder, decoder = model.encoder, model.decoder
-                if config == "compile":
-                    encoder, decoder = torch.compile(encoder), torch.compile(decoder)
-                grad_ctx = torch.no_grad if config == "eager" else torch.inference_mode
+def forward_runner(model, algorithm, options, image, p_all, s, chunk):
+    """run() -> probabilities [S * S, samples] of one image, the decoder in chunk-ray calls."""
+    model = model.eval()
+    img = image
+    if "channels_last" in options:
+        model.encoder.to(memory_format=torch.channels_last)
+        img = image.contiguous(memory_format=torch.channels_last)
+    wrap = compiler(options)
+    grad_ctx = torch.no_grad if options & {"compile", "freezing", "max-autotune"} else torch.inference_mode
+    R = p_all.shape[0]
+    if algorithm == "reference":
+        encoder, decoder = wrap(model.encoder), wrap(model.decoder)
 
-                def run():
-                    with grad_ctx():
-                        z, local = encoder(img)
-                        out = []
-                        for b in range(0, S * S, chunk):
-                            p = p_all[:, b:b + chunk]
-                            out.append(torch.sigmoid(decoder(p, sample_local(local, p), z, s)))
-                        return torch.cat(out, dim=1)
+        def run():
+            with grad_ctx():
+                z, local = encoder(img)
+                out = []
+                for b in range(0, R, chunk):
+                    p = p_all[b:b + chunk].unsqueeze(0)
+                    out.append(torch.sigmoid(decoder(p, sample_local(local, p), z, s))[0])
+                return torch.cat(out)
+    else:
+        same = SameForward(model)
+        encode, decode = wrap(same.encode), wrap(same.decode)
 
-                ms, spread = time_median(run, args.warmup, args.repeats)
-                rows.append({"case": "forward", "config": name, "ms": ms, "spread": spread})
-            except Exception as e:  # a configuration that does not work here is reported, not fatal
-                rows.append({"case": "forward", "config": name, "skipped": reason(e)})
-            finally:
-                model = encoder = decoder = None
-                if config == "compile":
-                    torch._dynamo.reset()
-                gc.collect()
-    return rows
+        def run():
+            with grad_ctx():
+                local, folded = encode(img, s)
+                return torch.cat([decode(local, p_all[b:b + chunk], folded) for b in range(0, R, chunk)])
+    return run
+
+
+def forward_rows(cfg, state, args, image):
+    sh = shapes(args)
+    p_all, s = frustum_rays(sh["S"]), torch.tensor([cfg.default_scale])
+    with torch.inference_mode():
+        expected = forward_runner(build_model(cfg, state), "reference", set(), image, p_all, s, 4096)()
+    runners = []
+    for config in args.forward_configs:
+        algorithm, options = parse_config(config)
+        for chunk in args.chunks:
+            name = f"{config}/{chunk}-ray chunks"
+            runners.append(prepare(name, "forward", args, lambda: forward_check(
+                forward_runner(build_model(cfg, state), algorithm, options, image, p_all, s, chunk),
+                expected, args.tolerance, "freezing" in options)))
+    for peer in args.peers:
+        for chunk in args.chunks:
+            runners.append(prepare(f"{peer}/{chunk}-ray chunks", "forward", args, lambda: forward_check(
+                export_runner(peer, build_model(cfg, state), image, p_all, s, chunk, args), expected,
+                args.tolerance, False)))
+    return runners
+
+
+def forward_check(run, expected, tolerance, freezing):
+    with inductor_freezing(freezing):
+        got = run()  # compiles, when compiled
+    diff = (got - expected).abs().max().item()
+    if not diff <= tolerance:
+        raise WrongResult(f"probabilities differ from the reference by {diff:.3g} (tolerance {tolerance:g})")
+    return run, {"max_abs_diff": diff}
+
+
+# ---- the ONNX peers: "same"'s forward exported, two graphs ----
+class EncodeGraph(torch.nn.Module):
+    def __init__(self, same):
+        super().__init__()
+        self.same = same
+
+    def forward(self, image, s):
+        local, folded = self.same.encode(image, s)
+        return (local, *folded)
+
+
+class DecodeGraph(torch.nn.Module):
+    def __init__(self, same):
+        super().__init__()
+        self.same = same
+
+    def forward(self, local, p, *folded):
+        return self.same.decode(local, p, list(folded))
+
+
+def export_runner(peer, model, image, p_all, s, chunk, args):
+    import numpy as np
+    same = SameForward(model.eval())
+    folder = pathlib.Path(args.onnx_dir)
+    folder.mkdir(parents=True, exist_ok=True)
+    enc_path, dec_path = folder / "encode.onnx", folder / f"decode-{chunk}.onnx"
+    with torch.no_grad():
+        local, *folded = EncodeGraph(same)(image, s)
+        n = len(folded)
+        if not enc_path.exists():
+            torch.onnx.export(EncodeGraph(same), (image, s), str(enc_path), opset_version=17, dynamo=False,
+                              input_names=["image", "s"], output_names=["local"] + [f"f{i}" for i in range(n)])
+        if not dec_path.exists():
+            torch.onnx.export(DecodeGraph(same), (local, p_all[:chunk], *folded), str(dec_path), opset_version=17,
+                              dynamo=False, input_names=["local", "p"] + [f"f{i}" for i in range(n)],
+                              output_names=["probabilities"])
+    img, s_np = image.numpy(), s.numpy()
+    chunks = [np.ascontiguousarray(p_all[b:b + chunk].numpy()) for b in range(0, p_all.shape[0], chunk)]
+    names = ["local"] + [f"f{i}" for i in range(n)]
+    if peer == "onnxruntime":
+        import onnxruntime as ort
+        so = ort.SessionOptions()
+        so.graph_optimization_level = ort.GraphOptimizationLevel.ORT_ENABLE_ALL
+        so.intra_op_num_threads = args.threads
+        enc = ort.InferenceSession(str(enc_path), so, providers=["CPUExecutionProvider"])
+        dec = ort.InferenceSession(str(dec_path), so, providers=["CPUExecutionProvider"])
+
+        def run():
+            e = enc.run(None, {"image": img, "s": s_np})
+            feeds = dict(zip(names, e))
+            return torch.from_numpy(np.concatenate([dec.run(None, {**feeds, "p": p})[0] for p in chunks]))
+    else:
+        import openvino as ov
+        core = ov.Core()
+        # f32: on a CPU with bf16 units OpenVINO would otherwise compute in bf16.
+        config = {"PERFORMANCE_HINT": "LATENCY", "INFERENCE_NUM_THREADS": args.threads, "INFERENCE_PRECISION_HINT": "f32"}
+        enc = core.compile_model(core.read_model(str(enc_path)), "CPU", config)
+        dec = core.compile_model(core.read_model(str(dec_path)), "CPU", config)
+        enc_req, dec_req = enc.create_infer_request(), dec.create_infer_request()
+
+        def run():
+            e = enc_req.infer({"image": img, "s": s_np})
+            feeds = {name: e[enc.output(i)] for i, name in enumerate(names)}
+            out = []
+            for p in chunks:
+                r = dec_req.infer({**feeds, "p": p})
+                out.append(np.array(r[dec.output(0)]))
+            return torch.from_numpy(np.concatenate(out))
+    return run
 
 
 # ---- training step at B images x 1024 rays ----
-def ray_path_forward(model, image, p, s):
-    """The reference modules in the order rayonet trains them: C is sampled at the rays from
-    the 512-channel concatenation and conv_local runs on the B*T sampled rows only, which
-    equals sampling conv_local's full map (both steps are linear; SPEC section 1)."""
-    enc = model.encoder
-    mean = torch.tensor((0.485, 0.456, 0.406), dtype=image.dtype).view(1, 3, 1, 1)
-    std = torch.tensor((0.229, 0.224, 0.225), dtype=image.dtype).view(1, 3, 1, 1)
-    x = (image - mean) / std
-    f = enc.features
-    f0 = F.relu(f.bn1(f.conv1(x)))
-    f1 = f.layer1(F.max_pool2d(f0, 3, 2, 1))
-    f2 = f.layer2(f1)
-    f3 = f.layer3(f2)
-    f4 = f.layer4(f3)
-    z = enc.fc_global(enc.fc(f4.mean(dim=(2, 3))))
-    size = f0.shape[-2:]
-    up = [F.interpolate(t, size=size, mode="bilinear", align_corners=True) for t in (f1, f2, f3)]
-    grid = (2.0 * p - 1.0).unsqueeze(2)
-    sampled = F.grid_sample(torch.cat([f0] + up, dim=1), grid, mode="bilinear", padding_mode="border",
-                            align_corners=True)  # [B, 512, T, 1]
-    c_p = F.normalize(enc.conv_local(sampled).squeeze(3).transpose(1, 2), dim=2)
-    return model.decoder(p, c_p, z, s)
+def train_inputs(cfg, args, batch):
+    sh = shapes(args)
+    gen = torch.Generator().manual_seed(args.seed + batch)
+    T, size, M = sh["rays"], cfg.image_size, cfg.samples
+    return (torch.rand(batch, 3, size, size, generator=gen), torch.rand(batch, T, 2, generator=gen),
+            torch.full((batch,), cfg.default_scale), (torch.rand(batch, T, M, generator=gen) > 0.5).float())
 
 
-def train_rows(cfg, args, configs, batch, gen):
-    sh = shapes(args, cfg)
-    T, size, M = sh["rays"], sh["image"], sh["M"]
-    image = torch.rand(batch, 3, size, size, generator=gen)
-    p = torch.rand(batch, T, 2, generator=gen)
-    s = torch.full((batch,), cfg.default_scale)
-    occ = (torch.rand(batch, T, M, generator=gen) > 0.5).float()
-    rows = []
-    for config in [c for c in configs if c in TRAIN_CONFIGS]:
-        try:
-            model = build_model(cfg, args).train()
-            img = image
-            if config == "channels_last":
-                model.encoder = model.encoder.to(memory_format=torch.channels_last)
-                img = image.contiguous(memory_format=torch.channels_last)
-            opt = torch.optim.Adam(model.parameters(), lr=1e-4)
-            if config == "ray_path":
-                net = lambda a, b, c: ray_path_forward(model, a, b, c)  # noqa: E731
-            elif config == "compile":
-                net = torch.compile(model)
-            else:
-                net = model
+def train_runner(model, algorithm, options, inputs):
+    """(step, check): step() is one training step; check() the logits and gradients of one
+    forward and backward, without the optimizer."""
+    image, p, s, occ = inputs
+    model = model.train()
+    img = image
+    if "channels_last" in options:
+        model.encoder.to(memory_format=torch.channels_last)
+        img = image.contiguous(memory_format=torch.channels_last)
+    opt, kind = adam(model.parameters(), fused=algorithm == "same")
+    net = compiler(options)(model if algorithm == "reference" else SameTrain(model))
 
-            def step():
-                opt.zero_grad(set_to_none=True)
-                loss = ray_loss(net(img, p, s), occ)
-                loss.backward()
-                opt.step()
+    def step():
+        opt.zero_grad(set_to_none=True)
+        loss = ray_loss(net(img, p, s), occ)
+        loss.backward()
+        opt.step()
 
-            ms, spread = time_median(step, args.warmup, args.repeats)
-            rows.append({"case": f"train{batch}", "config": config, "ms": ms, "spread": spread})
-        except Exception as e:
-            rows.append({"case": f"train{batch}", "config": config, "skipped": reason(e)})
-        finally:
-            model = opt = net = None
-            if config == "compile":
-                torch._dynamo.reset()
-            gc.collect()
-    return rows
+    def check():
+        opt.zero_grad(set_to_none=True)
+        logits = net(img, p, s)
+        ray_loss(logits, occ).backward()
+        grads = [t.grad.detach().clone() for t in model.parameters()]
+        opt.zero_grad(set_to_none=True)
+        return logits.detach(), grads
+
+    return step, check, kind
+
+
+def train_rows(cfg, state, args, batch):
+    inputs = train_inputs(cfg, args, batch)
+    _, ref_check, _ = train_runner(build_model(cfg, state), "reference", set(), inputs)
+    ref_logits, ref_grads = ref_check()
+    grad_scale = max(g.abs().max().item() for g in ref_grads)
+    logit_scale = max(1.0, ref_logits.abs().max().item())
+
+    def checked(config):
+        algorithm, options = parse_config(config)
+        if "freezing" in options:
+            raise Skipped("freezing is for inference (weights as constants)")
+        step, check, kind = train_runner(build_model(cfg, state), algorithm, options, inputs)
+        logits, grads = check()  # compiles, when compiled
+        d_logits = (logits - ref_logits).abs().max().item()
+        d_grads = max((a - b).abs().max().item() for a, b in zip(grads, ref_grads))
+        info = {"max_abs_diff_logits": d_logits, "max_abs_diff_grads": d_grads, "grad_scale": grad_scale,
+                "adam": kind}
+        if not (d_logits <= args.tolerance_train * logit_scale and d_grads <= args.tolerance_train * grad_scale):
+            raise WrongResult(f"logits differ by {d_logits:.3g} (scale {logit_scale:.3g}), gradients by "
+                              f"{d_grads:.3g} (scale {grad_scale:.3g}); tolerance {args.tolerance_train:g} x scale")
+        return step, info
+
+    return [prepare(config, f"train{batch}", args, lambda config=config: checked(config))
+            for config in args.train_configs]
+
+
+# ---- running the peers ----
+def prepare(name, case, args, build):
+    """A row: build() -> (run, info) compiles and checks; a configuration that fails is
+    reported and not timed, and one whose result is wrong also fails the script at the end."""
+    t0 = time.perf_counter()
+    row = {"case": case, "config": name}
+    try:
+        run, info = build()
+        row.update(info)
+        row["run"] = run
+        row["setup_s"] = round(time.perf_counter() - t0, 1)
+        diffs = ", ".join(f"{k} {v:.2g}" for k, v in info.items() if k.startswith("max_abs"))
+        print(f"  ready   {case:8s} {name:40s} setup {row['setup_s']:6.1f} s, {diffs}", file=sys.stderr, flush=True)
+    except WrongResult as e:
+        row["wrong"] = str(e)
+        print(f"  WRONG   {case:8s} {name:40s} {e}", file=sys.stderr, flush=True)
+    except Exception as e:  # a configuration that does not work here is reported, not fatal
+        row["skipped"] = reason(e)
+        print(f"  skipped {case:8s} {name:40s} {row['skipped']}", file=sys.stderr, flush=True)
+    gc.collect()
+    return row
 
 
 def reason(e):
@@ -228,126 +425,191 @@ def reason(e):
     return text[0][:300] if text else type(e).__name__
 
 
-def pytorch_rows(cfg, args):
-    gen = torch.Generator().manual_seed(args.seed)
-    rows = []
-    for case in args.cases:
-        got = (forward_rows(cfg, args, args.configs, gen) if case == "forward"
-               else train_rows(cfg, args, args.configs, int(case[5:]), gen))
-        for r in got:
-            what = f"{r['ms']:10.1f} ms ({100 * r['spread']:.0f}% spread)" if "ms" in r else "skipped: " + r["skipped"]
-            print(f"  pytorch {case:8s} {r['config']:34s} {what}", file=sys.stderr, flush=True)
-        rows += got
-    return rows
+def shapes(args):
+    return {"S": 16 if args.quick else 128, "rays": 64 if args.quick else 1024}
 
 
-def rayonet_results(args):
-    cmd = [args.rayonet, "bench", "model", "--json", "--repeats", str(args.repeats), "--warmup", str(args.warmup),
-           "--cases", ",".join(args.cases), "--seed", str(args.seed)]
-    if args.model:
+def rayonet_call(args, cases, extra=(), model=True):
+    cmd = [args.rayonet, "bench", "model", "--json", "--cases", ",".join(cases), "--seed", str(args.seed),
+           "--image", args.image, *extra]
+    if model:
         cmd += ["--model", args.model]
     if args.quick:
         cmd += ["--quick"]
     print("  " + " ".join(cmd), file=sys.stderr, flush=True)
-    out = subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout
-    return json.loads(out)
+    return json.loads(subprocess.run(cmd, check=True, stdout=subprocess.PIPE, text=True).stdout)
+
+
+def rayonet_cases(args):
+    return [c for case in args.cases for c in (["forward", "forward_dense"] if case == "forward" else [case])]
+
+
+# ---- the record ----
+def machine():
+    try:
+        out = subprocess.run(["lscpu"], stdout=subprocess.PIPE, text=True, check=True).stdout
+        model = next((line.split(":", 1)[1].strip() for line in out.splitlines() if line.startswith("Model name")), "")
+    except (OSError, subprocess.CalledProcessError):
+        model = ""
+    return model or "unknown CPU"
+
+
+def commit():
+    def git(*a):
+        return subprocess.run(["git", "-C", str(ROOT), *a], stdout=subprocess.PIPE, text=True).stdout.strip()
+    head = git("rev-parse", "--short", "HEAD")
+    return head + ("-dirty" if git("status", "--porcelain", "--untracked-files=no") else "")
+
+
+def versions():
+    out = {"torch": torch.__version__}
+    for name in ("onnxruntime", "openvino", "onnx"):
+        try:
+            out[name] = __import__(name).__version__
+        except ImportError:
+            out[name] = None
+    return out
+
+
+def summarise(args, rounds, rows):
+    """Per case: rayonet's median, each peer's, the best peer (lowest median), and the ratio
+    rayonet / best peer per round (the same round's two times)."""
+    summary = []
+    for case in args.cases:
+        peers = {r["config"]: [x[case][r["config"]] for x in rounds["peers"]] for r in rows
+                 if r["case"] == case and "run" in r}
+        if not peers:
+            continue
+        best = min(peers, key=lambda c: statistics.median(peers[c]))
+        for ours in (["forward", "forward_dense"] if case == "forward" else [case]):
+            mine = [x[ours] for x in rounds["rayonet"]]
+            ratios = [a / b for a, b in zip(mine, peers[best])]
+            summary.append({"case": case, "rayonet_case": ours, "rayonet_ms": statistics.median(mine),
+                            "best_peer": best, "best_peer_ms": statistics.median(peers[best]),
+                            "ratio": statistics.median(ratios), "ratio_min": min(ratios), "ratio_max": max(ratios),
+                            "peers_ms": {c: statistics.median(v) for c, v in peers.items()}})
+    return summary
 
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rayonet", default="./build/bin/rayonet", help="the rayonet binary")
-    ap.add_argument("--model", help="a rayonet checkpoint (.safetensors): both sides run its weights")
-    ap.add_argument("--runs", type=int, default=1, help="repeat the whole comparison K times")
-    ap.add_argument("--repeats", type=int, default=7, help="timed runs per case and configuration (median)")
-    ap.add_argument("--warmup", type=int, default=2, help="untimed runs first")
+    ap.add_argument("--rayonet", default=str(ROOT / "build" / "bin" / "rayonet"), help="the rayonet binary")
+    ap.add_argument("--model", default=str(ROOT / "models" / "rayonet-demo.safetensors"),
+                    help="a rayonet checkpoint (.safetensors): every side runs its weights")
+    ap.add_argument("--image", default=str(ROOT / "examples" / "images" / "chair.png"), help="the forward's input")
+    ap.add_argument("--pairs", type=int, default=5, help="rounds of rayonet then the peers (medians over them)")
+    ap.add_argument("--repeats", type=int, default=5, help="timed calls per round, case and configuration (median)")
+    ap.add_argument("--warmup", type=int, default=1, help="untimed calls first, each round")
     ap.add_argument("--cases", default="forward,train8,train64")
-    ap.add_argument("--configs", default=",".join(ALL_CONFIGS), help="PyTorch configurations to try")
-    ap.add_argument("--threads", type=int, default=os.cpu_count(), help="torch threads (default: all cores)")
+    ap.add_argument("--configs", help="PyTorch configurations for every case (default: per case, every one)")
+    ap.add_argument("--chunks", default="1024,4096,16384", help="forward: rays per decoder call")
+    ap.add_argument("--peers", default="", help="forward: onnxruntime,openvino")
+    ap.add_argument("--threads", type=int, default=os.cpu_count(), help="threads of every peer (default: all cores)")
+    ap.add_argument("--tolerance", type=float, default=1e-4, help="forward: max abs difference of probabilities")
+    ap.add_argument("--tolerance-train", type=float, default=1e-3,
+                    help="training: max abs difference of logits and gradients, relative to their largest magnitude")
     ap.add_argument("--seed", type=int, default=1)
-    ap.add_argument("--quick", action="store_true", help="tiny network and shapes on both sides (a smoke test)")
-    ap.add_argument("--json", dest="json_out", help="write everything measured to this file")
+    ap.add_argument("--quick", action="store_true", help="S = 16, 64 rays (with a tiny checkpoint: a smoke test)")
+    ap.add_argument("--note", default="shared machine, loaded: other builds, tests and a training run beside it",
+                    help="the conditions, recorded in the JSON")
+    ap.add_argument("--json", dest="json_out", help="default: bench/results/<date>-<machine>.json")
     args = ap.parse_args()
     args.cases = [c for c in args.cases.split(",") if c]
-    args.configs = [c for c in args.configs.split(",") if c]
     for c in args.cases:
         if c != "forward" and not (c.startswith("train") and c[5:].isdigit() and int(c[5:]) > 0):
             ap.error(f"unknown case {c!r}: forward or train<B>")
-    for c in args.configs:
-        if c not in ALL_CONFIGS:
-            ap.error(f"unknown configuration {c!r}: {', '.join(ALL_CONFIGS)}")
+    chosen = [c for c in args.configs.split(",") if c] if args.configs else None
+    args.forward_configs = chosen if chosen is not None else FORWARD_CONFIGS
+    args.train_configs = chosen if chosen is not None else TRAIN_CONFIGS
+    for c in set(args.forward_configs) | set(args.train_configs):
+        try:
+            parse_config(c)
+        except ValueError as e:
+            ap.error(str(e))
+    args.chunks = [int(c) for c in args.chunks.split(",") if c]
+    args.peers = [p for p in args.peers.split(",") if p]
+    for p in args.peers:
+        if p not in PEERS:
+            ap.error(f"unknown peer {p!r}: {', '.join(PEERS)}")
+    started = datetime.datetime.now(datetime.timezone.utc)
+    cpu = machine()
+    if not args.json_out:
+        slug = re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-")
+        args.json_out = str(ROOT / "bench" / "results" / f"{started:%Y-%m-%dT%H%MZ}-{slug}-{os.cpu_count()}cpu.json")
+    args.onnx_dir = tempfile.mkdtemp(prefix="rayonet-onnx-")  # the exported graphs, removed at the end
+    load_before = os.getloadavg()
 
     torch.set_num_threads(args.threads)
-    cfg = checkpoint_config(args.model) if args.model else (Config.tiny() if args.quick else Config())
-    if args.model:  # the comparison's setup check: PyTorch takes every tensor of the checkpoint by name
-        n = load_weights(RayONet(cfg), args.model)
-        print(f"checkpoint {args.model}: {n} tensors loaded into the PyTorch reference with strict names",
-              file=sys.stderr)
-    n_params = sum(t.numel() for t in RayONet(cfg).parameters())
-    print(f"torch {torch.__version__}, {torch.get_num_threads()} threads, {n_params} parameters", file=sys.stderr)
+    torch._dynamo.config.cache_size_limit = 256  # every configuration's graphs kept, none evicted to eager
+    cfg = checkpoint_config(args.model)
+    state = load_state(args.model)
+    n_params = sum(t.numel() for t in build_model(cfg, state).parameters())
+    image = read_image(args.image, cfg.image_size)
+    print(f"{args.model}: {len(state)} tensors loaded into the reference with strict names; {n_params} parameters; "
+          f"torch {torch.__version__}, {torch.get_num_threads()} threads; {cpu}", file=sys.stderr)
 
-    runs = []
-    for k in range(args.runs):
-        print(f"run {k + 1}/{args.runs}", file=sys.stderr, flush=True)
-        ours = rayonet_results(args)
-        theirs = pytorch_rows(cfg, args)
-        runs.append({"rayonet": ours, "pytorch": theirs})
+    # Once: what rayonet skips, on these weights and at random init, on the same image.
+    skipped = {}
+    for label, with_model in (("model", True), ("random_init", False)):
+        r = rayonet_call(args, ["forward"], ["--skip-stats", "--repeats", "1", "--warmup", "0"], model=with_model)
+        skipped[label] = r["results"][0]["skipped_fraction"]
 
-    # PyTorch's best per case: the configuration with the lowest median over the runs; the
-    # ratio is taken per run against that configuration's time in the same run.
-    summary = []
+    # Every peer built, compiled and checked before the rounds.
+    rows = []
     for case in args.cases:
-        per_config = {}
-        for run in runs:
-            for r in run["pytorch"]:
-                if r["case"] == case and "ms" in r:
-                    per_config.setdefault(r["config"], []).append(r["ms"])
-        if not per_config:
-            continue
-        config = min(per_config, key=lambda c: statistics.median(per_config[c]))
-        ours_ms, theirs_ms, ratios = [], [], []
-        for run in runs:
-            o = next((r for r in run["rayonet"]["results"] if r["name"] == case), None)
-            t = next((r for r in run["pytorch"] if r["case"] == case and r["config"] == config and "ms" in r), None)
-            if o and t:
-                ours_ms.append(o["ms"])
-                theirs_ms.append(t["ms"])
-                ratios.append(t["ms"] / o["ms"])
-        if ratios:
-            summary.append({"case": case, "rayonet_ms": statistics.median(ours_ms),
-                            "pytorch_best_ms": statistics.median(theirs_ms), "pytorch_best_config": config,
-                            "ratio": statistics.median(ratios), "ratio_min": min(ratios), "ratio_max": max(ratios)})
+        rows += forward_rows(cfg, state, args, image) if case == "forward" else train_rows(cfg, state, args, int(case[5:]))
 
-    first = runs[0]["rayonet"]
-    print(f"\nrayonet {first['rayonet_version']} on {first['device']}; torch {torch.__version__} with "
-          f"{torch.get_num_threads()} threads; {args.runs} run(s), medians of {args.repeats} after {args.warmup} "
-          f"warm-ups; weights: {args.model or 'random (each side its own init)'}")
-    print("\nPyTorch, every configuration (ms, median over runs):")
-    for case in args.cases:
-        names = []
-        for r in runs[0]["pytorch"]:
-            if r["case"] == case and r["config"] not in names:
-                names.append(r["config"])
-        for name in names:
-            got = [r for run in runs for r in run["pytorch"] if r["case"] == case and r["config"] == name]
-            timed = [r["ms"] for r in got if "ms" in r]
-            what = f"{statistics.median(timed):10.1f}" if timed else "   skipped: " + got[0]["skipped"]
-            print(f"  {case:8s} {name:34s} {what}")
-    if args.quick:
-        print("\n--quick: the tiny network on tiny shapes (a smoke test of the tooling, not a comparison)")
-    print(f"\n| case | rayonet ms | PyTorch best ms | PyTorch config | PyTorch / rayonet | range over runs |")
-    print("| --- | ---: | ---: | --- | ---: | ---: |")
+    rounds = {"rayonet": [], "peers": [], "rayonet_raw": []}
+    for k in range(args.pairs):
+        print(f"round {k + 1}/{args.pairs}", file=sys.stderr, flush=True)
+        ours = rayonet_call(args, rayonet_cases(args), ["--repeats", str(args.repeats), "--warmup", str(args.warmup)])
+        rounds["rayonet_raw"].append(ours)
+        rounds["rayonet"].append({r["name"]: r["ms"] for r in ours["results"]})
+        theirs = {}
+        for r in rows:
+            if "run" in r:
+                ms, spread = time_median(r["run"], args.warmup, args.repeats)
+                theirs.setdefault(r["case"], {})[r["config"]] = ms
+                print(f"  {r['case']:8s} {r['config']:40s} {ms:10.1f} ms ({100 * spread:.0f}% spread)",
+                      file=sys.stderr, flush=True)
+        rounds["peers"].append(theirs)
+        print("  rayonet " + ", ".join(f"{n} {ms:.1f} ms" for n, ms in rounds["rayonet"][-1].items()), file=sys.stderr)
+    load_after = os.getloadavg()
+    summary = summarise(args, rounds, rows)
+
+    print(f"\nrayonet {rounds['rayonet_raw'][0]['rayonet_version']} on {rounds['rayonet_raw'][0]['device']}; {cpu}; "
+          f"{args.pairs} interleaved rounds, each a median of {args.repeats} calls after {args.warmup} warm-up; "
+          f"weights {args.model}; forward input {args.image}; load average {load_before[0]:.2f} before, "
+          f"{load_after[0]:.2f} after ({args.note})")
+    print(f"rayonet's zero skipping leaves out {100 * skipped['model']:.1f}% of the mixer and decoder's multiply-adds "
+          f"on these weights, {100 * skipped['random_init']:.1f}% at random init (same image)")
+    print("\nevery peer configuration (ms, median over rounds):")
+    for r in rows:
+        if "run" in r:
+            print(f"  {r['case']:8s} {r['config']:40s} {statistics.median(x[r['case']][r['config']] for x in rounds['peers']):10.1f}")
+        else:
+            print(f"  {r['case']:8s} {r['config']:40s}   {'WRONG' if 'wrong' in r else 'skipped'}: "
+                  f"{r.get('wrong') or r['skipped']}")
+    print("\n| case | rayonet | rayonet ms | best peer | peer ms | rayonet / peer | range over rounds |")
+    print("| --- | --- | ---: | --- | ---: | ---: | ---: |")
     for s in summary:
-        print(f"| {s['case']} | {s['rayonet_ms']:.1f} | {s['pytorch_best_ms']:.1f} | {s['pytorch_best_config']} | "
-              f"{s['ratio']:.2f} | {s['ratio_min']:.2f}–{s['ratio_max']:.2f} |")
-    print("(ratio > 1: rayonet is faster)")
+        print(f"| {s['case']} | {s['rayonet_case']} | {s['rayonet_ms']:.1f} | {s['best_peer']} | {s['best_peer_ms']:.1f} "
+              f"| {s['ratio']:.2f} | {s['ratio_min']:.2f}–{s['ratio_max']:.2f} |")
+    print("(rayonet / peer below 1: rayonet is faster)")
 
-    if args.json_out:
-        out = {"torch_version": torch.__version__, "torch_threads": torch.get_num_threads(),
-               "cpu": platform.processor() or platform.machine(), "cpu_count": os.cpu_count(),
-               "model": args.model, "parameters": n_params, "repeats": args.repeats, "warmup": args.warmup,
-               "quick": args.quick, "runs": runs, "summary": summary}
-        pathlib.Path(args.json_out).write_text(json.dumps(out, indent=2) + "\n")
-        print(f"wrote {args.json_out}", file=sys.stderr)
+    out = {"date": started.isoformat(timespec="seconds"), "command": sys.argv, "commit": commit(), "machine": cpu,
+           "cpu_count": os.cpu_count(), "threads": args.threads, "note": args.note,
+           "load_average_before": load_before, "load_average_after": load_after, "versions": versions(),
+           "model": args.model, "image": args.image, "parameters": n_params, "pairs": args.pairs,
+           "repeats": args.repeats, "warmup": args.warmup, "quick": args.quick, "skipped_fraction": skipped,
+           "peers": [{k: v for k, v in r.items() if k != "run"} for r in rows], "rounds": rounds, "summary": summary}
+    path = pathlib.Path(args.json_out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {path}", file=sys.stderr)
+    shutil.rmtree(args.onnx_dir, ignore_errors=True)
+    if any("wrong" in r for r in rows):
+        sys.exit(f"wrong results: {', '.join(r['case'] + ' ' + r['config'] for r in rows if 'wrong' in r)}")
 
 
 if __name__ == "__main__":
