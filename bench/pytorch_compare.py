@@ -31,8 +31,8 @@ PyTorch configurations, "+"-joined: an algorithm, then options.
              batch statistics, fused Adam (foreach where this torch has no fused CPU Adam)
   +channels_last  encoder weights and image in channels_last
   +compile        torch.compile (inductor) of the encoder and decoder, or of the training forward
-  +freezing       with torch._inductor.config.freezing (weights as constants; forward only,
-                  under torch.no_grad())
+  +freezing       torch.compile with inductor's freezing (options={"freezing": True}): weights
+                  as constants; forward only, under torch.no_grad()
   +max-autotune   torch.compile(mode="max-autotune")
 The forward runs every configuration at each --chunks size (rays per decoder call; rayonet's
 is ReconstructOptions::ray_batch, 4096). Eager forwards run under torch.inference_mode(),
@@ -57,7 +57,6 @@ the machine (lscpu's model name), the load average before and after, the commit,
 and the command line.
 """
 import argparse
-import contextlib
 import dataclasses
 import datetime
 import gc
@@ -172,22 +171,16 @@ def parse_config(name):
 
 
 def compiler(options):
+    """torch.compile with the options' settings. Each setting must be the compile call's own
+    (mode, options), not a global one: dynamo reuses a graph compiled for an equal backend,
+    so a second model of the same class would run the first one's graph."""
     if "max-autotune" in options:
         return lambda f: torch.compile(f, mode="max-autotune")
-    if "compile" in options or "freezing" in options:
+    if "freezing" in options:
+        return lambda f: torch.compile(f, options={"freezing": True})
+    if "compile" in options:
         return torch.compile
     return lambda f: f
-
-
-@contextlib.contextmanager
-def inductor_freezing(on):
-    """freezing is read when a graph compiles (the first calls, which build() makes)."""
-    if not on:
-        yield
-        return
-    import torch._inductor.config as inductor_config
-    with inductor_config.patch(freezing=True):
-        yield
 
 
 def adam(params, fused):
@@ -244,18 +237,17 @@ def forward_rows(cfg, state, args, image):
             name = f"{config}/{chunk}-ray chunks"
             runners.append(prepare(name, "forward", args, lambda: forward_check(
                 forward_runner(build_model(cfg, state), algorithm, options, image, p_all, s, chunk),
-                expected, args.tolerance, "freezing" in options)))
+                expected, args.tolerance)))
     for peer in args.peers:
         for chunk in args.chunks:
             runners.append(prepare(f"{peer}/{chunk}-ray chunks", "forward", args, lambda: forward_check(
                 export_runner(peer, build_model(cfg, state), image, p_all, s, chunk, args), expected,
-                args.tolerance, False)))
+                args.tolerance)))
     return runners
 
 
-def forward_check(run, expected, tolerance, freezing):
-    with inductor_freezing(freezing):
-        got = run()  # compiles, when compiled
+def forward_check(run, expected, tolerance):
+    got = run()  # compiles, when compiled (freezing needs it under torch.no_grad(), as run() is)
     diff = (got - expected).abs().max().item()
     if not diff <= tolerance:
         raise WrongResult(f"probabilities differ from the reference by {diff:.3g} (tolerance {tolerance:g})")
