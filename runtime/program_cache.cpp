@@ -65,7 +65,12 @@ std::string choose_base_options(const DeviceInfo& d) {
   else if (d.opencl_c_minor < 2)
     std_flag = "-cl-std=CL1.1";
   const int version = d.opencl_c_major * 100 + d.opencl_c_minor * 10;
-  return std_flag + " -DRAYONET_OPENCL_C_VERSION=" + std::to_string(version);
+  std::string options = std_flag + " -DRAYONET_OPENCL_C_VERSION=" + std::to_string(version);
+#ifndef NDEBUG
+  // Debug launches check their arguments against the kernels' declarations (kernel_arg_check.hpp).
+  options += " -cl-kernel-arg-info";
+#endif
+  return options;
 }
 
 }  // namespace

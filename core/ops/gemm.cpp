@@ -6,6 +6,10 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/gemm_args.hpp"
+#include "core/ops/int_cast.hpp"
+#include "runtime/kernel_launch.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -60,8 +64,6 @@ std::string local_tile_options(const DeviceProfile& p) {
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 int vectors_for(std::int64_t n) { return n <= 16 ? 1 : 2; }
-int to_int(std::int64_t v) { return static_cast<int>(v); }
-std::size_t to_size(std::int64_t v) { return static_cast<std::size_t>(v); }
 
 // op(B) as gemm_tiled reads it: K rows of whole tiles, either panels or the caller's B.
 struct TiledB {
@@ -77,11 +79,18 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   if (batch * stride_p > INT_MAX) throw Error("gemm: packed B would have more than 2^31 floats");
   TiledB out{ctx.alloc<float>(to_size(std::max<std::int64_t>(1, batch * stride_p))), 0, tile_n, panel_stride,
              stride_p};
-  const std::int64_t b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset;
+  GemmPackBArgs args;
+  args.n = s.n;
+  args.k = s.k;
+  args.b = *b.buffer;
+  args.b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset;
+  args.ldb = b.ld;
+  args.stride_b = stride_b;
+  args.panels = out.buffer;
+  args.panel_stride = panel_stride;
+  args.stride_p = stride_p;
   cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, {}, vecs));
-  ctx.launch(pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, to_int(s.n),
-             to_int(s.k), *b.buffer, to_int(b_off), to_int(b.ld), to_int(stride_b), out.buffer, to_int(panel_stride),
-             to_int(stride_p));
+  launch(ctx, pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, args.list());
   return out;
 }
 
@@ -121,11 +130,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   static_assert(NonzeroMask::kRowTile == kTileM, "masks describe the GEMM's row tiles");
   const int vecs = vectors_for(s.n);
   const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
-  const auto i = to_int;
   const auto z = to_size;
-  // Kernels address the whole block, so views add their buffer's own offset.
-  const std::int64_t a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
-  const std::int64_t c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
 
   // The scale, second output, sigmoid and masks act on the whole sum, so they rule out split K.
   std::int64_t splits = 1, k_chunk = std::max<std::int64_t>(1, s.k);
@@ -136,52 +141,107 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     splits = ceil_div(s.k, k_chunk);  // no empty last split
   }
 
-  const Buffer<float> none;
-  const Buffer<std::uint32_t> no_mask;
-  const auto buf = [&](const Tensor* t) -> const Buffer<float>& { return t ? t->buffer() : none; };
-  const auto off = [](const Tensor* t) { return t ? t->offset() : 0; };
-  const auto mask_buf = [&](const NonzeroMask* m) -> const Buffer<std::uint32_t>& { return m ? m->words : no_mask; };
-  const auto mask_off = [](const NonzeroMask* m) { return m ? static_cast<int>(m->words.offset()) : 0; };
+  // Kernels address the whole block, so views add their buffer's own offset.
+  GemmProductArgs args;
+  args.m = s.m;
+  args.n = s.n;
+  args.k = s.k;
+  args.k_chunk = k_chunk;
+  args.a = *a.buffer;
+  args.a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
+  args.lda = a.ld;
+  args.stride_a = stride_a;
+  args.b = b.buffer;
+  args.b_off = b.offset;
+  args.ldb = b.ld;
+  args.b_tile_stride = b.tile_stride;
+  args.stride_b = b.stride;
+  // The epilogue's operands; absent ones stay empty (their kernel options never read them).
+  const auto set_epilogue = [&](const GemmEpilogue& pe) {
+    if (pe.bias) {
+      args.bias = pe.bias->buffer();
+      args.bias_off = pe.bias->offset();
+    }
+    if (pe.scale) {
+      args.scale = pe.scale->buffer();
+      args.scale_off = pe.scale->offset();
+    }
+    if (pe.out2) {
+      args.out2 = pe.out2->buffer();
+      args.out2_off = pe.out2->offset();
+      args.out2_scale = pe.out2_scale->buffer();
+      args.out2_scale_off = pe.out2_scale->offset();
+      args.out2_shift = pe.out2_shift->buffer();
+      args.out2_shift_off = pe.out2_shift->offset();
+    }
+    args.ld2 = s.n;
+    args.stride2 = s.m * s.n;
+    if (pe.mask) {
+      args.out_mask = pe.mask->words;
+      args.out_mask_off = static_cast<std::int64_t>(pe.mask->words.offset());
+    }
+  };
+  if (a_mask) {
+    args.a_mask = a_mask->words;
+    args.a_mask_off = static_cast<std::int64_t>(a_mask->words.offset());
+  }
   // The product kernel: gemm_local where the profile asks for it, else gemm_tiled. gemm_local
   // has no nonzero masks (their words describe gemm_tiled's 8-row tiles), so a product that
   // reads or writes one runs gemm_tiled on every profile.
   const DeviceProfile& p = ctx.profile();
   const bool local_tiles = p.gemm_local == 1 && !a_mask && !e.mask;
-  const auto product = [&](const GemmEpilogue& pe, std::int64_t n_splits, float alpha, float beta,
-                           const Buffer<float>& out, std::int64_t out_off, std::int64_t ld_out, std::int64_t stride_out,
-                           std::int64_t split_stride) {
+  const auto product = [&](const GemmEpilogue& pe) {
     if (local_tiles) {
       cl_kernel k = ctx.kernel("gemm_local.cl", "gemm_local", options(s, pe, vecs) + local_tile_options(p));
-      ctx.launch(k,
-                 {z(ceil_div(s.n, p.gemm_nwg) * p.gemm_ndimc), z(ceil_div(s.m, p.gemm_mwg) * p.gemm_mdimc),
-                  z(batch * n_splits)},
-                 {z(p.gemm_ndimc), z(p.gemm_mdimc), 1}, i(s.m), i(s.n), i(s.k), i(k_chunk), i(n_splits), alpha, beta,
-                 *a.buffer, i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld), i(b.tile_stride),
-                 i(b.stride), out, i(out_off), i(ld_out), i(stride_out), i(split_stride), buf(pe.bias), off(pe.bias),
-                 buf(pe.scale), off(pe.scale), buf(pe.out2), off(pe.out2), i(s.n), i(s.m * s.n), buf(pe.out2_scale),
-                 off(pe.out2_scale), buf(pe.out2_shift), off(pe.out2_shift));
+      launch(ctx, k,
+             {z(ceil_div(s.n, p.gemm_nwg) * p.gemm_ndimc), z(ceil_div(s.m, p.gemm_mwg) * p.gemm_mdimc),
+              z(batch * args.splits)},
+             {z(p.gemm_ndimc), z(p.gemm_mdimc), 1}, args.local_list());
       return;
     }
     cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, pe, vecs, a_mask != nullptr));
-    ctx.launch(k, {z(panels), z(row_tiles), z(batch * n_splits)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(s.k), i(k_chunk),
-               i(n_splits), alpha, beta, *a.buffer, i(a_off), i(a.ld), i(stride_a), b.buffer, i(b.offset), i(b.ld),
-               i(b.tile_stride), i(b.stride), out, i(out_off), i(ld_out), i(stride_out), i(split_stride), buf(pe.bias),
-               off(pe.bias), buf(pe.scale), off(pe.scale), buf(pe.out2), off(pe.out2), i(s.n), i(s.m * s.n),
-               buf(pe.out2_scale), off(pe.out2_scale), buf(pe.out2_shift), off(pe.out2_shift), mask_buf(a_mask),
-               mask_off(a_mask), mask_buf(pe.mask), mask_off(pe.mask));
+    launch(ctx, k, {z(panels), z(row_tiles), z(batch * args.splits)}, {kGroupX, 1, 1}, args.tiled_list());
   };
   if (splits == 1) {
-    product(e, 1, s.alpha, s.beta, *c.buffer, c_off, c.ld, stride_c, 0);
+    args.alpha = s.alpha;
+    args.beta = s.beta;
+    args.c = *c.buffer;
+    args.c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
+    args.ldc = c.ld;
+    args.stride_c = stride_c;
+    set_epilogue(e);
+    product(e);
     return;
   }
   // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
   const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
   Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
-  product({}, splits, 1.0f, 0.0f, partial, 0, s.n, stride_p, split_stride);
+  args.splits = splits;
+  args.c = partial;
+  args.ldc = s.n;
+  args.stride_c = stride_p;
+  args.c_split_stride = split_stride;
+  set_epilogue({});
+  product({});
+  GemmReduceArgs reduce_args;
+  reduce_args.m = s.m;
+  reduce_args.n = s.n;
+  reduce_args.splits = splits;
+  reduce_args.alpha = s.alpha;
+  reduce_args.beta = s.beta;
+  reduce_args.partials = partial;
+  reduce_args.split_stride = split_stride;
+  reduce_args.stride_p = stride_p;
+  reduce_args.c = *c.buffer;
+  reduce_args.c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
+  reduce_args.ldc = c.ld;
+  reduce_args.stride_c = stride_c;
+  if (e.bias) {
+    reduce_args.bias = e.bias->buffer();
+    reduce_args.bias_off = e.bias->offset();
+  }
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
-  ctx.launch(reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, i(s.m), i(s.n), i(splits), s.alpha,
-             s.beta, partial, i(split_stride), i(stride_p), *c.buffer, i(c_off), i(c.ld), i(stride_c), buf(e.bias),
-             off(e.bias));
+  launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, reduce_args.list());
 }
 
 }  // namespace
@@ -309,9 +369,15 @@ void gemm(Context& ctx, const GemmShape& shape, const MatrixRef& a, const Matrix
 NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
   if (matrix.rank() != 2) throw Error("nonzero_mask: takes a matrix, got " + shape_string(matrix.shape()));
   NonzeroMask m = NonzeroMask::for_matrix(ctx, matrix.dim(0), matrix.dim(1));
-  ctx.launch(ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
-             {8, 1}, to_int(m.rows), to_int(m.cols), matrix.buffer(), matrix.offset(), m.words,
-             static_cast<int>(m.words.offset()));
+  NonzeroMaskArgs args;
+  args.rows = m.rows;
+  args.cols = m.cols;
+  args.x = matrix.buffer();
+  args.x_off = matrix.offset();
+  args.mask = m.words;
+  args.mask_off = static_cast<std::int64_t>(m.words.offset());
+  launch(ctx, ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
+         {8, 1}, args.list());
   return m;
 }
 
