@@ -62,8 +62,10 @@ if(NOT TARGET nanoflann::nanoflann)
   target_include_directories(nanoflann::nanoflann INTERFACE "${NANOFLANN_INCLUDE_DIR}")
 endif()
 
-# Generated files: the embedded kernel sources (the version header is made above).
-file(GLOB RAYONET_KERNEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl")
+# Generated files: the embedded kernel sources (the version header is made above), with the
+# kernels/*.h headers they share with the host.
+file(GLOB RAYONET_KERNEL_SOURCES CONFIGURE_DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl"
+     "${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.h")
 list(SORT RAYONET_KERNEL_SOURCES)
 string(REPLACE ";" "|" kernel_list "${RAYONET_KERNEL_SOURCES}")
 set(embedded_cpp "${RAYONET_GENERATED_DIR}/kernel_sources_embedded.cpp")
@@ -72,7 +74,7 @@ add_custom_command(
   COMMAND "${CMAKE_COMMAND}" "-DOUTPUT=${embedded_cpp}" "-DSOURCES=${kernel_list}"
           -P "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
   DEPENDS ${RAYONET_KERNEL_SOURCES} "${CMAKE_CURRENT_SOURCE_DIR}/cmake/EmbedKernels.cmake"
-  COMMENT "Embedding ${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl"
+  COMMENT "Embedding ${CMAKE_CURRENT_SOURCE_DIR}/kernels/*.cl and *.h"
   VERBATIM)
 
 # The library: everything tools, tests and outside users link.

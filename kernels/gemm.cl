@@ -6,12 +6,12 @@
 // out2_shift[n]) of the final value v into a second [M, N] matrix: the decoder's next
 // (eval-mode) CBN + ReLU, so its activations need no separate pass.
 //
-// Nonzero masks (A_MASK, OUT_MASK; batch 1, no split K): bit j of word r * words + w says
-// whether rows [TM * r, TM * r + TM) of a matrix hold a nonzero in column 32 * w + j. OUT_MASK
-// writes that mask of the stored result (out2 when OUT2, else C); A_MASK reads A's mask and
-// skips the k where all TM rows of the tile's A are zero: those terms add exactly zero, and
-// the ReLU activations the decoder multiplies are 50-80% such zeros (whole dead channels and
-// zeros shared by neighbouring rays).
+// Nonzero masks (A_MASK, OUT_MASK; batch 1, no split K; the layout is gemm_mask_layout.h's,
+// shared with the host): bit j of word r * words + w says whether rows [TM * r, TM * r + TM)
+// of a matrix hold a nonzero in column 32 * w + j. OUT_MASK writes that mask of the stored
+// result (out2 when OUT2, else C); A_MASK reads A's mask and skips the k where all TM rows of
+// the tile's A are zero: those terms add exactly zero, and the ReLU activations the decoder
+// multiplies are 50-80% such zeros (whole dead channels and zeros shared by neighbouring rays).
 //
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
@@ -53,6 +53,18 @@
 #define TNV 2
 #endif
 #define TN (16 * TNV)
+
+#include "gemm_mask_layout.h"
+// lane_bits and nonzero_mask build a mask word from two 16-lane halves.
+#if GEMM_MASK_WORD_COLUMNS != 32
+#error "a mask word must cover 32 columns, one bit each"
+#endif
+// The work-item that stores a tile writes its mask word: a tile is one word wide (TNV = 2;
+// with TNV = 1, for N <= 16, the one tile of a row fills the word's low 16 bits) and as
+// tall as a word.
+#if (A_MASK || OUT_MASK) && (TM != GEMM_MASK_ROWS || (TNV == 2 && TN != GEMM_MASK_WORD_COLUMNS) || TNV > 2)
+#error "masks need gemm_tiled's tiles to be GEMM_MASK_ROWS x GEMM_MASK_WORD_COLUMNS"
+#endif
 
 // 16 per-column values from column n on; past N (only the last column tile can be partial)
 // they are zero.
@@ -120,12 +132,12 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 
 #if A_MASK
   // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
-  const int words = (K + 31) / 32;
+  const int words = GEMM_MASK_WORDS(K);
   __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * words;
   for (int w = 0; w < words; ++w) {
     uint bits = mask[w];
     while (bits != 0) {
-      const int k = 32 * w + 31 - (int)clz(bits & (0u - bits));
+      const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
       bits &= bits - 1;
 #else
   for (int k = k_begin; k < k_end; ++k) {
@@ -229,7 +241,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   uint word = 0;
 #pragma unroll
   for (int j = 0; j < TNV; ++j) word |= lane_bits(nonzero[j]) << (16 * j);
-  out_mask[out_mask_off + get_global_id(1) * ((N + 31) / 32) + tile_n] = word;
+  out_mask[out_mask_off + get_global_id(1) * GEMM_MASK_WORDS(N) + tile_n] = word;
 #endif
 }
 
@@ -295,22 +307,22 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
 }
 
 // The nonzero mask (see above) of a row-major [rows, cols] matrix: work-item (w, r) writes
-// word w of row tile r from its TM rows of 32 columns.
+// word w of row tile r from its GEMM_MASK_ROWS rows of GEMM_MASK_WORD_COLUMNS columns.
 __kernel void nonzero_mask(const int rows, const int cols, __global const float* x, const int x_off,
                            __global uint* mask, const int mask_off) {
   const int w = get_global_id(0), tile = get_global_id(1);
-  const int words = (cols + 31) / 32;
-  if (w >= words || tile * TM >= rows) return;
-  const int c0 = 32 * w;
+  const int words = GEMM_MASK_WORDS(cols);
+  if (w >= words || tile * GEMM_MASK_ROWS >= rows) return;
+  const int c0 = GEMM_MASK_WORD_COLUMNS * w;
   const int16 lane = (int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15);
   int16 lo = (int16)0, hi = (int16)0;
-  for (int r = tile * TM; r < min(rows, tile * TM + TM); ++r) {
+  for (int r = tile * GEMM_MASK_ROWS; r < min(rows, (tile + 1) * GEMM_MASK_ROWS); ++r) {
     __global const float* row = x + x_off + r * cols + c0;
-    if (c0 + 32 <= cols) {
+    if (c0 + GEMM_MASK_WORD_COLUMNS <= cols) {
       lo |= vload16(0, row) != (float16)0.0f;
       hi |= vload16(1, row) != (float16)0.0f;
     } else {
-      for (int c = 0; c < 32 && c0 + c < cols; ++c)
+      for (int c = 0; c < GEMM_MASK_WORD_COLUMNS && c0 + c < cols; ++c)
         if (row[c] != 0.0f) {
           if (c < 16) lo |= lane == (int16)c;
           else hi |= lane == (int16)(c - 16);

@@ -34,6 +34,15 @@ void check_ref(const MatrixRef& r, const char* name, std::int64_t rows, std::int
 // fits one float16. Groups of kGroupX work-items share their rows of A, which stay in L1.
 constexpr int kTileM = 8;
 constexpr int kGroupX = 8;
+constexpr std::int64_t kFullTileWidth = 16 * 2;  // columns of a tile at two float16 vectors (N > 16)
+// A nonzero mask word covers one tile: the work-item that stores the tile writes its word,
+// and a product reading A's mask skips a row tile's zero columns a word at a time.
+static_assert(NonzeroMask::kRowTile == kTileM, "a mask word covers the rows of one GEMM tile");
+static_assert(NonzeroMask::kColumnsPerWord == kFullTileWidth, "a mask word covers the columns of one GEMM tile");
+static_assert(NonzeroMask::kColumnsPerWord == 8 * sizeof(std::uint32_t), "a mask word holds one bit per column");
+static_assert(GEMM_MASK_WORDS(1) == 1 && GEMM_MASK_WORDS(kFullTileWidth) == 1 &&
+                  GEMM_MASK_WORDS(kFullTileWidth + 1) == 2,
+              "a row tile has one mask word per started tile of columns");
 // Split K when there are fewer tiles than this (both cores need many tiles to share) and
 // K is long; each split covers about kSplitChunk values of K, and there are at most
 // kMaxSplits (the partial sums take splits * M * N floats per batch).
@@ -127,7 +136,6 @@ void check_a_mask(const NonzeroMask* mask, const GemmShape& s, std::int64_t batc
 void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
                const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e,
                const NonzeroMask* a_mask = nullptr) {
-  static_assert(NonzeroMask::kRowTile == kTileM, "masks describe the GEMM's row tiles");
   const int vecs = vectors_for(s.n);
   const std::int64_t tile_n = 16 * vecs, panels = ceil_div(s.n, tile_n), row_tiles = ceil_div(s.m, kTileM);
   const auto z = to_size;

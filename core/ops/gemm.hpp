@@ -5,6 +5,7 @@
 #pragma once
 
 #include "core/tensor.hpp"
+#include "kernels/gemm_mask_layout.h"
 
 namespace rayonet {
 
@@ -12,18 +13,19 @@ enum class Transpose { No, Yes };
 
 // Which blocks of a row-major [rows, cols] matrix hold a nonzero, as the GEMM that wrote the
 // matrix found them: bit j of word r * words_per_row_tile() + w is set when one of rows
-// [8r, 8r + 8) has a nonzero in column 32w + j. A GEMM that reads the matrix as A with its
-// mask skips every k at which all rows of its 8-row tile are zero (exact for a finite B: those
-// terms add zero; checkpoints are checked finite on load), which ReLU activations make common.
+// [8r, 8r + 8) has a nonzero in column 32w + j (the layout kernels/gemm_mask_layout.h defines
+// for host and kernels). A GEMM that reads the matrix as A with its mask skips every k at
+// which all rows of its 8-row tile are zero (exact for a finite B: those terms add zero;
+// checkpoints are checked finite on load), which ReLU activations make common.
 struct NonzeroMask {
-  static constexpr std::int64_t kRowTile = 8, kColumnsPerWord = 32;
+  static constexpr std::int64_t kRowTile = GEMM_MASK_ROWS, kColumnsPerWord = GEMM_MASK_WORD_COLUMNS;
   Buffer<std::uint32_t> words;
   std::int64_t rows = 0, cols = 0;
 
   static NonzeroMask for_matrix(Context& ctx, std::int64_t rows, std::int64_t cols);
   // The share of the matrix's entries that lie in set blocks (read back: for statistics).
   double set_fraction(Context& ctx) const;
-  std::int64_t words_per_row_tile() const { return (cols + kColumnsPerWord - 1) / kColumnsPerWord; }
+  std::int64_t words_per_row_tile() const { return GEMM_MASK_WORDS(cols); }
   std::int64_t row_tiles() const { return (rows + kRowTile - 1) / kRowTile; }
 };
 
