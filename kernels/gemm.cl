@@ -19,27 +19,7 @@
 // TNV vectors of B and TM scalars of A for TM * TNV vector FMAs. 8 x 32 tiles (16
 // accumulators) were as fast as any tried (4/6/8/12/16 rows, 1/2/4 vectors; see
 // docs/BENCHMARKS.md).
-#ifndef TRANS_A
-#define TRANS_A 0
-#endif
-#ifndef TRANS_B
-#define TRANS_B 0
-#endif
-#ifndef HAS_BIAS
-#define HAS_BIAS 0
-#endif
-#ifndef RELU
-#define RELU 0
-#endif
-#ifndef SIGMOID
-#define SIGMOID 0
-#endif
-#ifndef HAS_SCALE
-#define HAS_SCALE 0
-#endif
-#ifndef OUT2
-#define OUT2 0
-#endif
+#include "gemm_options.cl"
 #ifndef A_MASK
 #define A_MASK 0
 #endif
@@ -49,10 +29,6 @@
 #ifndef TM
 #define TM 8
 #endif
-#ifndef TNV
-#define TNV 2
-#endif
-#define TN (16 * TNV)
 
 #include "gemm_mask_layout.h"
 // lane_bits and nonzero_mask build a mask word from two 16-lane halves.

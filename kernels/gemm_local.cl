@@ -10,28 +10,7 @@
 // both kernels give the same bits for a product (the epilogue's exp may differ in the last
 // place). Nonzero masks are not supported here: their words describe gemm_tiled's 8-row tiles,
 // and the host runs gemm_tiled for every product that reads or writes one.
-#ifndef TRANS_A
-#define TRANS_A 0
-#endif
-#ifndef HAS_BIAS
-#define HAS_BIAS 0
-#endif
-#ifndef RELU
-#define RELU 0
-#endif
-#ifndef SIGMOID
-#define SIGMOID 0
-#endif
-#ifndef HAS_SCALE
-#define HAS_SCALE 0
-#endif
-#ifndef OUT2
-#define OUT2 0
-#endif
-#ifndef TNV
-#define TNV 2
-#endif
-#define TN (16 * TNV)  // the width of op(B)'s tiles (panels) in memory
+#include "gemm_options.cl"
 #ifndef MWG
 #define MWG 64
 #endif
