@@ -8,6 +8,13 @@
 
 namespace rayonet::bench {
 
+double median(std::vector<double> v) {
+  if (v.empty()) return 0;
+  std::sort(v.begin(), v.end());
+  const std::size_t h = v.size() / 2;
+  return v.size() % 2 ? v[h] : 0.5 * (v[h - 1] + v[h]);
+}
+
 Timing time_median(const std::function<void()>& fn, const BenchOptions& options) {
   for (int i = 0; i < options.warmup; ++i) fn();
   std::vector<double> ms;
@@ -16,10 +23,10 @@ Timing time_median(const std::function<void()>& fn, const BenchOptions& options)
     fn();
     ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count());
   }
-  std::sort(ms.begin(), ms.end());
   Timing t;
-  t.median_ms = ms[ms.size() / 2];
-  t.spread = t.median_ms > 0 ? (ms.back() - ms.front()) / t.median_ms : 0;
+  t.median_ms = median(ms);
+  const auto [fastest, slowest] = std::minmax_element(ms.begin(), ms.end());
+  t.spread = t.median_ms > 0 ? (*slowest - *fastest) / t.median_ms : 0;
   return t;
 }
 

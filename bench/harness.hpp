@@ -35,6 +35,9 @@ struct Timing {
   double spread = 0;
 };
 
+// The median of v (the mean of the middle two for an even count); 0 for none.
+double median(std::vector<double> v);
+
 // Runs fn warmup times, then repeats times, and returns the median wall time of one run.
 // fn must finish its device work before it returns (call ctx.finish()).
 Timing time_median(const std::function<void()>& fn, const BenchOptions& options);

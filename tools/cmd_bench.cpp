@@ -21,6 +21,8 @@ namespace rayonet::tools {
 
 namespace {
 
+using bench::median;
+
 struct BenchArgs {
   bool json = false;
   bool quick = false;
@@ -82,11 +84,6 @@ struct DataBenchArgs {
   std::int64_t steps = 10;
   std::vector<std::string> overrides;
 };
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.empty() ? 0 : v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 // The scheduler alone: batches of the train split as fast as the workers make them.
 void run_data(const DataBenchArgs& a) {

@@ -5,12 +5,12 @@
 #include <sys/resource.h>
 #include <unistd.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 
+#include "bench/harness.hpp"
 #include "core/geometry/mesh_io.hpp"
 #include "core/inference/reconstruct.hpp"
 #include "core/io/image.hpp"
@@ -22,17 +22,14 @@ namespace rayonet::tools {
 
 namespace {
 
+using bench::median;
+
 struct ReconstructBenchArgs {
   std::string model, image;
   std::vector<int> sizes = {32, 64, 128, 256};
   int repeats = 3, grid = 256;
   bool onet = true;
 };
-
-double median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v.size() % 2 ? v[v.size() / 2] : 0.5 * (v[v.size() / 2 - 1] + v[v.size() / 2]);
-}
 
 // Least-squares slope of log(t) against log(S): t grows like S^slope.
 double growth_exponent(const std::vector<int>& sizes, const std::vector<double>& times) {

@@ -5,13 +5,13 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/int_cast.hpp"
 #include "core/ops/norm_params.hpp"
 
 namespace rayonet {
 
 namespace {
 
-int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
 
 void check_vector(const char* op, const char* name, const Tensor& t, std::int64_t n) {
@@ -110,13 +110,13 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
       saved.global_count = synchronise_moments(ctx, *state.sync, saved.mean, var, l.count());
       n = static_cast<double>(saved.global_count);
     }
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, as_int(C),
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, to_int(C),
                state.momentum, state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(),
                var.buffer(), var.offset(), state.running_mean.buffer(), state.running_mean.offset(),
                state.running_var.buffer(), state.running_var.offset(), saved.inv_std.buffer(), saved.inv_std.offset());
     ++state.num_batches_tracked;
   } else {
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, as_int(C), state.eps,
+    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, to_int(C), state.eps,
                state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
                state.running_var.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
                saved.inv_std.offset());
@@ -141,9 +141,9 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   const Tensor& g = gamma ? *gamma : none;
   const Tensor& b = beta ? *beta : none;
   ctx.launch(ctx.kernel("batchnorm.cl", "bn_forward", np.options),
-             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, as_int(r.width),
-             as_int(r.rows),
-             as_int(l.channels), r.planes, static_cast<int>(gamma != nullptr), x.buffer(), x.offset(),
+             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, to_int(r.width),
+             to_int(r.rows),
+             to_int(l.channels), r.planes, static_cast<int>(gamma != nullptr), x.buffer(), x.offset(),
              saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(),
              g.offset(), b.buffer(), b.offset(), out.buffer(), out.offset());
 }
@@ -178,7 +178,7 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   const Tensor& dg = dgamma ? *dgamma : none;
   const Tensor& db = dbeta ? *dbeta : none;
   ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-             as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
+             to_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
              static_cast<float>(1.0 / static_cast<double>(saved.count)), static_cast<int>(gamma != nullptr),
              sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(), sum_dyxmu.offset(), saved.inv_std.buffer(),
              saved.inv_std.offset(), g.buffer(), g.offset(), dg.buffer(), dg.offset(), db.buffer(), db.offset(), coef,
@@ -205,7 +205,7 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
     ctx.write(sum_dyxmu.buffer(), gb.data());
     Tensor scratch_g = Tensor::empty(ctx, {C}), scratch_b = Tensor::empty(ctx, {C});
     ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-               as_int(C), 1, static_cast<float>(1.0 / static_cast<double>(saved.global_count)),
+               to_int(C), 1, static_cast<float>(1.0 / static_cast<double>(saved.global_count)),
                static_cast<int>(gamma != nullptr), sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(),
                sum_dyxmu.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(), g.offset(),
                scratch_g.buffer(), scratch_g.offset(), scratch_b.buffer(), scratch_b.offset(), coef, 0);
@@ -213,9 +213,9 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
 
   const Rows r = rows_of(l);
   ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
-             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, as_int(r.width),
-             as_int(r.rows),
-             as_int(C), r.planes, dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(),
+             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, to_int(r.width),
+             to_int(r.rows),
+             to_int(C), r.planes, dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(),
              saved.mean.offset(), coef, 0, dx.buffer(), dx.offset());
 }
 

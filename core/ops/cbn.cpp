@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/int_cast.hpp"
+#include "core/ops/nchw_checks.hpp"
 #include "core/ops/norm_params.hpp"
 #include "core/ops/reduce.hpp"
 
@@ -12,13 +14,7 @@ namespace {
 
 constexpr std::int64_t kRowsPerBlock = 256;  // rays per work-item in the first pass of dgamma, dbeta
 
-int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::size_t ceil_div(std::int64_t a, std::int64_t b) { return static_cast<std::size_t>((a + b - 1) / b); }
-
-void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
-  if (t.shape() != want)
-    throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
-}
 
 // Checks x ([B * T, C]) against gamma and beta ([B, C]) and returns T.
 std::int64_t rays_per_image(const char* op, const Tensor& x, const Tensor& gamma, const Tensor& beta) {
@@ -27,8 +23,8 @@ std::int64_t rays_per_image(const char* op, const Tensor& x, const Tensor& gamma
   if (gamma.rank() != 2 || gamma.empty())
     throw Error(std::string(op) + ": gamma must be a non-empty [B, C], got " + shape_string(gamma.shape()));
   const std::int64_t B = gamma.dim(0), C = x.dim(1);
-  check_shape(op, "gamma", gamma, {B, C});
-  check_shape(op, "beta", beta, {B, C});
+  detail::check_shape(op, "gamma", gamma.shape(), {B, C});
+  detail::check_shape(op, "beta", beta.shape(), {B, C});
   if (x.dim(0) % B != 0)
     throw Error(std::string(op) + ": " + std::to_string(x.dim(0)) + " rays do not split into " + std::to_string(B) +
                 " images");
@@ -41,7 +37,7 @@ void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tenso
                  BatchNormMode mode, bool relu, Tensor& out, BatchNormSaved& saved) {
   const char* op = "cbn_forward";
   rays_per_image(op, x, gamma, beta);
-  check_shape(op, "out", out, x.shape());
+  detail::check_shape(op, "out", out.shape(), x.shape());
   batchnorm_statistics(ctx, x, rows_layout(x), state, mode, saved);
   cbn_apply(ctx, x, gamma, beta, saved, relu, out);
 }
@@ -52,11 +48,11 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
   const char* op = "cbn_apply";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
   const std::int64_t R = x.dim(0), C = x.dim(1);
-  check_shape(op, "out", out, x.shape());
-  check_shape(op, "saved mean", saved.mean, {C});
-  check_shape(op, "saved inv_std", saved.inv_std, {C});
+  detail::check_shape(op, "out", out.shape(), x.shape());
+  detail::check_shape(op, "saved mean", saved.mean.shape(), {C});
+  detail::check_shape(op, "saved inv_std", saved.inv_std.shape(), {C});
   ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
-             {np.tile, np.tile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
+             {np.tile, np.tile}, to_int(R), to_int(C), to_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
              saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(),
              gamma.offset(), beta.buffer(), beta.offset(), out.buffer(), out.offset());
 }
@@ -67,12 +63,12 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   const char* op = "cbn_backward";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
   const std::int64_t R = x.dim(0), C = x.dim(1), B = gamma.dim(0);
-  check_shape(op, "dout", dout, x.shape());
-  check_shape(op, "dx", dx, x.shape());
-  check_shape(op, "dgamma", dgamma, {B, C});
-  check_shape(op, "dbeta", dbeta, {B, C});
-  check_shape(op, "saved mean", saved.mean, {C});
-  check_shape(op, "saved inv_std", saved.inv_std, {C});
+  detail::check_shape(op, "dout", dout.shape(), x.shape());
+  detail::check_shape(op, "dx", dx.shape(), x.shape());
+  detail::check_shape(op, "dgamma", dgamma.shape(), {B, C});
+  detail::check_shape(op, "dbeta", dbeta.shape(), {B, C});
+  detail::check_shape(op, "saved mean", saved.mean.shape(), {C});
+  detail::check_shape(op, "saved inv_std", saved.inv_std.shape(), {C});
   if (saved.count != R)
     throw Error("cbn_backward: saved statistics are of " + std::to_string(saved.count) + " rays, x has " +
                 std::to_string(R));
@@ -82,7 +78,7 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * parts * B * C));
   ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_partial", np.options),
              {ceil_div(C, np.vec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {np.tile, 1, np.tile},
-             as_int(B), as_int(C), as_int(T), as_int(kRowsPerBlock), as_int(parts), static_cast<int>(relu),
+             to_int(B), to_int(C), to_int(T), to_int(kRowsPerBlock), to_int(parts), static_cast<int>(relu),
              dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(),
              saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(),
              beta.offset(), part, 0);
@@ -94,8 +90,8 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   // rays (inv_count 1); they are summed over processes and scaled by the count over all here.
   const bool synced = saved.mode == BatchNormMode::Train && saved.global_count > 0;
   ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-             as_int(B),
-             as_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
+             to_int(B),
+             to_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
              synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(),
              saved.inv_std.offset(), gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(),
              dbeta.offset(), coef, 0);
@@ -110,7 +106,7 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
     ctx.write(coef, k.data());
   }
   ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
-             {np.tile, np.tile}, as_int(R), as_int(C), as_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
+             {np.tile, np.tile}, to_int(R), to_int(C), to_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
              x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
              saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(), beta.offset(), coef, 0, dx.buffer(),
              dx.offset());

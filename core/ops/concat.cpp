@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -46,7 +48,7 @@ Layout check(const char* op, const std::vector<Tensor>& parts, const Tensor& who
 
 void copy_block(Context& ctx, std::int64_t rows, std::int64_t cols, const Tensor& src, std::int64_t src_off,
                 std::int64_t src_ld, const Tensor& dst, std::int64_t dst_off, std::int64_t dst_ld) {
-  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
+  const auto i = to_int;
   ctx.launch(ctx.kernel("concat.cl", "copy_block"), {static_cast<std::size_t>(cols), static_cast<std::size_t>(rows)},
              {64, 1}, i(rows), i(cols), src.buffer(), i(src.offset() + src_off), i(src_ld), dst.buffer(),
              i(dst.offset() + dst_off), i(dst_ld));

@@ -1,4 +1,5 @@
-// Shape checks shared by the NCHW image ops; each Error names the op and the argument.
+// Shape checks shared by the op wrappers (the NCHW image ops, CBN); each Error names the op
+// and the argument.
 #pragma once
 
 #include <string>

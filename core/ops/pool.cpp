@@ -2,6 +2,7 @@
 
 #include <string>
 
+#include "core/ops/int_cast.hpp"
 #include "core/ops/nchw_checks.hpp"
 
 namespace rayonet {
@@ -14,9 +15,6 @@ using detail::check_shape;
 // Work-groups of 64 work-items: 16 x 4 (columns x rows) where a kernel indexes an image plane in
 // 2-D, so that no index needs a division; 64 x 1 otherwise.
 constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
-
-int i32(std::int64_t v) { return static_cast<int>(v); }
-std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
 
 // The output shape of a max pool over x_shape, after checking both.
 Shape maxpool_output_shape(const char* op, const Shape& x_shape, const MaxPool2dParams& p) {
@@ -43,10 +41,10 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
   const Shape ys = maxpool_output_shape("maxpool2d_forward", x.shape(), params);
   MaxPool2dResult r;
   r.output = Tensor::empty(ctx, ys);
-  r.indices = ctx.alloc<int>(sz(shape_numel(ys)));
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)), {sz(ys[3]), sz(ys[2]), sz(ys[0] * ys[1])},
-             {kLocalX, kLocalY, 1}, i32(x.dim(2)), i32(x.dim(3)), i32(ys[2]), i32(ys[3]), x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
-             i32(r.indices.offset()));
+  r.indices = ctx.alloc<int>(to_size(shape_numel(ys)));
+  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)), {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])},
+             {kLocalX, kLocalY, 1}, to_int(x.dim(2)), to_int(x.dim(3)), to_int(ys[2]), to_int(ys[3]), x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
+             to_int(r.indices.offset()));
   return r;
 }
 
@@ -60,8 +58,8 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
                 shape_string(dy.shape()));
   Tensor dx = Tensor::empty(ctx, x_shape);
   ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward", pool_options(params)),
-             {sz(x_shape[3]), sz(x_shape[2]), sz(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, i32(x_shape[2]), i32(x_shape[3]),
-             i32(ys[2]), i32(ys[3]), dy.buffer(), dy.offset(), indices, i32(indices.offset()), dx.buffer(),
+             {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, to_int(x_shape[2]), to_int(x_shape[3]),
+             to_int(ys[2]), to_int(ys[3]), dy.buffer(), dy.offset(), indices, to_int(indices.offset()), dx.buffer(),
              dx.offset());
   return dx;
 }
@@ -70,8 +68,8 @@ Tensor global_avgpool_forward(Context& ctx, const Tensor& x) {
   check_nchw("global_avgpool_forward", "input", x.shape());
   const std::int64_t planes = x.dim(0) * x.dim(1);
   Tensor y = Tensor::empty(ctx, {x.dim(0), x.dim(1)});
-  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_forward"), {sz(planes)}, {kLocal}, i32(planes),
-             i32(x.dim(2) * x.dim(3)), x.buffer(), x.offset(), y.buffer(), y.offset());
+  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_forward"), {to_size(planes)}, {kLocal}, to_int(planes),
+             to_int(x.dim(2) * x.dim(3)), x.buffer(), x.offset(), y.buffer(), y.offset());
   return y;
 }
 
@@ -81,7 +79,7 @@ Tensor global_avgpool_backward(Context& ctx, const Tensor& dy, const Shape& x_sh
   check_shape(op, "dy", dy.shape(), {x_shape[0], x_shape[1]});
   const std::int64_t planes = x_shape[0] * x_shape[1], hw = x_shape[2] * x_shape[3];
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {sz(hw), sz(planes)}, {kLocal, 1}, i32(planes), i32(hw),
+  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {to_size(hw), to_size(planes)}, {kLocal, 1}, to_int(planes), to_int(hw),
              dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
   return dx;
 }

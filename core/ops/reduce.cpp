@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <string>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -24,7 +26,6 @@ ReduceParams reduce_params(const Context& ctx) {
           "-DLANES=" + std::to_string(p.reduce_lanes) + " -DVEC=" + std::to_string(p.reduce_vec)};
 }
 
-int as_int(std::int64_t v) { return static_cast<int>(v); }
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 
 void check_layout(const char* op, const ChannelLayout& l) {
@@ -90,18 +91,18 @@ void channel_moments(Context& ctx, const Tensor& x, const ChannelLayout& l, Tens
   const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(3 * s.parts * C));
-  const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  const auto u = to_size;
   if (s.rows) {
     ctx.launch(ctx.kernel("reduce.cl", "moments_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
-               {rp.rows_local, rp.rows_local}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), x.buffer(),
+               {rp.rows_local, rp.rows_local}, to_int(l.outer), to_int(C), to_int(s.block), to_int(s.parts), x.buffer(),
                x.offset(), part, 0);
   } else {
     ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", rp.options),
                {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
-               {u(rp.lanes), 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
+               {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
                x.buffer(), x.offset(), part, 0);
   }
-  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", rp.options), {u(C)}, {u(rp.lanes)}, as_int(C), as_int(s.parts),
+  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", rp.options), {u(C)}, {u(rp.lanes)}, to_int(C), to_int(s.parts),
              part, 0,
              mean.buffer(), mean.offset(), var.buffer(), var.offset());
 }
@@ -120,14 +121,14 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
   const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * s.parts * C));
-  const auto u = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  const auto u = to_size;
   if (s.rows) {
     ctx.launch(ctx.kernel("reduce.cl", "sums_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
-               {rp.rows_local, rp.rows_local}, as_int(l.outer), as_int(C), as_int(s.block), as_int(s.parts), a.buffer(),
+               {rp.rows_local, rp.rows_local}, to_int(l.outer), to_int(C), to_int(s.block), to_int(s.parts), a.buffer(),
                a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   } else {
     ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
-               {u(rp.lanes), 1, 1}, as_int(l.outer), as_int(C), as_int(l.inner), as_int(s.block), as_int(s.parts),
+               {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
                a.buffer(), a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   }
   merge_sums(ctx, part, s.parts, C, sum_a, sum_ab);
@@ -146,7 +147,7 @@ void merge_sums(Context& ctx, const Buffer<float>& partials, std::int64_t parts,
                 shape_string(out_a.shape()) + " and " + shape_string(out_b.shape()));
   ctx.launch(ctx.kernel("reduce.cl", "sums_merge", rp.options), {static_cast<std::size_t>(width)},
              {static_cast<std::size_t>(rp.lanes)},
-             as_int(width), as_int(parts), partials, static_cast<int>(partials.offset()), out_a.buffer(),
+             to_int(width), to_int(parts), partials, static_cast<int>(partials.offset()), out_a.buffer(),
              out_a.offset(), out_b.buffer(), out_b.offset());
 }
 

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <string>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -104,7 +106,6 @@ SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& 
   return {b, ch, h, w, t};
 }
 
-int as_int(std::int64_t v) { return static_cast<int>(v); }
 
 // Work-items per group along the channels, from the device profile.
 std::size_t sample_local(const Context& ctx) { return static_cast<std::size_t>(ctx.profile().sample_local); }
@@ -113,7 +114,7 @@ std::size_t sample_local(const Context& ctx) { return static_cast<std::size_t>(c
 
 void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out) {
   const SampleSizes s = check_forward("grid_sample_forward", features, coords, out);
-  const auto i = as_int;
+  const auto i = to_int;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_forward"),
              {static_cast<std::size_t>(s.ch), static_cast<std::size_t>(s.b * s.t)}, {sample_local(ctx), 1}, i(s.ch),
              i(s.h), i(s.w), i(s.t), i(s.b * s.t), features.buffer(), features.offset(), coords.buffer(), coords.offset(),
@@ -123,7 +124,7 @@ void grid_sample_forward(Context& ctx, const Tensor& features, const Tensor& coo
 void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
                                     float eps) {
   const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
-  const auto i = as_int;
+  const auto i = to_int;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
              {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
              i(s.ch), i(s.h), i(s.w), i(s.t), i(s.b * s.t), eps, features.buffer(), features.offset(), coords.buffer(),

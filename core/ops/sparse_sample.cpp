@@ -5,6 +5,8 @@
 #include <map>
 #include <string>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -118,7 +120,7 @@ void sparse_sample_forward(Context& ctx, const SparseSampleIndex& index, const T
                 shape_string(features.shape()));
   const std::int64_t ch = features.dim(1), total = index.batch * index.rays;
   check_columns("sparse_sample_forward", out, total, col, ch);
-  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
+  const auto i = to_int;
   ctx.launch(ctx.kernel("sparse_sample.cl", "sparse_sample_forward"),
              {static_cast<std::size_t>(ch), static_cast<std::size_t>(total)}, {64, 1}, i(ch),
              i(index.height * index.width), i(index.rays), i(total), index.ray_start, index.ray_pixel,
@@ -136,7 +138,7 @@ void sparse_sample_backward(Context& ctx, const SparseSampleIndex& index, const 
                 shape_string(dfeatures.shape()));
   const std::int64_t ch = dfeatures.dim(1), pixels = index.height * index.width;
   check_columns("sparse_sample_backward", dout, index.batch * index.rays, col, ch);
-  const auto i = [](std::int64_t v) { return static_cast<int>(v); };
+  const auto i = to_int;
   ctx.launch(ctx.kernel("sparse_sample.cl", "sparse_sample_backward"),
              {static_cast<std::size_t>(ch), static_cast<std::size_t>(pixels), static_cast<std::size_t>(index.batch)},
              {64, 1, 1}, i(ch), i(pixels), index.pixel_start, index.entry_ray, index.entry_weight, dout.buffer(),

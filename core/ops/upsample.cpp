@@ -3,6 +3,8 @@
 #include <string>
 #include <vector>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -48,7 +50,7 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   std::vector<Sizes> sizes;
   for (const Tensor& x : xs) sizes.push_back(check(op, x, y));
   const Sizes& o = sizes[0];
-  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  const auto z = to_size;
   // x pass: each source resized along x to the output width, in_h rows per plane.
   struct Rows {
     int h = 0;
