@@ -3,10 +3,11 @@
 #include <string>
 #include <vector>
 
-#include "core/ops/int_cast.hpp"
+#include "core/ops/cbn_args.hpp"
 #include "core/ops/nchw_checks.hpp"
 #include "core/ops/norm_params.hpp"
 #include "core/ops/reduce.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -31,6 +32,27 @@ std::int64_t rays_per_image(const char* op, const Tensor& x, const Tensor& gamma
   return x.dim(0) / B;
 }
 
+// The arguments cbn_forward and cbn_backward_dx share: x, the saved statistics, gamma, beta.
+CbnRowsArgs rows_args(const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
+                      std::int64_t rays, bool relu) {
+  CbnRowsArgs a;
+  a.rows = x.dim(0);
+  a.channels = x.dim(1);
+  a.rays_per_image = rays;
+  a.relu = relu;
+  a.x = x.buffer();
+  a.x_off = x.offset();
+  a.mean = saved.mean.buffer();
+  a.mean_off = saved.mean.offset();
+  a.inv_std = saved.inv_std.buffer();
+  a.inv_std_off = saved.inv_std.offset();
+  a.gamma = gamma.buffer();
+  a.gamma_off = gamma.offset();
+  a.beta = beta.buffer();
+  a.beta_off = beta.offset();
+  return a;
+}
+
 }  // namespace
 
 void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, BatchNormState& state,
@@ -51,10 +73,11 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
   detail::check_shape(op, "out", out.shape(), x.shape());
   detail::check_shape(op, "saved mean", saved.mean.shape(), {C});
   detail::check_shape(op, "saved inv_std", saved.inv_std.shape(), {C});
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
-             {np.tile, np.tile}, to_int(R), to_int(C), to_int(T), static_cast<int>(relu), x.buffer(), x.offset(),
-             saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(),
-             gamma.offset(), beta.buffer(), beta.offset(), out.buffer(), out.offset());
+  CbnRowsArgs args = rows_args(x, gamma, beta, saved, T, relu);
+  args.out = out.buffer();
+  args.out_off = out.offset();
+  launch(ctx, ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
+         {np.tile, np.tile}, args.forward_list());
 }
 
 void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor& gamma, const Tensor& beta,
@@ -76,12 +99,29 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   // dbeta and sum_t g * (x - mean) per (image, channel), which cbn_backward_params scales into dgamma.
   const std::int64_t parts = static_cast<std::int64_t>(ceil_div(T, kRowsPerBlock));
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * parts * B * C));
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_partial", np.options),
-             {ceil_div(C, np.vec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {np.tile, 1, np.tile},
-             to_int(B), to_int(C), to_int(T), to_int(kRowsPerBlock), to_int(parts), static_cast<int>(relu),
-             dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(),
-             saved.inv_std.buffer(), saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(),
-             beta.offset(), part, 0);
+  CbnBackwardPartialArgs partial_args;
+  partial_args.images = B;
+  partial_args.channels = C;
+  partial_args.rays_per_image = T;
+  partial_args.rows_per_block = kRowsPerBlock;
+  partial_args.parts = parts;
+  partial_args.relu = relu;
+  partial_args.dout = dout.buffer();
+  partial_args.dout_off = dout.offset();
+  partial_args.x = x.buffer();
+  partial_args.x_off = x.offset();
+  partial_args.mean = saved.mean.buffer();
+  partial_args.mean_off = saved.mean.offset();
+  partial_args.inv_std = saved.inv_std.buffer();
+  partial_args.inv_std_off = saved.inv_std.offset();
+  partial_args.gamma = gamma.buffer();
+  partial_args.gamma_off = gamma.offset();
+  partial_args.beta = beta.buffer();
+  partial_args.beta_off = beta.offset();
+  partial_args.partials = part;
+  launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_partial", np.options),
+         {ceil_div(C, np.vec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {np.tile, 1, np.tile},
+         partial_args.list());
   Tensor dbeta_flat = dbeta.view({B * C}), dgamma_flat = dgamma.view({B * C});
   merge_sums(ctx, part, parts, B * C, dbeta_flat, dgamma_flat);
 
@@ -89,12 +129,22 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   // Under a BatchNormSync (see batchnorm.hpp) the kernel leaves the sums over this process's
   // rays (inv_count 1); they are summed over processes and scaled by the count over all here.
   const bool synced = saved.mode == BatchNormMode::Train && saved.global_count > 0;
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-             to_int(B),
-             to_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
-             synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R)), saved.inv_std.buffer(),
-             saved.inv_std.offset(), gamma.buffer(), gamma.offset(), dgamma.buffer(), dgamma.offset(), dbeta.buffer(),
-             dbeta.offset(), coef, 0);
+  CbnBackwardParamsArgs params_args;
+  params_args.images = B;
+  params_args.channels = C;
+  params_args.train = saved.mode == BatchNormMode::Train;
+  params_args.inv_count = synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R));
+  params_args.inv_std = saved.inv_std.buffer();
+  params_args.inv_std_off = saved.inv_std.offset();
+  params_args.gamma = gamma.buffer();
+  params_args.gamma_off = gamma.offset();
+  params_args.dgamma = dgamma.buffer();
+  params_args.dgamma_off = dgamma.offset();
+  params_args.dbeta = dbeta.buffer();
+  params_args.dbeta_off = dbeta.offset();
+  params_args.coef = coef;
+  launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
+         params_args.list());
   if (synced) {
     BatchNormSync* sync = saved.sync;
     if (!sync) throw Error("cbn_backward: saved statistics of all processes without their BatchNormSync");
@@ -105,11 +155,14 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
     for (std::size_t i = 0; i < k.size(); ++i) k[i] = static_cast<float>(sums[i]) * inv_count;
     ctx.write(coef, k.data());
   }
-  ctx.launch(ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
-             {np.tile, np.tile}, to_int(R), to_int(C), to_int(T), static_cast<int>(relu), dout.buffer(), dout.offset(),
-             x.buffer(), x.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
-             saved.inv_std.offset(), gamma.buffer(), gamma.offset(), beta.buffer(), beta.offset(), coef, 0, dx.buffer(),
-             dx.offset());
+  CbnRowsArgs dx_args = rows_args(x, gamma, beta, saved, T, relu);
+  dx_args.dout = dout.buffer();
+  dx_args.dout_off = dout.offset();
+  dx_args.coef = coef;
+  dx_args.out = dx.buffer();
+  dx_args.out_off = dx.offset();
+  launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
+         {np.tile, np.tile}, dx_args.backward_dx_list());
 }
 
 }  // namespace rayonet
