@@ -164,31 +164,8 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   args.ldb = b.ld;
   args.b_tile_stride = b.tile_stride;
   args.stride_b = b.stride;
-  // The epilogue's operands; absent ones stay empty (their kernel options never read them).
-  const auto set_epilogue = [&](const GemmEpilogue& pe) {
-    if (pe.bias) {
-      args.bias = pe.bias->buffer();
-      args.bias_off = pe.bias->offset();
-    }
-    if (pe.scale) {
-      args.scale = pe.scale->buffer();
-      args.scale_off = pe.scale->offset();
-    }
-    if (pe.out2) {
-      args.out2 = pe.out2->buffer();
-      args.out2_off = pe.out2->offset();
-      args.out2_scale = pe.out2_scale->buffer();
-      args.out2_scale_off = pe.out2_scale->offset();
-      args.out2_shift = pe.out2_shift->buffer();
-      args.out2_shift_off = pe.out2_shift->offset();
-    }
-    args.ld2 = s.n;
-    args.stride2 = s.m * s.n;
-    if (pe.mask) {
-      args.out_mask = pe.mask->words;
-      args.out_mask_off = static_cast<std::int64_t>(pe.mask->words.offset());
-    }
-  };
+  args.ld2 = s.n;  // out2 is a contiguous [M, N] matrix per batch
+  args.stride2 = s.m * s.n;
   if (a_mask) {
     args.a_mask = a_mask->words;
     args.a_mask_off = static_cast<std::int64_t>(a_mask->words.offset());
@@ -217,7 +194,27 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     args.c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
     args.ldc = c.ld;
     args.stride_c = stride_c;
-    set_epilogue(e);
+    // The epilogue's operands; absent ones stay empty (their kernel options never read them).
+    if (e.bias) {
+      args.bias = e.bias->buffer();
+      args.bias_off = e.bias->offset();
+    }
+    if (e.scale) {
+      args.scale = e.scale->buffer();
+      args.scale_off = e.scale->offset();
+    }
+    if (e.out2) {
+      args.out2 = e.out2->buffer();
+      args.out2_off = e.out2->offset();
+      args.out2_scale = e.out2_scale->buffer();
+      args.out2_scale_off = e.out2_scale->offset();
+      args.out2_shift = e.out2_shift->buffer();
+      args.out2_shift_off = e.out2_shift->offset();
+    }
+    if (e.mask) {
+      args.out_mask = e.mask->words;
+      args.out_mask_off = static_cast<std::int64_t>(e.mask->words.offset());
+    }
     product(e);
     return;
   }
@@ -229,7 +226,6 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   args.ldc = s.n;
   args.stride_c = stride_p;
   args.c_split_stride = split_stride;
-  set_epilogue({});
   product({});
   GemmReduceArgs reduce_args;
   reduce_args.m = s.m;
