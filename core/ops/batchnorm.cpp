@@ -5,8 +5,9 @@
 #include <string>
 #include <vector>
 
-#include "core/ops/int_cast.hpp"
+#include "core/ops/batchnorm_args.hpp"
 #include "core/ops/norm_params.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -110,16 +111,36 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
       saved.global_count = synchronise_moments(ctx, *state.sync, saved.mean, var, l.count());
       n = static_cast<double>(saved.global_count);
     }
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, to_int(C),
-               state.momentum, state.eps, static_cast<float>(n / (n - 1)), saved.mean.buffer(), saved.mean.offset(),
-               var.buffer(), var.offset(), state.running_mean.buffer(), state.running_mean.offset(),
-               state.running_var.buffer(), state.running_var.offset(), saved.inv_std.buffer(), saved.inv_std.offset());
+    BnStatsTrainArgs args;
+    args.channels = C;
+    args.momentum = state.momentum;
+    args.eps = state.eps;
+    args.unbias = static_cast<float>(n / (n - 1));
+    args.mean = saved.mean.buffer();
+    args.mean_off = saved.mean.offset();
+    args.var = var.buffer();
+    args.var_off = var.offset();
+    args.running_mean = state.running_mean.buffer();
+    args.running_mean_off = state.running_mean.offset();
+    args.running_var = state.running_var.buffer();
+    args.running_var_off = state.running_var.offset();
+    args.inv_std = saved.inv_std.buffer();
+    args.inv_std_off = saved.inv_std.offset();
+    launch(ctx, ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, args.list());
     ++state.num_batches_tracked;
   } else {
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, to_int(C), state.eps,
-               state.running_mean.buffer(), state.running_mean.offset(), state.running_var.buffer(),
-               state.running_var.offset(), saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(),
-               saved.inv_std.offset());
+    BnStatsEvalArgs args;
+    args.channels = C;
+    args.eps = state.eps;
+    args.running_mean = state.running_mean.buffer();
+    args.running_mean_off = state.running_mean.offset();
+    args.running_var = state.running_var.buffer();
+    args.running_var_off = state.running_var.offset();
+    args.mean = saved.mean.buffer();
+    args.mean_off = saved.mean.offset();
+    args.inv_std = saved.inv_std.buffer();
+    args.inv_std_off = saved.inv_std.offset();
+    launch(ctx, ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, args.list());
   }
 }
 
@@ -137,15 +158,28 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   batchnorm_statistics(ctx, x, l, state, mode, saved);
 
   const Rows r = rows_of(l);
-  const Tensor none;
-  const Tensor& g = gamma ? *gamma : none;
-  const Tensor& b = beta ? *beta : none;
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_forward", np.options),
-             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, to_int(r.width),
-             to_int(r.rows),
-             to_int(l.channels), r.planes, static_cast<int>(gamma != nullptr), x.buffer(), x.offset(),
-             saved.mean.buffer(), saved.mean.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(),
-             g.offset(), b.buffer(), b.offset(), out.buffer(), out.offset());
+  BnForwardArgs args;
+  args.width = r.width;
+  args.rows = r.rows;
+  args.channels = l.channels;
+  args.planes = r.planes;
+  args.affine = gamma != nullptr;
+  args.x = x.buffer();
+  args.x_off = x.offset();
+  args.mean = saved.mean.buffer();
+  args.mean_off = saved.mean.offset();
+  args.inv_std = saved.inv_std.buffer();
+  args.inv_std_off = saved.inv_std.offset();
+  if (gamma) {
+    args.gamma = gamma->buffer();
+    args.gamma_off = gamma->offset();
+    args.beta = beta->buffer();
+    args.beta_off = beta->offset();
+  }
+  args.out = out.buffer();
+  args.out_off = out.offset();
+  launch(ctx, ctx.kernel("batchnorm.cl", "bn_forward", np.options),
+         {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, args.list());
 }
 
 void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const ChannelLayout& l, const Tensor* gamma,
@@ -173,16 +207,28 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   Tensor sum_dy = Tensor::empty(ctx, {C}), sum_dyxmu = Tensor::empty(ctx, {C});
   channel_sums(ctx, dout, x, saved.mean, l, sum_dy, sum_dyxmu);
   Buffer<float> coef = ctx.alloc<float>(static_cast<std::size_t>(3 * C));
-  const Tensor none;
-  const Tensor& g = gamma ? *gamma : none;
-  const Tensor& dg = dgamma ? *dgamma : none;
-  const Tensor& db = dbeta ? *dbeta : none;
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-             to_int(C), static_cast<int>(saved.mode == BatchNormMode::Train),
-             static_cast<float>(1.0 / static_cast<double>(saved.count)), static_cast<int>(gamma != nullptr),
-             sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(), sum_dyxmu.offset(), saved.inv_std.buffer(),
-             saved.inv_std.offset(), g.buffer(), g.offset(), dg.buffer(), dg.offset(), db.buffer(), db.offset(), coef,
-             0);
+  BnBackwardParamsArgs params;
+  params.channels = C;
+  params.train = saved.mode == BatchNormMode::Train;
+  params.inv_count = static_cast<float>(1.0 / static_cast<double>(saved.count));
+  params.affine = gamma != nullptr;
+  params.sum_dy = sum_dy.buffer();
+  params.sum_dy_off = sum_dy.offset();
+  params.sum_dyxmu = sum_dyxmu.buffer();
+  params.sum_dyxmu_off = sum_dyxmu.offset();
+  params.inv_std = saved.inv_std.buffer();
+  params.inv_std_off = saved.inv_std.offset();
+  if (gamma) {
+    params.gamma = gamma->buffer();
+    params.gamma_off = gamma->offset();
+    params.dgamma = dgamma->buffer();
+    params.dgamma_off = dgamma->offset();
+    params.dbeta = dbeta->buffer();
+    params.dbeta_off = dbeta->offset();
+  }
+  params.coef = coef;
+  const cl_kernel params_kernel = ctx.kernel("batchnorm.cl", "bn_backward_params", np.options);
+  launch(ctx, params_kernel, {static_cast<std::size_t>(C)}, {np.local}, params.list());
   if (saved.mode == BatchNormMode::Train && saved.global_count > 0) {
     // The batch-statistics path of dx over all processes: the sums of every process, over
     // the values of all of them. dgamma and dbeta above stay this process's.
@@ -204,19 +250,34 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
     ctx.write(sum_dy.buffer(), ga.data());
     ctx.write(sum_dyxmu.buffer(), gb.data());
     Tensor scratch_g = Tensor::empty(ctx, {C}), scratch_b = Tensor::empty(ctx, {C});
-    ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
-               to_int(C), 1, static_cast<float>(1.0 / static_cast<double>(saved.global_count)),
-               static_cast<int>(gamma != nullptr), sum_dy.buffer(), sum_dy.offset(), sum_dyxmu.buffer(),
-               sum_dyxmu.offset(), saved.inv_std.buffer(), saved.inv_std.offset(), g.buffer(), g.offset(),
-               scratch_g.buffer(), scratch_g.offset(), scratch_b.buffer(), scratch_b.offset(), coef, 0);
+    // The same kernel over the summed sums: its dgamma and dbeta go to scratch, its dx
+    // coefficients replace this process's.
+    params.train = true;
+    params.inv_count = static_cast<float>(1.0 / static_cast<double>(saved.global_count));
+    params.dgamma = scratch_g.buffer();
+    params.dgamma_off = scratch_g.offset();
+    params.dbeta = scratch_b.buffer();
+    params.dbeta_off = scratch_b.offset();
+    launch(ctx, params_kernel, {static_cast<std::size_t>(C)}, {np.local}, params.list());
   }
 
   const Rows r = rows_of(l);
-  ctx.launch(ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
-             {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, to_int(r.width),
-             to_int(r.rows),
-             to_int(C), r.planes, dout.buffer(), dout.offset(), x.buffer(), x.offset(), saved.mean.buffer(),
-             saved.mean.offset(), coef, 0, dx.buffer(), dx.offset());
+  BnBackwardDxArgs dx_args;
+  dx_args.width = r.width;
+  dx_args.rows = r.rows;
+  dx_args.channels = C;
+  dx_args.planes = r.planes;
+  dx_args.dy = dout.buffer();
+  dx_args.dy_off = dout.offset();
+  dx_args.x = x.buffer();
+  dx_args.x_off = x.offset();
+  dx_args.mean = saved.mean.buffer();
+  dx_args.mean_off = saved.mean.offset();
+  dx_args.coef = coef;
+  dx_args.dx = dx.buffer();
+  dx_args.dx_off = dx.offset();
+  launch(ctx, ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
+         {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, dx_args.list());
 }
 
 }  // namespace rayonet
