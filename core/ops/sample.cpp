@@ -2,6 +2,8 @@
 
 #include <string>
 
+#include "core/ops/int_cast.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -25,14 +27,12 @@ SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& 
   return {b, ch, h, w, t};
 }
 
-int as_int(std::int64_t v) { return static_cast<int>(v); }
-
 }  // namespace
 
 void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
                                     float eps) {
   const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
-  const auto i = as_int;
+  const auto i = to_int;
   ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
              {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
              i(s.ch), i(s.h), i(s.w), i(s.t), i(s.b * s.t), eps, features.buffer(), features.offset(), coords.buffer(),
