@@ -35,6 +35,11 @@ Context::Context(const DeviceInfo& device, const ContextOptions& options)
   profiler_ = std::make_unique<Profiler>(options.profile);
 }
 
+void Context::set_profile(const DeviceProfile& profile) {
+  profile.check(device_, "device profile on " + device_.name);
+  profile_ = profile;
+}
+
 Context::~Context() {
   clFinish(queue_);
   if (profiler_->enabled()) {

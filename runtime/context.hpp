@@ -46,6 +46,9 @@ class Context {
 
   const DeviceInfo& device() const { return device_; }
   const DeviceProfile& profile() const { return profile_; }
+  // Replaces the profile (the tuner times candidates this way); throws Error, keeping the
+  // current one, when `profile` cannot run on the device. Later launches use the new values.
+  void set_profile(const DeviceProfile& profile);
   cl_context handle() const { return context_; }
   cl_command_queue queue() const { return queue_; }
   Allocator& allocator() { return *allocator_; }

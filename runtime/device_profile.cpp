@@ -1,14 +1,19 @@
 #include "runtime/device_profile.hpp"
 
 #include <algorithm>
+#include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <initializer_list>
 #include <limits>
+#include <mutex>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 
 #include "runtime/error.hpp"
+#include "runtime/tuning_file.hpp"
 
 namespace rayonet {
 
@@ -126,22 +131,20 @@ DeviceProfile gpu_profile(const DeviceInfo& device) {
   return p;
 }
 
-DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device) {
-  const std::string where = "device profile file " + path;
-  std::ifstream in(path);
-  if (!in) throw Error(where + ": cannot be read");
-  std::stringstream text;
-  text << in.rdbuf();
+DeviceProfile parse_profile_json(const std::string& text, const DeviceInfo& device, const std::string& where,
+                                 const std::vector<std::string>& other_keys) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(text.str());
+    j = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw Error(where + ": not valid JSON (" + e.what() + ")");
   }
   if (!j.is_object() || !j.contains("class") || !j["class"].is_string())
     throw Error(where + ": expected an object with a \"class\" string (cpu or gpu)");
   for (const auto& [key, value] : j.items())
-    if (key != "class" && key != "parameters") throw Error(where + ": unknown key '" + key + "'");
+    if (key != "class" && key != "parameters" &&
+        std::find(other_keys.begin(), other_keys.end(), key) == other_keys.end())
+      throw Error(where + ": unknown key '" + key + "'");
   DeviceProfile p = profile_for_class(j["class"].get<std::string>(), device, where);
   if (j.contains("parameters")) {
     const auto& params = j["parameters"];
@@ -157,12 +160,22 @@ DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& devic
       }
     }
   }
-  p.origin = "file " + path;
   p.check(device, where);
   return p;
 }
 
-DeviceProfile choose_profile(const DeviceInfo& device) {
+DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device) {
+  const std::string where = "device profile file " + path;
+  std::ifstream in(path);
+  if (!in) throw Error(where + ": cannot be read");
+  std::stringstream text;
+  text << in.rdbuf();
+  DeviceProfile p = parse_profile_json(text.str(), device, where);
+  p.origin = "file " + path;
+  return p;
+}
+
+DeviceProfile untuned_profile(const DeviceInfo& device) {
   const char* env = std::getenv("RAYONET_DEVICE_PROFILE");
   const std::string forced = env ? env : "";
   if (forced.empty()) {
@@ -175,6 +188,26 @@ DeviceProfile choose_profile(const DeviceInfo& device) {
   p.origin = "RAYONET_DEVICE_PROFILE=" + forced;
   p.check(device, "RAYONET_DEVICE_PROFILE=" + forced + " on " + device.name);
   return p;
+}
+
+DeviceProfile choose_profile(const DeviceInfo& device) {
+  const char* env = std::getenv("RAYONET_DEVICE_PROFILE");
+  if (env && *env) return untuned_profile(device);  // a forced profile wins over tuning
+  const std::string path = tuning_file_path(device);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) return untuned_profile(device);
+  try {
+    return read_tuning_file(path, device);
+  } catch (const Error& e) {
+    // A broken tuning file costs speed, not correctness: say so and run untuned.
+    static std::mutex mutex;
+    static std::set<std::string> warned;
+    const std::lock_guard<std::mutex> lock(mutex);
+    if (warned.insert(path).second)
+      std::fprintf(stderr, "rayonet: warning: %s; using the untuned profile (run `rayonet tune` to rewrite it)\n",
+                   e.what());
+    return untuned_profile(device);
+  }
 }
 
 }  // namespace rayonet

@@ -52,8 +52,20 @@ DeviceProfile gpu_profile(const DeviceInfo& device);
 // unreadable file, bad JSON, an unknown class or parameter, or parameters that cannot run.
 DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device);
 
-// The profile a Context on `device` uses: RAYONET_DEVICE_PROFILE (cpu, gpu, or a profile
-// file's path) when set, else gpu for GPUs and cpu for every other device.
+// The profile of a profile file's JSON text, `where` naming it in errors (origin left empty).
+// Keys other than "class" and "parameters" are errors unless listed in `other_keys`, which
+// the caller reads itself (a tuning file's device fields).
+DeviceProfile parse_profile_json(const std::string& text, const DeviceInfo& device, const std::string& where,
+                                 const std::vector<std::string>& other_keys = {});
+
+// The profile without a tuning file: RAYONET_DEVICE_PROFILE (cpu, gpu, or a profile file's
+// path) when set, else gpu for GPUs and cpu for every other device. `rayonet tune` starts here.
+DeviceProfile untuned_profile(const DeviceInfo& device);
+
+// The profile a Context on `device` uses: RAYONET_DEVICE_PROFILE when set; else the device's
+// tuning file (runtime/tuning_file.hpp) when there is one, written by `rayonet tune`; else
+// untuned_profile. A tuning file that cannot be used is warned about on stderr (once per
+// file and process) and left out.
 DeviceProfile choose_profile(const DeviceInfo& device);
 
 }  // namespace rayonet

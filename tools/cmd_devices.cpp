@@ -14,7 +14,10 @@ namespace rayonet::tools {
 static nlohmann::json profile_json(const DeviceProfile& p) {
   nlohmann::json parameters = nlohmann::json::object();
   for (const auto& [name, value] : p.parameters()) parameters[name] = value;
-  return {{"class", p.device_class}, {"origin", p.origin}, {"parameters", parameters}};
+  const std::string tuned = "tuning file ";
+  const nlohmann::json tuning_file =
+      p.origin.rfind(tuned, 0) == 0 ? nlohmann::json(p.origin.substr(tuned.size())) : nlohmann::json(nullptr);
+  return {{"class", p.device_class}, {"origin", p.origin}, {"tuning_file", tuning_file}, {"parameters", parameters}};
 }
 
 static nlohmann::json device_json(const DeviceInfo& d) {

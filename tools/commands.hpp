@@ -32,5 +32,6 @@ void add_export_command(CLI::App& app, const GlobalOptions& global);
 void add_import_command(CLI::App& app, const GlobalOptions& global);
 void add_plot_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
+void add_tune_command(CLI::App& app, const GlobalOptions& global);
 
 }  // namespace rayonet::tools

@@ -28,6 +28,7 @@ int main(int argc, char** argv) {
   rayonet::tools::add_plot_command(app, global);
   rayonet::tools::add_eval_command(app, global);
   rayonet::tools::add_bench_command(app, global);
+  rayonet::tools::add_tune_command(app, global);
   for (CLI::App* sub : app.get_subcommands({})) sub->fallthrough();
 
   try {

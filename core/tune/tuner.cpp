@@ -1,0 +1,175 @@
+#include "core/tune/tuner.hpp"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+
+#include "runtime/error.hpp"
+
+namespace rayonet::tune {
+
+namespace {
+
+double median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  const std::size_t n = v.size();
+  return n % 2 ? v[n / 2] : 0.5 * (v[n / 2 - 1] + v[n / 2]);
+}
+
+std::string parameters_text(const std::vector<std::pair<std::string, int>>& parameters) {
+  std::string out;
+  for (const auto& [name, value] : parameters) out += (out.empty() ? "" : " ") + name + "=" + std::to_string(value);
+  return out;
+}
+
+// Why `actual` disagrees with `reference`, or empty when it agrees.
+std::string disagreement(const std::vector<float>& actual, const std::vector<float>& reference, double tolerance) {
+  if (actual.size() != reference.size())
+    return std::to_string(actual.size()) + " outputs instead of " + std::to_string(reference.size());
+  double scale = 0;
+  for (float r : reference) scale = std::max(scale, std::fabs(static_cast<double>(r)));
+  const double allowed = tolerance * scale;
+  double worst = 0;
+  std::size_t worst_at = 0;
+  for (std::size_t i = 0; i < actual.size(); ++i) {
+    const double d = std::fabs(static_cast<double>(actual[i]) - reference[i]);
+    if (std::isnan(d) || d > worst) {
+      worst = std::isnan(d) ? INFINITY : d;
+      worst_at = i;
+    }
+  }
+  if (worst <= allowed) return "";
+  return "output " + std::to_string(worst_at) + " is " + std::to_string(actual[worst_at]) + ", the default's " +
+         std::to_string(reference[worst_at]) + " (allowed difference " + std::to_string(allowed) + ")";
+}
+
+DeviceProfile with(const DeviceProfile& base, const Candidate& c) {
+  DeviceProfile p = base;
+  for (const auto& [name, value] : c.parameters) p.set(name, value);
+  return p;
+}
+
+}  // namespace
+
+TuneResult tune(Context& ctx, const std::vector<Family>& families, const TuneOptions& options) {
+  using clock = std::chrono::steady_clock;
+  const auto say = [&](const std::string& line) {
+    if (options.progress) {
+      std::fprintf(options.progress, "%s\n", line.c_str());
+      std::fflush(options.progress);
+    }
+  };
+  TuneResult result;
+  DeviceProfile working = ctx.profile();
+  for (const Family& family : families) {
+    FamilyResult fr;
+    fr.family = family.name;
+    for (const TuneCase& c : family.cases) fr.cases.push_back(c.name);
+    std::vector<DeviceProfile> profiles;
+    fr.candidates.push_back({Candidate{"default", {}}, true, "", {}, 0});
+    profiles.push_back(working);
+    for (const Candidate& c : family.candidates) {
+      try {
+        if (with(working, c).parameters() == working.parameters()) continue;  // the default again
+      } catch (const Error&) {  // an unknown parameter: rejected below
+      }
+      fr.candidates.push_back({c, false, "", {}, 0});
+      profiles.push_back(working);
+    }
+
+    // Untimed first runs: compile, check against the default's outputs.
+    std::vector<std::vector<float>> reference(family.cases.size());
+    for (std::size_t i = 0; i < fr.candidates.size(); ++i) {
+      CandidateResult& cr = fr.candidates[i];
+      const std::string label = family.name + " " + std::to_string(i + 1) + "/" + std::to_string(fr.candidates.size()) +
+                                " " + cr.candidate.name;
+      try {
+        profiles[i] = with(working, cr.candidate);
+        ctx.set_profile(profiles[i]);
+        for (std::size_t k = 0; k < family.cases.size(); ++k) {
+          family.cases[k].run();
+          std::vector<float> out = family.cases[k].output();
+          if (i == 0) {
+            reference[k] = std::move(out);
+            continue;
+          }
+          const std::string why = disagreement(out, reference[k], options.tolerance);
+          if (!why.empty()) throw Error(family.cases[k].name + ": " + why);
+        }
+        cr.accepted = true;
+        say("tune " + label + ": built and checked");
+      } catch (const Error& e) {
+        if (i == 0) {
+          ctx.set_profile(working);
+          throw Error("tune " + family.name + ": the default profile fails: " + e.what());
+        }
+        cr.accepted = false;
+        cr.rejection = e.what();
+        say("tune " + label + ": rejected (" + cr.rejection + ")");
+      }
+    }
+
+    // Timed rounds, candidates interleaved within each round so load changes hit them alike.
+    std::vector<std::vector<std::vector<double>>> times(
+        fr.candidates.size(), std::vector<std::vector<double>>(family.cases.size()));
+    for (int round = 0; round < options.repeats; ++round) {
+      for (std::size_t i = 0; i < fr.candidates.size(); ++i) {
+        if (!fr.candidates[i].accepted) continue;
+        ctx.set_profile(profiles[i]);
+        for (std::size_t k = 0; k < family.cases.size(); ++k) {
+          ctx.finish();
+          const auto t0 = clock::now();
+          family.cases[k].run();
+          ctx.finish();
+          times[i][k].push_back(std::chrono::duration<double, std::milli>(clock::now() - t0).count());
+        }
+      }
+      say("tune " + family.name + ": round " + std::to_string(round + 1) + "/" + std::to_string(options.repeats));
+    }
+    for (std::size_t i = 0; i < fr.candidates.size(); ++i) {
+      CandidateResult& cr = fr.candidates[i];
+      if (!cr.accepted || options.repeats < 1) continue;
+      for (const auto& t : times[i]) cr.case_ms.push_back(median(t));
+      cr.ms = 0;
+      for (double t : cr.case_ms) cr.ms += t;
+    }
+    for (std::size_t i = 1; i < fr.candidates.size(); ++i)
+      if (fr.candidates[i].accepted && fr.candidates[i].ms < fr.candidates[fr.winner].ms) fr.winner = i;
+    if (fr.winner != 0 && fr.candidates[fr.winner].ms >= (1.0 - options.min_gain) * fr.candidates[0].ms) fr.winner = 0;
+    working = profiles[fr.winner];
+    ctx.set_profile(working);
+    say("tune " + family.name + ": " + fr.candidates[fr.winner].candidate.name +
+        (fr.winner == 0 ? "" : " (" + parameters_text(fr.candidates[fr.winner].candidate.parameters) + ")"));
+    result.families.push_back(std::move(fr));
+  }
+  working.origin = "rayonet tune";
+  result.profile = working;
+  ctx.set_profile(working);
+  return result;
+}
+
+nlohmann::json results_json(const TuneResult& result) {
+  nlohmann::json out = nlohmann::json::object();
+  for (const FamilyResult& fr : result.families) {
+    nlohmann::json candidates = nlohmann::json::array();
+    for (const CandidateResult& cr : fr.candidates) {
+      nlohmann::json c = {{"name", cr.candidate.name}, {"parameters", nlohmann::json::object()}};
+      for (const auto& [name, value] : cr.candidate.parameters) c["parameters"][name] = value;
+      if (cr.accepted) {
+        c["ms"] = cr.ms;
+        c["case_ms"] = cr.case_ms;
+      } else {
+        c["rejected"] = cr.rejection;
+      }
+      candidates.push_back(c);
+    }
+    out[fr.family] = {{"cases", fr.cases},
+                      {"winner", fr.candidates[fr.winner].candidate.name},
+                      {"default_ms", fr.candidates[0].ms},
+                      {"winner_ms", fr.candidates[fr.winner].ms},
+                      {"candidates", candidates}};
+  }
+  return out;
+}
+
+}  // namespace rayonet::tune
