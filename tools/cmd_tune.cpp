@@ -28,7 +28,7 @@ void print_table(const tune::TuneResult& result) {
         std::printf("  %s %-44s %10.2f ms  %5.2fx\n", mark, c.candidate.name.c_str(), c.ms,
                     c.ms > 0 ? f.candidates[0].ms / c.ms : 0.0);
       else
-        std::printf("  %s %-44s rejected: %s\n", mark, c.candidate.name.c_str(), c.rejection.c_str());
+        std::printf("  %s %-44s %s\n", mark, c.candidate.name.c_str(), c.rejection.c_str());
     }
   }
   std::printf("* = chosen (a candidate must be %.0f%% faster than the default to replace it); x = default / candidate\n",

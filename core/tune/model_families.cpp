@@ -169,11 +169,10 @@ Family gemm_family(Context& ctx, bool quick) {
                conv_case(ctx, "encoder conv1", 64, 12544, 147),
                conv_case(ctx, "encoder layer1 conv", 64, 3136, 576),
                conv_case(ctx, "encoder layer3 conv", 256, 196, 2304)};
-    f.candidates = {{"gemm_tiled", {{"gemm_local", 0}}},     gemm_local_candidate(64, 64, 16, 16, 16),
-                    gemm_local_candidate(32, 32, 16, 8, 8),  gemm_local_candidate(64, 64, 16, 8, 8),
-                    gemm_local_candidate(64, 64, 32, 8, 8),  gemm_local_candidate(64, 64, 8, 16, 16),
-                    gemm_local_candidate(128, 64, 16, 16, 16), gemm_local_candidate(32, 64, 16, 8, 16),
-                    gemm_local_candidate(32, 32, 32, 4, 4),  gemm_local_candidate(64, 64, 16, 4, 4)};
+    f.candidates = {{"gemm_tiled", {{"gemm_local", 0}}},    gemm_local_candidate(64, 64, 16, 16, 16),
+                    gemm_local_candidate(32, 32, 16, 8, 8), gemm_local_candidate(64, 64, 32, 8, 8),
+                    gemm_local_candidate(128, 64, 16, 16, 16), gemm_local_candidate(32, 32, 32, 4, 4),
+                    gemm_local_candidate(64, 64, 16, 4, 4)};
   }
   return f;
 }

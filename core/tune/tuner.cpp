@@ -66,18 +66,24 @@ TuneResult tune(Context& ctx, const std::vector<Family>& families, const TuneOpt
     fr.family = family.name;
     for (const TuneCase& c : family.cases) fr.cases.push_back(c.name);
     std::vector<DeviceProfile> profiles;
-    fr.candidates.push_back({Candidate{"default", {}}, true, "", {}, 0});
+    const auto result_of = [](const Candidate& c) {
+      CandidateResult r;
+      r.candidate = c;
+      return r;
+    };
+    fr.candidates.push_back(result_of(Candidate{"default", {}}));
     profiles.push_back(working);
     for (const Candidate& c : family.candidates) {
       try {
         if (with(working, c).parameters() == working.parameters()) continue;  // the default again
       } catch (const Error&) {  // an unknown parameter: rejected below
       }
-      fr.candidates.push_back({c, false, "", {}, 0});
+      fr.candidates.push_back(result_of(c));
       profiles.push_back(working);
     }
 
-    // Untimed first runs: compile, check against the default's outputs.
+    // An untimed first run of each case compiles and is checked against the default's outputs;
+    // a second, timed, prunes candidates far slower than the default.
     std::vector<std::vector<float>> reference(family.cases.size());
     for (std::size_t i = 0; i < fr.candidates.size(); ++i) {
       CandidateResult& cr = fr.candidates[i];
@@ -96,16 +102,33 @@ TuneResult tune(Context& ctx, const std::vector<Family>& families, const TuneOpt
           const std::string why = disagreement(out, reference[k], options.tolerance);
           if (!why.empty()) throw Error(family.cases[k].name + ": " + why);
         }
+        cr.first_ms = 0;
+        for (const TuneCase& c : family.cases) {
+          ctx.finish();
+          const auto t0 = clock::now();
+          c.run();
+          ctx.finish();
+          cr.first_ms += std::chrono::duration<double, std::milli>(clock::now() - t0).count();
+        }
+        const double limit = options.prune_factor * fr.candidates[0].first_ms;
+        if (i > 0 && options.prune_factor > 0 && cr.first_ms > limit &&
+            cr.first_ms - fr.candidates[0].first_ms > options.prune_min_ms) {
+          cr.rejection = "pruned: " + std::to_string(cr.first_ms) + " ms in its first timed run, over " +
+                         std::to_string(options.prune_factor) + " x the default's " +
+                         std::to_string(fr.candidates[0].first_ms) + " ms";
+          say("tune " + label + ": " + cr.rejection);
+          continue;
+        }
         cr.accepted = true;
-        say("tune " + label + ": built and checked");
+        say("tune " + label + ": built and checked, " + std::to_string(cr.first_ms) + " ms");
       } catch (const Error& e) {
         if (i == 0) {
           ctx.set_profile(working);
           throw Error("tune " + family.name + ": the default profile fails: " + e.what());
         }
         cr.accepted = false;
-        cr.rejection = e.what();
-        say("tune " + label + ": rejected (" + cr.rejection + ")");
+        cr.rejection = std::string("rejected: ") + e.what();
+        say("tune " + label + ": " + cr.rejection);
       }
     }
 

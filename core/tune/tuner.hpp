@@ -45,6 +45,12 @@ struct TuneOptions {
   // A candidate's outputs agree when every |value - reference| <= tolerance * max |reference|
   // of that case (the kernels are written to give the same bits; this allows a last place).
   double tolerance = 1e-5;
+  // After its check, every case runs once more, timed; a candidate that takes more than
+  // prune_factor x the default's time there, and prune_min_ms more, is left out of the rounds
+  // (prune_factor 0: none is). One run is noisy: only clearly slow candidates, whose rounds
+  // would cost the most, are pruned.
+  double prune_factor = 2.0;
+  double prune_min_ms = 20.0;
   std::FILE* progress = nullptr;  // a line per step when set
 };
 
@@ -52,6 +58,7 @@ struct CandidateResult {
   Candidate candidate;
   bool accepted = false;
   std::string rejection;        // why not, when not accepted
+  double first_ms = 0;          // the timed run after the check, summed over the cases
   std::vector<double> case_ms;  // median per case, when accepted
   double ms = 0;                // the sum of case_ms
 };
@@ -72,7 +79,8 @@ struct TuneResult {
 // set for the families after it, and ctx ends with the result's profile. Compiling a program
 // and a new local size happen in an untimed first run of every case (the output check). A
 // candidate the device rejects, whose program fails to build or whose launches fail, or whose
-// outputs disagree, is reported and never chosen. Throws Error when the default itself fails.
+// outputs disagree, is reported and never chosen; so is one pruned as far slower than the
+// default (TuneOptions::prune_factor). Throws Error when the default itself fails.
 TuneResult tune(Context& ctx, const std::vector<Family>& families, const TuneOptions& options);
 
 // The result as the tuning file's "results": per family, every candidate with its time or its

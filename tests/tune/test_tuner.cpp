@@ -23,11 +23,12 @@ namespace {
 // A ReLU whose work and result follow pointwise_local: 64 runs it four times, 32 once but
 // scales the result by 2 (a fast, wrong candidate), every other value (the default 256) 20 times.
 tune::Family relu_family(Context& ctx) {
-  auto x = std::make_shared<Tensor>(Tensor::from_host(ctx, {1 << 16}, testing::random_vector(1 << 16, 1)));
-  auto y = std::make_shared<Tensor>(Tensor::zeros(ctx, {1 << 16}));
+  // Large enough that a run takes milliseconds, well above the scheduling noise of a loaded machine.
+  auto x = std::make_shared<Tensor>(Tensor::from_host(ctx, {1 << 20}, testing::random_vector(1 << 20, 1)));
+  auto y = std::make_shared<Tensor>(Tensor::zeros(ctx, {1 << 20}));
   tune::Family f;
   f.name = "relu";
-  f.cases = {{"relu 65536",
+  f.cases = {{"relu 1048576",
               [&ctx, x, y] {
                 const int local = ctx.profile().pointwise_local;
                 const int runs = local == 64 ? 4 : local == 32 ? 1 : 20;
@@ -66,7 +67,7 @@ TEST(Tuner, ChoosesTheFastestAgreeingCandidateAndAFreshContextLoadsIt) {
   EXPECT_EQ(f.candidates[f.winner].candidate.name, "local 64");
   EXPECT_LT(f.candidates[1].ms, f.candidates[0].ms);
   EXPECT_FALSE(f.candidates[2].accepted);
-  EXPECT_NE(f.candidates[2].rejection.find("relu 65536: output"), std::string::npos) << f.candidates[2].rejection;
+  EXPECT_NE(f.candidates[2].rejection.find("relu 1048576: output"), std::string::npos) << f.candidates[2].rejection;
   EXPECT_FALSE(f.candidates[3].accepted);
   EXPECT_NE(f.candidates[3].rejection.find("pointwise_local"), std::string::npos) << f.candidates[3].rejection;
   EXPECT_FALSE(f.candidates[4].accepted);
@@ -89,10 +90,9 @@ TEST(Tuner, KeepsTheDefaultWhenNoCandidateIsClearlyFaster) {
   Context ctx(testing::device().device(), ContextOptions{});
   const DeviceProfile before = ctx.profile();
   tune::Family f = relu_family(ctx);
-  f.candidates = {{"local 128", {{"pointwise_local", 128}}}};  // the default's work
+  f.candidates = {{"local 64", {{"pointwise_local", 64}}}};  // a fifth of the default's work
   tune::TuneOptions options;
-  options.repeats = 3;
-  options.min_gain = 0.5;  // asks for twice as fast
+  options.min_gain = 0.99;  // asks for a hundred times faster
   const tune::TuneResult result = tune::tune(ctx, {f}, options);
   ASSERT_TRUE(result.families[0].candidates[1].accepted) << result.families[0].candidates[1].rejection;
   EXPECT_EQ(result.families[0].winner, 0u);
