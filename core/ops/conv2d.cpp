@@ -23,8 +23,8 @@ struct Geometry {
   int stride, pad;
   std::int64_t k() const { return cin * kh * kw; }  // GEMM depth of the forward pass
   std::int64_t p() const { return oh * ow; }        // output pixels per image
-  // A 1x1 stride-1 unpadded conv's column matrix is x itself, which the backward passes read
-  // in place.
+  // A 1x1 stride-1 unpadded conv's column matrix is x itself: its data gradient's product
+  // writes dx directly, with no col2im.
   bool needs_im2col() const { return !(kh == 1 && kw == 1 && stride == 1 && pad == 0); }
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
@@ -64,13 +64,14 @@ std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
   return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
 }
 
-// colT[0 .. count) = the transposed im2col (rows = output pixels) of images [first, first +
-// count) of x.
-void im2col_rows(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
-                 const Tensor& col) {
-  ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-             {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
-             i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+// im2col of images [first, first + count) of x into panels (the forward GEMM's op(B) per
+// image, image_stride floats apart).
+void im2col_panels(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
+                   const PanelLayout& panels, const Tensor& col) {
+  ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+             {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
+             i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
+             col.offset());
 }
 
 }  // namespace
@@ -114,10 +115,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   const std::int64_t y_stride = g.cout * g.p();
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-               {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
-               i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
-               col.offset());
+    im2col_panels(ctx, g, x, first, count, panels, col);
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(), {&y.buffer(), first * y_stride, g.p()},
                                 y_stride, count);
   }
@@ -136,22 +134,28 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   s.k = g.cout;
   s.trans_a = Transpose::Yes;
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
-  const std::int64_t dy_stride = g.cout * g.p();
-  if (!g.needs_im2col()) {
-    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), 0, g.p()}, dy_stride,
-                         {&dx.buffer(), 0, g.p()}, g.cin * g.p(), g.n);
-    return dx;
-  }
+  // dy is copied into the GEMM's panels by the forward's im2col with a 1x1 geometry over dy:
+  // read in place, a wide dy (conv_local, 256 x 12544 per image) ran the product at a third of
+  // its packed speed. A 1x1 stride-1 conv's dcol is dx itself.
+  const Geometry dy_geometry{g.n, g.cout, g.oh, g.ow, g.cout, 1, 1, g.oh, g.ow, 1, 0};
+  const PanelLayout dy_panels = gemm_panel_layout(g.cout, g.p());
   const std::int64_t chunk = chunk_images(g, params);
-  const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
-  cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
+  const Tensor dy_col = Tensor::empty(ctx, {chunk, dy_panels.floats()});
+  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, g.k(), g.p()}) : Tensor();
+  const std::int64_t x_stride = g.cin * g.h * g.w;
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
-                         {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
-    ctx.launch(col2im, {sz(g.w), sz(g.h), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad,
-               i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
-               i32(dx.offset() + first * g.cin * g.h * g.w));
+    im2col_panels(ctx, dy_geometry, dy, first, count, dy_panels, dy_col);
+    if (!g.needs_im2col()) {
+      gemm_strided_batched_panels(ctx, s, w_ref, 0, dy_col.buffer(), 0, dy_panels.floats(),
+                                  {&dx.buffer(), first * x_stride, g.p()}, x_stride, count);
+      continue;
+    }
+    gemm_strided_batched_panels(ctx, s, w_ref, 0, dy_col.buffer(), 0, dy_panels.floats(), {&col.buffer(), 0, g.p()},
+                                g.k() * g.p(), count);
+    ctx.launch(ctx.kernel("conv2d.cl", "col2im", g.options()), {sz(g.w), sz(g.h), sz(count * g.cin)},
+               {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), col.buffer(), col.offset(),
+               dx.buffer(), i32(dx.offset() + first * x_stride));
   }
   return dx;
 }
@@ -165,31 +169,36 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
-  // dW [Cout, K] (+)= dy_n [Cout, P] x col_n^T [P, K], one image at a time. With im2col the
-  // columns are written already transposed (im2col_rows), so the product reads them in place.
+  // dW [Cout, K] (+)= dy_c [Cout, count * P] x colT_c [count * P, K] for each chunk c of
+  // images, in order: one product whose depth runs over every pixel of the chunk, which the
+  // GEMM splits over both cores where its tiles are few (a product per image, K = P, left the
+  // small layers' products at a third of OpenBLAS's). The columns are written transposed and
+  // straight into the GEMM's panels (1x1 stride-1 convs too: their x needs the transpose), and
+  // dy of a chunk of several images copied into one matrix.
+  const std::int64_t chunk = chunk_images(g, params);
+  const Tensor col = Tensor::empty(ctx, {gemm_panel_layout(chunk * g.p(), g.k()).floats()});
+  const Tensor dy_rows = chunk > 1 ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
+  cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
   GemmShape s;
   s.m = g.cout;
   s.n = g.k();
-  s.k = g.p();
   const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
-  if (!g.needs_im2col()) {
-    s.trans_b = Transpose::Yes;
-    for (std::int64_t image = 0; image < g.n; ++image) {
-      s.beta = image == 0 ? 0.0f : 1.0f;
-      gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
+  for (std::int64_t first = 0; first < g.n; first += chunk) {
+    const std::int64_t count = std::min(chunk, g.n - first);
+    s.k = count * g.p();
+    s.beta = first == 0 ? 0.0f : 1.0f;
+    const PanelLayout panels = gemm_panel_layout(s.k, s.n);
+    ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w),
+               g.pad, i32(g.oh), i32(g.ow), i32(panels.width), i32(s.k), x.buffer(),
+               i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+    MatrixRef dy_ref{&dy.buffer(), first * g.cout * g.p(), g.p()};
+    if (count > 1) {
+      ctx.launch(ctx.kernel("conv2d.cl", "batch_rows", g.options()), {sz(g.p()), sz(g.cout), sz(count)},
+                 {kLocal, 1, 1}, i32(g.cout), i32(g.p()), i32(count), dy.buffer(),
+                 i32(dy.offset() + first * g.cout * g.p()), dy_rows.buffer(), dy_rows.offset());
+      dy_ref = {&dy_rows.buffer(), 0, s.k};
     }
-  } else {
-    const std::int64_t chunk = chunk_images(g, params);
-    const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
-    for (std::int64_t first = 0; first < g.n; first += chunk) {
-      const std::int64_t count = std::min(chunk, g.n - first);
-      im2col_rows(ctx, g, x, first, count, col);
-      for (std::int64_t i = 0; i < count; ++i) {
-        s.beta = first + i == 0 ? 0.0f : 1.0f;
-        gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
-             dw_ref);
-      }
-    }
+    gemm_strided_batched_panels(ctx, s, dy_ref, 0, col.buffer(), 0, 0, dw_ref, 0, 1);
   }
   if (with_bias)
     ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
