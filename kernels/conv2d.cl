@@ -3,9 +3,8 @@
 // pixel under kernel tap (kh, kw) of output pixel p (zero where it falls into the padding).
 //   im2col_panels:      x -> col, laid out as the panels the forward GEMM reads (with a 1x1
 //                       geometry also dy -> the data gradient's panels)
-//   im2col_rows_panels: x -> col^T (rows = output pixels of a chunk of images) as the panels
-//                       the weight gradient reads
-//   batch_rows:         dy of a chunk of images -> one [C, images * P] matrix (weight gradient)
+//   im2col_rows_panels: x -> col^T (rows = output pixels) as the panels of the weight
+//                       gradient's products, one per block of pixels of one image
 //   col2im:             col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
 // (The bias kernels, which no kernel size changes, are in conv2d_bias.cl.)
 // All sums run in a fixed order: no atomics, bitwise-reproducible results.
@@ -51,23 +50,25 @@ __kernel void im2col_panels(const int C, const int H, const int W, const int pad
   }
 }
 
-// The transpose of im2col (rows = output pixels of a whole chunk of images) in the GEMM's
-// panel layout: entry (n * P + p, r) at (r / width) * rows * width + (n * P + p) * width +
-// r % width, rows = count * P. It is op(B) of the weight gradient dW = dy_chunk colT_chunk,
-// whose depth runs over every pixel of the chunk, so one product (split over its long K)
-// covers the chunk and reads the columns without a packing pass. Work-item (ow, oh, n * C + c)
-// writes its KH * KW entries; those of the last channel also zero the last panel's lanes past
-// K in their row.
+// The transpose of im2col (rows = output pixels), cut into blocks of at most `depth` pixels of
+// one image, each block in the GEMM's panel layout of its own (core/ops/gemm.hpp:
+// gemm_panel_layout(rows of the block, K)): the B operands of the weight gradient's products
+// dW += dy_block colT_block, read without a packing pass. A block starts at its first row
+// (n * P + p0) times padded_k (K rounded up to whole panels) floats; entry (p, r) lies at
+// (r / width) * rows * width + (p - p0) * width + r % width in it. Work-item (ow, oh, n * C +
+// c) writes its KH * KW entries; those of the last channel also zero the last panel's lanes
+// past K in their row.
 __kernel void im2col_rows_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
-                                 const int width, const int rows, __global const float* x, const int x_off,
-                                 __global float* col, const int col_off) {
+                                 const int width, const int depth, const int padded_k, __global const float* x,
+                                 const int x_off, __global float* col, const int col_off) {
   const int ow = get_global_id(0);
   const int oh = get_global_id(1);
   const int nc = get_global_id(2);
   if (ow >= OW || oh >= OH) return;
-  const int n = nc / C, c = nc % C, K = C * KH * KW, row = n * OH * OW + oh * OW + ow;
+  const int n = nc / C, c = nc % C, K = C * KH * KW, P = OH * OW, p = oh * OW + ow;
+  const int p0 = p / depth * depth, rows = min(depth, P - p0);
   __global const float* src = x + x_off + nc * H * W;
-  __global float* dst = col + col_off + row * width;
+  __global float* dst = col + col_off + (n * P + p0) * padded_k + (p - p0) * width;
   for (int kh = 0; kh < KH; ++kh) {
     const int h = oh * STRIDE - pad + kh;
     for (int kw = 0; kw < KW; ++kw) {
@@ -79,17 +80,6 @@ __kernel void im2col_rows_panels(const int C, const int H, const int W, const in
     __global float* last = dst + (K / width) * rows * width;
     for (int q = K % width; q < width; ++q) last[q] = 0.0f;
   }
-}
-
-// dy of `count` images [count][C][P] as one [C, count * P] matrix: the A operand of the
-// weight gradient, whose depth runs over the pixels of every image of the chunk.
-__kernel void batch_rows(const int C, const int P, const int count, __global const float* dy, const int dy_off,
-                         __global float* rows, const int rows_off) {
-  const int p = get_global_id(0);
-  const int c = get_global_id(1);
-  const int n = get_global_id(2);
-  if (p >= P || c >= C) return;
-  rows[rows_off + c * count * P + n * P + p] = dy[dy_off + (n * C + c) * P + p];
 }
 
 // Work-item (w, h, n * C + c) sums the column entries that im2col copied from input pixel

@@ -17,6 +17,13 @@ using detail::check_shape;
 // where the kernel indexes a plane in 2-D, so that no index needs a division.
 constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
+// The most pixels of one image a weight gradient product sums (its GEMM depth): the GEMM's
+// speed falls with a long depth, and many short products pay a launch each. Measured on
+// the ResNet-18 shapes (CPU time per call, PoCL, 2-core EPYC): depths 128-512 within a few
+// percent of each other, whole images (P = 3136 at layer1) 15-20% slower, and products
+// spanning several images (depth 1568 at layer3) at less than half the speed.
+constexpr std::int64_t kWeightGradDepth = 512;
+
 // Every size of one convolution, checked.
 struct Geometry {
   std::int64_t n, cin, h, w, cout, kh, kw, oh, ow;
@@ -169,15 +176,14 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
-  // dW [Cout, K] (+)= dy_c [Cout, count * P] x colT_c [count * P, K] for each chunk c of
-  // images, in order: one product whose depth runs over every pixel of the chunk, which the
-  // GEMM splits over both cores where its tiles are few (a product per image, K = P, left the
-  // small layers' products at a third of OpenBLAS's). The columns are written transposed and
-  // straight into the GEMM's panels (1x1 stride-1 convs too: their x needs the transpose), and
-  // dy of a chunk of several images copied into one matrix.
+  // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
+  // kWeightGradDepth pixels of one image, in order. The columns are written transposed,
+  // straight into each block's GEMM panels (1x1 stride-1 convs too: their x needs the
+  // transpose, which the GEMM's own packing did before), and dy is read in place.
   const std::int64_t chunk = chunk_images(g, params);
-  const Tensor col = Tensor::empty(ctx, {gemm_panel_layout(chunk * g.p(), g.k()).floats()});
-  const Tensor dy_rows = chunk > 1 ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
+  const PanelLayout row_panels = gemm_panel_layout(1, g.k());
+  const std::int64_t padded_k = row_panels.panels * row_panels.width;
+  const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
   cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
   GemmShape s;
   s.m = g.cout;
@@ -185,20 +191,16 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    s.k = count * g.p();
-    s.beta = first == 0 ? 0.0f : 1.0f;
-    const PanelLayout panels = gemm_panel_layout(s.k, s.n);
     ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w),
-               g.pad, i32(g.oh), i32(g.ow), i32(panels.width), i32(s.k), x.buffer(),
+               g.pad, i32(g.oh), i32(g.ow), i32(row_panels.width), i32(kWeightGradDepth), i32(padded_k), x.buffer(),
                i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
-    MatrixRef dy_ref{&dy.buffer(), first * g.cout * g.p(), g.p()};
-    if (count > 1) {
-      ctx.launch(ctx.kernel("conv2d.cl", "batch_rows", g.options()), {sz(g.p()), sz(g.cout), sz(count)},
-                 {kLocal, 1, 1}, i32(g.cout), i32(g.p()), i32(count), dy.buffer(),
-                 i32(dy.offset() + first * g.cout * g.p()), dy_rows.buffer(), dy_rows.offset());
-      dy_ref = {&dy_rows.buffer(), 0, s.k};
-    }
-    gemm_strided_batched_panels(ctx, s, dy_ref, 0, col.buffer(), 0, 0, dw_ref, 0, 1);
+    for (std::int64_t i = 0; i < count; ++i)
+      for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
+        s.k = std::min(kWeightGradDepth, g.p() - p0);
+        s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
+        gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0,
+                                    col.buffer(), (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
+      }
   }
   if (with_bias)
     ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),

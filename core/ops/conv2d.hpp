@@ -3,7 +3,7 @@
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
 // Implemented as im2col + GEMM over chunks of images: the forward and the data gradient (a
 // GEMM, then a gather col2im unless the conv is 1x1 stride-1 unpadded) one product per image,
-// the weight gradient one product per chunk whose depth runs over every pixel of the chunk.
+// the weight gradient one product per block of at most 512 pixels of one image.
 // Every sum runs in a fixed order, so every result is bitwise reproducible. Each function
 // throws Error on invalid shapes or parameters before anything is enqueued.
 #pragma once
@@ -44,8 +44,8 @@ struct Conv2dWeightGrads {
   Tensor bias;    // [Cout]; empty unless requested
 };
 
-// Gradients of the weight (and of the bias when with_bias) from x and dy. The chunks of
-// images are summed in order, each in the GEMM's fixed order over its pixels.
+// Gradients of the weight (and of the bias when with_bias) from x and dy. Images are summed
+// in order 0, 1, ..., N - 1, each in blocks of pixels in order.
 Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
                                           bool with_bias, const Conv2dParams& params);
 
