@@ -50,36 +50,43 @@ __kernel void im2col_panels(const int C, const int H, const int W, const int pad
   }
 }
 
-// The transpose of im2col (rows = output pixels), cut into blocks of at most `depth` pixels of
-// one image, each block in the GEMM's panel layout of its own (core/ops/gemm.hpp:
+// The transpose of im2col (rows = output pixels), cut into blocks of at most 2^depth_shift
+// pixels of one image, each block in the GEMM's panel layout of its own (core/ops/gemm.hpp:
 // gemm_panel_layout(rows of the block, K)): the B operands of the weight gradient's products
 // dW += dy_block colT_block, read without a packing pass. A block starts at its first row
 // (n * P + p0) times padded_k (K rounded up to whole panels) floats; entry (p, r) lies at
-// (r / width) * rows * width + (p - p0) * width + r % width in it. Work-item (ow, oh, n * C +
+// (r / width) * rows * width + (p - p0) * width + r % width in it, width = 2^width_shift. Work-item (ow, oh, n * C +
 // c) writes its KH * KW entries; those of the last channel also zero the last panel's lanes
 // past K in their row.
 __kernel void im2col_rows_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
-                                 const int width, const int depth, const int padded_k, __global const float* x,
-                                 const int x_off, __global float* col, const int col_off) {
+                                 const int width_shift, const int depth_shift, const int padded_k,
+                                 __global const float* x, const int x_off, __global float* col, const int col_off) {
   const int ow = get_global_id(0);
   const int oh = get_global_id(1);
   const int nc = get_global_id(2);
   if (ow >= OW || oh >= OH) return;
-  const int n = nc / C, c = nc % C, K = C * KH * KW, P = OH * OW, p = oh * OW + ow;
-  const int p0 = p / depth * depth, rows = min(depth, P - p0);
+  const int n = nc / C, c = nc % C, P = OH * OW, p = oh * OW + ow, width = 1 << width_shift;
+  const int p0 = p >> depth_shift << depth_shift, rows = min(1 << depth_shift, P - p0);
   __global const float* src = x + x_off + nc * H * W;
-  __global float* dst = col + col_off + (n * P + p0) * padded_k + (p - p0) * width;
+  // The taps' entries r = c * KH * KW + t are consecutive lanes: the first found by shifts
+  // (integer divisions, scalar on a CPU, cost more than the copy), the others step on.
+  const int r0 = c * KH * KW;
+  int q = r0 & (width - 1);
+  __global float* dst = col + col_off + (n * P + p0) * padded_k + ((r0 >> width_shift) * rows + p - p0) * width;
   for (int kh = 0; kh < KH; ++kh) {
     const int h = oh * STRIDE - pad + kh;
     for (int kw = 0; kw < KW; ++kw) {
-      const int w = ow * STRIDE - pad + kw, r = c * KH * KW + kh * KW + kw;
-      dst[(r / width) * rows * width + r % width] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+      const int w = ow * STRIDE - pad + kw;
+      dst[q] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+      if (++q == width) {
+        q = 0;
+        dst += rows * width;
+      }
     }
   }
-  if (c == C - 1 && K % width != 0) {
-    __global float* last = dst + (K / width) * rows * width;
-    for (int q = K % width; q < width; ++q) last[q] = 0.0f;
-  }
+  // dst and q now point just past lane K - 1 in the last channel's row.
+  if (c == C - 1)
+    for (; q > 0 && q < width; ++q) dst[q] = 0.0f;
 }
 
 // Work-item (w, h, n * C + c) sums the column entries that im2col copied from input pixel

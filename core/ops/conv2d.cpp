@@ -22,6 +22,7 @@ constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 // the ResNet-18 shapes (CPU time per call, PoCL, 2-core EPYC): depths 128-512 within a few
 // percent of each other, whole images (P = 3136 at layer1) 15-20% slower, and products
 // spanning several images (depth 1568 at layer3) at less than half the speed.
+// A power of two, as the panel width is: im2col_rows_panels divides by both with shifts.
 constexpr std::int64_t kWeightGradDepth = 512;
 
 // Every size of one convolution, checked.
@@ -65,6 +66,8 @@ Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dPa
 
 int i32(std::int64_t v) { return static_cast<int>(v); }
 std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
+// log2 of a power of two (the kernels divide by it with shifts).
+int shift_of(std::int64_t v) { return __builtin_ctzll(static_cast<unsigned long long>(v)); }
 
 // Images per im2col chunk, within the workspace limit but at least one.
 std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
@@ -192,8 +195,8 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w),
-               g.pad, i32(g.oh), i32(g.ow), i32(row_panels.width), i32(kWeightGradDepth), i32(padded_k), x.buffer(),
-               i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+               g.pad, i32(g.oh), i32(g.ow), shift_of(row_panels.width), shift_of(kWeightGradDepth), i32(padded_k),
+               x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
     for (std::int64_t i = 0; i < count; ++i)
       for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
         s.k = std::min(kWeightGradDepth, g.p() - p0);
