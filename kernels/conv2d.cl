@@ -1,8 +1,7 @@
 // Conv2d helpers around GEMM, NCHW, fp32. The convolution itself is a GEMM over the column
 // matrix col[n][r][p], r = (c * KH + kh) * KW + kw, p = oh * OW + ow, which holds the input
 // pixel under kernel tap (kh, kw) of output pixel p (zero where it falls into the padding).
-//   im2col_panels:      x -> col, laid out as the panels the forward GEMM reads (with a 1x1
-//                       geometry also dy -> the data gradient's panels)
+//   im2col_panels:      x -> col, laid out as the panels the forward GEMM reads
 //   im2col_rows_panels: x -> col^T (rows = output pixels) as the panels of the weight
 //                       gradient's products, one per block of pixels of one image
 //   col2im:             col -> dx as a gather: each input pixel sums its taps in (kh, kw) order

@@ -74,16 +74,6 @@ std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
   return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
 }
 
-// im2col of images [first, first + count) of x into panels (the forward GEMM's op(B) per
-// image, image_stride floats apart).
-void im2col_panels(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
-                   const PanelLayout& panels, const Tensor& col) {
-  ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-             {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
-             i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
-             col.offset());
-}
-
 }  // namespace
 
 std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding) {
@@ -125,7 +115,10 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   const std::int64_t y_stride = g.cout * g.p();
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    im2col_panels(ctx, g, x, first, count, panels, col);
+    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+               {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
+               i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
+               col.offset());
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(), {&y.buffer(), first * y_stride, g.p()},
                                 y_stride, count);
   }
@@ -144,28 +137,22 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   s.k = g.cout;
   s.trans_a = Transpose::Yes;
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
-  // dy is copied into the GEMM's panels by the forward's im2col with a 1x1 geometry over dy:
-  // read in place, a wide dy (conv_local, 256 x 12544 per image) ran the product at a third of
-  // its packed speed. A 1x1 stride-1 conv's dcol is dx itself.
-  const Geometry dy_geometry{g.n, g.cout, g.oh, g.ow, g.cout, 1, 1, g.oh, g.ow, 1, 0};
-  const PanelLayout dy_panels = gemm_panel_layout(g.cout, g.p());
+  const std::int64_t dy_stride = g.cout * g.p();
+  if (!g.needs_im2col()) {
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), 0, g.p()}, dy_stride,
+                         {&dx.buffer(), 0, g.p()}, g.cin * g.p(), g.n);
+    return dx;
+  }
   const std::int64_t chunk = chunk_images(g, params);
-  const Tensor dy_col = Tensor::empty(ctx, {chunk, dy_panels.floats()});
-  const Tensor col = g.needs_im2col() ? Tensor::empty(ctx, {chunk, g.k(), g.p()}) : Tensor();
-  const std::int64_t x_stride = g.cin * g.h * g.w;
+  const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
+  cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    im2col_panels(ctx, dy_geometry, dy, first, count, dy_panels, dy_col);
-    if (!g.needs_im2col()) {
-      gemm_strided_batched_panels(ctx, s, w_ref, 0, dy_col.buffer(), 0, dy_panels.floats(),
-                                  {&dx.buffer(), first * x_stride, g.p()}, x_stride, count);
-      continue;
-    }
-    gemm_strided_batched_panels(ctx, s, w_ref, 0, dy_col.buffer(), 0, dy_panels.floats(), {&col.buffer(), 0, g.p()},
-                                g.k() * g.p(), count);
-    ctx.launch(ctx.kernel("conv2d.cl", "col2im", g.options()), {sz(g.w), sz(g.h), sz(count * g.cin)},
-               {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), col.buffer(), col.offset(),
-               dx.buffer(), i32(dx.offset() + first * x_stride));
+    gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
+                         {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
+    ctx.launch(col2im, {sz(g.w), sz(g.h), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad,
+               i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
+               i32(dx.offset() + first * g.cin * g.h * g.w));
   }
   return dx;
 }
