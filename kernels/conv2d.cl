@@ -54,9 +54,9 @@ __kernel void im2col_panels(const int C, const int H, const int W, const int pad
 // gemm_panel_layout(rows of the block, K)): the B operands of the weight gradient's products
 // dW += dy_block colT_block, read without a packing pass. A block starts at its first row
 // (n * P + p0) times padded_k (K rounded up to whole panels) floats; entry (p, r) lies at
-// (r / width) * rows * width + (p - p0) * width + r % width in it, width = 2^width_shift. Work-item (ow, oh, n * C +
-// c) writes its KH * KW entries; those of the last channel also zero the last panel's lanes
-// past K in their row.
+// (r / width) * rows * width + (p - p0) * width + r % width in it, width = 2^width_shift.
+// Work-item (ow, oh, n * C + c) writes its KH * KW entries; those of the last channel also
+// zero the last panel's lanes past K in their row.
 __kernel void im2col_rows_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
                                  const int width_shift, const int depth_shift, const int padded_k,
                                  __global const float* x, const int x_off, __global float* col, const int col_off) {

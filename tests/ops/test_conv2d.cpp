@@ -138,7 +138,8 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
 // with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1
-// (the weight gradient's product spans a chunk; the 1x1 stride-1 data gradient writes dx by chunk).
+// (1x1 convs too: their weight gradient writes its columns per chunk). At 33x33, stride 1, an
+// image has 1089 pixels: the weight gradient sums it in blocks of 512, 512 and 65.
 INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
