@@ -31,8 +31,8 @@ struct Geometry {
   int stride, pad;
   std::int64_t k() const { return cin * kh * kw; }  // GEMM depth of the forward pass
   std::int64_t p() const { return oh * ow; }        // output pixels per image
-  // A 1x1 stride-1 unpadded conv's column matrix is x itself: its data gradient's product
-  // writes dx directly, with no col2im.
+  // A 1x1 stride-1 unpadded conv's column matrix is x itself, which the backward passes read
+  // in place.
   bool needs_im2col() const { return !(kh == 1 && kw == 1 && stride == 1 && pad == 0); }
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
@@ -166,31 +166,41 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
-  // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
-  // kWeightGradDepth pixels of one image, in order. The columns are written transposed,
-  // straight into each block's GEMM panels (1x1 stride-1 convs too: their x needs the
-  // transpose, which the GEMM's own packing did before), and dy is read in place.
-  const std::int64_t chunk = chunk_images(g, params);
-  const PanelLayout row_panels = gemm_panel_layout(1, g.k());
-  const std::int64_t padded_k = row_panels.panels * row_panels.width;
-  const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
-  cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
   GemmShape s;
   s.m = g.cout;
   s.n = g.k();
   const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
-  for (std::int64_t first = 0; first < g.n; first += chunk) {
-    const std::int64_t count = std::min(chunk, g.n - first);
-    ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w),
-               g.pad, i32(g.oh), i32(g.ow), shift_of(row_panels.width), shift_of(kWeightGradDepth), i32(padded_k),
-               x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
-    for (std::int64_t i = 0; i < count; ++i)
-      for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
-        s.k = std::min(kWeightGradDepth, g.p() - p0);
-        s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
-        gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0,
-                                    col.buffer(), (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
-      }
+  if (!g.needs_im2col()) {
+    // dW (+)= dy_n [Cout, P] x x_n^T [P, Cin], one image at a time: the GEMM packs x_n and
+    // splits the long P over the cores (conv_local: 5-15% faster than the blocks below).
+    s.k = g.p();
+    s.trans_b = Transpose::Yes;
+    for (std::int64_t image = 0; image < g.n; ++image) {
+      s.beta = image == 0 ? 0.0f : 1.0f;
+      gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
+    }
+  } else {
+    // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
+    // kWeightGradDepth pixels of one image, in order. The columns are written transposed,
+    // straight into each block's GEMM panels, and dy is read in place.
+    const std::int64_t chunk = chunk_images(g, params);
+    const PanelLayout row_panels = gemm_panel_layout(1, g.k());
+    const std::int64_t padded_k = row_panels.panels * row_panels.width;
+    const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
+    cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
+    for (std::int64_t first = 0; first < g.n; first += chunk) {
+      const std::int64_t count = std::min(chunk, g.n - first);
+      ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h),
+                 i32(g.w), g.pad, i32(g.oh), i32(g.ow), shift_of(row_panels.width), shift_of(kWeightGradDepth),
+                 i32(padded_k), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      for (std::int64_t i = 0; i < count; ++i)
+        for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
+          s.k = std::min(kWeightGradDepth, g.p() - p0);
+          s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
+          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0,
+                                      col.buffer(), (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
+        }
+    }
   }
   if (with_bias)
     ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
