@@ -19,11 +19,11 @@ constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
 // The most pixels of one image a weight gradient product sums (its GEMM depth): the GEMM's
 // speed falls with a long depth, and many short products pay a launch each. Measured on
-// the ResNet-18 shapes (CPU time per call, PoCL, 2-core EPYC): depths 128-512 within a few
-// percent of each other, whole images (P = 3136 at layer1) 15-20% slower, and products
-// spanning several images (depth 1568 at layer3) at less than half the speed.
+// the ResNet-18 shapes (CPU time per call, PoCL, 2-core EPYC): 256 against 512, 1024 and
+// 2048 was 5-15% faster at layer1 and layer2 and even at conv1 (P = 12544, 49 products per
+// image); products spanning several images (depth 1568 at layer3) ran at half the speed.
 // A power of two, as the panel width is: im2col_rows_panels divides by both with shifts.
-constexpr std::int64_t kWeightGradDepth = 512;
+constexpr std::int64_t kWeightGradDepth = 256;
 
 // Every size of one convolution, checked.
 struct Geometry {

@@ -139,7 +139,7 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
 // with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1
 // (the weight gradient writes its columns per chunk). At 25x23 an image has 575 output pixels,
-// which the weight gradient sums in blocks of 512 and 63.
+// which the weight gradient sums in blocks of 256, 256 and 63.
 INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
