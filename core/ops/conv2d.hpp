@@ -19,7 +19,8 @@ struct Conv2dParams {
   int stride = 1;
   int padding = 0;
   // Largest im2col workspace in floats: images are processed in chunks that fit, at least one
-  // image per chunk. The default, 16 MiB, is half the last-level cache of the CPU this was
+  // image per chunk (the weight gradient's columns round K up to whole GEMM panels, so theirs
+  // may exceed it by up to 31 floats per output pixel). The default, 16 MiB, is half the last-level cache of the CPU this was
   // tuned on, so the GEMM reads the columns from cache right after im2col wrote them.
   std::int64_t max_workspace_floats = std::int64_t{1} << 22;
 };
