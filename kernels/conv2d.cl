@@ -2,6 +2,7 @@
 // matrix col[n][r][p], r = (c * KH + kh) * KW + kw, p = oh * OW + ow, which holds the input
 // pixel under kernel tap (kh, kw) of output pixel p (zero where it falls into the padding).
 //   im2col_panels:      x -> col, laid out as the panels the forward GEMM reads
+//   im2col_rows:        x -> col^T (rows = output pixels), a strided 1x1 conv's weight gradient
 //   im2col_rows_panels: x -> col^T (rows = output pixels) as the panels of the weight
 //                       gradient's products, one per block of pixels of one image
 //   col2im:             col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
@@ -46,6 +47,27 @@ __kernel void im2col_panels(const int C, const int H, const int W, const int pad
     __global float* last = image + (P / width) * K * width + c * KH * KW * width;
     for (int t = 0; t < KH * KW; ++t)
       for (int q = P % width; q < width; ++q) last[t * width + q] = 0.0f;
+  }
+}
+
+// The transpose of im2col, rows = output pixels: colT[n][p][c * KH * KW + kh * KW + kw], the B
+// operand of a strided 1x1 conv's weight gradient dW = dy_n colT_n (the GEMM packs it). Work-item (ow, oh, n * C + c) writes its
+// KH * KW contiguous entries (one work-item per entry, with its index arithmetic, was slower).
+__kernel void im2col_rows(const int C, const int H, const int W, const int pad, const int OH, const int OW,
+                          __global const float* x, const int x_off, __global float* col, const int col_off) {
+  const int ow = get_global_id(0);
+  const int oh = get_global_id(1);
+  const int nc = get_global_id(2);
+  if (ow >= OW || oh >= OH) return;
+  const int n = nc / C, c = nc % C, P = OH * OW, K = C * KH * KW;
+  __global const float* src = x + x_off + nc * H * W;
+  __global float* dst = col + col_off + (n * P + oh * OW + ow) * K + c * KH * KW;
+  for (int kh = 0; kh < KH; ++kh) {
+    const int h = oh * STRIDE - pad + kh;
+    for (int kw = 0; kw < KW; ++kw) {
+      const int w = ow * STRIDE - pad + kw;
+      dst[kh * KW + kw] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+    }
   }
 }
 

@@ -179,6 +179,24 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
       s.beta = image == 0 ? 0.0f : 1.0f;
       gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
     }
+  } else if (g.kh == 1 && g.kw == 1) {
+    // A strided 1x1 conv: dW (+)= dy_n [Cout, P] x colT_n [P, Cin] per image, the columns
+    // gathered transposed. The blocks below, whose column kernel does more per entry than this
+    // one copy, were 10-40% slower at the downsamples (CPU time per call).
+    s.k = g.p();
+    const std::int64_t chunk = chunk_images(g, params);
+    const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
+    for (std::int64_t first = 0; first < g.n; first += chunk) {
+      const std::int64_t count = std::min(chunk, g.n - first);
+      ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+                 {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
+                 i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      for (std::int64_t i = 0; i < count; ++i) {
+        s.beta = first + i == 0 ? 0.0f : 1.0f;
+        gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
+             dw_ref);
+      }
+    }
   } else {
     // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
     // kWeightGradDepth pixels of one image, in order. The columns are written transposed,

@@ -2,9 +2,9 @@
 // x is [N, Cin, H, W], weight [Cout, Cin, KH, KW] (PyTorch layout), bias [Cout] (optional),
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
 // Implemented as im2col + GEMM over chunks of images: the forward and the data gradient (a
-// GEMM, then a gather col2im) one product per image, the weight gradient one per block of at
-// most 256 pixels of one image. A 1x1 stride-1 unpadded conv's backward passes are GEMMs on x
-// and dy, per image.
+// GEMM, then a gather col2im) one product per image, the weight gradient of a kernel larger
+// than 1x1 one per block of at most 256 pixels of one image, of a 1x1 one per image (on x
+// itself at stride 1).
 // Every sum runs in a fixed order, so every result is bitwise reproducible. Each function
 // throws Error on invalid shapes or parameters before anything is enqueued.
 #pragma once
