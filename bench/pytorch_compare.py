@@ -1,8 +1,8 @@
 #!/usr/bin/env python3
-"""rayonet next to PyTorch (and ONNX Runtime, OpenVINO) on the CPU: the same cases, inputs and weights.
+"""rayonet next to PyTorch (and ONNX Runtime, OpenVINO) on the CPU or a CUDA GPU: the same cases, inputs and weights.
 
-    /work/venv-torch/bin/python bench/pytorch_compare.py [--rayonet ./build/bin/rayonet]
-        [--model CKPT.safetensors] [--image examples/images/chair.png] [--pairs N] [--repeats R]
+    /work/venv-torch/bin/python bench/pytorch_compare.py [--rayonet ./build/bin/rayonet|none]
+        [--device cpu|cuda] [--model CKPT.safetensors] [--image examples/images/chair.png] [--pairs N] [--repeats R]
         [--warmup W] [--cases forward,train8,train64] [--configs same,same+compile,...]
         [--chunks 1024,4096,16384] [--peers onnxruntime,openvino] [--threads T] [--json OUT]
 
@@ -34,12 +34,24 @@ PyTorch configurations, "+"-joined: an algorithm, then options.
   +freezing       torch.compile with inductor's freezing (options={"freezing": True}): weights
                   as constants; forward only, under torch.no_grad()
   +max-autotune   torch.compile(mode="max-autotune")
+  +cudnn_benchmark  CUDA only: torch.backends.cudnn.benchmark = True for this configuration
+                  (cuDNN times its convolution algorithms on the first calls, the check and
+                  the warm-up, and keeps the fastest); off for every other configuration
 The forward runs every configuration at each --chunks size (rays per decoder call; rayonet's
 is ReconstructOptions::ray_batch, 4096). Eager forwards run under torch.inference_mode(),
 compiled ones under torch.no_grad(). Before any timing each configuration's output is checked
 against the plain reference on the same input (forward: the probabilities; training: the
 logits and every parameter's gradient), the max abs difference printed, and a configuration
 over --tolerance is an error: a fast wrong variant cannot win.
+
+--device cuda: the model, its parameters and every input on the GPU (the inputs drawn as on
+the CPU, then moved: both devices see the same values), each timed region starting and ending
+with torch.cuda.synchronize() (launches are asynchronous), fp32 throughout as rayonet (TF32 off
+for cuDNN and matmul). The default configurations there are reference, reference+cudnn_benchmark,
+same, same+channels_last, same+compile and same+cudnn_benchmark; the ONNX peers run on the CPU
+only and are skipped. rayonet picks its device itself (its --device or $RAYONET_DEVICE).
+--rayonet none: PyTorch alone (no rayonet subprocess, no ratios), e.g. where rayonet does not
+run on the machine.
 
 --peers onnxruntime,openvino: the forward of "same" exported to ONNX (two graphs: the encoder
 with the folding, and one decoder chunk; opset 17), run in ONNX Runtime (all graph
@@ -53,7 +65,8 @@ Reported per case: medians over the rounds, and the ratio rayonet / best peer ta
 measured once on these weights and once at rayonet's random initialisation, on the same image.
 
 The JSON (default: bench/results/<UTC date and time>-<machine>.json) holds every measurement,
-the machine (lscpu's model name), the load average before and after, the commit, the versions
+the machine (lscpu's model name; on CUDA the GPU's name, the CUDA and cuDNN versions), the device,
+the load average before and after, the commit, the versions
 and the command line.
 """
 import argparse
@@ -84,7 +97,9 @@ from same_algorithms import SameForward, SameTrain  # noqa: E402
 FORWARD_CONFIGS = ["reference", "reference+compile", "same", "same+channels_last", "same+compile",
                    "same+compile+freezing", "same+max-autotune"]
 TRAIN_CONFIGS = ["reference", "reference+compile", "same", "same+channels_last", "same+compile"]
-OPTIONS = {"channels_last", "compile", "freezing", "max-autotune"}
+CUDA_CONFIGS = ["reference", "reference+cudnn_benchmark", "same", "same+channels_last", "same+compile",
+                "same+cudnn_benchmark"]  # forward and training alike
+OPTIONS = {"channels_last", "compile", "freezing", "max-autotune", "cudnn_benchmark"}
 PEERS = ["onnxruntime", "openvino"]
 
 
@@ -115,12 +130,13 @@ def load_state(path):
     return {k: v.to(torch.int64) if k.endswith("num_batches_tracked") else v.float() for k, v in state.items()}
 
 
-def build_model(cfg, state):
-    """The reference network with the checkpoint's tensors, strict names (every name on both sides)."""
+def build_model(cfg, state, device="cpu"):
+    """The reference network with the checkpoint's tensors, strict names (every name on both
+    sides), on device."""
     model = RayONet(cfg)
     result = model.load_state_dict(state, strict=True)
     assert not result.missing_keys and not result.unexpected_keys, result
-    return model
+    return model.to(device)
 
 
 def read_image(path, size):
@@ -150,13 +166,20 @@ def frustum_rays(S):
 
 
 # ---- timing ----
-def time_median(fn, warmup, repeats):
+def synchronize(device):
+    if device == "cuda":
+        torch.cuda.synchronize()
+
+
+def time_median(fn, warmup, repeats, device="cpu"):
     for _ in range(warmup):
         fn()
     ms = []
     for _ in range(max(1, repeats)):
+        synchronize(device)  # nothing queued before the region runs inside it
         t0 = time.perf_counter()
         fn()
+        synchronize(device)  # everything the region queued has run
         ms.append(1000.0 * (time.perf_counter() - t0))
     ms.sort()
     med = ms[len(ms) // 2]  # the same median as bench/harness.cpp
@@ -168,6 +191,12 @@ def parse_config(name):
     if algorithm not in ("reference", "same") or not set(options) <= OPTIONS:
         raise ValueError(f"unknown configuration {name!r}: reference or same, then +{', +'.join(sorted(OPTIONS))}")
     return algorithm, set(options)
+
+
+def cudnn_mode(options):
+    """cuDNN's benchmark mode on for a +cudnn_benchmark configuration, off for every other one:
+    set before its check and before each of its timed rounds (the setting is global)."""
+    torch.backends.cudnn.benchmark = "cudnn_benchmark" in options
 
 
 def compiler(options):
@@ -227,17 +256,19 @@ def forward_runner(model, algorithm, options, image, p_all, s, chunk):
 
 def forward_rows(cfg, state, args, image):
     sh = shapes(args)
-    p_all, s = frustum_rays(sh["S"]), torch.tensor([cfg.default_scale])
+    dev = args.device
+    p_all, s = frustum_rays(sh["S"]).to(dev), torch.tensor([cfg.default_scale]).to(dev)
+    cudnn_mode(set())
     with torch.inference_mode():
-        expected = forward_runner(build_model(cfg, state), "reference", set(), image, p_all, s, 4096)()
+        expected = forward_runner(build_model(cfg, state, dev), "reference", set(), image, p_all, s, 4096)()
     runners = []
     for config in args.forward_configs:
         algorithm, options = parse_config(config)
         for chunk in args.chunks:
             name = f"{config}/{chunk}-ray chunks"
             runners.append(prepare(name, "forward", args, lambda: forward_check(
-                forward_runner(build_model(cfg, state), algorithm, options, image, p_all, s, chunk),
-                expected, args.tolerance)))
+                forward_runner(build_model(cfg, state, dev), algorithm, options, image, p_all, s, chunk),
+                expected, args.tolerance), options))
     for peer in args.peers:
         for chunk in args.chunks:
             runners.append(prepare(f"{peer}/{chunk}-ray chunks", "forward", args, lambda: forward_check(
@@ -330,8 +361,9 @@ def train_inputs(cfg, args, batch):
     sh = shapes(args)
     gen = torch.Generator().manual_seed(args.seed + batch)
     T, size, M = sh["rays"], cfg.image_size, cfg.samples
-    return (torch.rand(batch, 3, size, size, generator=gen), torch.rand(batch, T, 2, generator=gen),
-            torch.full((batch,), cfg.default_scale), (torch.rand(batch, T, M, generator=gen) > 0.5).float())
+    inputs = (torch.rand(batch, 3, size, size, generator=gen), torch.rand(batch, T, 2, generator=gen),
+              torch.full((batch,), cfg.default_scale), (torch.rand(batch, T, M, generator=gen) > 0.5).float())
+    return tuple(x.to(args.device) for x in inputs)  # drawn on the CPU: the same values on every device
 
 
 def train_runner(model, algorithm, options, inputs):
@@ -365,7 +397,8 @@ def train_runner(model, algorithm, options, inputs):
 
 def train_rows(cfg, state, args, batch):
     inputs = train_inputs(cfg, args, batch)
-    _, ref_check, _ = train_runner(build_model(cfg, state), "reference", set(), inputs)
+    cudnn_mode(set())
+    _, ref_check, _ = train_runner(build_model(cfg, state, args.device), "reference", set(), inputs)
     ref_logits, ref_grads = ref_check()
     grad_scale = max(g.abs().max().item() for g in ref_grads)
     logit_scale = max(1.0, ref_logits.abs().max().item())
@@ -374,7 +407,7 @@ def train_rows(cfg, state, args, batch):
         algorithm, options = parse_config(config)
         if "freezing" in options:
             raise Skipped("freezing is for inference (weights as constants)")
-        step, check, kind = train_runner(build_model(cfg, state), algorithm, options, inputs)
+        step, check, kind = train_runner(build_model(cfg, state, args.device), algorithm, options, inputs)
         logits, grads = check()  # compiles, when compiled
         d_logits = (logits - ref_logits).abs().max().item()
         d_grads = max((a - b).abs().max().item() for a, b in zip(grads, ref_grads))
@@ -385,17 +418,19 @@ def train_rows(cfg, state, args, batch):
                               f"{d_grads:.3g} (scale {grad_scale:.3g}); tolerance {args.tolerance_train:g} x scale")
         return step, info
 
-    return [prepare(config, f"train{batch}", args, lambda config=config: checked(config))
+    return [prepare(config, f"train{batch}", args, lambda config=config: checked(config), parse_config(config)[1])
             for config in args.train_configs]
 
 
 # ---- running the peers ----
-def prepare(name, case, args, build):
+def prepare(name, case, args, build, options=frozenset()):
     """A row: build() -> (run, info) compiles and checks; a configuration that fails is
-    reported and not timed, and one whose result is wrong also fails the script at the end."""
+    reported and not timed, and one whose result is wrong also fails the script at the end.
+    options: the configuration's, for the global settings its check and rounds run under."""
     t0 = time.perf_counter()
-    row = {"case": case, "config": name}
+    row = {"case": case, "config": name, "options": sorted(options)}
     try:
+        cudnn_mode(options)
         run, info = build()
         row.update(info)
         row["run"] = run
@@ -465,7 +500,7 @@ def versions():
 
 def summarise(args, rounds, rows):
     """Per case: rayonet's median, each peer's, the best peer (lowest median), and the ratio
-    rayonet / best peer per round (the same round's two times)."""
+    rayonet / best peer per round (the same round's two times); with --rayonet none the peers only."""
     summary = []
     for case in args.cases:
         peers = {r["config"]: [x[case][r["config"]] for x in rounds["peers"]] for r in rows
@@ -473,6 +508,11 @@ def summarise(args, rounds, rows):
         if not peers:
             continue
         best = min(peers, key=lambda c: statistics.median(peers[c]))
+        if args.rayonet is None:
+            summary.append({"case": case, "rayonet_case": None, "rayonet_ms": None, "best_peer": best,
+                            "best_peer_ms": statistics.median(peers[best]), "ratio": None,
+                            "peers_ms": {c: statistics.median(v) for c, v in peers.items()}})
+            continue
         for ours in (["forward", "forward_dense"] if case == "forward" else [case]):
             mine = [x[ours] for x in rounds["rayonet"]]
             ratios = [a / b for a, b in zip(mine, peers[best])]
@@ -485,7 +525,9 @@ def summarise(args, rounds, rows):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--rayonet", default=str(ROOT / "build" / "bin" / "rayonet"), help="the rayonet binary")
+    ap.add_argument("--rayonet", default=str(ROOT / "build" / "bin" / "rayonet"),
+                    help="the rayonet binary ('none': PyTorch alone)")
+    ap.add_argument("--device", choices=["cpu", "cuda"], default="cpu", help="where PyTorch runs")
     ap.add_argument("--model", default=str(ROOT / "models" / "rayonet-demo.safetensors"),
                     help="a rayonet checkpoint (.safetensors): every side runs its weights")
     ap.add_argument("--image", default=str(ROOT / "examples" / "images" / "chair.png"), help="the forward's input")
@@ -493,7 +535,8 @@ def main():
     ap.add_argument("--repeats", type=int, default=5, help="timed calls per round, case and configuration (median)")
     ap.add_argument("--warmup", type=int, default=1, help="untimed calls first, each round")
     ap.add_argument("--cases", default="forward,train8,train64")
-    ap.add_argument("--configs", help="PyTorch configurations for every case (default: per case, every one)")
+    ap.add_argument("--configs", help="PyTorch configurations for every case (default: per case and device, "
+                    "see above)")
     ap.add_argument("--chunks", default="1024,4096,16384", help="forward: rays per decoder call")
     ap.add_argument("--peers", default="", help="forward: onnxruntime,openvino")
     ap.add_argument("--threads", type=int, default=os.cpu_count(), help="threads of every peer (default: all cores)")
@@ -510,39 +553,66 @@ def main():
     for c in args.cases:
         if c != "forward" and not (c.startswith("train") and c[5:].isdigit() and int(c[5:]) > 0):
             ap.error(f"unknown case {c!r}: forward or train<B>")
+    if args.device == "cuda" and not torch.cuda.is_available():
+        ap.error(f"--device cuda: torch {torch.__version__} (CUDA {torch.version.cuda or 'not built in'}) "
+                 "sees no CUDA device")
     chosen = [c for c in args.configs.split(",") if c] if args.configs else None
+    if chosen is None and args.device == "cuda":
+        chosen = CUDA_CONFIGS
     args.forward_configs = chosen if chosen is not None else FORWARD_CONFIGS
     args.train_configs = chosen if chosen is not None else TRAIN_CONFIGS
     for c in set(args.forward_configs) | set(args.train_configs):
         try:
-            parse_config(c)
+            _, options = parse_config(c)
         except ValueError as e:
             ap.error(str(e))
+        if "cudnn_benchmark" in options and args.device != "cuda":
+            ap.error(f"{c}: +cudnn_benchmark is cuDNN's benchmark mode, CUDA only: it needs --device cuda")
+    if args.rayonet == "none":
+        args.rayonet = None
     args.chunks = [int(c) for c in args.chunks.split(",") if c]
     args.peers = [p for p in args.peers.split(",") if p]
     for p in args.peers:
         if p not in PEERS:
             ap.error(f"unknown peer {p!r}: {', '.join(PEERS)}")
+    peers_skipped = []
+    if args.device == "cuda" and args.peers:
+        peers_skipped, args.peers = args.peers, []
+        print(f"--peers {','.join(peers_skipped)}: skipped with --device cuda (the ONNX peers run on the CPU only "
+              "here)", file=sys.stderr)
     started = datetime.datetime.now(datetime.timezone.utc)
     cpu = machine()
+    gpu = torch.cuda.get_device_name() if args.device == "cuda" else None
+    cuda_version = torch.version.cuda if args.device == "cuda" else None
+    cudnn_version = torch.backends.cudnn.version() if args.device == "cuda" else None
     if not args.json_out:
-        slug = re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-")
-        args.json_out = str(ROOT / "bench" / "results" / f"{started:%Y-%m-%dT%H%MZ}-{slug}-{os.cpu_count()}cpu.json")
+        if gpu:
+            slug = re.sub(r"[^a-z0-9]+", "-", gpu.lower()).strip("-")
+        else:
+            slug = re.sub(r"[^a-z0-9]+", "-", cpu.lower()).strip("-") + f"-{os.cpu_count()}cpu"
+        args.json_out = str(ROOT / "bench" / "results" / f"{started:%Y-%m-%dT%H%MZ}-{slug}.json")
     args.onnx_dir = tempfile.mkdtemp(prefix="rayonet-onnx-")  # the exported graphs, removed at the end
     load_before = os.getloadavg()
 
     torch.set_num_threads(args.threads)
     torch._dynamo.config.cache_size_limit = 256  # every configuration's graphs kept, none evicted to eager
+    if args.device == "cuda":  # fp32 as rayonet: no TF32 in cuDNN's convolutions or in matmul
+        torch.backends.cudnn.allow_tf32 = False
+        torch.backends.cuda.matmul.allow_tf32 = False
+    on = (f"{gpu} (CUDA {cuda_version}, cuDNN {cudnn_version}), device cuda; host {cpu}" if gpu
+          else f"device cpu; {cpu}")
     cfg = checkpoint_config(args.model)
     state = load_state(args.model)
     n_params = sum(t.numel() for t in build_model(cfg, state).parameters())
-    image = read_image(args.image, cfg.image_size)
+    image = read_image(args.image, cfg.image_size).to(args.device)
     print(f"{args.model}: {len(state)} tensors loaded into the reference with strict names; {n_params} parameters; "
-          f"torch {torch.__version__}, {torch.get_num_threads()} threads; {cpu}", file=sys.stderr)
+          f"torch {torch.__version__}, {torch.get_num_threads()} threads; {on}", file=sys.stderr)
 
     # Once: what rayonet skips, on these weights and at random init, on the same image.
     skipped = {}
     for label, with_model in (("model", True), ("random_init", False)):
+        if args.rayonet is None:
+            break
         r = rayonet_call(args, ["forward"], ["--skip-stats", "--repeats", "1", "--warmup", "0"], model=with_model)
         skipped[label] = r["results"][0]["skipped_fraction"]
 
@@ -554,27 +624,36 @@ def main():
     rounds = {"rayonet": [], "peers": [], "rayonet_raw": []}
     for k in range(args.pairs):
         print(f"round {k + 1}/{args.pairs}", file=sys.stderr, flush=True)
-        ours = rayonet_call(args, rayonet_cases(args), ["--repeats", str(args.repeats), "--warmup", str(args.warmup)])
-        rounds["rayonet_raw"].append(ours)
-        rounds["rayonet"].append({r["name"]: r["ms"] for r in ours["results"]})
+        if args.rayonet is not None:
+            ours = rayonet_call(args, rayonet_cases(args),
+                                ["--repeats", str(args.repeats), "--warmup", str(args.warmup)])
+            rounds["rayonet_raw"].append(ours)
+            rounds["rayonet"].append({r["name"]: r["ms"] for r in ours["results"]})
         theirs = {}
         for r in rows:
             if "run" in r:
-                ms, spread = time_median(r["run"], args.warmup, args.repeats)
+                cudnn_mode(set(r["options"]))
+                ms, spread = time_median(r["run"], args.warmup, args.repeats, args.device)
                 theirs.setdefault(r["case"], {})[r["config"]] = ms
                 print(f"  {r['case']:8s} {r['config']:40s} {ms:10.1f} ms ({100 * spread:.0f}% spread)",
                       file=sys.stderr, flush=True)
         rounds["peers"].append(theirs)
-        print("  rayonet " + ", ".join(f"{n} {ms:.1f} ms" for n, ms in rounds["rayonet"][-1].items()), file=sys.stderr)
+        if args.rayonet is not None:
+            print("  rayonet " + ", ".join(f"{n} {ms:.1f} ms" for n, ms in rounds["rayonet"][-1].items()),
+                  file=sys.stderr)
+    cudnn_mode(set())
     load_after = os.getloadavg()
     summary = summarise(args, rounds, rows)
 
-    print(f"\nrayonet {rounds['rayonet_raw'][0]['rayonet_version']} on {rounds['rayonet_raw'][0]['device']}; {cpu}; "
+    first = rounds["rayonet_raw"][0] if rounds["rayonet_raw"] else None
+    ran = f"rayonet {first['rayonet_version']} on {first['device']}" if first else "rayonet not run (--rayonet none)"
+    print(f"\n{ran}; PyTorch {torch.__version__} on {on}; "
           f"{args.pairs} interleaved rounds, each a median of {args.repeats} calls after {args.warmup} warm-up; "
           f"weights {args.model}; forward input {args.image}; load average {load_before[0]:.2f} before, "
           f"{load_after[0]:.2f} after ({args.note})")
-    print(f"rayonet's zero skipping leaves out {100 * skipped['model']:.1f}% of the mixer and decoder's multiply-adds "
-          f"on these weights, {100 * skipped['random_init']:.1f}% at random init (same image)")
+    if skipped:
+        print(f"rayonet's zero skipping leaves out {100 * skipped['model']:.1f}% of the mixer and decoder's "
+              f"multiply-adds on these weights, {100 * skipped['random_init']:.1f}% at random init (same image)")
     print("\nevery peer configuration (ms, median over rounds):")
     for r in rows:
         if "run" in r:
@@ -582,18 +661,27 @@ def main():
         else:
             print(f"  {r['case']:8s} {r['config']:40s}   {'WRONG' if 'wrong' in r else 'skipped'}: "
                   f"{r.get('wrong') or r['skipped']}")
-    print("\n| case | rayonet | rayonet ms | best peer | peer ms | rayonet / peer | range over rounds |")
-    print("| --- | --- | ---: | --- | ---: | ---: | ---: |")
-    for s in summary:
-        print(f"| {s['case']} | {s['rayonet_case']} | {s['rayonet_ms']:.1f} | {s['best_peer']} | {s['best_peer_ms']:.1f} "
-              f"| {s['ratio']:.2f} | {s['ratio_min']:.2f}–{s['ratio_max']:.2f} |")
-    print("(rayonet / peer below 1: rayonet is faster)")
+    if args.rayonet is None:
+        print("\n| case | best peer | peer ms |")
+        print("| --- | --- | ---: |")
+        for s in summary:
+            print(f"| {s['case']} | {s['best_peer']} | {s['best_peer_ms']:.1f} |")
+    else:
+        print("\n| case | rayonet | rayonet ms | best peer | peer ms | rayonet / peer | range over rounds |")
+        print("| --- | --- | ---: | --- | ---: | ---: | ---: |")
+        for s in summary:
+            print(f"| {s['case']} | {s['rayonet_case']} | {s['rayonet_ms']:.1f} | {s['best_peer']} "
+                  f"| {s['best_peer_ms']:.1f} | {s['ratio']:.2f} | {s['ratio_min']:.2f}–{s['ratio_max']:.2f} |")
+        print("(rayonet / peer below 1: rayonet is faster)")
 
     out = {"date": started.isoformat(timespec="seconds"), "command": sys.argv, "commit": commit(), "machine": cpu,
-           "cpu_count": os.cpu_count(), "threads": args.threads, "note": args.note,
+           "cpu_count": os.cpu_count(), "threads": args.threads, "device": args.device, "gpu": gpu,
+           "cuda_version": cuda_version, "cudnn_version": cudnn_version,
+           "tf32": False if args.device == "cuda" else None, "rayonet": args.rayonet,
+           "peers_skipped": peers_skipped, "note": args.note,
            "load_average_before": load_before, "load_average_after": load_after, "versions": versions(),
            "model": args.model, "image": args.image, "parameters": n_params, "pairs": args.pairs,
-           "repeats": args.repeats, "warmup": args.warmup, "quick": args.quick, "skipped_fraction": skipped,
+           "repeats": args.repeats, "warmup": args.warmup, "quick": args.quick, "skipped_fraction": skipped or None,
            "peers": [{k: v for k, v in r.items() if k != "run"} for r in rows], "rounds": rounds, "summary": summary}
     path = pathlib.Path(args.json_out)
     path.parent.mkdir(parents=True, exist_ok=True)

@@ -80,8 +80,8 @@ class Encoder(nn.Module):
 
     def forward(self, image):
         """image [B, 3, S, S] in [0, 1] -> z [B, global_dim], C [B, local_dim, S/2, S/2]."""
-        mean = torch.tensor(IMAGENET_MEAN, dtype=image.dtype).view(1, 3, 1, 1)
-        std = torch.tensor(IMAGENET_STD, dtype=image.dtype).view(1, 3, 1, 1)
+        mean = torch.tensor(IMAGENET_MEAN, dtype=image.dtype, device=image.device).view(1, 3, 1, 1)
+        std = torch.tensor(IMAGENET_STD, dtype=image.dtype, device=image.device).view(1, 3, 1, 1)
         x = (image - mean) / std
         f = self.features
         f0 = F.relu(f.bn1(f.conv1(x)))
