@@ -225,30 +225,34 @@ cases=forward,forward_dense,train8,train64
 [[ "$quick" == 1 ]] && cases=forward,train8
 step bench-model 150 json "$rayonet" bench model --json --model "$model" --cases "$cases" "${quick_flag[@]}"
 
-# PyTorch on the same device next to `rayonet bench model` (which pytorch_compare.py runs again,
-# right before PyTorch). torch.compile has a step of its own, after the others: its compile
-# time is the least predictable, and a timeout loses only that step's results. The bundled
-# model's weights need safetensors; without it each side keeps its own random initialisation
-# (the JSON's "model" is then null).
+# PyTorch on the same device next to `rayonet bench model` (pytorch_compare.py runs it again,
+# interleaved with PyTorch: --pairs rounds of rayonet, then every PyTorch configuration). The
+# configurations are pytorch_compare.py's: "reference" (tests/reference as it is) or "same"
+# (rayonet's algorithms), then +options; on CUDA eager with and without cuDNN's benchmark mode
+# (+cudnn_benchmark) and channels_last. torch.compile (same+compile) has a step of its own,
+# after the others: its compile time is the least predictable, and a timeout loses only that
+# step's results; it runs at rayonet's own 4096-ray chunks only, one compile of the forward.
+# Every side runs the bundled model's weights, which pytorch_compare.py reads with safetensors
+# (without it both PyTorch steps fail at their start, each with its error in its .err file).
 # Where `bench model` failed, PyTorch runs alone (--rayonet none): its numbers still come back.
 compare_rayonet=$(grep -q -e $'-bench-model\tok\t' "$OUT/summary.tsv" && echo "$rayonet" || echo none)
-compare=(--device "$torch_device" --rayonet "$compare_rayonet" --cases forward,train8,train64 --repeats 5 --warmup 2)
+compare=(--device "$torch_device" --rayonet "$compare_rayonet" --model "$model" --cases forward,train8,train64
+  --pairs 3 --repeats 5 --warmup 2)
 if [[ "$quick" == 1 ]]; then
-  compare=(--device "$torch_device" --rayonet "$compare_rayonet" --cases forward,train8 --quick)
-elif "$python" -c 'import safetensors' 2> /dev/null; then
-  compare+=(--model "$model")
+  compare=(--device "$torch_device" --rayonet "$compare_rayonet" --model "$model" --cases forward,train8 --quick
+    --pairs 1 --repeats 2 --chunks 4096)
 fi
-eager_configs=eager,channels_last,cudnn_benchmark
-[[ "$torch_device" == cpu ]] && eager_configs=eager,channels_last
-[[ "$quick" == 1 ]] && eager_configs=eager
+eager_configs=reference,reference+cudnn_benchmark,same,same+channels_last,same+cudnn_benchmark
+[[ "$torch_device" == cpu ]] && eager_configs=reference,same,same+channels_last
+[[ "$quick" == 1 ]] && eager_configs=same
 n_compare=$(( n + 1 ))
 step pytorch-compare 180 txt "$python" bench/pytorch_compare.py "${compare[@]}" --configs "$eager_configs" \
   --json "$OUT/$(printf '%02d' "$n_compare")-pytorch-compare.json"
 n_compare=$(( n + 1 ))
 compile_cases=()
 [[ "$quick" == 1 ]] && compile_cases=(--cases forward)
-step pytorch-compile 240 txt "$python" bench/pytorch_compare.py "${compare[@]}" "${compile_cases[@]}" --configs compile \
-  --json "$OUT/$(printf '%02d' "$n_compare")-pytorch-compile.json"
+step pytorch-compile 240 txt "$python" bench/pytorch_compare.py "${compare[@]}" "${compile_cases[@]}" \
+  --configs same+compile --chunks 4096 --json "$OUT/$(printf '%02d' "$n_compare")-pytorch-compile.json"
 
 # ---- summary ----
 {
