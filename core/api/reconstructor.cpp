@@ -20,7 +20,7 @@ struct Reconstructor::Impl {
   Impl(const std::string& model_path, const std::string& device)
       : ctx(device), net(ctx, checkpoint_config(model_path)) {
     load_checkpoint(ctx, model_path, net.weights());
-    ctx.programs().prebuild(inference_programs());
+    ctx.programs().prebuild(inference_programs(ctx.profile()));
   }
 
   ReconstructionResult run(const Image& image, const ReconstructOptions& options, const ProgressCallback& progress) {

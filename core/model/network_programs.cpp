@@ -1,25 +1,25 @@
 #include "core/model/network_programs.hpp"
 
+#include <algorithm>
 #include <string>
+
+#include "core/ops/gemm.hpp"
+#include "core/ops/norm_params.hpp"
+#include "core/ops/reduce.hpp"
 
 namespace rayonet {
 
 namespace {
 
-// The options core/ops/gemm.cpp compiles gemm.cl with: which operands are transposed,
-// which epilogue parts and masks are on; 8-row tiles of two float16 vectors (N > 16).
-struct GemmVariant {
-  bool a_mask = false, out_mask = false, trans_a = false, trans_b = false, bias = false, relu = false,
-       sigmoid = false, scale = false, out2 = false;
-};
-
-ProgramRequest gemm(const GemmVariant& v) {
-  const auto flag = [](const char* name, bool on) { return std::string(" -D") + name + "=" + (on ? "1" : "0"); };
-  std::string options = flag("A_MASK", v.a_mask) + flag("OUT_MASK", v.out_mask) + flag("TRANS_A", v.trans_a) +
-                        flag("TRANS_B", v.trans_b) + flag("HAS_BIAS", v.bias) + flag("RELU", v.relu) +
-                        flag("SIGMOID", v.sigmoid) + flag("HAS_SCALE", v.scale) + flag("OUT2", v.out2) +
-                        " -DTM=8 -DTNV=2";
-  return {"gemm.cl", options.substr(1)};
+// A GEMM variant's product program and its gemm.cl program (the packing and split-K kernels'),
+// one and the same where the profile runs products in gemm.cl.
+void add_gemm(std::vector<ProgramRequest>& programs, const DeviceProfile& p, const GemmVariant& v) {
+  for (const ProgramRequest& r : {gemm_product_program(p, v), gemm_tiled_program(v)}) {
+    const bool listed = std::any_of(programs.begin(), programs.end(), [&](const ProgramRequest& q) {
+      return q.source_name == r.source_name && q.options == r.options;
+    });
+    if (!listed) programs.push_back(r);
+  }
 }
 
 ProgramRequest conv(int kernel, int stride) {
@@ -30,24 +30,25 @@ ProgramRequest conv(int kernel, int stride) {
 // The ResNet-18 encoder's forward: conv1 7x7/2, 3x3/1 and 3x3/2 blocks, 1x1/2 downsamples,
 // the 1x1 projections (the ImageNet normalisation, conv_local),
 // batch norm, ReLU and adds, the stem's max pool, the global average pool.
-std::vector<ProgramRequest> encoder_forward() {
-  return {{"conv2d_bias.cl", "-DBIAS_GRAD_LOCAL=64"},
-          gemm({}),
-          conv(7, 2),
-          conv(1, 1),
-          conv(3, 1),
-          conv(3, 2),
-          conv(1, 2),
-          {"batchnorm.cl", "-DVEC=8 -DROWS_PER_ITEM=64"},
-          {"pointwise.cl", ""},
-          {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"},
-          {"pool.cl", ""}};
+std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
+  std::vector<ProgramRequest> programs = {{"conv2d_bias.cl", "-DBIAS_GRAD_LOCAL=64"},
+                                          conv(7, 2),
+                                          conv(1, 1),
+                                          conv(3, 1),
+                                          conv(3, 2),
+                                          conv(1, 2),
+                                          {"batchnorm.cl", norm_options(p)},
+                                          {"pointwise.cl", ""},
+                                          {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"},
+                                          {"pool.cl", ""}};
+  add_gemm(programs, p, {});
+  return programs;
 }
 
 }  // namespace
 
-std::vector<ProgramRequest> inference_programs() {
-  std::vector<ProgramRequest> programs = encoder_forward();
+std::vector<ProgramRequest> inference_programs(const DeviceProfile& p) {
+  std::vector<ProgramRequest> programs = encoder_forward(p);
   GemmVariant tb, tb_bias;
   tb.trans_b = tb_bias.trans_b = tb_bias.bias = true;
   // The decoder's inference path: fused epilogues over masked (sparse) activations.
@@ -57,13 +58,13 @@ std::vector<ProgramRequest> inference_programs() {
   out2.out2 = true;
   sigmoid.out_mask = false;
   sigmoid.sigmoid = true;
-  for (const GemmVariant& v : {tb, tb_bias, relu, out2, scaled, sigmoid}) programs.push_back(gemm(v));
+  for (const GemmVariant& v : {tb, tb_bias, relu, out2, scaled, sigmoid}) add_gemm(programs, p, v);
   for (const char* file : {"gemm.cl", "concat.cl", "upsample.cl", "sample.cl"}) programs.push_back({file, ""});
   return programs;
 }
 
-std::vector<ProgramRequest> training_programs() {
-  std::vector<ProgramRequest> programs = encoder_forward();
+std::vector<ProgramRequest> training_programs(const DeviceProfile& p) {
+  std::vector<ProgramRequest> programs = encoder_forward(p);
   GemmVariant tb, tb_bias, tb_relu_mask, tb_masked, tb_masked_relu, ta, masked;
   for (GemmVariant* v : {&tb, &tb_bias, &tb_relu_mask, &tb_masked, &tb_masked_relu}) v->trans_b = true;
   for (GemmVariant* v : {&tb_bias, &tb_relu_mask, &tb_masked, &tb_masked_relu}) v->bias = true;
@@ -73,9 +74,9 @@ std::vector<ProgramRequest> training_programs() {
   ta.trans_a = true;
   masked.a_mask = true;
   for (const GemmVariant& v : {tb, tb_bias, tb_relu_mask, tb_masked, tb_masked_relu, ta, masked})
-    programs.push_back(gemm(v));
-  for (const ProgramRequest& r : std::vector<ProgramRequest>{{"reduce.cl", "-DLANES=64 -DVEC=8"},
-                                                             {"cbn.cl", "-DVEC=8 -DROWS_PER_ITEM=64"},
+    add_gemm(programs, p, v);
+  for (const ProgramRequest& r : std::vector<ProgramRequest>{{"reduce.cl", reduce_options(p)},
+                                                             {"cbn.cl", norm_options(p)},
                                                              {"loss.cl", "-DREDUCE_LOCAL=256"},
                                                              {"gemm.cl", ""},
                                                              {"sparse_sample.cl", ""},

@@ -55,13 +55,28 @@ constexpr std::int64_t kMaxSplits = 64;
 // where rows of B a power of two apart land in few cache sets (NN 65536x256x256: ~7% faster).
 constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 
-std::string options(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
-  return "-DA_MASK=" + std::to_string(a_mask) + " -DOUT_MASK=" + std::to_string(e.mask != nullptr) +
-         " -DTRANS_A=" + std::to_string(s.trans_a == Transpose::Yes) +
-         " -DTRANS_B=" + std::to_string(s.trans_b == Transpose::Yes) + " -DHAS_BIAS=" + std::to_string(e.bias != nullptr) +
-         " -DRELU=" + std::to_string(e.relu) + " -DSIGMOID=" + std::to_string(e.sigmoid) +
-         " -DHAS_SCALE=" + std::to_string(e.scale != nullptr) + " -DOUT2=" + std::to_string(e.out2 != nullptr) +
-         " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(vecs);
+std::string variant_options(const GemmVariant& v) {
+  const auto flag = [](const char* name, bool on) { return std::string(" -D") + name + "=" + (on ? "1" : "0"); };
+  const std::string o = flag("A_MASK", v.a_mask) + flag("OUT_MASK", v.out_mask) + flag("TRANS_A", v.trans_a) +
+                        flag("TRANS_B", v.trans_b) + flag("HAS_BIAS", v.bias) + flag("RELU", v.relu) +
+                        flag("SIGMOID", v.sigmoid) + flag("HAS_SCALE", v.scale) + flag("OUT2", v.out2) +
+                        " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(v.vecs);
+  return o.substr(1);
+}
+
+GemmVariant variant(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
+  GemmVariant v;
+  v.a_mask = a_mask;
+  v.out_mask = e.mask != nullptr;
+  v.trans_a = s.trans_a == Transpose::Yes;
+  v.trans_b = s.trans_b == Transpose::Yes;
+  v.bias = e.bias != nullptr;
+  v.relu = e.relu;
+  v.sigmoid = e.sigmoid;
+  v.scale = e.scale != nullptr;
+  v.out2 = e.out2 != nullptr;
+  v.vecs = vecs;
+  return v;
 }
 
 // The tile and work-group sizes of kernels/gemm_local.cl.
@@ -70,6 +85,8 @@ std::string local_tile_options(const DeviceProfile& p) {
          " -DKWG=" + std::to_string(p.gemm_kwg) + " -DMDIMC=" + std::to_string(p.gemm_mdimc) +
          " -DNDIMC=" + std::to_string(p.gemm_ndimc);
 }
+
+constexpr const char* kLocalTilesSource = "gemm_local.cl";
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 int vectors_for(std::int64_t n) { return n <= 16 ? 1 : 2; }
@@ -98,7 +115,7 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   args.panels = out.buffer;
   args.panel_stride = panel_stride;
   args.stride_p = stride_p;
-  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", options(s, {}, vecs));
+  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(variant(s, {}, vecs)).options);
   launch(ctx, pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, args.list());
   return out;
 }
@@ -174,17 +191,17 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   // has no nonzero masks (their words describe gemm_tiled's 8-row tiles), so a product that
   // reads or writes one runs gemm_tiled on every profile.
   const DeviceProfile& p = ctx.profile();
-  const bool local_tiles = p.gemm_local == 1 && !a_mask && !e.mask;
   const auto product = [&](const GemmEpilogue& pe) {
-    if (local_tiles) {
-      cl_kernel k = ctx.kernel("gemm_local.cl", "gemm_local", options(s, pe, vecs) + local_tile_options(p));
+    const ProgramRequest program = gemm_product_program(p, variant(s, pe, vecs, a_mask != nullptr));
+    if (program.source_name == kLocalTilesSource) {
+      cl_kernel k = ctx.kernel(program.source_name, "gemm_local", program.options);
       launch(ctx, k,
              {z(ceil_div(s.n, p.gemm_nwg) * p.gemm_ndimc), z(ceil_div(s.m, p.gemm_mwg) * p.gemm_mdimc),
               z(batch * args.splits)},
              {z(p.gemm_ndimc), z(p.gemm_mdimc), 1}, args.local_list());
       return;
     }
-    cl_kernel k = ctx.kernel("gemm.cl", "gemm_tiled", options(s, pe, vecs, a_mask != nullptr));
+    cl_kernel k = ctx.kernel(program.source_name, "gemm_tiled", program.options);
     launch(ctx, k, {z(panels), z(row_tiles), z(batch * args.splits)}, {kGroupX, 1, 1}, args.tiled_list());
   };
   if (splits == 1) {
@@ -244,11 +261,19 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     reduce_args.bias = e.bias->buffer();
     reduce_args.bias_off = e.bias->offset();
   }
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", options(s, e, vecs));
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(variant(s, e, vecs)).options);
   launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, reduce_args.list());
 }
 
 }  // namespace
+
+ProgramRequest gemm_product_program(const DeviceProfile& p, const GemmVariant& v) {
+  if (p.gemm_local == 1 && !v.a_mask && !v.out_mask)
+    return {kLocalTilesSource, variant_options(v) + local_tile_options(p)};
+  return gemm_tiled_program(v);
+}
+
+ProgramRequest gemm_tiled_program(const GemmVariant& v) { return {"gemm.cl", variant_options(v)}; }
 
 void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a,
                           const MatrixRef& b, std::int64_t stride_b, const MatrixRef& c, std::int64_t stride_c,

@@ -64,6 +64,24 @@ struct GemmShape {
   float alpha = 1.0f, beta = 0.0f;
 };
 
+// A GEMM program's compile-time variant (the -D options of kernels/gemm.cl and gemm_local.cl):
+// the transposes, which epilogue parts and nonzero masks are on, and the float16 vectors of a
+// tile's width (1 when N fits one, else 2). The entry points below compile from it, and
+// core/model/network_programs lists the network's variants to prebuild.
+struct GemmVariant {
+  bool a_mask = false, out_mask = false, trans_a = false, trans_b = false, bias = false, relu = false,
+       sigmoid = false, scale = false, out2 = false;
+  int vecs = 2;
+};
+
+// The program that runs the product for `v` on a device of `profile`: gemm_local.cl with the
+// profile's tiles where the profile asks for it and no mask is read or written (gemm_local's
+// tiles are not the masks' 8-row tiles), else gemm.cl.
+ProgramRequest gemm_product_program(const DeviceProfile& profile, const GemmVariant& v);
+// gemm.cl compiled for `v`: its packing, split-K sum and mask kernels (and the product's
+// where gemm_product_program gives gemm.cl).
+ProgramRequest gemm_tiled_program(const GemmVariant& v);
+
 // Tensor form: A is [M, K] (or [K, M] when trans_a), B is [K, N] (or [N, K] when trans_b),
 // C is [M, N]. a_mask, when given, is the NonzeroMask of A (not transposed), whose zero
 // blocks the product skips. Throws Error on mismatched shapes, before anything is enqueued.

@@ -16,11 +16,15 @@ struct NormParams {
   std::string options;  // the -D options of VEC and ROWS_PER_ITEM
 };
 
+// The -D options batchnorm.cl and cbn.cl are compiled with on a device of profile `p`.
+inline std::string norm_options(const DeviceProfile& p) {
+  return "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item);
+}
+
 inline NormParams norm_params(const Context& ctx) {
   const DeviceProfile& p = ctx.profile();
   return {p.norm_vec, p.norm_rows_per_item, static_cast<std::size_t>(p.norm_tile),
-          static_cast<std::size_t>(p.norm_local),
-          "-DVEC=" + std::to_string(p.norm_vec) + " -DROWS_PER_ITEM=" + std::to_string(p.norm_rows_per_item)};
+          static_cast<std::size_t>(p.norm_local), norm_options(p)};
 }
 
 }  // namespace rayonet

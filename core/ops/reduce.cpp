@@ -22,8 +22,7 @@ struct ReduceParams {
 
 ReduceParams reduce_params(const Context& ctx) {
   const DeviceProfile& p = ctx.profile();
-  return {p.reduce_lanes, p.reduce_vec, static_cast<std::size_t>(p.reduce_rows_local),
-          "-DLANES=" + std::to_string(p.reduce_lanes) + " -DVEC=" + std::to_string(p.reduce_vec)};
+  return {p.reduce_lanes, p.reduce_vec, static_cast<std::size_t>(p.reduce_rows_local), reduce_options(p)};
 }
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
@@ -69,6 +68,10 @@ Split split(const ChannelLayout& l, const ReduceParams& rp) {
 }
 
 }  // namespace
+
+std::string reduce_options(const DeviceProfile& p) {
+  return "-DLANES=" + std::to_string(p.reduce_lanes) + " -DVEC=" + std::to_string(p.reduce_vec);
+}
 
 ChannelLayout rows_layout(const Tensor& x) {
   if (x.rank() != 2) throw Error("rows_layout: expected [R, C], got " + shape_string(x.shape()));

@@ -4,10 +4,14 @@
 #pragma once
 
 #include <cstdint>
+#include <string>
 
 #include "core/tensor.hpp"
 
 namespace rayonet {
+
+// The -D options kernels/reduce.cl is compiled with on a device of profile `p`.
+std::string reduce_options(const DeviceProfile& p);
 
 // A tensor seen as [outer, channels, inner] and reduced per channel over outer and inner:
 // NCHW images are [N, C, H*W], row-major ray batches [R, C] are [R, C, 1].

@@ -145,7 +145,7 @@ TrainingRun::TrainingRun(Context& ctx, TrainConfig config, std::string data_dir,
   }
   if (comm->size() > 1) s.broadcast_state();
   if (lead) write_file_atomically(s.path("config.json"), [&](std::ostream& out) { out << to_json_text(c); });
-  ctx.programs().prebuild(training_programs());
+  ctx.programs().prebuild(training_programs(ctx.profile()));
 }
 
 TrainingRun::~TrainingRun() = default;

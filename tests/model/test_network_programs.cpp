@@ -1,5 +1,6 @@
 // The programs prebuilt for the network cover what its passes build: after prebuild, an
-// inference pass of the bundled model compiles and loads nothing more.
+// inference pass of the bundled model compiles and loads nothing more, with the CPU profile
+// and with the GPU profile (whose GEMM, batch-norm and reduction options differ).
 #include "core/inference/reconstruct.hpp"
 #include "core/model/checkpoint.hpp"
 #include "core/model/network_programs.hpp"
@@ -7,12 +8,13 @@
 
 namespace rayonet {
 
-TEST(NetworkPrograms, InferenceBuildsNothingPastThePrebuiltList) {
+namespace {
+
+void expect_inference_builds_nothing_past_the_list(Context& ctx) {
   const std::string model = std::string(RAYONET_SOURCE_DIR) + "/models/rayonet-demo.safetensors";
-  Context ctx;
   RayONet net(ctx, checkpoint_config(model));
   load_checkpoint(ctx, model, net.weights());
-  ctx.programs().prebuild(inference_programs());
+  ctx.programs().prebuild(inference_programs(ctx.profile()));
   const ProgramCacheStats before = ctx.programs().stats();
 
   const int size = net.config().image_size;
@@ -26,6 +28,20 @@ TEST(NetworkPrograms, InferenceBuildsNothingPastThePrebuiltList) {
   const ProgramCacheStats after = ctx.programs().stats();
   EXPECT_EQ(after.builds, before.builds) << "the inference pass compiled a program inference_programs() lacks";
   EXPECT_EQ(after.disk_hits, before.disk_hits) << "the inference pass loaded a program inference_programs() lacks";
+}
+
+}  // namespace
+
+TEST(NetworkPrograms, InferenceBuildsNothingPastThePrebuiltList) {
+  Context ctx;
+  ctx.set_profile(cpu_profile());
+  expect_inference_builds_nothing_past_the_list(ctx);
+}
+
+TEST(NetworkPrograms, InferenceBuildsNothingPastThePrebuiltListWithTheGpuProfile) {
+  Context ctx;
+  ctx.set_profile(gpu_profile(ctx.device()));
+  expect_inference_builds_nothing_past_the_list(ctx);
 }
 
 }  // namespace rayonet
