@@ -9,8 +9,14 @@
 //   planes: [N, C, HW] (NCHW) reduced over N and HW per channel; one work-item per (lane,
 //           channel, block of images), lane l reading the VEC values at l * VEC,
 //           (l + LANES) * VEC, ... of each plane, so neighbouring work-items read neighbouring floats.
+//           With GROUP_REDUCE (the gpu profile) the LANES work-items of a group combine their
+//           results in __local memory with a fixed-order tree, and each group writes one partial
+//           per channel, LANES times fewer for the merge (LANES must be a power of two).
 #ifndef LANES
 #define LANES 64  // local size along dimension 0 of the planes kernels
+#endif
+#ifndef GROUP_REDUCE
+#define GROUP_REDUCE 0
 #endif
 #include "vector_io.cl"
 
@@ -28,13 +34,35 @@ floatV deviations(__global const float* p, const int valid, const floatV shift) 
 // Moments partials are three [P, W] arrays at part: count, mean, M2 (sum of squared deviations).
 // A block's values are summed relative to a value of the block, so the sum of squares does not
 // cancel catastrophically when |mean| >> std.
+void block_moments(const int count, const float shift, const float s1, const float s2, float* n, float* mean,
+                   float* m2) {
+  *n = (float)count;
+  *mean = count > 0 ? shift + s1 / *n : 0.0f;
+  *m2 = count > 0 ? fmax(s2 - s1 * (s1 / *n), 0.0f) : 0.0f;
+}
+
 void store_moments(__global float* part, const int stride, const int index, const int count, const float shift,
                    const float s1, const float s2) {
-  const float n = (float)count;
+  float n, mean, m2;
+  block_moments(count, shift, s1, s2, &n, &mean, &m2);
   part[index] = n;
-  part[stride + index] = count > 0 ? shift + s1 / n : 0.0f;
-  part[2 * stride + index] = count > 0 ? fmax(s2 - s1 * (s1 / n), 0.0f) : 0.0f;
+  part[stride + index] = mean;
+  part[2 * stride + index] = m2;
 }
+
+#if GROUP_REDUCE
+// Chan's pairwise update of (n, m, m2) at slot i with slot j, in __local memory.
+void combine_moments(__local float* n, __local float* m, __local float* m2, const int i, const int j) {
+  const float nb = n[j];
+  if (nb == 0.0f) return;
+  const float na = n[i], total = na + nb;
+  const float delta = m[j] - m[i];
+  const float w = nb / total;
+  m[i] = fma(delta, w, m[i]);
+  m2[i] += m2[j] + delta * delta * na * w;
+  n[i] = total;
+}
+#endif
 
 __kernel void moments_rows_partial(const int R, const int C, const int rows_per_block, const int parts,
                                    __global const float* x, const int x_off, __global float* part,
@@ -82,8 +110,30 @@ __kernel void moments_planes_partial(const int N, const int C, const int HW, con
   }
   int per_plane = 0;
   for (int k = lane * VEC; k < HW; k += LANES * VEC) per_plane += min(VEC, HW - k);
+#if GROUP_REDUCE
+  // Each lane's (count, mean, M2) into __local slots, then a tree of halving steps: slot l takes
+  // slot l + step, so the order of the combines is fixed. Counts are exact in float (< 2^24).
+  __local float n_l[LANES], m_l[LANES], m2_l[LANES];
+  float lane_n, lane_mean, lane_m2;
+  block_moments((n1 - n0) * per_plane, shift, lane_sum(s1), lane_sum(s2), &lane_n, &lane_mean, &lane_m2);
+  n_l[lane] = lane_n;
+  m_l[lane] = lane_mean;
+  m2_l[lane] = lane_m2;
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int step = LANES / 2; step > 0; step /= 2) {
+    if (lane < step) combine_moments(n_l, m_l, m2_l, lane, lane + step);
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (lane == 0) {
+    __global float* out = part + part_off + blk * C + c;
+    out[0] = n_l[0];
+    out[parts * C] = m_l[0];
+    out[2 * parts * C] = m2_l[0];
+  }
+#else
   store_moments(part + part_off, parts * C, (blk * LANES + lane) * C + c, (n1 - n0) * per_plane, shift,
                 lane_sum(s1), lane_sum(s2));
+#endif
 }
 
 // Chan et al.'s pairwise update, applied to the partials of one channel in index order; counts
@@ -159,9 +209,28 @@ __kernel void sums_planes_partial(const int N, const int C, const int HW, const 
       sab = fma(va, deviations(b + base + k, HW - k, s), sab);
     }
   }
+#if GROUP_REDUCE
+  // The lanes' sums added in halving steps in __local memory (slot l += slot l + step): fixed order.
+  __local float sa_l[LANES], sab_l[LANES];
+  sa_l[lane] = lane_sum(sa);
+  sab_l[lane] = lane_sum(sab);
+  barrier(CLK_LOCAL_MEM_FENCE);
+  for (int step = LANES / 2; step > 0; step /= 2) {
+    if (lane < step) {
+      sa_l[lane] += sa_l[lane + step];
+      sab_l[lane] += sab_l[lane + step];
+    }
+    barrier(CLK_LOCAL_MEM_FENCE);
+  }
+  if (lane == 0) {
+    part[part_off + blk * C + c] = sa_l[0];
+    part[part_off + parts * C + blk * C + c] = sab_l[0];
+  }
+#else
   const int index = (blk * LANES + lane) * C + c;
   part[part_off + index] = lane_sum(sa);
   part[part_off + parts * C + index] = lane_sum(sab);
+#endif
 }
 
 // Sums the partials of each of W outputs in index order, for both arrays of a sums partial.

@@ -38,6 +38,7 @@ constexpr Parameter kParameters[] = {
     {"reduce_lanes", &DeviceProfile::reduce_lanes},
     {"reduce_vec", &DeviceProfile::reduce_vec},
     {"reduce_rows_local", &DeviceProfile::reduce_rows_local},
+    {"reduce_group", &DeviceProfile::reduce_group},
     {"pointwise_local", &DeviceProfile::pointwise_local},
     {"sample_local", &DeviceProfile::sample_local},
     {"sample_rays_local", &DeviceProfile::sample_rays_local},
@@ -90,6 +91,15 @@ void DeviceProfile::check(const DeviceInfo& device, const std::string& where) co
           "norm_tile^2 and norm_local must lie in [1, max work-group size]" + limit);
   require(fits(reduce_lanes) && fits(static_cast<std::size_t>(reduce_rows_local) * reduce_rows_local),
           "reduce_lanes and reduce_rows_local^2 must lie in [1, max work-group size]" + limit);
+  require(reduce_group == 0 || reduce_group == 1, "reduce_group must be 0 or 1");
+  if (reduce_group) {  // the tree halves the group each step; (count, mean, M2) per work-item in __local memory
+    const std::uint64_t reduce_bytes = 3 * static_cast<std::uint64_t>(reduce_lanes) * sizeof(float);
+    require((reduce_lanes & (reduce_lanes - 1)) == 0, "reduce_group needs reduce_lanes to be a power of two, got " +
+                                                          std::to_string(reduce_lanes));
+    require(device.local_mem_bytes == 0 || reduce_bytes <= device.local_mem_bytes,
+            "reduce groups take " + std::to_string(reduce_bytes) + " bytes of __local memory, the device has " +
+                std::to_string(device.local_mem_bytes));
+  }
   require(fits(pointwise_local) && fits(sample_local) && fits(sample_rays_local) && fits(adam_local),
           "pointwise_local, sample_local, sample_rays_local and adam_local must lie in [1, max work-group size]" +
               limit);
@@ -122,6 +132,7 @@ DeviceProfile gpu_profile(const DeviceInfo& device) {
   p.norm_vec = 4;
   p.norm_rows_per_item = 16;
   p.reduce_vec = 4;
+  p.reduce_group = 1;  // the merge would otherwise combine 64 partials per block of images
   p.sample_rays_local = 64;
   if (device.max_work_group_size != 0) {  // one-dimensional groups no larger than the device allows
     const int most = static_cast<int>(std::min<std::size_t>(device.max_work_group_size, 256));

@@ -27,8 +27,10 @@ struct DeviceProfile {
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
   int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;
   // Channel reductions (kernels/reduce.cl): LANES work-items per planes group, VEC-float loads,
-  // rows kernels in reduce_rows_local x reduce_rows_local groups.
-  int reduce_lanes = 64, reduce_vec = 8, reduce_rows_local = 8;
+  // rows kernels in reduce_rows_local x reduce_rows_local groups. reduce_group 1: a planes
+  // group combines its LANES results in __local memory and writes one partial per channel
+  // (GROUP_REDUCE; reduce_lanes must be a power of two); 0: one partial per work-item.
+  int reduce_lanes = 64, reduce_vec = 8, reduce_rows_local = 8, reduce_group = 0;
   // Local sizes of the one-dimensional kernels.
   int pointwise_local = 256, sample_local = 64, sample_rays_local = 16, adam_local = 256;
 

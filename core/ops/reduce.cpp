@@ -13,16 +13,19 @@ constexpr int kValuesPerItem = 2048;  // values one first-pass work-item reduces
 
 // From the device profile: LANES and VEC of kernels/reduce.cl (the planes kernels run `lanes`
 // work-items per group, and every load is a vector of `vec` floats); rows kernels run in
-// groups of rows_local x rows_local work-items.
+// groups of rows_local x rows_local work-items; with `group` a planes group writes one
+// partial per channel instead of one per work-item.
 struct ReduceParams {
   int lanes, vec;
   std::size_t rows_local;
+  bool group;
   std::string options;
 };
 
 ReduceParams reduce_params(const Context& ctx) {
   const DeviceProfile& p = ctx.profile();
-  return {p.reduce_lanes, p.reduce_vec, static_cast<std::size_t>(p.reduce_rows_local), reduce_options(p)};
+  return {p.reduce_lanes, p.reduce_vec, static_cast<std::size_t>(p.reduce_rows_local), p.reduce_group != 0,
+          reduce_options(p)};
 }
 
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
@@ -46,11 +49,11 @@ void check_vector(const char* op, const char* name, const Tensor& t, std::int64_
 }
 
 // How the first pass splits the layout: rows kernels (inner == 1) take `block` rows of vec
-// columns per work-item, planes kernels `block` images per group of `lanes` work-items;
-// `parts` partials per channel.
+// columns per work-item, planes kernels `block` images per group of `lanes` work-items
+// (`groups` groups per channel); `parts` partials per channel.
 struct Split {
   bool rows = false;
-  std::int64_t block = 0, parts = 0;
+  std::int64_t block = 0, groups = 0, parts = 0;
 };
 
 Split split(const ChannelLayout& l, const ReduceParams& rp) {
@@ -62,15 +65,19 @@ Split split(const ChannelLayout& l, const ReduceParams& rp) {
   } else {
     const std::int64_t per_plane = ceil_div(l.inner, rp.lanes * rp.vec) * rp.vec;  // values of a plane per work-item
     s.block = std::max<std::int64_t>(1, ceil_div(kValuesPerItem, per_plane));
-    s.parts = ceil_div(l.outer, s.block) * rp.lanes;
+    s.groups = ceil_div(l.outer, s.block);
+    s.parts = rp.group ? s.groups : s.groups * rp.lanes;
   }
   return s;
 }
 
 }  // namespace
 
-std::string reduce_options(const DeviceProfile& p) {
-  return "-DLANES=" + std::to_string(p.reduce_lanes) + " -DVEC=" + std::to_string(p.reduce_vec);
+std::string reduce_options(const DeviceProfile& profile) {
+  std::string options =
+      "-DLANES=" + std::to_string(profile.reduce_lanes) + " -DVEC=" + std::to_string(profile.reduce_vec);
+  if (profile.reduce_group) options += " -DGROUP_REDUCE=1";
+  return options;
 }
 
 ChannelLayout rows_layout(const Tensor& x) {
@@ -101,7 +108,7 @@ void channel_moments(Context& ctx, const Tensor& x, const ChannelLayout& l, Tens
                x.offset(), part, 0);
   } else {
     ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", rp.options),
-               {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
+               {u(rp.lanes), u(C), u(s.groups)},
                {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
                x.buffer(), x.offset(), part, 0);
   }
@@ -130,7 +137,7 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
                {rp.rows_local, rp.rows_local}, to_int(l.outer), to_int(C), to_int(s.block), to_int(s.parts), a.buffer(),
                a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   } else {
-    ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.parts / rp.lanes)},
+    ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.groups)},
                {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
                a.buffer(), a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
   }

@@ -7,11 +7,15 @@
 #include <string>
 
 #include "core/tensor.hpp"
+#include "runtime/device_profile.hpp"
 
 namespace rayonet {
 
-// The -D options kernels/reduce.cl is compiled with on a device of profile `p`.
-std::string reduce_options(const DeviceProfile& p);
+// The -D options kernels/reduce.cl is compiled with on a device of profile `profile` (also the
+// prebuilt lists' of core/model/network_programs.cpp): LANES and VEC, and GROUP_REDUCE=1 when
+// reduce_group is on. The cpu profile's string is the one it had before the group reduction
+// existed ("-DLANES=64 -DVEC=8").
+std::string reduce_options(const DeviceProfile& profile);
 
 // A tensor seen as [outer, channels, inner] and reduced per channel over outer and inner:
 // NCHW images are [N, C, H*W], row-major ray batches [R, C] are [R, C, 1].

@@ -1,5 +1,7 @@
 #include <chrono>
 #include <cstdio>
+#include <cstring>
+#include <map>
 #include <ostream>
 
 #include "core/ops/reduce.hpp"
@@ -28,6 +30,22 @@ std::string case_name(const ReduceCase& p) {
                 : "rows_" + std::to_string(p.n) + "x" + std::to_string(p.c);
 }
 void PrintTo(const ReduceCase& p, std::ostream* os) { *os << case_name(p); }
+
+// A context on the test device with RAYONET_DEVICE_PROFILE=profile, made once and never
+// destroyed (as testing::device(); the map too, or LeakSanitizer sees the contexts leak).
+Context& context_with(const std::string& profile) {
+  static auto* contexts = new std::map<std::string, Context*>;
+  Context*& ctx = (*contexts)[profile];
+  if (!ctx) {
+    testing::ScopedVariable forced("RAYONET_DEVICE_PROFILE", profile);
+    ctx = new Context(testing::device().device(), ContextOptions{});
+  }
+  return *ctx;
+}
+
+bool same_bits(const std::vector<float>& x, const std::vector<float>& y) {
+  return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(float)) == 0;
+}
 
 }  // namespace
 
@@ -75,6 +93,72 @@ INSTANTIATE_TEST_SUITE_P(
                       ReduceCase{true, 2, 3, 1, 1}, ReduceCase{true, 3, 1, 10, 13}, ReduceCase{true, 5, 4, 7, 9},
                       ReduceCase{true, 3, 33, 16, 16}, ReduceCase{true, 67, 2, 3, 3}),
     [](const ::testing::TestParamInfo<ReduceCase>& param_info) { return case_name(param_info.param); });
+
+// The cpu profile builds reduce.cl with the options it always had (the program cache key that
+// core/model/network_programs.cpp prebuilds); the gpu profile adds the group reduction.
+TEST(ReduceProfiles, OptionsOfEachProfile) {
+  EXPECT_EQ(reduce_options(cpu_profile()), "-DLANES=64 -DVEC=8");
+  const DeviceProfile gpu = gpu_profile(testing::device().device());
+  EXPECT_EQ(reduce_options(gpu), "-DLANES=64 -DVEC=4 -DGROUP_REDUCE=1");
+}
+
+// The tree halves the group each step, so the group reduction needs a power-of-two LANES.
+TEST(ReduceProfiles, CheckRejectsGroupsTheTreeCannotReduce) {
+  const DeviceInfo& device = testing::device().device();
+  DeviceProfile p = gpu_profile(device);
+  p.check(device, "gpu");
+  p.reduce_lanes = 48;
+  EXPECT_THROW(p.check(device, "gpu"), Error);
+  p.reduce_group = 0;  // one partial per work-item: any group size
+  p.check(device, "gpu");
+  p.reduce_group = 2;
+  EXPECT_THROW(p.check(device, "gpu"), Error);
+}
+
+// Both profiles (the gpu one tree-reduces each group's lanes in __local memory) against the
+// double-precision reference, twice each, bit for bit the same the second time: channels that
+// are not a multiple of either VEC, planes that are not a multiple of LANES * VEC, single
+// images, and enough images for several groups per channel.
+TEST(ReduceProfiles, BothProfilesMatchDoubleReferenceAndRepeatBitwise) {
+  ASSERT_EQ(context_with("gpu").profile().reduce_group, 1);
+  ASSERT_EQ(context_with("cpu").profile().reduce_group, 0);
+  const ReduceCase cases[] = {{true, 1, 5, 7, 9},   {true, 1, 3, 17, 19}, {true, 3, 9, 1, 1},
+                              {true, 150, 3, 33, 33}, {false, 1, 7, 0, 0},  {false, 70, 13, 0, 0}};
+  for (const char* profile : {"cpu", "gpu"}) {
+    Context& ctx = context_with(profile);
+    for (const ReduceCase& p : cases) {
+      SCOPED_TRACE(std::string(profile) + " " + case_name(p));
+      auto v = testing::random_vector(numel(p), 21);
+      for (float& x : v) x += 100.0f;
+      const auto bv = testing::random_vector(numel(p), 22);
+      const auto shiftv = testing::random_vector(static_cast<std::size_t>(p.c), 23);
+      Tensor x = make_input(ctx, p, v), b = make_input(ctx, p, bv), shift = Tensor::from_host(ctx, {p.c}, shiftv);
+      const ChannelLayout l = p.nchw ? nchw_layout(x) : rows_layout(x);
+      std::vector<float> first[4];
+      for (int run = 0; run < 2; ++run) {
+        Tensor mean = Tensor::empty(ctx, {p.c}), var = Tensor::empty(ctx, {p.c});
+        Tensor sa = Tensor::empty(ctx, {p.c}), sab = Tensor::empty(ctx, {p.c});
+        channel_moments(ctx, x, l, mean, var);
+        channel_sums(ctx, x, b, shift, l, sa, sab);
+        const std::vector<float> got[4] = {mean.to_host(ctx), var.to_host(ctx), sa.to_host(ctx), sab.to_host(ctx)};
+        for (int k = 0; k < 4; ++k) {
+          if (run == 0)
+            first[k] = got[k];
+          else
+            EXPECT_TRUE(same_bits(got[k], first[k])) << "output " << k << " differs in the second run";
+        }
+      }
+      const auto moments = reference::channel_moments(v, l.outer, l.channels, l.inner);
+      const auto sums = reference::channel_sums(v, bv, shiftv, l.outer, l.channels, l.inner);
+      const double tol = 1e-6 * static_cast<double>(l.count());
+      EXPECT_TRUE(testing::all_close(first[0], moments.mean, 1e-6, 1e-6));
+      EXPECT_TRUE(testing::all_close(first[1], moments.var, 0, 1.5e-5));
+      // a is about 100 (the offset), so the sums are 100 times those of SumsMatchDoubleReference.
+      EXPECT_TRUE(testing::all_close(first[2], sums.a, tol * 100, 1e-5));
+      EXPECT_TRUE(testing::all_close(first[3], sums.ab, tol * 100, 1e-5));
+    }
+  }
+}
 
 TEST(Reduce, SumAndSumOfSquaresWithZeroShift) {
   Context& ctx = testing::device();
