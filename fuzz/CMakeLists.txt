@@ -26,6 +26,7 @@ add_library(rayonet_readers STATIC
   "${PROJECT_SOURCE_DIR}/core/geometry/glb.cpp"
   "${PROJECT_SOURCE_DIR}/core/model/config.cpp"
   "${PROJECT_SOURCE_DIR}/core/train/train_config.cpp"
+  "${PROJECT_SOURCE_DIR}/core/data/color_jitter.cpp"
   "${PROJECT_SOURCE_DIR}/core/data/dataset.cpp"
   "${PROJECT_SOURCE_DIR}/core/data/bits.cpp"
   "${PROJECT_SOURCE_DIR}/core/shape.cpp"
