@@ -182,6 +182,10 @@ struct Field {
   }
   float at(int i, int j, int k) const { return v[index(i, j, k)]; }
   bool in(int i, int j, int k) const { return inside_bytes[index(i, j, k)] != 0; }
+  // The edge from point (i, j, k) along axis stays inside the grid.
+  bool has_edge(int i, int j, int k, int axis) const {
+    return axis == 0 ? i + 1 < nx : axis == 1 ? j + 1 < ny : k + 1 < nz;
+  }
   bool crossed(int i, int j, int k, int axis) const {
     return in(i, j, k) != in(i + (axis == 0), j + (axis == 1), k + (axis == 2));
   }
@@ -237,16 +241,11 @@ struct Field {
   }
 };
 
-}  // namespace
-
-TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& options) {
-  if (grid.nx < 1 || grid.ny < 1 || grid.nz < 1 ||
-      grid.values.size() != static_cast<std::size_t>(grid.nx) * grid.ny * grid.nz)
-    throw Error("marching_cubes: grid " + std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
-                std::to_string(grid.nz) + " holds " + std::to_string(grid.values.size()) + " values");
+// The grid with `options.pad` layers of pad_value around it, and its inside bytes.
+Field padded_field(const ScalarGrid& grid, const MarchingCubesOptions& options) {
   const int pad = options.pad ? 1 : 0;
   Field field{grid.nx + 2 * pad, grid.ny + 2 * pad, grid.nz + 2 * pad, pad, {}, options.iso, {}};
-  if (field.nx < 2 || field.ny < 2 || field.nz < 2) return {};
+  if (field.nx < 2 || field.ny < 2 || field.nz < 2) return field;
   const std::size_t points = static_cast<std::size_t>(field.nx) * field.ny * field.nz;
   field.v.assign(points, options.pad_value);
   field.inside_bytes.assign(points, options.pad_value > options.iso);
@@ -261,24 +260,29 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
         }
       }
   });
+  return field;
+}
 
+// Where each point layer's vertices start in the mesh: vertex ids follow layer by layer, edges
+// in scan order (j, i, axis), then centroids in cube scan order.
+struct LayerVertices {
+  std::vector<std::size_t> edges;  // [nz]: crossed edges starting in layer k
+  std::vector<std::size_t> base;   // [nz + 1]: first vertex id of layer k; base[nz] is the total
+};
+
+// Pass 1: per point layer k, the crossed edges starting there and the centroid vertices of
+// the cubes starting there.
+LayerVertices count_vertices(const Field& field, int num_threads) {
   const int nx = field.nx, ny = field.ny, nz = field.nz;
-  case_table();  // build the tables before the threads need them
-  // Pass 1: per point layer k, the crossed edges starting there and the centroid vertices of
-  // the cubes starting there. Vertex ids follow this order: layer by layer, edges in scan
-  // order (j, i, axis), then centroids in cube scan order.
   std::vector<std::size_t> edge_count(nz, 0), vertex_count(nz, 0);
-  auto axis_exists = [&](int i, int j, int k, int axis) {
-    return axis == 0 ? i + 1 < nx : axis == 1 ? j + 1 < ny : k + 1 < nz;
-  };
-  parallel_chunks(nz, options.num_threads, [&](int, int k0, int k1) {
+  parallel_chunks(nz, num_threads, [&](int, int k0, int k1) {
     std::array<float, 8> corner;
     for (int k = k0; k < k1; ++k) {
       std::size_t edges = 0, centroids = 0;
       for (int j = 0; j < ny; ++j) {
         if (field.rows_uniform(j, k)) continue;
         for (int i = 0; i < nx; ++i) {
-          for (int a = 0; a < 3; ++a) edges += axis_exists(i, j, k, a) && field.crossed(i, j, k, a);
+          for (int a = 0; a < 3; ++a) edges += field.has_edge(i, j, k, a) && field.crossed(i, j, k, a);
           if (i + 1 < nx && j + 1 < ny && k + 1 < nz && !field.uniform(i, j, k))
             centroids += field.cube_case(i, j, k, corner).centroid_edges.size();
         }
@@ -289,67 +293,95 @@ TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& 
   });
   std::vector<std::size_t> base(nz + 1, 0);
   for (int k = 0; k < nz; ++k) base[k + 1] = base[k] + vertex_count[k];
+  return {std::move(edge_count), std::move(base)};
+}
 
-  TriangleMesh mesh;
-  mesh.vertices.resize(base[nz]);
-  const int threads = resolve_threads(options.num_threads, nz);
-  std::vector<std::vector<Eigen::Vector3i>> faces(threads);
-  // Pass 2: each thread numbers the edges of two point layers at a time, writes the vertices
-  // of its own layers, and emits the faces of its cube layers.
-  parallel_chunks(nz, options.num_threads, [&](int t, int k0, int k1) {
+// Numbers the crossed edges of point layer k from `first` into ids (slot (j * nx + i) * 3 +
+// axis) and, when `write`, puts their vertices into the mesh.
+void number_layer_edges(const Field& field, int k, std::size_t first, bool write, std::vector<int>& ids,
+                        TriangleMesh& mesh) {
+  std::size_t id = first;
+  for (int j = 0; j < field.ny; ++j) {
+    if (field.rows_uniform(j, k)) continue;
+    for (int i = 0; i < field.nx; ++i)
+      for (int a = 0; a < 3; ++a) {
+        const std::size_t slot = (static_cast<std::size_t>(j) * field.nx + i) * 3 + a;
+        if (!field.has_edge(i, j, k, a) || !field.crossed(i, j, k, a)) continue;
+        ids[slot] = static_cast<int>(id);
+        if (write) mesh.vertices[id] = field.edge_point(i, j, k, a);
+        ++id;
+      }
+  }
+}
+
+// The triangles of cube (i, j, k) into faces, its centroid vertices written from centroid_id
+// on; lo and hi hold the edge ids of point layers k and k + 1.
+void emit_cube(const Field& field, const CubeCase& cube, int i, int j, int k, const std::vector<int>& lo,
+               const std::vector<int>& hi, std::size_t& centroid_id, TriangleMesh& mesh,
+               std::vector<Eigen::Vector3i>& faces) {
+  const CubeGeometry& g = geometry();
+  std::array<int, 16> vid{};
+  for (int e = 0; e < 12; ++e) {
+    const int c = g.edge_corner[e];
+    const std::vector<int>& ids = (c >> 2) & 1 ? hi : lo;
+    vid[e] = ids[(static_cast<std::size_t>(j + ((c >> 1) & 1)) * field.nx + i + (c & 1)) * 3 + g.edge_axis[e]];
+  }
+  for (std::size_t c = 0; c < cube.centroid_edges.size(); ++c) {
+    Eigen::Vector3f sum = Eigen::Vector3f::Zero();
+    int n = 0;
+    for (int e = 0; e < 12; ++e) {
+      if (!((cube.centroid_edges[c] >> e) & 1)) continue;
+      const int q = g.edge_corner[e];
+      sum += field.edge_point(i + (q & 1), j + ((q >> 1) & 1), k + ((q >> 2) & 1), g.edge_axis[e]);
+      ++n;
+    }
+    mesh.vertices[centroid_id] = sum / static_cast<float>(n);
+    vid[12 + c] = static_cast<int>(centroid_id++);
+  }
+  for (const auto& tri : cube.triangles) faces.emplace_back(vid[tri[0]], vid[tri[1]], vid[tri[2]]);
+}
+
+// Pass 2: each thread numbers the edges of two point layers at a time, writes the vertices
+// of its own layers, and emits the faces of its cube layers; the faces are joined in thread
+// order.
+void emit_layers(const Field& field, const LayerVertices& layers, int num_threads, TriangleMesh& mesh) {
+  const int nx = field.nx, ny = field.ny, nz = field.nz;
+  mesh.vertices.resize(layers.base[nz]);
+  std::vector<std::vector<Eigen::Vector3i>> faces(resolve_threads(num_threads, nz));
+  parallel_chunks(nz, num_threads, [&](int t, int k0, int k1) {
     const std::size_t layer = static_cast<std::size_t>(nx) * ny * 3;
     std::vector<int> lo(layer, -1), hi(layer, -1);
-    auto number = [&](int k, bool write, std::vector<int>& ids) {
-      std::size_t id = base[k];
-      for (int j = 0; j < ny; ++j) {
-        if (field.rows_uniform(j, k)) continue;
-        for (int i = 0; i < nx; ++i)
-          for (int a = 0; a < 3; ++a) {
-            const std::size_t slot = (static_cast<std::size_t>(j) * nx + i) * 3 + a;
-            if (!axis_exists(i, j, k, a) || !field.crossed(i, j, k, a)) continue;
-            ids[slot] = static_cast<int>(id);
-            if (write) mesh.vertices[id] = field.edge_point(i, j, k, a);
-            ++id;
-          }
-      }
-    };
-    const CubeGeometry& g = geometry();
     std::array<float, 8> corner;
-    if (k0 < k1) number(k0, true, lo);
+    if (k0 < k1) number_layer_edges(field, k0, layers.base[k0], true, lo, mesh);
     for (int k = k0; k < k1 && k + 1 < nz; ++k) {
-      number(k + 1, k + 1 < k1, hi);
-      std::size_t centroid_id = base[k] + edge_count[k];
+      number_layer_edges(field, k + 1, layers.base[k + 1], k + 1 < k1, hi, mesh);
+      std::size_t centroid_id = layers.base[k] + layers.edges[k];
       for (int j = 0; j + 1 < ny; ++j) {
         if (field.rows_uniform(j, k)) continue;
         for (int i = 0; i + 1 < nx; ++i) {
           if (field.uniform(i, j, k)) continue;
           const CubeCase& cube = field.cube_case(i, j, k, corner);
-          if (cube.triangles.empty()) continue;
-          std::array<int, 16> vid{};
-          for (int e = 0; e < 12; ++e) {
-            const int c = g.edge_corner[e];
-            const std::vector<int>& ids = (c >> 2) & 1 ? hi : lo;
-            vid[e] = ids[(static_cast<std::size_t>(j + ((c >> 1) & 1)) * nx + i + (c & 1)) * 3 + g.edge_axis[e]];
-          }
-          for (std::size_t c = 0; c < cube.centroid_edges.size(); ++c) {
-            Eigen::Vector3f sum = Eigen::Vector3f::Zero();
-            int n = 0;
-            for (int e = 0; e < 12; ++e) {
-              if (!((cube.centroid_edges[c] >> e) & 1)) continue;
-              const int q = g.edge_corner[e];
-              sum += field.edge_point(i + (q & 1), j + ((q >> 1) & 1), k + ((q >> 2) & 1), g.edge_axis[e]);
-              ++n;
-            }
-            mesh.vertices[centroid_id] = sum / static_cast<float>(n);
-            vid[12 + c] = static_cast<int>(centroid_id++);
-          }
-          for (const auto& tri : cube.triangles) faces[t].emplace_back(vid[tri[0]], vid[tri[1]], vid[tri[2]]);
+          if (!cube.triangles.empty()) emit_cube(field, cube, i, j, k, lo, hi, centroid_id, mesh, faces[t]);
         }
       }
       std::swap(lo, hi);
     }
   });
   for (const auto& part : faces) mesh.faces.insert(mesh.faces.end(), part.begin(), part.end());
+}
+
+}  // namespace
+
+TriangleMesh marching_cubes(const ScalarGrid& grid, const MarchingCubesOptions& options) {
+  if (grid.nx < 1 || grid.ny < 1 || grid.nz < 1 ||
+      grid.values.size() != static_cast<std::size_t>(grid.nx) * grid.ny * grid.nz)
+    throw Error("marching_cubes: grid " + std::to_string(grid.nx) + " x " + std::to_string(grid.ny) + " x " +
+                std::to_string(grid.nz) + " holds " + std::to_string(grid.values.size()) + " values");
+  const Field field = padded_field(grid, options);
+  if (field.nx < 2 || field.ny < 2 || field.nz < 2) return {};
+  case_table();  // build the tables before the threads need them
+  TriangleMesh mesh;
+  emit_layers(field, count_vertices(field, options.num_threads), options.num_threads, mesh);
   return mesh;
 }
 
