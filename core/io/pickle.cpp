@@ -21,168 +21,188 @@ class Machine {
     for (;;) {
       const std::size_t at = pos_;
       const auto op = static_cast<unsigned char>(take(1)[0]);
-      switch (op) {
-        case 0x80: {  // PROTO
-          const auto protocol = static_cast<unsigned char>(take(1)[0]);
-          if (protocol > 5) fail(at, "pickle protocol " + std::to_string(protocol) + " is unknown");
-          break;
-        }
-        case '.': {  // STOP
-          if (stack_.size() != 1 || !marks_.empty())
-            fail(at, "STOP with " + std::to_string(stack_.size()) + " values on the stack (expected 1)");
-          return stack_.back();
-        }
-        case 'c': {  // GLOBAL
-          const std::string module = line(), name = line();
-          const std::string global = module + "." + name;
-          if (!hooks_.globals.count(global)) fail(at, "global '" + global + "' is not allowed");
-          PickleValue* v = arena_.make(Kind::Global);
-          v->text = global;
-          push(v);
-          break;
-        }
-        case 'Q': {  // BINPERSID
-          PickleValue* pid = pop(at);
-          if (!hooks_.persistent_load) fail(at, "persistent ids are not allowed here");
-          push(hooks_.persistent_load(*pid));
-          break;
-        }
-        case 'R': {  // REDUCE
-          PickleValue* args = pop(at);
-          PickleValue* callable = pop(at);
-          if (callable->kind != Kind::Global) fail(at, "REDUCE of " + callable->describe() + " is not allowed");
-          if (args->kind != Kind::Tuple) fail(at, "REDUCE of " + callable->text + " on " + args->describe());
-          if (!hooks_.reduce) fail(at, "REDUCE of " + callable->text + " is not allowed");
-          push(hooks_.reduce(*callable, *args));
-          break;
-        }
-        case 'b': {  // BUILD: an OrderedDict's attribute state (state_dict._metadata), dropped
-          pop(at);
-          if (top(at)->kind != Kind::Dict) fail(at, "BUILD on " + top(at)->describe() + " is not allowed");
-          break;
-        }
-        case '(':  // MARK
-          marks_.push_back(stack_.size());
-          break;
-        case 't':  // TUPLE
-          push(container(Kind::Tuple, pop_mark(at)));
-          break;
-        case ')':  // EMPTY_TUPLE
-          push(arena_.make(Kind::Tuple));
-          break;
-        case 0x85:  // TUPLE1
-        case 0x86:  // TUPLE2
-        case 0x87: {  // TUPLE3
-          const std::size_t n = op - 0x84u;
-          if (stack_.size() < stack_floor() + n) fail(at, "TUPLE" + std::to_string(n) + " on a short stack");
-          std::vector<PickleValue*> items(stack_.end() - static_cast<std::ptrdiff_t>(n), stack_.end());
-          stack_.resize(stack_.size() - n);
-          push(container(Kind::Tuple, items));
-          break;
-        }
-        case '}':  // EMPTY_DICT
-          push(arena_.make(Kind::Dict));
-          break;
-        case ']':  // EMPTY_LIST
-          push(arena_.make(Kind::List));
-          break;
-        case 's': {  // SETITEM
-          PickleValue* value = pop(at);
-          PickleValue* key = pop(at);
-          set_items(at, top(at), {key, value});
-          break;
-        }
-        case 'u': {  // SETITEMS
-          const std::vector<PickleValue*> items = pop_mark(at);
-          if (items.size() % 2 != 0) fail(at, "SETITEMS with an odd number of values");
-          set_items(at, top(at), items);
-          break;
-        }
-        case 'a': {  // APPEND
-          PickleValue* value = pop(at);
-          append(at, top(at), {value});
-          break;
-        }
-        case 'e': {  // APPENDS
-          const std::vector<PickleValue*> items = pop_mark(at);
-          append(at, top(at), items);
-          break;
-        }
-        case 'q':  // BINPUT
-          memo_[fixed(1)] = top(at);
-          break;
-        case 'r':  // LONG_BINPUT
-          memo_[fixed(4)] = top(at);
-          break;
-        case 'h':  // BINGET
-          push(memo_get(at, fixed(1)));
-          break;
-        case 'j':  // LONG_BINGET
-          push(memo_get(at, fixed(4)));
-          break;
-        case 'J':  // BININT: signed 4 bytes
-          push(integer(static_cast<std::int32_t>(static_cast<std::uint32_t>(fixed(4)))));
-          break;
-        case 'K':  // BININT1
-          push(integer(static_cast<std::int64_t>(fixed(1))));
-          break;
-        case 'M':  // BININT2
-          push(integer(static_cast<std::int64_t>(fixed(2))));
-          break;
-        case 0x8a: {  // LONG1: n little-endian two's complement bytes
-          const std::string_view bytes = take(fixed(1));
-          if (bytes.size() <= 8) {
-            std::uint64_t u = 0;
-            for (std::size_t i = 0; i < bytes.size(); ++i)
-              u |= std::uint64_t{static_cast<unsigned char>(bytes[i])} << (8 * i);
-            if (!bytes.empty() && bytes.size() < 8 && (static_cast<unsigned char>(bytes.back()) & 0x80))
-              u |= ~std::uint64_t{0} << (8 * bytes.size());  // sign extension
-            push(integer(static_cast<std::int64_t>(u)));
-          } else {
-            PickleValue* v = arena_.make(Kind::BigInt);
-            v->text = std::string(bytes);
-            push(v);
-          }
-          break;
-        }
-        case 'G': {  // BINFLOAT: big-endian IEEE double
-          const std::string_view bytes = take(8);
-          std::uint64_t bits = 0;
-          for (const char c : bytes) bits = (bits << 8) | static_cast<unsigned char>(c);
-          PickleValue* v = arena_.make(Kind::Float);
-          std::memcpy(&v->real, &bits, sizeof bits);
-          push(v);
-          break;
-        }
-        case 'X': {  // BINUNICODE
-          PickleValue* v = arena_.make(Kind::String);
-          v->text = std::string(take(fixed(4)));
-          push(v);
-          break;
-        }
-        case 0x88:  // NEWTRUE
-        case 0x89: {  // NEWFALSE
-          PickleValue* v = arena_.make(Kind::Bool);
-          v->integer = op == 0x88;
-          push(v);
-          break;
-        }
-        case 'N':  // NONE
-          push(arena_.make(Kind::None));
-          break;
-        default: {
-          static const char hex[] = "0123456789abcdef";
-          std::string name = "0x";
-          name += hex[op >> 4];
-          name += hex[op & 15];
-          if (op >= 0x20 && op < 0x7f) name += std::string(" ('") + static_cast<char>(op) + "')";
-          fail(at, "pickle opcode " + name + " is not supported");
-        }
+      if (op == '.') {  // STOP
+        if (stack_.size() != 1 || !marks_.empty())
+          fail(at, "STOP with " + std::to_string(stack_.size()) + " values on the stack (expected 1)");
+        return stack_.back();
       }
+      if (!push_literal(op) && !apply(op, at)) unsupported(op, at);
     }
   }
 
  private:
+  // The opcodes that push a value of their own (numbers, strings, booleans, None, empty
+  // containers); false for any other.
+  bool push_literal(unsigned char op) {
+    switch (op) {
+      case ')':  // EMPTY_TUPLE
+        push(arena_.make(Kind::Tuple));
+        break;
+      case '}':  // EMPTY_DICT
+        push(arena_.make(Kind::Dict));
+        break;
+      case ']':  // EMPTY_LIST
+        push(arena_.make(Kind::List));
+        break;
+      case 'J':  // BININT: signed 4 bytes
+        push(integer(static_cast<std::int32_t>(static_cast<std::uint32_t>(fixed(4)))));
+        break;
+      case 'K':  // BININT1
+        push(integer(static_cast<std::int64_t>(fixed(1))));
+        break;
+      case 'M':  // BININT2
+        push(integer(static_cast<std::int64_t>(fixed(2))));
+        break;
+      case 0x8a: {  // LONG1: n little-endian two's complement bytes
+        const std::string_view bytes = take(fixed(1));
+        if (bytes.size() <= 8) {
+          std::uint64_t u = 0;
+          for (std::size_t i = 0; i < bytes.size(); ++i)
+            u |= std::uint64_t{static_cast<unsigned char>(bytes[i])} << (8 * i);
+          if (!bytes.empty() && bytes.size() < 8 && (static_cast<unsigned char>(bytes.back()) & 0x80))
+            u |= ~std::uint64_t{0} << (8 * bytes.size());  // sign extension
+          push(integer(static_cast<std::int64_t>(u)));
+        } else {
+          PickleValue* v = arena_.make(Kind::BigInt);
+          v->text = std::string(bytes);
+          push(v);
+        }
+        break;
+      }
+      case 'G': {  // BINFLOAT: big-endian IEEE double
+        const std::string_view bytes = take(8);
+        std::uint64_t bits = 0;
+        for (const char c : bytes) bits = (bits << 8) | static_cast<unsigned char>(c);
+        PickleValue* v = arena_.make(Kind::Float);
+        std::memcpy(&v->real, &bits, sizeof bits);
+        push(v);
+        break;
+      }
+      case 'X': {  // BINUNICODE
+        PickleValue* v = arena_.make(Kind::String);
+        v->text = std::string(take(fixed(4)));
+        push(v);
+        break;
+      }
+      case 0x88:  // NEWTRUE
+      case 0x89: {  // NEWFALSE
+        PickleValue* v = arena_.make(Kind::Bool);
+        v->integer = op == 0x88;
+        push(v);
+        break;
+      }
+      case 'N':  // NONE
+        push(arena_.make(Kind::None));
+        break;
+      default:
+        return false;
+    }
+    return true;
+  }
+
+  // The opcodes that work on the stack, the marks and the memo, and PROTO; false for any
+  // other.
+  bool apply(unsigned char op, std::size_t at) {
+    switch (op) {
+      case 0x80: {  // PROTO
+        const auto protocol = static_cast<unsigned char>(take(1)[0]);
+        if (protocol > 5) fail(at, "pickle protocol " + std::to_string(protocol) + " is unknown");
+        break;
+      }
+      case 'c': {  // GLOBAL
+        const std::string module = line(), name = line();
+        const std::string global = module + "." + name;
+        if (!hooks_.globals.count(global)) fail(at, "global '" + global + "' is not allowed");
+        PickleValue* v = arena_.make(Kind::Global);
+        v->text = global;
+        push(v);
+        break;
+      }
+      case 'Q': {  // BINPERSID
+        PickleValue* pid = pop(at);
+        if (!hooks_.persistent_load) fail(at, "persistent ids are not allowed here");
+        push(hooks_.persistent_load(*pid));
+        break;
+      }
+      case 'R': {  // REDUCE
+        PickleValue* args = pop(at);
+        PickleValue* callable = pop(at);
+        if (callable->kind != Kind::Global) fail(at, "REDUCE of " + callable->describe() + " is not allowed");
+        if (args->kind != Kind::Tuple) fail(at, "REDUCE of " + callable->text + " on " + args->describe());
+        if (!hooks_.reduce) fail(at, "REDUCE of " + callable->text + " is not allowed");
+        push(hooks_.reduce(*callable, *args));
+        break;
+      }
+      case 'b': {  // BUILD: an OrderedDict's attribute state (state_dict._metadata), dropped
+        pop(at);
+        if (top(at)->kind != Kind::Dict) fail(at, "BUILD on " + top(at)->describe() + " is not allowed");
+        break;
+      }
+      case '(':  // MARK
+        marks_.push_back(stack_.size());
+        break;
+      case 't':  // TUPLE
+        push(container(Kind::Tuple, pop_mark(at)));
+        break;
+      case 0x85:  // TUPLE1
+      case 0x86:  // TUPLE2
+      case 0x87: {  // TUPLE3
+        const std::size_t n = op - 0x84u;
+        if (stack_.size() < stack_floor() + n) fail(at, "TUPLE" + std::to_string(n) + " on a short stack");
+        std::vector<PickleValue*> items(stack_.end() - static_cast<std::ptrdiff_t>(n), stack_.end());
+        stack_.resize(stack_.size() - n);
+        push(container(Kind::Tuple, items));
+        break;
+      }
+      case 's': {  // SETITEM
+        PickleValue* value = pop(at);
+        PickleValue* key = pop(at);
+        set_items(at, top(at), {key, value});
+        break;
+      }
+      case 'u': {  // SETITEMS
+        const std::vector<PickleValue*> items = pop_mark(at);
+        if (items.size() % 2 != 0) fail(at, "SETITEMS with an odd number of values");
+        set_items(at, top(at), items);
+        break;
+      }
+      case 'a': {  // APPEND
+        PickleValue* value = pop(at);
+        append(at, top(at), {value});
+        break;
+      }
+      case 'e': {  // APPENDS
+        const std::vector<PickleValue*> items = pop_mark(at);
+        append(at, top(at), items);
+        break;
+      }
+      case 'q':  // BINPUT
+        memo_[fixed(1)] = top(at);
+        break;
+      case 'r':  // LONG_BINPUT
+        memo_[fixed(4)] = top(at);
+        break;
+      case 'h':  // BINGET
+        push(memo_get(at, fixed(1)));
+        break;
+      case 'j':  // LONG_BINGET
+        push(memo_get(at, fixed(4)));
+        break;
+      default:
+        return false;
+    }
+    return true;
+  }
+
+  [[noreturn]] void unsupported(unsigned char op, std::size_t at) const {
+    static const char hex[] = "0123456789abcdef";
+    std::string name = "0x";
+    name += hex[op >> 4];
+    name += hex[op & 15];
+    if (op >= 0x20 && op < 0x7f) name += std::string(" ('") + static_cast<char>(op) + "')";
+    fail(at, "pickle opcode " + name + " is not supported");
+  }
+
   [[noreturn]] void fail(std::size_t at, const std::string& problem) const {
     throw Error(source_ + ": " + problem + " (at byte " + std::to_string(at) + ")");
   }
