@@ -80,39 +80,23 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   }
   fs::create_directories(fs::path(out_dir) / "images");
 
-  std::vector<float> K, R, t, viewpoints, uv_all;
-  std::vector<std::uint8_t> ray_bits;
+  ObjectFiles files;
+  files.views = o.views;
+  files.rays = o.rays;
   for (int v = 0; v < o.views; ++v) {
     const ViewRanges& r = o.ranges;
     const double az = uniform(rng, r.azimuth_min, r.azimuth_max), el = uniform(rng, r.elevation_min, r.elevation_max),
                  dist = uniform(rng, r.distance_min, r.distance_max);
     const Camera camera = camera_from_viewpoint(az, el, dist);
-    char name[32];
-    std::snprintf(name, sizeof name, "%02d.png", v);
     if (appearance) {
       const Lighting light = random_lighting(light_rng);
       render.light_direction = light.direction;
       render.ambient = light.ambient;
     }
-    write_image((fs::path(out_dir) / "images" / name).string(), render_mesh(mesh, camera, render).image);
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        K.push_back(static_cast<float>(camera.K(i, j)));
-        R.push_back(static_cast<float>(camera.R(i, j)));
-      }
-      t.push_back(static_cast<float>(camera.t[i]));
-    }
-    viewpoints.insert(viewpoints.end(), {static_cast<float>(az), static_cast<float>(el), static_cast<float>(dist)});
-
-    std::vector<Eigen::Vector2d> uv(static_cast<std::size_t>(o.rays));
-    for (Eigen::Vector2d& p : uv) {
-      p = {uniform01(rng), uniform01(rng)};
-      uv_all.insert(uv_all.end(), {static_cast<float>(p.x()), static_cast<float>(p.y())});
-    }
+    const std::vector<Eigen::Vector2d> uv =
+        add_view(files, out_dir, v, render_mesh(mesh, camera, render).image, camera, {az, el, dist}, rng);
     const std::vector<float> xyz = ray_sample_points(camera, uv, sampling, Frame::Object);
-    const std::vector<std::uint8_t> occ = tester.contains(xyz.data(), xyz.size() / 3, InsideMethod::Automatic, threads);
-    const std::vector<std::uint8_t> packed = pack_bits(occ);
-    ray_bits.insert(ray_bits.end(), packed.begin(), packed.end());
+    add_view_occupancy(files, tester.contains(xyz.data(), xyz.size() / 3, InsideMethod::Automatic, threads));
   }
 
   std::vector<Eigen::Vector3f> eval(static_cast<std::size_t>(o.eval_points));
@@ -124,15 +108,6 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
   const std::vector<std::uint8_t> eval_occ = tester.contains(eval, InsideMethod::Automatic, threads);
   SurfaceSamples surface = sample_surface(mesh, o.eval_points, rng);
 
-  ObjectFiles files;
-  files.views = o.views;
-  files.rays = o.rays;
-  files.K = std::move(K);
-  files.R = std::move(R);
-  files.t = std::move(t);
-  files.viewpoints = std::move(viewpoints);
-  files.uv = std::move(uv_all);
-  files.ray_bits = std::move(ray_bits);
   files.eval_points = std::move(eval_xyz);
   files.eval_occupancy = eval_occ;
   files.surface_points = std::move(surface.points);
@@ -160,6 +135,32 @@ void prepare_object(const TriangleMesh& input, const std::string& out_dir, const
       {"bit_order", "big"}};
   if (appearance) meta["appearance"] = true;  // materials per part, a random light per view
   write_object_files(out_dir, files, sampling, meta);
+}
+
+std::vector<Eigen::Vector2d> add_view(ObjectFiles& files, const std::string& dir, int v, const Image& image,
+                                      const Camera& camera, const Eigen::Vector3d& viewpoint, std::mt19937_64& rng) {
+  char name[32];
+  std::snprintf(name, sizeof name, "%02d.png", v);
+  write_image((fs::path(dir) / "images" / name).string(), image);
+  for (int i = 0; i < 3; ++i) {
+    for (int j = 0; j < 3; ++j) {
+      files.K.push_back(static_cast<float>(camera.K(i, j)));
+      files.R.push_back(static_cast<float>(camera.R(i, j)));
+    }
+    files.t.push_back(static_cast<float>(camera.t[i]));
+  }
+  for (int i = 0; i < 3; ++i) files.viewpoints.push_back(static_cast<float>(viewpoint[i]));
+  std::vector<Eigen::Vector2d> uv(static_cast<std::size_t>(files.rays));
+  for (Eigen::Vector2d& p : uv) {
+    p = {uniform01(rng), uniform01(rng)};
+    files.uv.insert(files.uv.end(), {static_cast<float>(p.x()), static_cast<float>(p.y())});
+  }
+  return uv;
+}
+
+void add_view_occupancy(ObjectFiles& files, const std::vector<std::uint8_t>& occupancy) {
+  const std::vector<std::uint8_t> packed = pack_bits(occupancy);
+  files.ray_bits.insert(files.ray_bits.end(), packed.begin(), packed.end());
 }
 
 void write_object_files(const std::string& out_dir, const ObjectFiles& f, const RaySampling& sampling,

@@ -7,6 +7,7 @@
 #include <cstdint>
 #include <functional>
 #include <map>
+#include <random>
 #include <nlohmann/json_fwd.hpp>
 #include <string>
 #include <vector>
@@ -14,6 +15,7 @@
 #include "core/data/appearance.hpp"
 #include "core/geometry/mesh.hpp"
 #include "core/geometry/rays.hpp"
+#include "core/io/image.hpp"
 
 namespace rayonet::data {
 
@@ -58,6 +60,16 @@ struct ObjectFiles {
   std::vector<float> surface_points, surface_normals;  // [Q, 3]
   std::map<std::string, std::string> cameras_metadata, points_metadata, surface_metadata;
 };
+
+// Adds view v to files: its image written to dir/images/<vv>.png, its camera's K, R, t and its
+// viewpoint (azimuth, elevation, distance) appended, and files.rays image points drawn
+// uniformly from rng, appended to files.uv and returned (for add_view_occupancy).
+std::vector<Eigen::Vector2d> add_view(ObjectFiles& files, const std::string& dir, int v, const Image& image,
+                                      const Camera& camera, const Eigen::Vector3d& viewpoint, std::mt19937_64& rng);
+
+// Appends one view's ray occupancies (0/1 per sample, rays in the order of its image points)
+// to files.ray_bits, packed.
+void add_view_occupancy(ObjectFiles& files, const std::vector<std::uint8_t>& occupancy);
 
 // Writes cameras, rays, points and surface .safetensors and meta.json (`meta`, built by the
 // caller) into dir, then, last, the `done` marker. The rays' depth sampling goes into

@@ -215,46 +215,21 @@ void prepare_onet_object(const OnetModel& model, const std::string& out_dir, con
   const int V = static_cast<int>(views.cameras.size());
   std::mt19937_64 rng(seed);
   fs::create_directories(fs::path(out_dir) / "images");
-  std::vector<float> K, R, t, viewpoints, uv_all;
-  std::vector<std::uint8_t> ray_bits;
+  ObjectFiles files;
+  files.views = V;
+  files.rays = options.rays;
   for (int v = 0; v < V; ++v) {
     const Camera& camera = views.cameras[static_cast<std::size_t>(v)];
-    char name[32];
-    std::snprintf(name, sizeof name, "%02d.png", v);
-    write_image((fs::path(out_dir) / "images" / name).string(), images[static_cast<std::size_t>(v)]);
-    for (int i = 0; i < 3; ++i) {
-      for (int j = 0; j < 3; ++j) {
-        K.push_back(static_cast<float>(camera.K(i, j)));
-        R.push_back(static_cast<float>(camera.R(i, j)));
-      }
-      t.push_back(static_cast<float>(camera.t[i]));
-    }
-    const Eigen::Vector3d vp = viewpoint_of(camera);
-    viewpoints.insert(viewpoints.end(), {static_cast<float>(vp[0]), static_cast<float>(vp[1]), static_cast<float>(vp[2])});
-    std::vector<Eigen::Vector2d> uv(static_cast<std::size_t>(options.rays));
-    for (Eigen::Vector2d& p : uv) {
-      p = {uniform01(rng), uniform01(rng)};
-      uv_all.insert(uv_all.end(), {static_cast<float>(p.x()), static_cast<float>(p.y())});
-    }
+    const std::vector<Eigen::Vector2d> uv =
+        add_view(files, out_dir, v, images[static_cast<std::size_t>(v)], camera, viewpoint_of(camera), rng);
     // The stored float camera is what training and eval see; the samples use it too.
     const Camera stored = Camera::shapenet(camera.R.cast<float>().cast<double>(), camera.t.cast<float>().cast<double>());
     const std::vector<float> xyz = onet_ray_sample_points(stored, n, uv, sampling);
-    const std::vector<std::uint8_t> occ = tester.contains(xyz.data(), xyz.size() / 3, InsideMethod::WindingNumber, threads);
-    const std::vector<std::uint8_t> packed = pack_bits(occ);
-    ray_bits.insert(ray_bits.end(), packed.begin(), packed.end());
+    add_view_occupancy(files, tester.contains(xyz.data(), xyz.size() / 3, InsideMethod::WindingNumber, threads));
   }
 
   const std::int64_t P = static_cast<std::int64_t>(truth.occupancy.size()),
                      Q = static_cast<std::int64_t>(truth.surface_points.size() / 3);
-  ObjectFiles files;
-  files.views = V;
-  files.rays = options.rays;
-  files.K = std::move(K);
-  files.R = std::move(R);
-  files.t = std::move(t);
-  files.viewpoints = std::move(viewpoints);
-  files.uv = std::move(uv_all);
-  files.ray_bits = std::move(ray_bits);
   files.eval_points = truth.points;
   files.eval_occupancy = truth.occupancy;
   files.surface_points = truth.surface_points;
