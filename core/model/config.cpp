@@ -1,9 +1,8 @@
 #include "core/model/config.hpp"
 
 #include <nlohmann/json.hpp>
-#include <set>
 
-#include "core/io/json_integer.hpp"
+#include "core/io/json_field.hpp"
 #include "runtime/error.hpp"
 
 namespace rayonet {
@@ -44,38 +43,39 @@ ModelConfig ModelConfig::tiny() {
   return c;
 }
 
+namespace {
+
+// Every key of the config with its member, in the one list that to_json, from_json and the
+// check for unknown keys read.
+template <class Config, class Visit>
+void visit_fields(Config& c, Visit&& visit) {
+  visit("image_size", c.image_size);
+  visit("widths", c.widths);
+  visit("global_dim", c.global_dim);
+  visit("local_dim", c.local_dim);
+  visit("hidden_dim", c.hidden_dim);
+  visit("mixer_blocks", c.mixer_blocks);
+  visit("decoder_blocks", c.decoder_blocks);
+  visit("samples", c.samples);
+  visit("depth_min", c.depth_min);
+  visit("depth_max", c.depth_max);
+  visit("default_scale", c.default_scale);
+}
+
+}  // namespace
+
 void to_json(nlohmann::json& j, const ModelConfig& c) {
-  j = {{"image_size", c.image_size},     {"widths", c.widths},
-       {"global_dim", c.global_dim},     {"local_dim", c.local_dim},
-       {"hidden_dim", c.hidden_dim},     {"mixer_blocks", c.mixer_blocks},
-       {"decoder_blocks", c.decoder_blocks}, {"samples", c.samples},
-       {"depth_min", c.depth_min},       {"depth_max", c.depth_max},
-       {"default_scale", c.default_scale}};
+  j = nlohmann::json::object();
+  visit_fields(c, [&](const char* key, const auto& value) { j[key] = value; });
 }
 
 void from_json(const nlohmann::json& j, ModelConfig& c) {
   if (!j.is_object()) throw Error("model config must be a JSON object");
-  static const std::set<std::string> known = {"image_size", "widths",         "global_dim", "local_dim",
-                                              "hidden_dim", "mixer_blocks",   "decoder_blocks", "samples",
-                                              "depth_min",  "depth_max",      "default_scale"};
+  static const nlohmann::json known = ModelConfig{};
   for (const auto& [key, value] : j.items())
-    if (!known.count(key)) throw Error("unknown model config key '" + key + "'");
+    if (!known.contains(key)) throw Error("unknown model config key '" + key + "'");
   try {
-    c.image_size = json_integer(j, "image_size", c.image_size);
-    if (j.contains("widths")) {
-      const nlohmann::json& widths = j["widths"];
-      if (!widths.is_array() || widths.size() != c.widths.size()) throw Error("'widths' must be an array of 4 integers");
-      for (std::size_t k = 0; k < c.widths.size(); ++k) c.widths[k] = json_integer<int>(widths[k], "'widths'");
-    }
-    c.global_dim = json_integer(j, "global_dim", c.global_dim);
-    c.local_dim = json_integer(j, "local_dim", c.local_dim);
-    c.hidden_dim = json_integer(j, "hidden_dim", c.hidden_dim);
-    c.mixer_blocks = json_integer(j, "mixer_blocks", c.mixer_blocks);
-    c.decoder_blocks = json_integer(j, "decoder_blocks", c.decoder_blocks);
-    c.samples = json_integer(j, "samples", c.samples);
-    c.depth_min = j.value("depth_min", c.depth_min);
-    c.depth_max = j.value("depth_max", c.depth_max);
-    c.default_scale = j.value("default_scale", c.default_scale);
+    visit_fields(c, [&](const char* key, auto& value) { read_json_field(j, key, value); });
   } catch (const nlohmann::json::exception& e) {
     throw Error(std::string("model config: ") + e.what());
   }

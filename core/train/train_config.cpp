@@ -2,34 +2,42 @@
 
 #include <fstream>
 #include <nlohmann/json.hpp>
-#include <set>
 #include <sstream>
 
-#include "core/io/json_integer.hpp"
+#include "core/io/json_field.hpp"
 #include "runtime/error.hpp"
 
 namespace rayonet {
 
 namespace {
 
+// Every key of the "train" section with its member, in the one list that options_to_json,
+// options_from_json and the check for unknown keys read.
+template <class Options, class Visit>
+void visit_fields(Options& t, Visit&& visit) {
+  visit("batch_images", t.batch_images);
+  visit("rays_per_image", t.rays_per_image);
+  visit("lr", t.lr);
+  visit("steps", t.steps);
+  visit("val_every", t.val_every);
+  visit("val_rays_per_image", t.val_rays_per_image);
+  visit("val_images", t.val_images);
+  visit("val_batch_images", t.val_batch_images);
+  visit("checkpoint_every", t.checkpoint_every);
+  visit("log_every", t.log_every);
+  visit("threshold", t.threshold);
+  visit("seed", t.seed);
+  visit("workers", t.workers);
+  visit("jitter_brightness", t.color_jitter.brightness);
+  visit("jitter_contrast", t.color_jitter.contrast);
+  visit("jitter_saturation", t.color_jitter.saturation);
+  visit("jitter_hue", t.color_jitter.hue);
+}
+
 nlohmann::json options_to_json(const TrainOptions& t) {
-  return {{"batch_images", t.batch_images},
-          {"rays_per_image", t.rays_per_image},
-          {"lr", t.lr},
-          {"steps", t.steps},
-          {"val_every", t.val_every},
-          {"val_rays_per_image", t.val_rays_per_image},
-          {"val_images", t.val_images},
-          {"val_batch_images", t.val_batch_images},
-          {"checkpoint_every", t.checkpoint_every},
-          {"log_every", t.log_every},
-          {"threshold", t.threshold},
-          {"seed", t.seed},
-          {"workers", t.workers},
-          {"jitter_brightness", t.color_jitter.brightness},
-          {"jitter_contrast", t.color_jitter.contrast},
-          {"jitter_saturation", t.color_jitter.saturation},
-          {"jitter_hue", t.color_jitter.hue}};
+  nlohmann::json j = nlohmann::json::object();
+  visit_fields(t, [&](const char* key, const auto& value) { j[key] = value; });
+  return j;
 }
 
 TrainOptions options_from_json(const nlohmann::json& j) {
@@ -38,23 +46,7 @@ TrainOptions options_from_json(const nlohmann::json& j) {
   const nlohmann::json known = options_to_json(t);
   for (const auto& [key, value] : j.items())
     if (!known.contains(key)) throw Error("unknown train config key '" + key + "'");
-  t.batch_images = json_integer(j, "batch_images", t.batch_images);
-  t.rays_per_image = json_integer(j, "rays_per_image", t.rays_per_image);
-  t.lr = j.value("lr", t.lr);
-  t.steps = json_integer(j, "steps", t.steps);
-  t.val_every = json_integer(j, "val_every", t.val_every);
-  t.val_rays_per_image = json_integer(j, "val_rays_per_image", t.val_rays_per_image);
-  t.val_images = json_integer(j, "val_images", t.val_images);
-  t.val_batch_images = json_integer(j, "val_batch_images", t.val_batch_images);
-  t.checkpoint_every = json_integer(j, "checkpoint_every", t.checkpoint_every);
-  t.log_every = json_integer(j, "log_every", t.log_every);
-  t.threshold = j.value("threshold", t.threshold);
-  t.seed = json_integer(j, "seed", t.seed);
-  t.workers = json_integer(j, "workers", t.workers);
-  t.color_jitter.brightness = j.value("jitter_brightness", t.color_jitter.brightness);
-  t.color_jitter.contrast = j.value("jitter_contrast", t.color_jitter.contrast);
-  t.color_jitter.saturation = j.value("jitter_saturation", t.color_jitter.saturation);
-  t.color_jitter.hue = j.value("jitter_hue", t.color_jitter.hue);
+  visit_fields(t, [&](const char* key, auto& value) { read_json_field(j, key, value); });
   return t;
 }
 
