@@ -8,6 +8,7 @@
 #include "core/model/layer_ops.hpp"
 #include "core/ops/cbn.hpp"
 #include "core/ops/concat.hpp"
+#include "core/ops/nchw_checks.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/pointwise.hpp"
 
@@ -19,25 +20,23 @@ struct Batch {
   std::int64_t images = 0, rays = 0;  // B and R = B * T
 };
 
-void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
-  if (t.shape() != want)
-    throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
-}
-
-// B and R of the inputs, checked against the weights' configuration.
-Batch check_inputs(const char* op, const ModelConfig& cfg, const DecoderInputs& in) {
+// B and R of the inputs, checked against the weights' configuration, with the [R, samples]
+// logits (forward) or their gradient (backward).
+Batch check_inputs(const char* op, const ModelConfig& cfg, const DecoderInputs& in, const char* logits_name,
+                   const Tensor& logits) {
   if (in.z.rank() != 2 || in.z.empty())
     throw Error(std::string(op) + ": z must be a non-empty [B, global_dim], got " + shape_string(in.z.shape()));
   if (in.points.rank() != 2 || in.points.empty())
     throw Error(std::string(op) + ": points must be a non-empty [B * T, 2], got " + shape_string(in.points.shape()));
   const Batch b{in.z.dim(0), in.points.dim(0)};
-  check_shape(op, "z", in.z, {b.images, cfg.global_dim});
-  check_shape(op, "scale", in.scale, {b.images});
-  check_shape(op, "points", in.points, {b.rays, 2});
-  check_shape(op, "local", in.local, {b.rays, cfg.local_dim});
+  detail::check_shape(op, "z", in.z.shape(), {b.images, cfg.global_dim});
+  detail::check_shape(op, "scale", in.scale.shape(), {b.images});
+  detail::check_shape(op, "points", in.points.shape(), {b.rays, 2});
+  detail::check_shape(op, "local", in.local.shape(), {b.rays, cfg.local_dim});
   if (b.rays % b.images != 0)
     throw Error(std::string(op) + ": " + std::to_string(b.rays) + " rays do not split into " +
                 std::to_string(b.images) + " images");
+  detail::check_shape(op, logits_name, logits.shape(), {b.rays, cfg.samples});
   return b;
 }
 
@@ -75,9 +74,8 @@ void decoder_forward(Context& ctx, ModelWeights& weights, const DecoderInputs& i
   const char* op = "decoder_forward";
   const ModelConfig& cfg = weights.config();
   const NetworkLayers& layers = weights.layers();
-  const Batch batch = check_inputs(op, cfg, in);
+  const Batch batch = check_inputs(op, cfg, in, "logits", logits);
   const std::int64_t B = batch.images, R = batch.rays, H = cfg.hidden_dim;
-  check_shape(op, "logits", logits, {R, cfg.samples});
   if (mode == BatchNormMode::Train && R < 2)
     throw Error("decoder_forward: train mode needs more than one ray for its batch statistics");
 
@@ -146,11 +144,10 @@ void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& 
   const char* op = "decoder_backward";
   const ModelConfig& cfg = weights.config();
   const NetworkLayers& layers = weights.layers();
-  const Batch batch = check_inputs(op, cfg, in);
+  const Batch batch = check_inputs(op, cfg, in, "dlogits", dlogits);
   const std::int64_t B = batch.images, R = batch.rays, H = cfg.hidden_dim;
-  check_shape(op, "dlogits", dlogits, {R, cfg.samples});
-  check_shape(op, "dlocal", dlocal, {R, cfg.local_dim});
-  check_shape(op, "dz", dz, {B, cfg.global_dim});
+  detail::check_shape(op, "dlocal", dlocal.shape(), {R, cfg.local_dim});
+  detail::check_shape(op, "dz", dz.shape(), {B, cfg.global_dim});
   if (cache.images != B || cache.rays != R || cache.mixer.size() != layers.mixer.size() ||
       cache.blocks.size() != layers.decoder_blocks.size())
     throw Error("decoder_backward: the cache is not from a forward pass of these inputs (" +

@@ -7,6 +7,7 @@
 #include "core/model/layer_ops.hpp"
 #include "core/ops/concat.hpp"
 #include "core/ops/conv2d.hpp"
+#include "core/ops/nchw_checks.hpp"
 #include "core/ops/pointwise.hpp"
 #include "core/ops/pool.hpp"
 #include "core/ops/sparse_sample.hpp"
@@ -15,11 +16,6 @@
 namespace rayonet {
 
 namespace {
-
-void check_shape(const char* op, const char* name, const Tensor& t, const Shape& want) {
-  if (t.shape() != want)
-    throw Error(std::string(op) + ": " + name + " must be " + shape_string(want) + ", got " + shape_string(t.shape()));
-}
 
 // (image - mean) / std per channel, as a 1x1 conv with the diagonal weight 1 / std and the
 // bias -mean / std (no elementwise op takes per-channel constants). It cannot be folded into
@@ -118,9 +114,9 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   const NetworkLayers& layers = weights.layers();
   const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
   if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
-  check_shape(op, "image", image, {B, 3, S, S});
-  check_shape(op, "z", z, {B, cfg.global_dim});
-  if (!local.empty()) check_shape(op, "local", local, {B, cfg.local_dim, S / 2, S / 2});
+  detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
+  detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
+  if (!local.empty()) detail::check_shape(op, "local", local.shape(), {B, cfg.local_dim, S / 2, S / 2});
   // layer4 is S/32 square; its batch statistics need more than one value per channel.
   if (mode == BatchNormMode::Train && B * (S / 32) * (S / 32) < 2)
     throw Error("encoder_forward: train mode needs more than one value per channel in layer4 (B = " +
@@ -199,7 +195,7 @@ void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cac
 void check_backward_cache(const ModelConfig& cfg, const EncoderCache& cache, const Tensor& dz) {
   if (cache.blocks.size() != static_cast<std::size_t>(kEncoderStages * kBlocksPerStage))
     throw Error("encoder_backward_at_rays: the cache is not from a forward pass");
-  check_shape("encoder_backward_at_rays", "dz", dz, {cache.f0.dim(0), cfg.global_dim});
+  detail::check_shape("encoder_backward_at_rays", "dz", dz.shape(), {cache.f0.dim(0), cfg.global_dim});
 }
 
 }  // namespace
@@ -215,7 +211,7 @@ void encoder_local_at_rays(Context& ctx, const ModelWeights& weights, const std:
     throw Error(std::string(op) + ": " + std::to_string(coords.size()) + " coordinates do not split into " +
                 std::to_string(B) + " images of (u, v) pairs");
   const auto T = static_cast<std::int64_t>(coords.size()) / (2 * B);
-  check_shape(op, "out", out, {B * T, cfg.local_dim});
+  detail::check_shape(op, "out", out.shape(), {B * T, cfg.local_dim});
   // Each source sampled at the rays as if upsampled to S/2, into its columns of the concatenation.
   cache.rays_input = Tensor::empty(ctx, {B * T, K});
   const std::array<Tensor, 4> sources = local_sources(cache);
@@ -238,7 +234,7 @@ void encoder_backward_at_rays(Context& ctx, ModelWeights& weights, const Encoder
   if (cache.rays_input.empty() || cache.rays_input.dim(1) != K)
     throw Error(std::string(op) + ": the cache holds no ray samples (run encoder_local_at_rays first)");
   const std::int64_t T = cache.rays_input.dim(0) / B;
-  check_shape(op, "dout", dout, {B * T, cfg.local_dim});
+  detail::check_shape(op, "dout", dout.shape(), {B * T, cfg.local_dim});
 
   // conv_local as a linear map on the sampled rows: dW = dout^T X, db = column sums, dX = dout W.
   Tensor drows = Tensor::empty(ctx, {B * T, K});

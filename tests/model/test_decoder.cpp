@@ -214,16 +214,16 @@ TEST(Decoder, RejectsMismatchedShapesBeforeEnqueueing) {
   };
   DecoderInputs wide_local = good;
   wide_local.local = Tensor::zeros(ctx, {n.R, cfg.local_dim + 1});
-  expect_rejected(wide_local, logits, "local must be");
+  expect_rejected(wide_local, logits, "local is");
   DecoderInputs three_images = good;
   three_images.z = Tensor::zeros(ctx, {3, cfg.global_dim});
   three_images.scale = Tensor::zeros(ctx, {3});
   expect_rejected(three_images, logits, "rays do not split into 3 images");
   DecoderInputs short_scale = good;
   short_scale.scale = Tensor::zeros(ctx, {1});
-  expect_rejected(short_scale, logits, "scale must be");
+  expect_rejected(short_scale, logits, "scale is");
   Tensor narrow_logits = Tensor::empty(ctx, {n.R, cfg.samples - 1});
-  expect_rejected(good, narrow_logits, "logits must be");
+  expect_rejected(good, narrow_logits, "logits is");
   EXPECT_EQ(w.num_batches_tracked("decoder.bn.bn"), 3);  // no statistics were taken
 
   decoder_forward(ctx, w, good, BatchNormMode::Train, logits, cache);

@@ -233,16 +233,16 @@ TEST(EncoderParity, RejectsMismatchedShapesBeforeRunning) {
     EXPECT_EQ(w.num_batches_tracked("encoder.features.bn1"), 3);
   };
   Tensor wrong_size = Tensor::zeros(ctx, {B, 3, S + 32, S + 32});
-  expect_rejected(wrong_size, out.z, out.local, "image must be [2, 3, 64, 64]");
+  expect_rejected(wrong_size, out.z, out.local, "image is [2, 3, 96, 96], expected [2, 3, 64, 64]");
   Tensor one_channel = Tensor::zeros(ctx, {B, 1, S, S});
-  expect_rejected(one_channel, out.z, out.local, "image must be [2, 3, 64, 64]");
+  expect_rejected(one_channel, out.z, out.local, "image is [2, 1, 64, 64], expected [2, 3, 64, 64]");
   Tensor flat = Tensor::zeros(ctx, {B, 3 * S * S});
   expect_rejected(flat, out.z, out.local, "image must be a non-empty [B, 3, S, S]");
   const Tensor image = upload(ctx, "in.image");
   Tensor small_z = Tensor::empty(ctx, {B, cfg.global_dim - 1});
-  expect_rejected(image, small_z, out.local, "z must be");
+  expect_rejected(image, small_z, out.local, "z is");
   Tensor small_local = Tensor::empty(ctx, {B, cfg.local_dim, S / 4, S / 4});
-  expect_rejected(image, out.z, small_local, "local must be");
+  expect_rejected(image, out.z, small_local, "local is");
   // One image of the smallest size leaves one value per channel in layer4: no batch statistics.
   ModelConfig small = cfg;
   small.image_size = 32;
