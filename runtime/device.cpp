@@ -38,22 +38,24 @@ void prepare_opencl_environment() {
   if (!ec) setenv("POCL_CACHE_DIR", dir.c_str(), 0);
 }
 
-static std::string platform_string(cl_platform_id p, cl_platform_info what) {
+// A string property of a platform or a device (get: clGetPlatformInfo or clGetDeviceInfo,
+// named `getter` in errors), without the terminating NUL.
+template <class Get, class Object, class Info>
+static std::string info_string(Get get, const char* getter, Object object, Info what) {
   size_t size = 0;
-  RAYONET_CL_CHECK(clGetPlatformInfo(p, what, 0, nullptr, &size));
+  cl_check(get(object, what, 0, nullptr, &size), getter);
   std::string s(size, '\0');
-  RAYONET_CL_CHECK(clGetPlatformInfo(p, what, size, s.data(), nullptr));
+  cl_check(get(object, what, size, s.data(), nullptr), getter);
   while (!s.empty() && s.back() == '\0') s.pop_back();
   return s;
 }
 
+static std::string platform_string(cl_platform_id p, cl_platform_info what) {
+  return info_string(clGetPlatformInfo, "clGetPlatformInfo", p, what);
+}
+
 static std::string device_string(cl_device_id d, cl_device_info what) {
-  size_t size = 0;
-  RAYONET_CL_CHECK(clGetDeviceInfo(d, what, 0, nullptr, &size));
-  std::string s(size, '\0');
-  RAYONET_CL_CHECK(clGetDeviceInfo(d, what, size, s.data(), nullptr));
-  while (!s.empty() && s.back() == '\0') s.pop_back();
-  return s;
+  return info_string(clGetDeviceInfo, "clGetDeviceInfo", d, what);
 }
 
 template <class T>

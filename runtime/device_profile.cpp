@@ -175,13 +175,17 @@ DeviceProfile parse_profile_json(const std::string& text, const DeviceInfo& devi
   return p;
 }
 
-DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device) {
-  const std::string where = "device profile file " + path;
+std::string read_profile_text(const std::string& path, const std::string& where) {
   std::ifstream in(path);
   if (!in) throw Error(where + ": cannot be read");
   std::stringstream text;
   text << in.rdbuf();
-  DeviceProfile p = parse_profile_json(text.str(), device, where);
+  return text.str();
+}
+
+DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device) {
+  const std::string where = "device profile file " + path;
+  DeviceProfile p = parse_profile_json(read_profile_text(path, where), device, where);
   p.origin = "file " + path;
   return p;
 }

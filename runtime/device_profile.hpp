@@ -54,6 +54,9 @@ DeviceProfile gpu_profile(const DeviceInfo& device);
 // unreadable file, bad JSON, an unknown class or parameter, or parameters that cannot run.
 DeviceProfile read_profile_file(const std::string& path, const DeviceInfo& device);
 
+// A profile or tuning file's text, `where` naming it in the error when it cannot be read.
+std::string read_profile_text(const std::string& path, const std::string& where);
+
 // The profile of a profile file's JSON text, `where` naming it in errors (origin left empty).
 // Keys other than "class" and "parameters" are errors unless listed in `other_keys`, which
 // the caller reads itself (a tuning file's device fields).

@@ -4,8 +4,6 @@
 
 #include <cstdio>
 #include <filesystem>
-#include <fstream>
-#include <sstream>
 
 #include "rayonet/version.hpp"
 #include "runtime/error.hpp"
@@ -24,14 +22,10 @@ std::string tuning_file_path(const DeviceInfo& device) {
 
 DeviceProfile read_tuning_file(const std::string& path, const DeviceInfo& device) {
   const std::string where = "tuning file " + path;
-  std::ifstream in(path);
-  if (!in) throw Error(where + ": cannot be read");
-  std::stringstream text;
-  text << in.rdbuf();
-  DeviceProfile p =
-      parse_profile_json(text.str(), device, where, {"device", "driver_version", "rayonet_version", "results"});
+  const std::string text = read_profile_text(path, where);
+  DeviceProfile p = parse_profile_json(text, device, where, {"device", "driver_version", "rayonet_version", "results"});
   // The name is a hash: the fields say whose file it really is.
-  const nlohmann::json j = nlohmann::json::parse(text.str());
+  const nlohmann::json j = nlohmann::json::parse(text);
   const auto require_field = [&](const char* key, const std::string& expected) {
     if (!j.contains(key) || !j[key].is_string())
       throw Error(where + ": no \"" + key + "\" string (expected \"" + expected + "\")");
