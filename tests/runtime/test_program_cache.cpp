@@ -43,15 +43,30 @@ TEST(ProgramCache, SecondBuildHitsTheMemoryCache) {
   fs::remove_all(dir);
 }
 
-TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
+// The disk cache's tests run with each kind of entry: Auto is what a run gets (on PoCL, entries
+// that record the build while PoCL's own cache holds the binary), Binaries the binary itself.
+class ProgramCacheDisk : public ::testing::TestWithParam<DiskEntries> {
+ protected:
+  ContextOptions disk_options(const std::string& dir) const {
+    ContextOptions o{dir, false};
+    o.program_disk_entries = GetParam();
+    return o;
+  }
+};
+
+TEST_P(ProgramCacheDisk, NewContextLoadsTheBinaryFromDisk) {
   const std::string dir = fresh_dir("disk");
   {
-    Context first("", ContextOptions{dir, false});
+    Context first("", disk_options(dir));
     first.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     EXPECT_EQ(first.programs().stats().builds, 1u);
-    EXPECT_TRUE(fs::exists(first.programs().disk_entry_path(kAddOne, "-DONE=1.0f")));
+    const std::string entry = first.programs().disk_entry_path(kAddOne, "-DONE=1.0f");
+    ASSERT_TRUE(fs::exists(entry));
+    // A binary is kilobytes; an entry that records the build is a line.
+    const bool records_only = GetParam() == DiskEntries::Auto && driver_caches_builds(first.device());
+    EXPECT_EQ(fs::file_size(entry) < 200, records_only) << fs::file_size(entry) << " bytes";
   }
-  Context second("", ContextOptions{dir, false});
+  Context second("", disk_options(dir));
   cl_kernel k = second.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
   auto s = second.programs().stats();
   EXPECT_EQ(s.disk_hits, 1u);
@@ -63,14 +78,14 @@ TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
   fs::remove_all(dir);
 }
 
-TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
+TEST_P(ProgramCacheDisk, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
   const std::string dir = fresh_dir("prebuild");
   const std::vector<ProgramRequest> requests = {{"selftest.cl", ""},
                                                 {"pool.cl", "-DPOOL_K=2 -DPOOL_STRIDE=2 -DPOOL_PAD=0"},
                                                 {"selftest.cl", ""},
                                                 {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=1 -DPOOL_PAD=1"}};
   {
-    Context ctx("", ContextOptions{dir, false});
+    Context ctx("", disk_options(dir));
     ctx.programs().prebuild(requests);
     EXPECT_EQ(ctx.programs().stats().builds, 3u);  // the repeated request is built once
     for (const ProgramRequest& r : requests)
@@ -86,18 +101,18 @@ TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
     ctx.programs().prebuild(requests);  // all in memory: nothing to do
     EXPECT_EQ(ctx.programs().stats().builds, 3u);
   }
-  Context second("", ContextOptions{dir, false});
+  Context second("", disk_options(dir));
   second.programs().prebuild(requests);
   EXPECT_EQ(second.programs().stats().builds, 0u);
   EXPECT_EQ(second.programs().stats().disk_hits, 3u);
   fs::remove_all(dir);
 }
 
-TEST(ProgramCache, CorruptDiskEntryIsRebuiltNotCrashedOn) {
+TEST_P(ProgramCacheDisk, CorruptDiskEntryIsRebuiltNotCrashedOn) {
   const std::string dir = fresh_dir("corrupt");
   std::string path;
   {
-    Context first("", ContextOptions{dir, false});
+    Context first("", disk_options(dir));
     first.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     path = first.programs().disk_entry_path(kAddOne, "-DONE=1.0f");
   }
@@ -112,19 +127,24 @@ TEST(ProgramCache, CorruptDiskEntryIsRebuiltNotCrashedOn) {
     } else {  // replace with nonsense
       std::ofstream(path, std::ios::binary | std::ios::trunc) << "not a program";
     }
-    Context ctx("", ContextOptions{dir, false});
+    Context ctx("", disk_options(dir));
     cl_kernel k = ctx.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     auto s = ctx.programs().stats();
     EXPECT_EQ(s.disk_rejects, 1u) << "damage " << damage;
     EXPECT_EQ(s.builds, 1u) << "damage " << damage;
     run_add_one(ctx, k);
     // The rebuilt entry replaced the corrupt one.
-    Context again("", ContextOptions{dir, false});
+    Context again("", disk_options(dir));
     again.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     EXPECT_EQ(again.programs().stats().disk_hits, 1u) << "damage " << damage;
   }
   fs::remove_all(dir);
 }
+
+INSTANTIATE_TEST_SUITE_P(EntryKinds, ProgramCacheDisk, ::testing::Values(DiskEntries::Auto, DiskEntries::Binaries),
+                         [](const ::testing::TestParamInfo<DiskEntries>& entry_kind) {
+                           return entry_kind.param == DiskEntries::Auto ? "Auto" : "Binaries";
+                         });
 
 TEST(ProgramCache, BrokenKernelErrorCarriesTheCompilerLog) {
   Context ctx("", ContextOptions{"off", false});
