@@ -17,6 +17,14 @@ using detail::check_shape;
 // where the kernel indexes a plane in 2-D, so that no index needs a division.
 constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
+// The most pixels of one image a weight gradient product sums (its GEMM depth): the GEMM's
+// speed falls with a long depth, and many short products pay a launch each. Measured on
+// the ResNet-18 shapes (CPU time per call, PoCL, 2-core EPYC): 256 against 512, 1024 and
+// 2048 was 5-15% faster at layer1 and layer2 and even at conv1 (P = 12544, 49 products per
+// image); products spanning several images (depth 1568 at layer3) ran at half the speed.
+// A power of two, as the panel width is: im2col_rows_panels divides by both with shifts.
+constexpr std::int64_t kWeightGradDepth = 256;
+
 // Every size of one convolution, checked.
 struct Geometry {
   std::int64_t n, cin, h, w, cout, kh, kw, oh, ow;
@@ -58,19 +66,12 @@ Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dPa
 
 int i32(std::int64_t v) { return static_cast<int>(v); }
 std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
+// log2 of a power of two (the kernels divide by it with shifts).
+int shift_of(std::int64_t v) { return __builtin_ctzll(static_cast<unsigned long long>(v)); }
 
 // Images per im2col chunk, within the workspace limit but at least one.
 std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
   return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
-}
-
-// colT[0 .. count) = the transposed im2col (rows = output pixels) of images [first, first +
-// count) of x.
-void im2col_rows(Context& ctx, const Geometry& g, const Tensor& x, std::int64_t first, std::int64_t count,
-                 const Tensor& col) {
-  ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-             {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
-             i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
 }
 
 }  // namespace
@@ -165,30 +166,58 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
-  // dW [Cout, K] (+)= dy_n [Cout, P] x col_n^T [P, K], one image at a time. With im2col the
-  // columns are written already transposed (im2col_rows), so the product reads them in place.
   GemmShape s;
   s.m = g.cout;
   s.n = g.k();
-  s.k = g.p();
   const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
   if (!g.needs_im2col()) {
+    // dW (+)= dy_n [Cout, P] x x_n^T [P, Cin], one image at a time: the GEMM packs x_n and
+    // splits the long P over the cores (conv_local: 5-15% faster than the blocks below).
+    s.k = g.p();
     s.trans_b = Transpose::Yes;
     for (std::int64_t image = 0; image < g.n; ++image) {
       s.beta = image == 0 ? 0.0f : 1.0f;
       gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
     }
-  } else {
+  } else if (g.kh == 1 && g.kw == 1) {
+    // A strided 1x1 conv: dW (+)= dy_n [Cout, P] x colT_n [P, Cin] per image, the columns
+    // gathered transposed. The blocks below, whose column kernel does more per entry than this
+    // one copy, were 10-40% slower at the downsamples (CPU time per call).
+    s.k = g.p();
     const std::int64_t chunk = chunk_images(g, params);
     const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      im2col_rows(ctx, g, x, first, count, col);
+      ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
+                 {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
+                 i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
       for (std::int64_t i = 0; i < count; ++i) {
         s.beta = first + i == 0 ? 0.0f : 1.0f;
         gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
              dw_ref);
       }
+    }
+  } else {
+    // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
+    // kWeightGradDepth pixels of one image, in order. The columns are written transposed,
+    // straight into each block's GEMM panels, and dy is read in place.
+    const std::int64_t chunk = chunk_images(g, params);
+    const PanelLayout row_panels = gemm_panel_layout(1, g.k());
+    const std::int64_t padded_k = row_panels.panels * row_panels.width;
+    const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
+    cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
+    for (std::int64_t first = 0; first < g.n; first += chunk) {
+      const std::int64_t count = std::min(chunk, g.n - first);
+      ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h),
+                 i32(g.w), g.pad, i32(g.oh), i32(g.ow), shift_of(row_panels.width), shift_of(kWeightGradDepth),
+                 i32(padded_k), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      for (std::int64_t i = 0; i < count; ++i)
+        for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
+          s.k = std::min(kWeightGradDepth, g.p() - p0);
+          s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
+          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0,
+                                      col.buffer(), (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
+        }
     }
   }
   if (with_bias)

@@ -1,10 +1,12 @@
 // 2-D convolution, NCHW, fp32: y = conv(x, weight) + bias, with zero padding.
 // x is [N, Cin, H, W], weight [Cout, Cin, KH, KW] (PyTorch layout), bias [Cout] (optional),
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
-// Implemented as im2col + gemm() per image (the backward passes of a 1x1 stride-1 unpadded
-// conv are plain GEMMs on x and dy); the backward passes use the same GEMMs transposed and a gather col2im, so every result is
-// bitwise reproducible. Each function throws Error on invalid shapes or parameters before
-// anything is enqueued.
+// Implemented as im2col + GEMM over chunks of images: the forward and the data gradient (a
+// GEMM, then a gather col2im) one product per image, the weight gradient of a kernel larger
+// than 1x1 one per block of at most 256 pixels of one image, of a 1x1 one per image (on x
+// itself at stride 1).
+// Every sum runs in a fixed order, so every result is bitwise reproducible. Each function
+// throws Error on invalid shapes or parameters before anything is enqueued.
 #pragma once
 
 #include <cstdint>
@@ -17,7 +19,8 @@ struct Conv2dParams {
   int stride = 1;
   int padding = 0;
   // Largest im2col workspace in floats: images are processed in chunks that fit, at least one
-  // image per chunk. The default, 16 MiB, is half the last-level cache of the CPU this was
+  // image per chunk (the weight gradient's columns round K up to whole GEMM panels, so theirs
+  // may exceed it by up to 31 floats per output pixel). The default, 16 MiB, is half the last-level cache of the CPU this was
   // tuned on, so the GEMM reads the columns from cache right after im2col wrote them.
   std::int64_t max_workspace_floats = std::int64_t{1} << 22;
 };
@@ -44,7 +47,7 @@ struct Conv2dWeightGrads {
 };
 
 // Gradients of the weight (and of the bias when with_bias) from x and dy. Images are summed
-// in order 0, 1, ..., N - 1.
+// in order 0, 1, ..., N - 1, each in blocks of pixels in order.
 Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
                                           bool with_bias, const Conv2dParams& params);
 

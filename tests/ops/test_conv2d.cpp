@@ -137,7 +137,13 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
 
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
-// with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1.
+// with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1
+// (the weight gradient writes its columns per chunk). The weight gradient sums each image in
+// blocks of 256 output pixels, none spanning two images: at 25x23 an image has 575 (blocks of
+// 256, 256 and 63, the next image's first block right after a partial one); a 7x7/2 conv on
+// 37x41, one image per chunk, 399 (256 + 143); at 16x32, 512 (two whole blocks per image, the
+// next image's first right after a whole one), with K = 32 * 9 whole GEMM panels, so the
+// columns have no zero lanes.
 INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
@@ -146,7 +152,12 @@ INSTANTIATE_TEST_SUITE_P(
                       ConvCase{{3, 7, 13, 13, 33, 3, 3, 2, 1}, false, 2 * 63 * 49},
                       ConvCase{{1, 1, 33, 33, 3, 3, 3, 2, 1}, true}, ConvCase{{1, 7, 7, 13, 1, 3, 3, 2, 1}, false},
                       ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, false}, ConvCase{{1, 7, 7, 7, 33, 1, 1, 2, 0}, true},
-                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true}, ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false}),
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 2, 0}, true, 2 * 33 * 49},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, true}, ConvCase{{1, 7, 33, 33, 3, 1, 1, 1, 0}, false},
+                      ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, false, 2 * 33 * 169},
+                      ConvCase{{3, 7, 25, 23, 33, 3, 3, 1, 1}, false, 2 * 63 * 575},
+                      ConvCase{{2, 3, 37, 41, 4, 7, 7, 2, 3}, true, 147 * 399},
+                      ConvCase{{2, 32, 16, 32, 5, 3, 3, 1, 1}, false}),
     [](const ::testing::TestParamInfo<ConvCase>& param_info) {
       const ConvCase& c = param_info.param;
       const Conv2dDims& d = c.d;
