@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/ops/gemm.hpp"
+#include "core/ops/int_cast.hpp"
 #include "core/ops/nchw_checks.hpp"
 
 namespace rayonet {
@@ -64,8 +65,6 @@ Geometry geometry(const char* op, const Shape& x, const Shape& w, const Conv2dPa
   return g;
 }
 
-int i32(std::int64_t v) { return static_cast<int>(v); }
-std::size_t sz(std::int64_t v) { return static_cast<std::size_t>(v); }
 // log2 of a power of two (the kernels divide by it with shifts).
 int shift_of(std::int64_t v) { return __builtin_ctzll(static_cast<unsigned long long>(v)); }
 
@@ -107,20 +106,22 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   s.n = g.p();
   s.k = g.k();
   if (bias) {
-    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions), {sz(g.p()), sz(g.cout), sz(g.n)},
-               {kLocal, 1, 1}, i32(g.cout), i32(g.p()), bias->buffer(), bias->offset(), y.buffer(), y.offset());
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
+               {to_size(g.p()), to_size(g.cout), to_size(g.n)}, {kLocal, 1, 1}, to_int(g.cout), to_int(g.p()),
+               bias->buffer(), bias->offset(), y.buffer(), y.offset());
     s.beta = 1.0f;
   }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-               {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), i32(panels.width),
-               i32(panels.floats()), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
+    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
+               {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
+               to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), to_int(panels.width),
+               to_int(panels.floats()), x.buffer(), to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
                col.offset());
-    gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(), {&y.buffer(), first * y_stride, g.p()},
-                                y_stride, count);
+    gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(),
+                                {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
   }
 }
 
@@ -150,9 +151,9 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     const std::int64_t count = std::min(chunk, g.n - first);
     gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
                          {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
-    ctx.launch(col2im, {sz(g.w), sz(g.h), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.h), i32(g.w), g.pad,
-               i32(g.oh), i32(g.ow), col.buffer(), col.offset(), dx.buffer(),
-               i32(dx.offset() + first * g.cin * g.h * g.w));
+    ctx.launch(col2im, {to_size(g.w), to_size(g.h), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.h),
+               to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), col.buffer(), col.offset(), dx.buffer(),
+               to_int(dx.offset() + first * g.cin * g.h * g.w));
   }
   return dx;
 }
@@ -188,9 +189,10 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()), {sz(g.ow), sz(g.oh), sz(count * g.cin)},
-                 {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h), i32(g.w), g.pad, i32(g.oh), i32(g.ow), x.buffer(),
-                 i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()),
+                 {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
+                 to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), x.buffer(),
+                 to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
       for (std::int64_t i = 0; i < count; ++i) {
         s.beta = first + i == 0 ? 0.0f : 1.0f;
         gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
@@ -208,9 +210,10 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      ctx.launch(im2col, {sz(g.ow), sz(g.oh), sz(count * g.cin)}, {kLocalX, kLocalY, 1}, i32(g.cin), i32(g.h),
-                 i32(g.w), g.pad, i32(g.oh), i32(g.ow), shift_of(row_panels.width), shift_of(kWeightGradDepth),
-                 i32(padded_k), x.buffer(), i32(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      ctx.launch(im2col, {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
+                 to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), shift_of(row_panels.width),
+                 shift_of(kWeightGradDepth), to_int(padded_k), x.buffer(),
+                 to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
       for (std::int64_t i = 0; i < count; ++i)
         for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
           s.k = std::min(kWeightGradDepth, g.p() - p0);
@@ -221,8 +224,9 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     }
   }
   if (with_bias)
-    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, sz(g.cout)}, {kLocal, 1}, i32(g.n),
-               i32(g.cout), i32(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(), grads.bias.offset());
+    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, to_size(g.cout)}, {kLocal, 1},
+               to_int(g.n), to_int(g.cout), to_int(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(),
+               grads.bias.offset());
   return grads;
 }
 
