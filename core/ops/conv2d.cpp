@@ -3,9 +3,11 @@
 #include <algorithm>
 #include <string>
 
+#include "core/ops/conv2d_args.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/int_cast.hpp"
 #include "core/ops/nchw_checks.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -38,6 +40,7 @@ struct Geometry {
   Shape x_shape() const { return {n, cin, h, w}; }
   Shape y_shape() const { return {n, cout, oh, ow}; }
   Shape w_shape() const { return {cout, cin, kh, kw}; }
+  Conv2dPlane plane() const { return {cin, h, w, pad, oh, ow}; }
   // conv2d.cl is compiled for each kernel size and stride.
   std::string options() const {
     return "-DKH=" + std::to_string(kh) + " -DKW=" + std::to_string(kw) + " -DSTRIDE=" + std::to_string(stride);
@@ -106,20 +109,31 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   s.n = g.p();
   s.k = g.k();
   if (bias) {
-    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
-               {to_size(g.p()), to_size(g.cout), to_size(g.n)}, {kLocal, 1, 1}, to_int(g.cout), to_int(g.p()),
-               bias->buffer(), bias->offset(), y.buffer(), y.offset());
+    Conv2dBiasFillArgs fill;
+    fill.channels = g.cout;
+    fill.pixels = g.p();
+    fill.bias = bias->buffer();
+    fill.bias_off = bias->offset();
+    fill.y = y.buffer();
+    fill.y_off = y.offset();
+    launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
+           {to_size(g.p()), to_size(g.cout), to_size(g.n)}, {kLocal, 1, 1}, fill.list());
     s.beta = 1.0f;
   }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
+  Im2colPanelsArgs args;
+  args.plane = g.plane();
+  args.panel_width = panels.width;
+  args.image_stride = panels.floats();
+  args.x = x.buffer();
+  args.col = col.buffer();
+  args.col_off = col.offset();
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    ctx.launch(ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
-               {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
-               to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), to_int(panels.width),
-               to_int(panels.floats()), x.buffer(), to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(),
-               col.offset());
+    args.x_off = x.offset() + first * g.cin * g.h * g.w;
+    launch(ctx, ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
+           {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(),
                                 {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
   }
@@ -147,13 +161,17 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   const std::int64_t chunk = chunk_images(g, params);
   const Tensor col = Tensor::empty(ctx, {chunk, g.k(), g.p()});
   cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
+  Col2imArgs args;
+  args.plane = g.plane();
+  args.col = col.buffer();
+  args.col_off = col.offset();
+  args.dx = dx.buffer();
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
                          {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
-    ctx.launch(col2im, {to_size(g.w), to_size(g.h), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.h),
-               to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), col.buffer(), col.offset(), dx.buffer(),
-               to_int(dx.offset() + first * g.cin * g.h * g.w));
+    args.dx_off = dx.offset() + first * g.cin * g.h * g.w;
+    launch(ctx, col2im, {to_size(g.w), to_size(g.h), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
   }
   return dx;
 }
@@ -187,12 +205,16 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     s.k = g.p();
     const std::int64_t chunk = chunk_images(g, params);
     const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
+    Im2colRowsArgs args;
+    args.plane = g.plane();
+    args.x = x.buffer();
+    args.col = col.buffer();
+    args.col_off = col.offset();
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      ctx.launch(ctx.kernel("conv2d.cl", "im2col_rows", g.options()),
-                 {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
-                 to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), x.buffer(),
-                 to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      args.x_off = x.offset() + first * g.cin * g.h * g.w;
+      launch(ctx, ctx.kernel("conv2d.cl", "im2col_rows", g.options()),
+             {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
       for (std::int64_t i = 0; i < count; ++i) {
         s.beta = first + i == 0 ? 0.0f : 1.0f;
         gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
@@ -208,25 +230,39 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
     cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
+    Im2colRowsPanelsArgs args;
+    args.plane = g.plane();
+    args.width_shift = shift_of(row_panels.width);
+    args.depth_shift = shift_of(kWeightGradDepth);
+    args.padded_k = padded_k;
+    args.x = x.buffer();
+    args.col = col.buffer();
+    args.col_off = col.offset();
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      ctx.launch(im2col, {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, to_int(g.cin),
-                 to_int(g.h), to_int(g.w), g.pad, to_int(g.oh), to_int(g.ow), shift_of(row_panels.width),
-                 shift_of(kWeightGradDepth), to_int(padded_k), x.buffer(),
-                 to_int(x.offset() + first * g.cin * g.h * g.w), col.buffer(), col.offset());
+      args.x_off = x.offset() + first * g.cin * g.h * g.w;
+      launch(ctx, im2col, {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
       for (std::int64_t i = 0; i < count; ++i)
         for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
           s.k = std::min(kWeightGradDepth, g.p() - p0);
           s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
-          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0,
-                                      col.buffer(), (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
+          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0, col.buffer(),
+                                      (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
         }
     }
   }
-  if (with_bias)
-    ctx.launch(ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, to_size(g.cout)}, {kLocal, 1},
-               to_int(g.n), to_int(g.cout), to_int(g.p()), dy.buffer(), dy.offset(), grads.bias.buffer(),
-               grads.bias.offset());
+  if (with_bias) {
+    Conv2dBiasGradArgs args;
+    args.images = g.n;
+    args.channels = g.cout;
+    args.pixels = g.p();
+    args.dy = dy.buffer();
+    args.dy_off = dy.offset();
+    args.db = grads.bias.buffer();
+    args.db_off = grads.bias.offset();
+    launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, to_size(g.cout)}, {kLocal, 1},
+           args.list());
+  }
   return grads;
 }
 

@@ -1,0 +1,92 @@
+// The arguments of the kernels of kernels/conv2d.cl and kernels/conv2d_bias.cl, by name. Each
+// list() writes them in the order the kernel declares them, the one place that order is
+// written on the host (as core/ops/gemm_args.hpp does for the GEMM); offsets are in elements
+// of their buffers' blocks.
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include "runtime/buffer.hpp"
+#include "runtime/kernel_arg.hpp"
+
+namespace rayonet {
+
+// The sizes every column kernel reads: an input plane of channels x height x width, zero-padded
+// by pad, and its output plane of out_height x out_width pixels.
+struct Conv2dPlane {
+  std::int64_t channels = 0, height = 0, width = 0, pad = 0, out_height = 0, out_width = 0;
+};
+
+// im2col_panels: x -> col in the forward GEMM's panels, `panel_width` lanes each, one image
+// every image_stride floats.
+struct Im2colPanelsArgs {
+  Conv2dPlane plane;
+  std::int64_t panel_width = 0, image_stride = 0;
+  Buffer<float> x;
+  std::int64_t x_off = 0;
+  Buffer<float> col;
+  std::int64_t col_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+// im2col_rows: x -> col^T, rows = output pixels.
+struct Im2colRowsArgs {
+  Conv2dPlane plane;
+  Buffer<float> x;
+  std::int64_t x_off = 0;
+  Buffer<float> col;
+  std::int64_t col_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+// im2col_rows_panels: x -> col^T in the panels of the weight gradient's products, blocks of
+// 2^depth_shift pixels, panels 2^width_shift lanes wide, rows padded_k floats apart.
+struct Im2colRowsPanelsArgs {
+  Conv2dPlane plane;
+  int width_shift = 0, depth_shift = 0;
+  std::int64_t padded_k = 0;
+  Buffer<float> x;
+  std::int64_t x_off = 0;
+  Buffer<float> col;
+  std::int64_t col_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+// col2im: col -> dx, each input pixel gathering its taps (plane.channels is not read).
+struct Col2imArgs {
+  Conv2dPlane plane;
+  Buffer<float> col;
+  std::int64_t col_off = 0;
+  Buffer<float> dx;
+  std::int64_t dx_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+// conv2d_bias_fill: y[n][c][p] = bias[c] over `channels` planes of `pixels`.
+struct Conv2dBiasFillArgs {
+  std::int64_t channels = 0, pixels = 0;
+  Buffer<float> bias;
+  std::int64_t bias_off = 0;
+  Buffer<float> y;
+  std::int64_t y_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+// conv2d_bias_grad: db[c] = the sum of dy[n][c][p] over `images` and `pixels`.
+struct Conv2dBiasGradArgs {
+  std::int64_t images = 0, channels = 0, pixels = 0;
+  Buffer<float> dy;
+  std::int64_t dy_off = 0;
+  Buffer<float> db;
+  std::int64_t db_off = 0;
+
+  std::vector<KernelArg> list() const;
+};
+
+}  // namespace rayonet
