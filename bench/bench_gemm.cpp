@@ -17,7 +17,7 @@ struct GemmBenchShape {
 }  // namespace
 
 std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& options) {
-  // The shapes of issue 3: mixer/decoder layers in training and inference (y = x W^T), the
+  // The model's shapes: mixer/decoder layers in training and inference (y = x W^T), the
   // gradient to their inputs (dX = dY W) and the weight gradient (dW = dY^T X).
   std::vector<GemmBenchShape> shapes = {
       {"mixer fc_geo1 (train)", 65536, 256, 258, false, true},

@@ -41,7 +41,7 @@ double norm(const std::vector<float>& v) {
   return std::sqrt(s);
 }
 
-// ||a - b|| / ||b||, the relative error the parity criteria of issue 4 use.
+// ||a - b|| / ||b||, the relative error the parity criteria use.
 double relative_error(const std::vector<float>& a, const std::vector<float>& b) {
   double d = 0;
   for (std::size_t i = 0; i < a.size(); ++i) d += (static_cast<double>(a[i]) - b[i]) * (static_cast<double>(a[i]) - b[i]);
@@ -94,7 +94,7 @@ TEST(RayONetParity, TrainStepMatchesLossGradientsAndRunningStatistics) {
   m.net.backward(dlogits);
 
   // Parameter gradients: relative error ||got - want|| / ||want|| under 1e-3 per tensor (the
-  // criterion of issue 4). Five tensors are exactly zero in exact arithmetic (biases feeding a
+  // parity criterion). Five tensors are exactly zero in exact arithmetic (biases feeding a
   // train-mode BatchNorm: the reference holds ~1e-17, fp32 ~1e-7), where a relative error is
   // meaningless; those are held to 1e-6 of the largest gradient norm instead.
   double largest_norm = 0;

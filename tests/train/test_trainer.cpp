@@ -273,7 +273,7 @@ TinyRunIou train_tiny_network(Context& ctx, const testing::TinyDataset& ds, std:
   return {s.last_val_iou, full_iou / images};
 }
 
-// The CI training check (issue 6): a reduced network on a small synthetic set, a few minutes at
+// The CI training check: a reduced network on a small synthetic set, a few minutes at
 // most, must beat both constant predictions on the val rays: all-empty scores IoU 0, all-full
 // scores the occupied share of the samples (0.024-0.031).
 // One run's IoU after 300 steps is chaotic in the rounding of its sums: with the conv weight
