@@ -1,6 +1,7 @@
 // One kernel argument as the host passes it: a buffer, a __local size or a scalar, with the
-// OpenCL C type the kernel must declare for it. launch() (runtime/kernel_launch.hpp) sets a
-// list of them; debug builds check each against the kernel's declaration first.
+// OpenCL C type the kernel must declare for it and, where the caller gives one, its name.
+// launch() (runtime/kernel_launch.hpp) sets a list of them; debug builds check each against
+// the kernel's declaration first. Operand<T> is a buffer operand as kernels take it.
 #pragma once
 
 #include <CL/cl.h>
@@ -42,6 +43,9 @@ struct KernelArg {
   // What the kernel must declare: "float*" for a Buffer<float>, "int" for an int; empty for
   // __local memory, whose element type the host does not know.
   const char* type = "";
+  // The name the kernel declares it under (CL_KERNEL_ARG_NAME), checked in debug builds; null
+  // where the caller names none.
+  const char* name = nullptr;
   std::size_t size = 0;  // bytes clSetKernelArg takes: sizeof(cl_mem), the __local size, the scalar's
   cl_mem mem = nullptr;
   unsigned char value[8] = {};
@@ -80,6 +84,15 @@ struct KernelArg {
     }
     return value;
   }
+};
+
+// A buffer operand as kernels take it: the buffer, then the element offset of the operand's
+// first value in the buffer's whole memory block, two arguments (`x`, then `x_off`). An
+// empty buffer is passed as a null cl_mem, for operands the kernel's options never read.
+template <class T>
+struct Operand {
+  Buffer<T> buffer;
+  std::int64_t offset = 0;
 };
 
 template <class T>

@@ -68,10 +68,13 @@ void check_kernel_args(cl_kernel kernel, const KernelArg* args, std::size_t coun
                   ": the driver keeps no argument information (the program was not built with -cl-kernel-arg-info)");
     RAYONET_CL_CHECK(err);
     const std::string type = arg_text(kernel, i, CL_KERNEL_ARG_TYPE_NAME);
+    const std::string name = arg_text(kernel, i, CL_KERNEL_ARG_NAME);
+    if (args[i].name && name != args[i].name)
+      throw Error("kernel " + kernel_name(kernel) + ": argument " + std::to_string(i) + " is " + name +
+                  ", the launch passes " + args[i].name + " there");
     if (!matches(args[i], q, type))
-      throw Error("kernel " + kernel_name(kernel) + ": argument " + std::to_string(i) + " (" +
-                  arg_text(kernel, i, CL_KERNEL_ARG_NAME) + ") is declared " + address_space(q) + type +
-                  ", the launch passes " + host_text(args[i]));
+      throw Error("kernel " + kernel_name(kernel) + ": argument " + std::to_string(i) + " (" + name +
+                  ") is declared " + address_space(q) + type + ", the launch passes " + host_text(args[i]));
   }
 }
 

@@ -6,6 +6,7 @@
 #include <vector>
 
 #include "core/ops/batchnorm_args.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "core/ops/norm_params.hpp"
 #include "runtime/kernel_launch.hpp"
 
@@ -116,30 +117,21 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
     args.momentum = state.momentum;
     args.eps = state.eps;
     args.unbias = static_cast<float>(n / (n - 1));
-    args.mean = saved.mean.buffer();
-    args.mean_off = saved.mean.offset();
-    args.var = var.buffer();
-    args.var_off = var.offset();
-    args.running_mean = state.running_mean.buffer();
-    args.running_mean_off = state.running_mean.offset();
-    args.running_var = state.running_var.buffer();
-    args.running_var_off = state.running_var.offset();
-    args.inv_std = saved.inv_std.buffer();
-    args.inv_std_off = saved.inv_std.offset();
+    args.mean = operand(saved.mean);
+    args.var = operand(var);
+    args.running_mean = operand(state.running_mean);
+    args.running_var = operand(state.running_var);
+    args.inv_std = operand(saved.inv_std);
     launch(ctx, ctx.kernel("batchnorm.cl", "bn_stats_train", np.options), {global}, {np.local}, args.list());
     ++state.num_batches_tracked;
   } else {
     BnStatsEvalArgs args;
     args.channels = C;
     args.eps = state.eps;
-    args.running_mean = state.running_mean.buffer();
-    args.running_mean_off = state.running_mean.offset();
-    args.running_var = state.running_var.buffer();
-    args.running_var_off = state.running_var.offset();
-    args.mean = saved.mean.buffer();
-    args.mean_off = saved.mean.offset();
-    args.inv_std = saved.inv_std.buffer();
-    args.inv_std_off = saved.inv_std.offset();
+    args.running_mean = operand(state.running_mean);
+    args.running_var = operand(state.running_var);
+    args.mean = operand(saved.mean);
+    args.inv_std = operand(saved.inv_std);
     launch(ctx, ctx.kernel("batchnorm.cl", "bn_stats_eval", np.options), {global}, {np.local}, args.list());
   }
 }
@@ -164,20 +156,8 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   args.channels = l.channels;
   args.planes = r.planes;
   args.affine = gamma != nullptr;
-  args.x = x.buffer();
-  args.x_off = x.offset();
-  args.mean = saved.mean.buffer();
-  args.mean_off = saved.mean.offset();
-  args.inv_std = saved.inv_std.buffer();
-  args.inv_std_off = saved.inv_std.offset();
-  if (gamma) {
-    args.gamma = gamma->buffer();
-    args.gamma_off = gamma->offset();
-    args.beta = beta->buffer();
-    args.beta_off = beta->offset();
-  }
-  args.out = out.buffer();
-  args.out_off = out.offset();
+  args.in = normalized_operands(x, saved, gamma, beta);
+  args.out = operand(out);
   launch(ctx, ctx.kernel("batchnorm.cl", "bn_forward", np.options),
          {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, args.list());
 }
@@ -212,21 +192,13 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   params.train = saved.mode == BatchNormMode::Train;
   params.inv_count = static_cast<float>(1.0 / static_cast<double>(saved.count));
   params.affine = gamma != nullptr;
-  params.sum_dy = sum_dy.buffer();
-  params.sum_dy_off = sum_dy.offset();
-  params.sum_dyxmu = sum_dyxmu.buffer();
-  params.sum_dyxmu_off = sum_dyxmu.offset();
-  params.inv_std = saved.inv_std.buffer();
-  params.inv_std_off = saved.inv_std.offset();
-  if (gamma) {
-    params.gamma = gamma->buffer();
-    params.gamma_off = gamma->offset();
-    params.dgamma = dgamma->buffer();
-    params.dgamma_off = dgamma->offset();
-    params.dbeta = dbeta->buffer();
-    params.dbeta_off = dbeta->offset();
-  }
-  params.coef = coef;
+  params.sum_dy = operand(sum_dy);
+  params.sum_dyxmu = operand(sum_dyxmu);
+  params.inv_std = operand(saved.inv_std);
+  params.gamma = operand(gamma);
+  params.dgamma = operand(dgamma);
+  params.dbeta = operand(dbeta);
+  params.coef = operand(coef);
   const cl_kernel params_kernel = ctx.kernel("batchnorm.cl", "bn_backward_params", np.options);
   launch(ctx, params_kernel, {static_cast<std::size_t>(C)}, {np.local}, params.list());
   if (saved.mode == BatchNormMode::Train && saved.global_count > 0) {
@@ -254,10 +226,8 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
     // coefficients replace this process's.
     params.train = true;
     params.inv_count = static_cast<float>(1.0 / static_cast<double>(saved.global_count));
-    params.dgamma = scratch_g.buffer();
-    params.dgamma_off = scratch_g.offset();
-    params.dbeta = scratch_b.buffer();
-    params.dbeta_off = scratch_b.offset();
+    params.dgamma = operand(scratch_g);
+    params.dbeta = operand(scratch_b);
     launch(ctx, params_kernel, {static_cast<std::size_t>(C)}, {np.local}, params.list());
   }
 
@@ -267,15 +237,11 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   dx_args.rows = r.rows;
   dx_args.channels = C;
   dx_args.planes = r.planes;
-  dx_args.dy = dout.buffer();
-  dx_args.dy_off = dout.offset();
-  dx_args.x = x.buffer();
-  dx_args.x_off = x.offset();
-  dx_args.mean = saved.mean.buffer();
-  dx_args.mean_off = saved.mean.offset();
-  dx_args.coef = coef;
-  dx_args.dx = dx.buffer();
-  dx_args.dx_off = dx.offset();
+  dx_args.dy = operand(dout);
+  dx_args.x = operand(x);
+  dx_args.mean = operand(saved.mean);
+  dx_args.coef = operand(coef);
+  dx_args.dx = operand(dx);
   launch(ctx, ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
          {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, dx_args.list());
 }

@@ -1,51 +1,42 @@
 #include "core/ops/batchnorm_args.hpp"
 
-#include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
 
 namespace rayonet {
 
-namespace {
+KernelArgs& NormalizedOperands::add_to(KernelArgs& args) const {
+  return args.arg(x).arg(mean).arg(inv_std).arg(gamma).arg(beta);
+}
 
-KernelArg int_arg(std::int64_t v) { return kernel_arg(to_int(v)); }
-
-}  // namespace
+NormalizedOperands normalized_operands(const Tensor& x, const BatchNormSaved& saved, const Tensor* gamma,
+                                       const Tensor* beta) {
+  return {operand(x), operand(saved.mean), operand(saved.inv_std), operand(gamma), operand(beta)};
+}
 
 std::vector<KernelArg> BnStatsTrainArgs::list() const {
-  return {int_arg(channels), kernel_arg(momentum), kernel_arg(eps), kernel_arg(unbias),
-          kernel_arg(mean), int_arg(mean_off), kernel_arg(var),
-          int_arg(var_off), kernel_arg(running_mean), int_arg(running_mean_off),
-          kernel_arg(running_var), int_arg(running_var_off), kernel_arg(inv_std),
-          int_arg(inv_std_off)};
+  return KernelArgs().arg(channels).arg(momentum).arg(eps).arg(unbias)
+      .arg(mean).arg(var).arg(running_mean).arg(running_var).arg(inv_std).list();
 }
 
 std::vector<KernelArg> BnStatsEvalArgs::list() const {
-  return {int_arg(channels), kernel_arg(eps), kernel_arg(running_mean), int_arg(running_mean_off),
-          kernel_arg(running_var), int_arg(running_var_off), kernel_arg(mean),
-          int_arg(mean_off), kernel_arg(inv_std), int_arg(inv_std_off)};
+  return KernelArgs().arg(channels).arg(eps).arg(running_mean).arg(running_var).arg(mean).arg(inv_std).list();
 }
 
 std::vector<KernelArg> BnForwardArgs::list() const {
-  return {int_arg(width), int_arg(rows), int_arg(channels), int_arg(planes), int_arg(affine),
-          kernel_arg(x), int_arg(x_off), kernel_arg(mean), int_arg(mean_off),
-          kernel_arg(inv_std), int_arg(inv_std_off), kernel_arg(gamma),
-          int_arg(gamma_off), kernel_arg(beta), int_arg(beta_off), kernel_arg(out),
-          int_arg(out_off)};
+  KernelArgs args;
+  args.arg(width).arg(rows).arg(channels).arg(planes).arg(affine);
+  in.add_to(args).arg(out);
+  return args.list();
 }
 
 std::vector<KernelArg> BnBackwardParamsArgs::list() const {
-  return {int_arg(channels), int_arg(train), kernel_arg(inv_count), int_arg(affine),
-          kernel_arg(sum_dy), int_arg(sum_dy_off), kernel_arg(sum_dyxmu),
-          int_arg(sum_dyxmu_off), kernel_arg(inv_std), int_arg(inv_std_off),
-          kernel_arg(gamma), int_arg(gamma_off), kernel_arg(dgamma),
-          int_arg(dgamma_off), kernel_arg(dbeta), int_arg(dbeta_off),
-          kernel_arg(coef), int_arg(coef_off)};
+  return KernelArgs().arg(channels).arg(train).arg(inv_count).arg(affine)
+      .arg(sum_dy).arg(sum_dyxmu).arg(inv_std).arg(gamma).arg(dgamma).arg(dbeta).arg(coef).list();
 }
 
 std::vector<KernelArg> BnBackwardDxArgs::list() const {
-  return {int_arg(width), int_arg(rows), int_arg(channels), int_arg(planes),
-          kernel_arg(dy), int_arg(dy_off), kernel_arg(x), int_arg(x_off),
-          kernel_arg(mean), int_arg(mean_off), kernel_arg(coef),
-          int_arg(coef_off), kernel_arg(dx), int_arg(dx_off)};
+  return KernelArgs().arg(width).arg(rows).arg(channels).arg(planes)
+      .arg(dy).arg(x).arg(mean).arg(coef).arg(dx).list();
 }
 
 }  // namespace rayonet

@@ -6,25 +6,29 @@
 #include <cstdint>
 #include <vector>
 
-#include "runtime/buffer.hpp"
+#include "core/ops/batchnorm.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "runtime/kernel_arg.hpp"
 
 namespace rayonet {
+
+// The operands of every kernel that normalises (bn_forward and those of kernels/cbn.cl), in
+// the order they take them: x, the statistics it is normalised with, and gamma and beta
+// (empty where the layer has none).
+struct NormalizedOperands {
+  Operand<float> x, mean, inv_std, gamma, beta;
+
+  KernelArgs& add_to(KernelArgs& args) const;
+};
+
+NormalizedOperands normalized_operands(const Tensor& x, const BatchNormSaved& saved, const Tensor* gamma,
+                                       const Tensor* beta);
 
 // bn_stats_train: the running statistics updated from the batch's, and its inverse std.
 struct BnStatsTrainArgs {
   std::int64_t channels = 0;
   float momentum = 0, eps = 0, unbias = 1;  // unbias: n / (n - 1), the batch variance's correction
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> var;
-  std::int64_t var_off = 0;
-  Buffer<float> running_mean;
-  std::int64_t running_mean_off = 0;
-  Buffer<float> running_var;
-  std::int64_t running_var_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
+  Operand<float> mean, var, running_mean, running_var, inv_std;
 
   std::vector<KernelArg> list() const;
 };
@@ -33,14 +37,7 @@ struct BnStatsTrainArgs {
 struct BnStatsEvalArgs {
   std::int64_t channels = 0;
   float eps = 0;
-  Buffer<float> running_mean;
-  std::int64_t running_mean_off = 0;
-  Buffer<float> running_var;
-  std::int64_t running_var_off = 0;
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
+  Operand<float> running_mean, running_var, mean, inv_std;
 
   std::vector<KernelArg> list() const;
 };
@@ -49,18 +46,8 @@ struct BnStatsEvalArgs {
 struct BnForwardArgs {
   std::int64_t width = 0, rows = 0, channels = 0, planes = 0;
   bool affine = false;  // gamma and beta given
-  Buffer<float> x;
-  std::int64_t x_off = 0;
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
-  Buffer<float> gamma;
-  std::int64_t gamma_off = 0;
-  Buffer<float> beta;
-  std::int64_t beta_off = 0;
-  Buffer<float> out;
-  std::int64_t out_off = 0;
+  NormalizedOperands in;
+  Operand<float> out;
 
   std::vector<KernelArg> list() const;
 };
@@ -70,20 +57,7 @@ struct BnBackwardParamsArgs {
   std::int64_t channels = 0;
   bool train = false, affine = false;
   float inv_count = 1;
-  Buffer<float> sum_dy;
-  std::int64_t sum_dy_off = 0;
-  Buffer<float> sum_dyxmu;
-  std::int64_t sum_dyxmu_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
-  Buffer<float> gamma;
-  std::int64_t gamma_off = 0;
-  Buffer<float> dgamma;
-  std::int64_t dgamma_off = 0;
-  Buffer<float> dbeta;
-  std::int64_t dbeta_off = 0;
-  Buffer<float> coef;
-  std::int64_t coef_off = 0;
+  Operand<float> sum_dy, sum_dyxmu, inv_std, gamma, dgamma, dbeta, coef;
 
   std::vector<KernelArg> list() const;
 };
@@ -91,16 +65,7 @@ struct BnBackwardParamsArgs {
 // bn_backward_dx: dx from dy, x, the mean and the coefficients, in bn_forward's rows.
 struct BnBackwardDxArgs {
   std::int64_t width = 0, rows = 0, channels = 0, planes = 0;
-  Buffer<float> dy;
-  std::int64_t dy_off = 0;
-  Buffer<float> x;
-  std::int64_t x_off = 0;
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> coef;
-  std::int64_t coef_off = 0;
-  Buffer<float> dx;
-  std::int64_t dx_off = 0;
+  Operand<float> dy, x, mean, coef, dx;
 
   std::vector<KernelArg> list() const;
 };

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "core/ops/cbn_args.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "core/ops/nchw_checks.hpp"
 #include "core/ops/norm_params.hpp"
 #include "core/ops/reduce.hpp"
@@ -40,16 +41,7 @@ CbnRowsArgs rows_args(const Tensor& x, const Tensor& gamma, const Tensor& beta, 
   a.channels = x.dim(1);
   a.rays_per_image = rays;
   a.relu = relu;
-  a.x = x.buffer();
-  a.x_off = x.offset();
-  a.mean = saved.mean.buffer();
-  a.mean_off = saved.mean.offset();
-  a.inv_std = saved.inv_std.buffer();
-  a.inv_std_off = saved.inv_std.offset();
-  a.gamma = gamma.buffer();
-  a.gamma_off = gamma.offset();
-  a.beta = beta.buffer();
-  a.beta_off = beta.offset();
+  a.in = normalized_operands(x, saved, &gamma, &beta);
   return a;
 }
 
@@ -74,8 +66,7 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
   detail::check_shape(op, "saved mean", saved.mean.shape(), {C});
   detail::check_shape(op, "saved inv_std", saved.inv_std.shape(), {C});
   CbnRowsArgs args = rows_args(x, gamma, beta, saved, T, relu);
-  args.out = out.buffer();
-  args.out_off = out.offset();
+  args.out = operand(out);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
          {np.tile, np.tile}, args.forward_list());
 }
@@ -106,19 +97,9 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   partial_args.rows_per_block = kRowsPerBlock;
   partial_args.parts = parts;
   partial_args.relu = relu;
-  partial_args.dout = dout.buffer();
-  partial_args.dout_off = dout.offset();
-  partial_args.x = x.buffer();
-  partial_args.x_off = x.offset();
-  partial_args.mean = saved.mean.buffer();
-  partial_args.mean_off = saved.mean.offset();
-  partial_args.inv_std = saved.inv_std.buffer();
-  partial_args.inv_std_off = saved.inv_std.offset();
-  partial_args.gamma = gamma.buffer();
-  partial_args.gamma_off = gamma.offset();
-  partial_args.beta = beta.buffer();
-  partial_args.beta_off = beta.offset();
-  partial_args.partials = part;
+  partial_args.dout = operand(dout);
+  partial_args.in = normalized_operands(x, saved, &gamma, &beta);
+  partial_args.partials = operand(part);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_partial", np.options),
          {ceil_div(C, np.vec), static_cast<std::size_t>(parts), static_cast<std::size_t>(B)}, {np.tile, 1, np.tile},
          partial_args.list());
@@ -134,15 +115,11 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   params_args.channels = C;
   params_args.train = saved.mode == BatchNormMode::Train;
   params_args.inv_count = synced ? 1.0f : static_cast<float>(1.0 / static_cast<double>(R));
-  params_args.inv_std = saved.inv_std.buffer();
-  params_args.inv_std_off = saved.inv_std.offset();
-  params_args.gamma = gamma.buffer();
-  params_args.gamma_off = gamma.offset();
-  params_args.dgamma = dgamma.buffer();
-  params_args.dgamma_off = dgamma.offset();
-  params_args.dbeta = dbeta.buffer();
-  params_args.dbeta_off = dbeta.offset();
-  params_args.coef = coef;
+  params_args.inv_std = operand(saved.inv_std);
+  params_args.gamma = operand(gamma);
+  params_args.dgamma = operand(dgamma);
+  params_args.dbeta = operand(dbeta);
+  params_args.coef = operand(coef);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_params", np.options), {static_cast<std::size_t>(C)}, {np.local},
          params_args.list());
   if (synced) {
@@ -156,11 +133,9 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
     ctx.write(coef, k.data());
   }
   CbnRowsArgs dx_args = rows_args(x, gamma, beta, saved, T, relu);
-  dx_args.dout = dout.buffer();
-  dx_args.dout_off = dout.offset();
-  dx_args.coef = coef;
-  dx_args.out = dx.buffer();
-  dx_args.out_off = dx.offset();
+  dx_args.dout = operand(dout);
+  dx_args.coef = operand(coef);
+  dx_args.out = operand(dx);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
          {np.tile, np.tile}, dx_args.backward_dx_list());
 }

@@ -6,7 +6,7 @@
 #include <cstdint>
 #include <vector>
 
-#include "runtime/buffer.hpp"
+#include "core/ops/batchnorm_args.hpp"
 #include "runtime/kernel_arg.hpp"
 
 namespace rayonet {
@@ -16,22 +16,10 @@ namespace rayonet {
 struct CbnRowsArgs {
   std::int64_t rows = 0, channels = 0, rays_per_image = 0;
   bool relu = false;
-  Buffer<float> dout;  // cbn_backward_dx only
-  std::int64_t dout_off = 0;
-  Buffer<float> x;
-  std::int64_t x_off = 0;
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
-  Buffer<float> gamma;
-  std::int64_t gamma_off = 0;
-  Buffer<float> beta;
-  std::int64_t beta_off = 0;
-  Buffer<float> coef;  // cbn_backward_dx only
-  std::int64_t coef_off = 0;
-  Buffer<float> out;  // cbn_forward's output, cbn_backward_dx's dx
-  std::int64_t out_off = 0;
+  Operand<float> dout;  // cbn_backward_dx only
+  NormalizedOperands in;
+  Operand<float> coef;  // cbn_backward_dx only
+  Operand<float> out;  // cbn_forward's output, cbn_backward_dx's dx
 
   std::vector<KernelArg> forward_list() const;      // cbn_forward's arguments
   std::vector<KernelArg> backward_dx_list() const;  // cbn_backward_dx's
@@ -42,20 +30,9 @@ struct CbnRowsArgs {
 struct CbnBackwardPartialArgs {
   std::int64_t images = 0, channels = 0, rays_per_image = 0, rows_per_block = 0, parts = 0;
   bool relu = false;
-  Buffer<float> dout;
-  std::int64_t dout_off = 0;
-  Buffer<float> x;
-  std::int64_t x_off = 0;
-  Buffer<float> mean;
-  std::int64_t mean_off = 0;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
-  Buffer<float> gamma;
-  std::int64_t gamma_off = 0;
-  Buffer<float> beta;
-  std::int64_t beta_off = 0;
-  Buffer<float> partials;
-  std::int64_t partials_off = 0;
+  Operand<float> dout;
+  NormalizedOperands in;
+  Operand<float> partials;
 
   std::vector<KernelArg> list() const;
 };
@@ -65,16 +42,7 @@ struct CbnBackwardParamsArgs {
   std::int64_t images = 0, channels = 0;
   bool train = false;
   float inv_count = 1.0f;
-  Buffer<float> inv_std;
-  std::int64_t inv_std_off = 0;
-  Buffer<float> gamma;
-  std::int64_t gamma_off = 0;
-  Buffer<float> dgamma;
-  std::int64_t dgamma_off = 0;
-  Buffer<float> dbeta;
-  std::int64_t dbeta_off = 0;
-  Buffer<float> coef;
-  std::int64_t coef_off = 0;
+  Operand<float> inv_std, gamma, dgamma, dbeta, coef;
 
   std::vector<KernelArg> list() const;
 };

@@ -8,6 +8,7 @@
 
 #include "core/ops/gemm_args.hpp"
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -91,6 +92,12 @@ constexpr const char* kLocalTilesSource = "gemm_local.cl";
 std::int64_t ceil_div(std::int64_t a, std::int64_t b) { return (a + b - 1) / b; }
 int vectors_for(std::int64_t n) { return n <= 16 ? 1 : 2; }
 
+// A matrix view as a kernel operand: kernels address the whole block, so the view adds its
+// buffer's own offset.
+Operand<float> matrix_operand(const MatrixRef& m) {
+  return {*m.buffer, static_cast<std::int64_t>(m.buffer->offset()) + m.offset};
+}
+
 // op(B) as gemm_tiled reads it: K rows of whole tiles, either panels or the caller's B.
 struct TiledB {
   Buffer<float> buffer;
@@ -108,8 +115,7 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   GemmPackBArgs args;
   args.n = s.n;
   args.k = s.k;
-  args.b = *b.buffer;
-  args.b_off = static_cast<std::int64_t>(b.buffer->offset()) + b.offset;
+  args.b = matrix_operand(b);
   args.ldb = b.ld;
   args.stride_b = stride_b;
   args.panels = out.buffer;
@@ -166,27 +172,21 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     splits = ceil_div(s.k, k_chunk);  // no empty last split
   }
 
-  // Kernels address the whole block, so views add their buffer's own offset.
   GemmProductArgs args;
   args.m = s.m;
   args.n = s.n;
   args.k = s.k;
   args.k_chunk = k_chunk;
-  args.a = *a.buffer;
-  args.a_off = static_cast<std::int64_t>(a.buffer->offset()) + a.offset;
+  args.a = matrix_operand(a);
   args.lda = a.ld;
   args.stride_a = stride_a;
-  args.b = b.buffer;
-  args.b_off = b.offset;
+  args.b = {b.buffer, b.offset};
   args.ldb = b.ld;
   args.b_tile_stride = b.tile_stride;
   args.stride_b = b.stride;
   args.ld2 = s.n;  // out2 is a contiguous [M, N] matrix per batch
   args.stride2 = s.m * s.n;
-  if (a_mask) {
-    args.a_mask = a_mask->words;
-    args.a_mask_off = static_cast<std::int64_t>(a_mask->words.offset());
-  }
+  if (a_mask) args.a_mask = operand(a_mask->words);
   // The product kernel: gemm_local where the profile asks for it, else gemm_tiled. gemm_local
   // has no nonzero masks (their words describe gemm_tiled's 8-row tiles), so a product that
   // reads or writes one runs gemm_tiled on every profile.
@@ -207,31 +207,16 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   if (splits == 1) {
     args.alpha = s.alpha;
     args.beta = s.beta;
-    args.c = *c.buffer;
-    args.c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
+    args.c = matrix_operand(c);
     args.ldc = c.ld;
     args.stride_c = stride_c;
     // The epilogue's operands; absent ones stay empty (their kernel options never read them).
-    if (e.bias) {
-      args.bias = e.bias->buffer();
-      args.bias_off = e.bias->offset();
-    }
-    if (e.scale) {
-      args.scale = e.scale->buffer();
-      args.scale_off = e.scale->offset();
-    }
-    if (e.out2) {
-      args.out2 = e.out2->buffer();
-      args.out2_off = e.out2->offset();
-      args.out2_scale = e.out2_scale->buffer();
-      args.out2_scale_off = e.out2_scale->offset();
-      args.out2_shift = e.out2_shift->buffer();
-      args.out2_shift_off = e.out2_shift->offset();
-    }
-    if (e.mask) {
-      args.out_mask = e.mask->words;
-      args.out_mask_off = static_cast<std::int64_t>(e.mask->words.offset());
-    }
+    args.bias = operand(e.bias);
+    args.scale = operand(e.scale);
+    args.out2 = operand(e.out2);
+    args.out2_scale = operand(e.out2_scale);
+    args.out2_shift = operand(e.out2_shift);
+    if (e.mask) args.out_mask = operand(e.mask->words);
     product(e);
     return;
   }
@@ -239,7 +224,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   const std::int64_t split_stride = s.m * s.n, stride_p = splits * split_stride;
   Buffer<float> partial = ctx.alloc<float>(z(batch * stride_p));
   args.splits = splits;
-  args.c = partial;
+  args.c = operand(partial);
   args.ldc = s.n;
   args.stride_c = stride_p;
   args.c_split_stride = split_stride;
@@ -253,14 +238,10 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   reduce_args.partials = partial;
   reduce_args.split_stride = split_stride;
   reduce_args.stride_p = stride_p;
-  reduce_args.c = *c.buffer;
-  reduce_args.c_off = static_cast<std::int64_t>(c.buffer->offset()) + c.offset;
+  reduce_args.c = matrix_operand(c);
   reduce_args.ldc = c.ld;
   reduce_args.stride_c = stride_c;
-  if (e.bias) {
-    reduce_args.bias = e.bias->buffer();
-    reduce_args.bias_off = e.bias->offset();
-  }
+  reduce_args.bias = operand(e.bias);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(variant(s, e, vecs)).options);
   launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, reduce_args.list());
 }
@@ -401,10 +382,8 @@ NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
   NonzeroMaskArgs args;
   args.rows = m.rows;
   args.cols = m.cols;
-  args.x = matrix.buffer();
-  args.x_off = matrix.offset();
-  args.mask = m.words;
-  args.mask_off = static_cast<std::int64_t>(m.words.offset());
+  args.x = operand(matrix);
+  args.mask = operand(m.words);
   launch(ctx, ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
          {8, 1}, args.list());
   return m;

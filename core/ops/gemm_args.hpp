@@ -18,26 +18,16 @@ namespace rayonet {
 struct GemmProductArgs {
   std::int64_t m = 0, n = 0, k = 0, k_chunk = 0, splits = 1;
   float alpha = 1.0f, beta = 0.0f;
-  Buffer<float> a;
-  std::int64_t a_off = 0, lda = 0, stride_a = 0;
-  Buffer<float> b;  // op(B) as K rows of whole tiles (gemm.cl's first comment)
-  std::int64_t b_off = 0, ldb = 0, b_tile_stride = 0, stride_b = 0;
-  Buffer<float> c;
-  std::int64_t c_off = 0, ldc = 0, stride_c = 0, c_split_stride = 0;
-  Buffer<float> bias;
-  std::int64_t bias_off = 0;
-  Buffer<float> scale;
-  std::int64_t scale_off = 0;
-  Buffer<float> out2;
-  std::int64_t out2_off = 0, ld2 = 0, stride2 = 0;
-  Buffer<float> out2_scale;
-  std::int64_t out2_scale_off = 0;
-  Buffer<float> out2_shift;
-  std::int64_t out2_shift_off = 0;
-  Buffer<std::uint32_t> a_mask;  // gemm_tiled only
-  std::int64_t a_mask_off = 0;
-  Buffer<std::uint32_t> out_mask;  // gemm_tiled only
-  std::int64_t out_mask_off = 0;
+  Operand<float> a;
+  std::int64_t lda = 0, stride_a = 0;
+  Operand<float> b;  // op(B) as K rows of whole tiles (gemm.cl's first comment)
+  std::int64_t ldb = 0, b_tile_stride = 0, stride_b = 0;
+  Operand<float> c;
+  std::int64_t ldc = 0, stride_c = 0, c_split_stride = 0;
+  Operand<float> bias, scale, out2;
+  std::int64_t ld2 = 0, stride2 = 0;
+  Operand<float> out2_scale, out2_shift;
+  Operand<std::uint32_t> a_mask, out_mask;  // gemm_tiled only
 
   std::vector<KernelArg> tiled_list() const;  // gemm_tiled's arguments
   std::vector<KernelArg> local_list() const;  // gemm_local's: the same less the two masks
@@ -49,10 +39,9 @@ struct GemmReduceArgs {
   float alpha = 1.0f, beta = 0.0f;
   Buffer<float> partials;
   std::int64_t split_stride = 0, stride_p = 0;
-  Buffer<float> c;
-  std::int64_t c_off = 0, ldc = 0, stride_c = 0;
-  Buffer<float> bias;
-  std::int64_t bias_off = 0;
+  Operand<float> c;
+  std::int64_t ldc = 0, stride_c = 0;
+  Operand<float> bias;
 
   std::vector<KernelArg> list() const;
 };
@@ -60,8 +49,8 @@ struct GemmReduceArgs {
 // gemm_pack_b: op(B) of every batch copied into panels.
 struct GemmPackBArgs {
   std::int64_t n = 0, k = 0;
-  Buffer<float> b;
-  std::int64_t b_off = 0, ldb = 0, stride_b = 0;
+  Operand<float> b;
+  std::int64_t ldb = 0, stride_b = 0;
   Buffer<float> panels;
   std::int64_t panel_stride = 0, stride_p = 0;
 
@@ -71,10 +60,8 @@ struct GemmPackBArgs {
 // nonzero_mask: the NonzeroMask of a row-major [rows, cols] matrix.
 struct NonzeroMaskArgs {
   std::int64_t rows = 0, cols = 0;
-  Buffer<float> x;
-  std::int64_t x_off = 0;
-  Buffer<std::uint32_t> mask;
-  std::int64_t mask_off = 0;
+  Operand<float> x;
+  Operand<std::uint32_t> mask;
 
   std::vector<KernelArg> list() const;
 };
