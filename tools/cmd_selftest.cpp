@@ -4,7 +4,9 @@
 #include <cstdio>
 #include <vector>
 
+#include "core/ops/kernel_args.hpp"
 #include "runtime/context.hpp"
+#include "runtime/kernel_launch.hpp"
 #include "tools/commands.hpp"
 
 namespace rayonet::tools {
@@ -27,7 +29,8 @@ void add_selftest_command(CLI::App& app, const GlobalOptions& global) {
     cl_kernel k = ctx.kernel("selftest.cl", "saxpy");
     auto t1 = clock::now();
     Buffer<float> dx = ctx.upload(x), dy = ctx.upload(y);
-    ctx.launch(k, {static_cast<size_t>(n)}, {256}, n, 2.5f, dx, 0, dy, 0);
+    launch(ctx, k, {static_cast<size_t>(n)}, {256},
+           KernelArgs().arg("n", n).arg("a", 2.5f).arg("x", operand(dx)).arg("y", operand(dy)).list());
     ctx.finish();
     auto t2 = clock::now();
     const std::vector<float> out = ctx.download(dy);

@@ -4,7 +4,9 @@
 #include <initializer_list>
 #include <string>
 
+#include "core/ops/kernel_args.hpp"
 #include "core/ops/pointwise.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -25,11 +27,22 @@ void adam_step(Context& ctx, Tensor& params, const Tensor& grads, Tensor& m, Ten
   const double bias1 = 1.0 - std::pow(config.beta1, t);
   const double bias2 = 1.0 - std::pow(config.beta2, t);
   const auto f = [](double x) { return static_cast<float>(x); };
-  ctx.launch(ctx.kernel("adam.cl", "adam_step"), {static_cast<std::size_t>(params.numel())},
-             {static_cast<std::size_t>(ctx.profile().adam_local)},
-             static_cast<int>(params.numel()), f(config.beta1), f(1 - config.beta1), f(config.beta2),
-             f(1 - config.beta2), f(config.eps), f(config.lr / bias1), f(std::sqrt(bias2)), params.buffer(),
-             params.offset(), grads.buffer(), grads.offset(), m.buffer(), m.offset(), v.buffer(), v.offset());
+  launch(ctx, ctx.kernel("adam.cl", "adam_step"), {static_cast<std::size_t>(params.numel())},
+         {static_cast<std::size_t>(ctx.profile().adam_local)},
+         KernelArgs()
+             .arg("n", params.numel())
+             .arg("beta1", f(config.beta1))
+             .arg("one_minus_beta1", f(1 - config.beta1))
+             .arg("beta2", f(config.beta2))
+             .arg("one_minus_beta2", f(1 - config.beta2))
+             .arg("eps", f(config.eps))
+             .arg("step_size", f(config.lr / bias1))
+             .arg("bias2_sqrt", f(std::sqrt(bias2)))
+             .arg("p", params)
+             .arg("g", grads)
+             .arg("m", m)
+             .arg("v", v)
+             .list());
 }
 
 void zero_grad(Context& ctx, Tensor& grads) {

@@ -2,7 +2,8 @@
 
 #include <string>
 
-#include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -48,10 +49,16 @@ Layout check(const char* op, const std::vector<Tensor>& parts, const Tensor& who
 
 void copy_block(Context& ctx, std::int64_t rows, std::int64_t cols, const Tensor& src, std::int64_t src_off,
                 std::int64_t src_ld, const Tensor& dst, std::int64_t dst_off, std::int64_t dst_ld) {
-  const auto i = to_int;
-  ctx.launch(ctx.kernel("concat.cl", "copy_block"), {static_cast<std::size_t>(cols), static_cast<std::size_t>(rows)},
-             {64, 1}, i(rows), i(cols), src.buffer(), i(src.offset() + src_off), i(src_ld), dst.buffer(),
-             i(dst.offset() + dst_off), i(dst_ld));
+  launch(ctx, ctx.kernel("concat.cl", "copy_block"), {static_cast<std::size_t>(cols), static_cast<std::size_t>(rows)},
+         {64, 1},
+         KernelArgs()
+             .arg("rows", rows)
+             .arg("cols", cols)
+             .arg("src", operand(src, src_off))
+             .arg("src_ld", src_ld)
+             .arg("dst", operand(dst, dst_off))
+             .arg("dst_ld", dst_ld)
+             .list());
 }
 
 void concat(Context& ctx, const char* op, const std::vector<Tensor>& parts, Tensor& out, int rank) {

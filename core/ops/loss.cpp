@@ -3,6 +3,9 @@
 #include <cmath>
 #include <string>
 
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -30,11 +33,17 @@ void bce_with_logits_forward(Context& ctx, const Tensor& logits, const Tensor& t
     throw Error("bce_with_logits_forward: loss must have one element, got " + shape_string(loss.shape()));
   const int rows = static_cast<int>(logits.dim(0)), cols = static_cast<int>(logits.dim(1));
   Buffer<float> row_sums = ctx.alloc<float>(static_cast<std::size_t>(rows));
-  ctx.launch(ctx.kernel("loss.cl", "bce_row_sums", reduce_options()), {static_cast<std::size_t>(rows)}, {kLocal}, rows,
-             cols, logits.buffer(), logits.offset(), targets.buffer(), targets.offset(), row_sums);
-  ctx.launch(ctx.kernel("loss.cl", "sum_scaled", reduce_options()), {static_cast<std::size_t>(kReduceLocal)},
-             {static_cast<std::size_t>(kReduceLocal)}, rows, row_sums, static_cast<float>(1.0 / rows), loss.buffer(),
-             loss.offset());
+  launch(ctx, ctx.kernel("loss.cl", "bce_row_sums", reduce_options()), {static_cast<std::size_t>(rows)}, {kLocal},
+         KernelArgs().arg("rows", rows).arg("cols", cols).arg("logits", logits).arg("targets", targets)
+             .arg("row_sums", row_sums).list());
+  launch(ctx, ctx.kernel("loss.cl", "sum_scaled", reduce_options()), {static_cast<std::size_t>(kReduceLocal)},
+         {static_cast<std::size_t>(kReduceLocal)},
+         KernelArgs()
+             .arg("n", rows)
+             .arg("x", row_sums)
+             .arg("scale", static_cast<float>(1.0 / rows))
+             .arg("out", loss)
+             .list());
 }
 
 void bce_with_logits_backward(Context& ctx, const Tensor& logits, const Tensor& targets, float upstream,
@@ -45,9 +54,15 @@ void bce_with_logits_backward(Context& ctx, const Tensor& logits, const Tensor& 
                 shape_string(logits.shape()));
   if (!std::isfinite(upstream)) throw Error("bce_with_logits_backward: upstream gradient is not finite");
   const float scale = static_cast<float>(static_cast<double>(upstream) / static_cast<double>(logits.dim(0)));
-  ctx.launch(ctx.kernel("loss.cl", "bce_backward", reduce_options()), {static_cast<std::size_t>(logits.numel())},
-             {kLocal}, static_cast<int>(logits.numel()), scale, logits.buffer(), logits.offset(), targets.buffer(),
-             targets.offset(), dlogits.buffer(), dlogits.offset());
+  launch(ctx, ctx.kernel("loss.cl", "bce_backward", reduce_options()), {static_cast<std::size_t>(logits.numel())},
+         {kLocal},
+         KernelArgs()
+             .arg("n", logits.numel())
+             .arg("scale", scale)
+             .arg("logits", logits)
+             .arg("targets", targets)
+             .arg("dlogits", dlogits)
+             .list());
 }
 
 double IouCounts::iou() const {
@@ -63,10 +78,12 @@ IouCounts ray_iou(Context& ctx, const Tensor& logits, const Tensor& targets, flo
   const int rows = static_cast<int>(logits.dim(0)), cols = static_cast<int>(logits.dim(1));
   Buffer<int> counts = ctx.alloc<int>(2 * static_cast<std::size_t>(rows));
   Buffer<cl_long> totals = ctx.alloc<cl_long>(2);
-  ctx.launch(ctx.kernel("loss.cl", "iou_row_counts", reduce_options()), {static_cast<std::size_t>(rows)}, {kLocal},
-             rows, cols, logit_threshold, logits.buffer(), logits.offset(), targets.buffer(), targets.offset(), counts);
-  ctx.launch(ctx.kernel("loss.cl", "sum_counts", reduce_options()), {static_cast<std::size_t>(kReduceLocal)},
-             {static_cast<std::size_t>(kReduceLocal)}, rows, counts, totals);
+  launch(ctx, ctx.kernel("loss.cl", "iou_row_counts", reduce_options()), {static_cast<std::size_t>(rows)}, {kLocal},
+         KernelArgs().arg("rows", rows).arg("cols", cols).arg("threshold", logit_threshold).arg("logits", logits)
+             .arg("targets", targets).arg("counts", counts).list());
+  launch(ctx, ctx.kernel("loss.cl", "sum_counts", reduce_options()), {static_cast<std::size_t>(kReduceLocal)},
+         {static_cast<std::size_t>(kReduceLocal)},
+         KernelArgs().arg("rows", rows).arg("counts", counts).arg("totals", totals).list());
   const std::vector<cl_long> host = ctx.download(totals);
   return {host[0], host[1]};
 }

@@ -2,6 +2,9 @@
 
 #include <string>
 
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -19,17 +22,22 @@ void check(const char* op, const Tensor& x, const Tensor& other, const char* oth
 
 void l2_normalize_forward(Context& ctx, const Tensor& x, Tensor& y, float eps) {
   check("l2_normalize_forward", x, y, "y", eps);
-  ctx.launch(ctx.kernel("normalize.cl", "l2_normalize_forward"), {static_cast<std::size_t>(x.dim(0))}, {64},
-             static_cast<int>(x.dim(0)), static_cast<int>(x.dim(1)), eps, x.buffer(), x.offset(), y.buffer(),
-             y.offset());
+  launch(ctx, ctx.kernel("normalize.cl", "l2_normalize_forward"), {static_cast<std::size_t>(x.dim(0))}, {64},
+         KernelArgs().arg("rows", x.dim(0)).arg("cols", x.dim(1)).arg("eps", eps).arg("x", x).arg("y", y).list());
 }
 
 void l2_normalize_backward(Context& ctx, const Tensor& x, const Tensor& dy, Tensor& dx, float eps) {
   check("l2_normalize_backward", x, dy, "dy", eps);
   check("l2_normalize_backward", x, dx, "dx", eps);
-  ctx.launch(ctx.kernel("normalize.cl", "l2_normalize_backward"), {static_cast<std::size_t>(x.dim(0))}, {64},
-             static_cast<int>(x.dim(0)), static_cast<int>(x.dim(1)), eps, x.buffer(), x.offset(), dy.buffer(),
-             dy.offset(), dx.buffer(), dx.offset());
+  launch(ctx, ctx.kernel("normalize.cl", "l2_normalize_backward"), {static_cast<std::size_t>(x.dim(0))}, {64},
+         KernelArgs()
+             .arg("rows", x.dim(0))
+             .arg("cols", x.dim(1))
+             .arg("eps", eps)
+             .arg("x", x)
+             .arg("dy", dy)
+             .arg("dx", dx)
+             .list());
 }
 
 }  // namespace rayonet

@@ -2,6 +2,9 @@
 
 #include <string>
 
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
+
 namespace rayonet {
 
 namespace {
@@ -19,40 +22,39 @@ void check_same(const char* op, const Tensor& a, const char* a_name, const Tenso
 }
 
 std::size_t global(const Tensor& t) { return static_cast<std::size_t>(t.numel()); }
-int count(const Tensor& t) { return static_cast<int>(t.numel()); }
 
 }  // namespace
 
 void relu_forward(Context& ctx, const Tensor& x, Tensor& y) {
   check_same("relu_forward", x, "x", y, "y");
-  ctx.launch(ctx.kernel("pointwise.cl", "relu_forward"), {global(x)}, {local(ctx)}, count(x), x.buffer(), x.offset(),
-             y.buffer(), y.offset());
+  launch(ctx, ctx.kernel("pointwise.cl", "relu_forward"), {global(x)}, {local(ctx)},
+         KernelArgs().arg("n", x.numel()).arg("x", x).arg("y", y).list());
 }
 
 void relu_backward(Context& ctx, const Tensor& saved, const Tensor& dy, Tensor& dx) {
   check_same("relu_backward", saved, "saved", dy, "dy");
   check_same("relu_backward", dy, "dy", dx, "dx");
-  ctx.launch(ctx.kernel("pointwise.cl", "relu_backward"), {global(dy)}, {local(ctx)}, count(dy), saved.buffer(),
-             saved.offset(), dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
+  launch(ctx, ctx.kernel("pointwise.cl", "relu_backward"), {global(dy)}, {local(ctx)},
+         KernelArgs().arg("n", dy.numel()).arg("saved", saved).arg("dy", dy).arg("dx", dx).list());
 }
 
 void add_forward(Context& ctx, const Tensor& a, const Tensor& b, Tensor& out) {
   check_same("add_forward", a, "a", b, "b");
   check_same("add_forward", a, "a", out, "out");
-  ctx.launch(ctx.kernel("pointwise.cl", "add"), {global(a)}, {local(ctx)}, count(a), a.buffer(), a.offset(), b.buffer(),
-             b.offset(), out.buffer(), out.offset());
+  launch(ctx, ctx.kernel("pointwise.cl", "add"), {global(a)}, {local(ctx)},
+         KernelArgs().arg("n", a.numel()).arg("a", a).arg("b", b).arg("out", out).list());
 }
 
 void add_inplace(Context& ctx, Tensor& y, const Tensor& x, float alpha) {
   check_same("add_inplace", y, "y", x, "x");
-  ctx.launch(ctx.kernel("pointwise.cl", "axpy"), {global(x)}, {local(ctx)}, count(x), alpha, x.buffer(), x.offset(),
-             y.buffer(), y.offset());
+  launch(ctx, ctx.kernel("pointwise.cl", "axpy"), {global(x)}, {local(ctx)},
+         KernelArgs().arg("n", x.numel()).arg("alpha", alpha).arg("x", x).arg("y", y).list());
 }
 
 void scale_forward(Context& ctx, const Tensor& x, float alpha, Tensor& y) {
   check_same("scale_forward", x, "x", y, "y");
-  ctx.launch(ctx.kernel("pointwise.cl", "scale"), {global(x)}, {local(ctx)}, count(x), alpha, x.buffer(), x.offset(),
-             y.buffer(), y.offset());
+  launch(ctx, ctx.kernel("pointwise.cl", "scale"), {global(x)}, {local(ctx)},
+         KernelArgs().arg("n", x.numel()).arg("alpha", alpha).arg("x", x).arg("y", y).list());
 }
 
 void fill(Context& ctx, Tensor& t, float value) {

@@ -3,7 +3,9 @@
 #include <string>
 
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "core/ops/nchw_checks.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -42,9 +44,17 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
   MaxPool2dResult r;
   r.output = Tensor::empty(ctx, ys);
   r.indices = ctx.alloc<int>(to_size(shape_numel(ys)));
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)), {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])},
-             {kLocalX, kLocalY, 1}, to_int(x.dim(2)), to_int(x.dim(3)), to_int(ys[2]), to_int(ys[3]), x.buffer(), x.offset(), r.output.buffer(), r.output.offset(), r.indices,
-             to_int(r.indices.offset()));
+  launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)),
+         {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1},
+         KernelArgs()
+             .arg("H", x.dim(2))
+             .arg("W", x.dim(3))
+             .arg("OH", ys[2])
+             .arg("OW", ys[3])
+             .arg("x", x)
+             .arg("y", r.output)
+             .arg("idx", operand(r.indices))
+             .list());
   return r;
 }
 
@@ -57,10 +67,17 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
     throw Error(std::string(op) + ": " + std::to_string(indices.size()) + " indices for dy " +
                 shape_string(dy.shape()));
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "maxpool2d_backward", pool_options(params)),
-             {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, to_int(x_shape[2]), to_int(x_shape[3]),
-             to_int(ys[2]), to_int(ys[3]), dy.buffer(), dy.offset(), indices, to_int(indices.offset()), dx.buffer(),
-             dx.offset());
+  launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward", pool_options(params)),
+         {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1},
+         KernelArgs()
+             .arg("H", x_shape[2])
+             .arg("W", x_shape[3])
+             .arg("OH", ys[2])
+             .arg("OW", ys[3])
+             .arg("dy", dy)
+             .arg("idx", operand(indices))
+             .arg("dx", dx)
+             .list());
   return dx;
 }
 
@@ -68,8 +85,8 @@ Tensor global_avgpool_forward(Context& ctx, const Tensor& x) {
   check_nchw("global_avgpool_forward", "input", x.shape());
   const std::int64_t planes = x.dim(0) * x.dim(1);
   Tensor y = Tensor::empty(ctx, {x.dim(0), x.dim(1)});
-  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_forward"), {to_size(planes)}, {kLocal}, to_int(planes),
-             to_int(x.dim(2) * x.dim(3)), x.buffer(), x.offset(), y.buffer(), y.offset());
+  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_forward"), {to_size(planes)}, {kLocal},
+         KernelArgs().arg("planes", planes).arg("HW", x.dim(2) * x.dim(3)).arg("x", x).arg("y", y).list());
   return y;
 }
 
@@ -79,8 +96,8 @@ Tensor global_avgpool_backward(Context& ctx, const Tensor& dy, const Shape& x_sh
   check_shape(op, "dy", dy.shape(), {x_shape[0], x_shape[1]});
   const std::int64_t planes = x_shape[0] * x_shape[1], hw = x_shape[2] * x_shape[3];
   Tensor dx = Tensor::empty(ctx, x_shape);
-  ctx.launch(ctx.kernel("pool.cl", "global_avgpool_backward"), {to_size(hw), to_size(planes)}, {kLocal, 1}, to_int(planes), to_int(hw),
-             dy.buffer(), dy.offset(), dx.buffer(), dx.offset());
+  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_backward"), {to_size(hw), to_size(planes)}, {kLocal, 1},
+         KernelArgs().arg("planes", planes).arg("HW", hw).arg("dy", dy).arg("dx", dx).list());
   return dx;
 }
 

@@ -1,9 +1,13 @@
 #include "core/ops/reduce.hpp"
 
 #include <algorithm>
+#include <initializer_list>
 #include <string>
+#include <utility>
 
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -71,6 +75,30 @@ Split split(const ChannelLayout& l, const ReduceParams& rp) {
   return s;
 }
 
+// The first pass of both reductions, the kernel <reduction>_rows_partial or
+// <reduction>_planes_partial as `s` splits the layout: the inputs (named as the kernel names
+// them, in its order) into `parts` partials per channel in part.
+void partial_pass(Context& ctx, const ReduceParams& rp, const std::string& reduction, const ChannelLayout& l,
+                  const Split& s, std::initializer_list<std::pair<const char*, const Tensor*>> inputs,
+                  const Buffer<float>& part) {
+  const auto u = to_size;
+  const std::int64_t C = l.channels;
+  KernelArgs args;
+  if (s.rows)
+    args.arg("R", l.outer).arg("C", C).arg("rows_per_block", s.block);
+  else
+    args.arg("N", l.outer).arg("C", C).arg("HW", l.inner).arg("planes_per_block", s.block);
+  args.arg("parts", s.parts);
+  for (const auto& [name, t] : inputs) args.arg(name, *t);
+  args.arg("part", operand(part));
+  if (s.rows)
+    launch(ctx, ctx.kernel("reduce.cl", reduction + "_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
+           {rp.rows_local, rp.rows_local}, args.list());
+  else
+    launch(ctx, ctx.kernel("reduce.cl", reduction + "_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.groups)},
+           {u(rp.lanes), 1, 1}, args.list());
+}
+
 }  // namespace
 
 std::string reduce_options(const DeviceProfile& profile) {
@@ -101,20 +129,15 @@ void channel_moments(Context& ctx, const Tensor& x, const ChannelLayout& l, Tens
   const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(3 * s.parts * C));
-  const auto u = to_size;
-  if (s.rows) {
-    ctx.launch(ctx.kernel("reduce.cl", "moments_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
-               {rp.rows_local, rp.rows_local}, to_int(l.outer), to_int(C), to_int(s.block), to_int(s.parts), x.buffer(),
-               x.offset(), part, 0);
-  } else {
-    ctx.launch(ctx.kernel("reduce.cl", "moments_planes_partial", rp.options),
-               {u(rp.lanes), u(C), u(s.groups)},
-               {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
-               x.buffer(), x.offset(), part, 0);
-  }
-  ctx.launch(ctx.kernel("reduce.cl", "moments_merge", rp.options), {u(C)}, {u(rp.lanes)}, to_int(C), to_int(s.parts),
-             part, 0,
-             mean.buffer(), mean.offset(), var.buffer(), var.offset());
+  partial_pass(ctx, rp, "moments", l, s, {{"x", &x}}, part);
+  launch(ctx, ctx.kernel("reduce.cl", "moments_merge", rp.options), {to_size(C)}, {to_size(rp.lanes)},
+         KernelArgs()
+             .arg("W", C)
+             .arg("parts", s.parts)
+             .arg("part", operand(part))
+             .arg("mean", mean)
+             .arg("var", var)
+             .list());
 }
 
 void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& shift, const ChannelLayout& l,
@@ -131,16 +154,7 @@ void channel_sums(Context& ctx, const Tensor& a, const Tensor& b, const Tensor& 
   const Split s = split(l, rp);
   const std::int64_t C = l.channels;
   Buffer<float> part = ctx.alloc<float>(static_cast<std::size_t>(2 * s.parts * C));
-  const auto u = to_size;
-  if (s.rows) {
-    ctx.launch(ctx.kernel("reduce.cl", "sums_rows_partial", rp.options), {u(ceil_div(C, rp.vec)), u(s.parts)},
-               {rp.rows_local, rp.rows_local}, to_int(l.outer), to_int(C), to_int(s.block), to_int(s.parts), a.buffer(),
-               a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
-  } else {
-    ctx.launch(ctx.kernel("reduce.cl", "sums_planes_partial", rp.options), {u(rp.lanes), u(C), u(s.groups)},
-               {u(rp.lanes), 1, 1}, to_int(l.outer), to_int(C), to_int(l.inner), to_int(s.block), to_int(s.parts),
-               a.buffer(), a.offset(), b.buffer(), b.offset(), shift.buffer(), shift.offset(), part, 0);
-  }
+  partial_pass(ctx, rp, "sums", l, s, {{"a", &a}, {"b", &b}, {"shift", &shift}}, part);
   merge_sums(ctx, part, s.parts, C, sum_a, sum_ab);
 }
 
@@ -155,10 +169,14 @@ void merge_sums(Context& ctx, const Buffer<float>& partials, std::int64_t parts,
   if (out_a.numel() != width || out_b.numel() != width)
     throw Error("merge_sums: outputs must have " + std::to_string(width) + " values, got " +
                 shape_string(out_a.shape()) + " and " + shape_string(out_b.shape()));
-  ctx.launch(ctx.kernel("reduce.cl", "sums_merge", rp.options), {static_cast<std::size_t>(width)},
-             {static_cast<std::size_t>(rp.lanes)},
-             to_int(width), to_int(parts), partials, static_cast<int>(partials.offset()), out_a.buffer(),
-             out_a.offset(), out_b.buffer(), out_b.offset());
+  launch(ctx, ctx.kernel("reduce.cl", "sums_merge", rp.options), {to_size(width)}, {to_size(rp.lanes)},
+         KernelArgs()
+             .arg("W", width)
+             .arg("parts", parts)
+             .arg("part", operand(partials))
+             .arg("out_a", out_a)
+             .arg("out_b", out_b)
+             .list());
 }
 
 }  // namespace rayonet

@@ -2,7 +2,8 @@
 
 #include <string>
 
-#include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -32,11 +33,19 @@ SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& 
 void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
                                     float eps) {
   const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
-  const auto i = to_int;
-  ctx.launch(ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
-             {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
-             i(s.ch), i(s.h), i(s.w), i(s.t), i(s.b * s.t), eps, features.buffer(), features.offset(), coords.buffer(),
-             coords.offset(), out.buffer(), out.offset());
+  launch(ctx, ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
+         {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
+         KernelArgs()
+             .arg("channels", s.ch)
+             .arg("height", s.h)
+             .arg("width", s.w)
+             .arg("rays", s.t)
+             .arg("total_rays", s.b * s.t)
+             .arg("eps", eps)
+             .arg("features", features)
+             .arg("coords", coords)
+             .arg("out", out)
+             .list());
 }
 
 }  // namespace rayonet

@@ -6,6 +6,8 @@
 #include <string>
 
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -50,6 +52,14 @@ std::map<std::int64_t, double> axis_weights(double u, std::int64_t small, std::i
       if (t.weight[j] != 0) out[t.index[j]] += s.weight[i] * t.weight[j];
   }
   return out;
+}
+
+// The map an index samples: [B, Ch, h, w] with B, h and w the index's.
+void check_map(const char* op, const char* name, const Tensor& t, const SparseSampleIndex& index) {
+  if (t.rank() != 4 || t.dim(0) != index.batch || t.dim(2) != index.height || t.dim(3) != index.width || t.dim(1) < 1)
+    throw Error(std::string(op) + ": " + name + " must be [" + std::to_string(index.batch) + ", Ch, " +
+                std::to_string(index.height) + ", " + std::to_string(index.width) + "], got " +
+                shape_string(t.shape()));
 }
 
 void check_columns(const char* op, const Tensor& t, std::int64_t rows, std::int64_t col, std::int64_t ch) {
@@ -113,36 +123,44 @@ SparseSampleIndex sparse_sample_index(Context& ctx, const std::vector<float>& co
 void sparse_sample_forward(Context& ctx, const SparseSampleIndex& index, const Tensor& features, Tensor& out,
                            std::int64_t col) {
   if (index.ray_start.empty()) throw Error("sparse_sample_forward: index was not built (use sparse_sample_index)");
-  if (features.rank() != 4 || features.dim(0) != index.batch || features.dim(2) != index.height ||
-      features.dim(3) != index.width || features.dim(1) < 1)
-    throw Error("sparse_sample_forward: features must be [" + std::to_string(index.batch) + ", Ch, " +
-                std::to_string(index.height) + ", " + std::to_string(index.width) + "], got " +
-                shape_string(features.shape()));
+  check_map("sparse_sample_forward", "features", features, index);
   const std::int64_t ch = features.dim(1), total = index.batch * index.rays;
   check_columns("sparse_sample_forward", out, total, col, ch);
-  const auto i = to_int;
-  ctx.launch(ctx.kernel("sparse_sample.cl", "sparse_sample_forward"),
-             {static_cast<std::size_t>(ch), static_cast<std::size_t>(total)}, {64, 1}, i(ch),
-             i(index.height * index.width), i(index.rays), i(total), index.ray_start, index.ray_pixel,
-             index.ray_weight, features.buffer(), features.offset(), out.buffer(), i(out.offset() + col),
-             i(out.dim(1)));
+  launch(ctx, ctx.kernel("sparse_sample.cl", "sparse_sample_forward"),
+         {static_cast<std::size_t>(ch), static_cast<std::size_t>(total)}, {64, 1},
+         KernelArgs()
+             .arg("channels", ch)
+             .arg("pixels", index.height * index.width)
+             .arg("rays_per_image", index.rays)
+             .arg("total_rays", total)
+             .arg("ray_start", index.ray_start)
+             .arg("ray_pixel", index.ray_pixel)
+             .arg("ray_weight", index.ray_weight)
+             .arg("features", features)
+             .arg("out", operand(out, col))
+             .arg("o_ld", out.dim(1))
+             .list());
 }
 
 void sparse_sample_backward(Context& ctx, const SparseSampleIndex& index, const Tensor& dout, Tensor& dfeatures,
                             std::int64_t col) {
   if (index.pixel_start.empty()) throw Error("sparse_sample_backward: index was not built (use sparse_sample_index)");
-  if (dfeatures.rank() != 4 || dfeatures.dim(0) != index.batch || dfeatures.dim(2) != index.height ||
-      dfeatures.dim(3) != index.width || dfeatures.dim(1) < 1)
-    throw Error("sparse_sample_backward: dfeatures must be [" + std::to_string(index.batch) + ", Ch, " +
-                std::to_string(index.height) + ", " + std::to_string(index.width) + "], got " +
-                shape_string(dfeatures.shape()));
+  check_map("sparse_sample_backward", "dfeatures", dfeatures, index);
   const std::int64_t ch = dfeatures.dim(1), pixels = index.height * index.width;
   check_columns("sparse_sample_backward", dout, index.batch * index.rays, col, ch);
-  const auto i = to_int;
-  ctx.launch(ctx.kernel("sparse_sample.cl", "sparse_sample_backward"),
-             {static_cast<std::size_t>(ch), static_cast<std::size_t>(pixels), static_cast<std::size_t>(index.batch)},
-             {64, 1, 1}, i(ch), i(pixels), index.pixel_start, index.entry_ray, index.entry_weight, dout.buffer(),
-             i(dout.offset() + col), i(dout.dim(1)), dfeatures.buffer(), dfeatures.offset());
+  launch(ctx, ctx.kernel("sparse_sample.cl", "sparse_sample_backward"),
+         {static_cast<std::size_t>(ch), static_cast<std::size_t>(pixels), static_cast<std::size_t>(index.batch)},
+         {64, 1, 1},
+         KernelArgs()
+             .arg("channels", ch)
+             .arg("pixels", pixels)
+             .arg("pixel_start", index.pixel_start)
+             .arg("entry_ray", index.entry_ray)
+             .arg("entry_weight", index.entry_weight)
+             .arg("dout", operand(dout, col))
+             .arg("d_ld", dout.dim(1))
+             .arg("dfeatures", dfeatures)
+             .list());
 }
 
 }  // namespace rayonet

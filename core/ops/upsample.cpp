@@ -4,6 +4,8 @@
 #include <vector>
 
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
 
@@ -53,16 +55,34 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   for (std::size_t i = 0; i < xs.size(); ++i) {
     const Sizes& s = sizes[i];
     rows[i] = {s.in_h, scale(s.in_h, s.out_h), Tensor::empty(ctx, {xs[i].dim(0), xs[i].dim(1), s.in_h, s.out_w})};
-    ctx.launch(ctx.kernel("upsample.cl", "upsample_rows"), {z(s.out_w), z(s.in_h), planes(y)}, {16, 4, 1}, s.in_h,
-               s.in_w, s.out_w, scale(s.in_w, s.out_w), xs[i].buffer(), xs[i].offset(), rows[i].t.buffer(),
-               rows[i].t.offset());
+    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(s.out_w), z(s.in_h), planes(y)}, {16, 4, 1},
+           KernelArgs()
+               .arg("in_h", s.in_h)
+               .arg("in_w", s.in_w)
+               .arg("out_w", s.out_w)
+               .arg("scale_w", scale(s.in_w, s.out_w))
+               .arg("x", xs[i])
+               .arg("t", rows[i].t)
+               .list());
   }
   for (std::size_t i = xs.size(); i < 3; ++i) rows[i] = {0, 0.0f, rows[0].t};  // absent: 0 rows, skipped
   // y pass, the three sums in one pass over y.
-  ctx.launch(ctx.kernel("upsample.cl", "upsample_columns_accumulate3"), {z(o.out_w), z(o.out_h), planes(y)},
-             {16, 4, 1}, o.out_h, o.out_w, rows[0].h, rows[0].sh, rows[0].t.buffer(), rows[0].t.offset(), rows[1].h,
-             rows[1].sh, rows[1].t.buffer(), rows[1].t.offset(), rows[2].h, rows[2].sh, rows[2].t.buffer(),
-             rows[2].t.offset(), y.buffer(), y.offset());
+  launch(ctx, ctx.kernel("upsample.cl", "upsample_columns_accumulate3"), {z(o.out_w), z(o.out_h), planes(y)},
+         {16, 4, 1},
+         KernelArgs()
+             .arg("out_h", o.out_h)
+             .arg("out_w", o.out_w)
+             .arg("a_h", rows[0].h)
+             .arg("a_sh", rows[0].sh)
+             .arg("a", rows[0].t)
+             .arg("b_h", rows[1].h)
+             .arg("b_sh", rows[1].sh)
+             .arg("b", rows[1].t)
+             .arg("c_h", rows[2].h)
+             .arg("c_sh", rows[2].sh)
+             .arg("c", rows[2].t)
+             .arg("y", y)
+             .list());
 }
 
 }  // namespace rayonet
