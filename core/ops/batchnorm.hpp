@@ -85,14 +85,4 @@ inline void batchnorm2d_backward(Context& ctx, const Tensor& dout, const Tensor&
   batchnorm_backward(ctx, dout, x, nchw_layout(x), gamma, saved, dx, dgamma, dbeta);
 }
 
-// x is [R, C].
-inline void batchnorm1d_forward(Context& ctx, const Tensor& x, const Tensor* gamma, const Tensor* beta,
-                                BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
-  batchnorm_forward(ctx, x, rows_layout(x), gamma, beta, state, mode, out, saved);
-}
-inline void batchnorm1d_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor* gamma,
-                                 const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
-  batchnorm_backward(ctx, dout, x, rows_layout(x), gamma, saved, dx, dgamma, dbeta);
-}
-
 }  // namespace rayonet

@@ -4,6 +4,7 @@
 #include <ostream>
 
 #include "core/ops/batchnorm.hpp"
+#include "core/ops/cbn.hpp"
 #include "tests/fast_random.hpp"
 #include "tests/reference/batchnorm.hpp"
 #include "tests/testing.hpp"
@@ -39,6 +40,32 @@ std::vector<float> make_input(const BnLayout& l, std::uint32_t seed) {
     for (std::int64_t c = 0; c < l.channels; ++c)
       for (std::int64_t i = 0; i < l.inner; ++i) v[l.index(o, c, i)] += static_cast<float>(c % 5) - 2.0f;
   return v;
+}
+
+// BatchNorm1d on [R, C] rows runs in the network as the decoder's CBN (core/ops/cbn.hpp), so
+// that is what the 1d cases run: CBN over one image, whose gamma and beta rows are the
+// layer's (ones and zeros where it has none), without the ReLU.
+Tensor cbn_row(Context& ctx, const Tensor* v, float absent, std::int64_t channels) {
+  if (v) return v->view({1, channels});
+  Tensor row = Tensor::empty(ctx, {1, channels});
+  ctx.fill(row.buffer(), absent);
+  return row;
+}
+
+void batchnorm1d_forward(Context& ctx, const Tensor& x, const Tensor* gamma, const Tensor* beta, BatchNormState& state,
+                         BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+  const std::int64_t C = x.dim(1);
+  cbn_forward(ctx, x, cbn_row(ctx, gamma, 1.0f, C), cbn_row(ctx, beta, 0.0f, C), state, mode, false, out, saved);
+}
+
+// dgamma and dbeta are written where given.
+void batchnorm1d_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor* gamma,
+                          const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {
+  const std::int64_t C = x.dim(1);
+  const Tensor g = cbn_row(ctx, gamma, 1.0f, C), b = cbn_row(ctx, nullptr, 0.0f, C);
+  Tensor dg = dgamma ? dgamma->view({1, C}) : Tensor::empty(ctx, {1, C});
+  Tensor db = dbeta ? dbeta->view({1, C}) : Tensor::empty(ctx, {1, C});
+  cbn_backward(ctx, dout, x, g, b, saved, false, dx, dg, db);
 }
 
 void forward(Context& ctx, const BnCase& p, const Tensor& x, const Tensor* gamma, const Tensor* beta,
@@ -281,39 +308,38 @@ TEST(BatchNorm, LargeBatchesAreBitwiseDeterministic) {
 
 TEST(BatchNorm, RejectsBadArgumentsBeforeEnqueueing) {
   Context& ctx = testing::device();
-  Tensor x = Tensor::zeros(ctx, {6, 4}), out = Tensor::zeros(ctx, {6, 4}), c4 = Tensor::zeros(ctx, {4});
-  Tensor c3 = Tensor::zeros(ctx, {3}), wrong_out = Tensor::zeros(ctx, {4, 6});
+  Tensor x = Tensor::zeros(ctx, {6, 4, 1, 1}), out = Tensor::zeros(ctx, {6, 4, 1, 1}), c4 = Tensor::zeros(ctx, {4});
+  Tensor c3 = Tensor::zeros(ctx, {3}), wrong_out = Tensor::zeros(ctx, {4, 6, 1, 1});
   BatchNormState state = BatchNormState::create(ctx, 4);
   BatchNormSaved saved;
   const auto train = BatchNormMode::Train;
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, nullptr, nullptr, state, train, wrong_out, saved), Error);
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, &c4, nullptr, state, train, out, saved), Error);      // gamma without beta
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, &c3, &c3, state, train, out, saved), Error);          // wrong channel count
-  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, state, train, out, saved), Error);  // not NCHW
-  Tensor x4 = Tensor::zeros(ctx, {2, 4, 3, 3});
-  EXPECT_THROW(batchnorm1d_forward(ctx, x4, nullptr, nullptr, state, train, x4, saved), Error);  // not [R, C]
-  Tensor one = Tensor::zeros(ctx, {1, 4}), empty = Tensor::zeros(ctx, {0, 4});
-  EXPECT_THROW(batchnorm1d_forward(ctx, one, nullptr, nullptr, state, train, one, saved), Error);  // var of 1 value
-  EXPECT_THROW(batchnorm1d_forward(ctx, empty, nullptr, nullptr, state, BatchNormMode::Eval, empty, saved), Error);
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, state, train, wrong_out, saved), Error);
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, &c4, nullptr, state, train, out, saved), Error);  // gamma without beta
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, &c3, &c3, state, train, out, saved), Error);      // wrong channel count
+  Tensor rows = Tensor::zeros(ctx, {6, 4});
+  EXPECT_THROW(batchnorm2d_forward(ctx, rows, nullptr, nullptr, state, train, rows, saved), Error);  // not NCHW
+  Tensor one = Tensor::zeros(ctx, {1, 4, 1, 1}), empty = Tensor::zeros(ctx, {0, 4, 1, 1});
+  EXPECT_THROW(batchnorm2d_forward(ctx, one, nullptr, nullptr, state, train, one, saved), Error);  // var of 1 value
+  EXPECT_THROW(batchnorm2d_forward(ctx, empty, nullptr, nullptr, state, BatchNormMode::Eval, empty, saved), Error);
   BatchNormState state3 = BatchNormState::create(ctx, 3);
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, nullptr, nullptr, state3, train, out, saved), Error);
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, state3, train, out, saved), Error);
   BatchNormState bad = BatchNormState::create(ctx, 4);
   bad.momentum = 1.5f;
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, nullptr, nullptr, bad, train, out, saved), Error);
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, bad, train, out, saved), Error);
   bad.momentum = 0.1f;
   bad.eps = 0.0f;
-  EXPECT_THROW(batchnorm1d_forward(ctx, x, nullptr, nullptr, bad, train, out, saved), Error);
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, bad, train, out, saved), Error);
   EXPECT_EQ(state.num_batches_tracked, 0);
   EXPECT_THROW(BatchNormState::create(ctx, 0), Error);
 
-  batchnorm1d_forward(ctx, x, &c4, &c4, state, train, out, saved);
-  Tensor dx = Tensor::zeros(ctx, {6, 4}), dg = Tensor::zeros(ctx, {4}), db = Tensor::zeros(ctx, {4});
-  EXPECT_THROW(batchnorm1d_backward(ctx, wrong_out, x, &c4, saved, dx, &dg, &db), Error);    // dout shape
-  EXPECT_THROW(batchnorm1d_backward(ctx, out, x, &c4, saved, dx, nullptr, nullptr), Error);  // no dgamma
-  EXPECT_THROW(batchnorm1d_backward(ctx, out, x, nullptr, saved, dx, &dg, &db), Error);      // dgamma without gamma
-  EXPECT_THROW(batchnorm1d_backward(ctx, out, x, &c4, saved, dx, &c3, &db), Error);          // dgamma wrong size
-  Tensor x8 = Tensor::zeros(ctx, {8, 4});
-  EXPECT_THROW(batchnorm1d_backward(ctx, x8, x8, &c4, saved, x8, &dg, &db), Error);  // saved from another batch
+  batchnorm2d_forward(ctx, x, &c4, &c4, state, train, out, saved);
+  Tensor dx = Tensor::zeros(ctx, {6, 4, 1, 1}), dg = Tensor::zeros(ctx, {4}), db = Tensor::zeros(ctx, {4});
+  EXPECT_THROW(batchnorm2d_backward(ctx, wrong_out, x, &c4, saved, dx, &dg, &db), Error);    // dout shape
+  EXPECT_THROW(batchnorm2d_backward(ctx, out, x, &c4, saved, dx, nullptr, nullptr), Error);  // no dgamma
+  EXPECT_THROW(batchnorm2d_backward(ctx, out, x, nullptr, saved, dx, &dg, &db), Error);      // dgamma without gamma
+  EXPECT_THROW(batchnorm2d_backward(ctx, out, x, &c4, saved, dx, &c3, &db), Error);          // dgamma wrong size
+  Tensor x8 = Tensor::zeros(ctx, {8, 4, 1, 1});
+  EXPECT_THROW(batchnorm2d_backward(ctx, x8, x8, &c4, saved, x8, &dg, &db), Error);  // saved from another batch
 }
 
 }  // namespace rayonet
