@@ -6,6 +6,7 @@
 #include "core/ops/conv2d_args.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
 #include "core/ops/nchw_checks.hpp"
 #include "runtime/kernel_launch.hpp"
 
@@ -112,10 +113,8 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
     Conv2dBiasFillArgs fill;
     fill.channels = g.cout;
     fill.pixels = g.p();
-    fill.bias = bias->buffer();
-    fill.bias_off = bias->offset();
-    fill.y = y.buffer();
-    fill.y_off = y.offset();
+    fill.bias = operand(*bias);
+    fill.y = operand(y);
     launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
            {to_size(g.p()), to_size(g.cout), to_size(g.n)}, {kLocal, 1, 1}, fill.list());
     s.beta = 1.0f;
@@ -126,12 +125,10 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   args.plane = g.plane();
   args.panel_width = panels.width;
   args.image_stride = panels.floats();
-  args.x = x.buffer();
-  args.col = col.buffer();
-  args.col_off = col.offset();
+  args.col = operand(col);
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
-    args.x_off = x.offset() + first * g.cin * g.h * g.w;
+    args.x = operand(x, first * g.cin * g.h * g.w);
     launch(ctx, ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
            {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(),
@@ -163,14 +160,12 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   cl_kernel col2im = ctx.kernel("conv2d.cl", "col2im", g.options());
   Col2imArgs args;
   args.plane = g.plane();
-  args.col = col.buffer();
-  args.col_off = col.offset();
-  args.dx = dx.buffer();
+  args.col = operand(col);
   for (std::int64_t first = 0; first < g.n; first += chunk) {
     const std::int64_t count = std::min(chunk, g.n - first);
     gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
                          {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
-    args.dx_off = dx.offset() + first * g.cin * g.h * g.w;
+    args.dx = operand(dx, first * g.cin * g.h * g.w);
     launch(ctx, col2im, {to_size(g.w), to_size(g.h), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
   }
   return dx;
@@ -207,12 +202,10 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
     Im2colRowsArgs args;
     args.plane = g.plane();
-    args.x = x.buffer();
-    args.col = col.buffer();
-    args.col_off = col.offset();
+    args.col = operand(col);
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      args.x_off = x.offset() + first * g.cin * g.h * g.w;
+      args.x = operand(x, first * g.cin * g.h * g.w);
       launch(ctx, ctx.kernel("conv2d.cl", "im2col_rows", g.options()),
              {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
       for (std::int64_t i = 0; i < count; ++i) {
@@ -235,12 +228,10 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     args.width_shift = shift_of(row_panels.width);
     args.depth_shift = shift_of(kWeightGradDepth);
     args.padded_k = padded_k;
-    args.x = x.buffer();
-    args.col = col.buffer();
-    args.col_off = col.offset();
+    args.col = operand(col);
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
-      args.x_off = x.offset() + first * g.cin * g.h * g.w;
+      args.x = operand(x, first * g.cin * g.h * g.w);
       launch(ctx, im2col, {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
       for (std::int64_t i = 0; i < count; ++i)
         for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
@@ -256,10 +247,8 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     args.images = g.n;
     args.channels = g.cout;
     args.pixels = g.p();
-    args.dy = dy.buffer();
-    args.dy_off = dy.offset();
-    args.db = grads.bias.buffer();
-    args.db_off = grads.bias.offset();
+    args.dy = operand(dy);
+    args.db = operand(grads.bias);
     launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, to_size(g.cout)}, {kLocal, 1},
            args.list());
   }
