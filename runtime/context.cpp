@@ -31,8 +31,7 @@ Context::Context(const DeviceInfo& device, const ContextOptions& options)
     RAYONET_CL_CHECK(err);
   }
   allocator_ = std::make_unique<Allocator>(context_, device_.name, device_.max_alloc_bytes, device_.global_mem_bytes);
-  programs_ = std::make_unique<ProgramCache>(context_, device_, program_cache_dir(options),
-                                           options.program_disk_entries);
+  programs_ = std::make_unique<ProgramCache>(context_, device_, program_cache_dir(options));
   profiler_ = std::make_unique<Profiler>(options.profile);
 }
 

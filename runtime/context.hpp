@@ -33,7 +33,6 @@ struct ContextOptions {
   // and "off" disables the disk cache.
   std::string program_cache_dir;
   bool profile = profiling_requested();
-  DiskEntries program_disk_entries = DiskEntries::Auto;  // what the disk entries hold
 };
 
 class Context {

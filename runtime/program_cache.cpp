@@ -28,11 +28,6 @@ namespace {
 
 constexpr char kMagic[8] = {'R', 'A', 'Y', 'O', 'C', 'L', 'B', '1'};
 
-// The payload of a disk entry whose binary the driver's own cache holds (see
-// driver_caches_builds): it records only that the program was built.
-constexpr char kBuiltByDriverCache[] = "built: the binary is in the driver's cache";
-
-
 // Disk entry layout: magic[8], payload size (u64), FNV-1a of payload (u64), payload.
 struct EntryHeader {
   char magic[8];
@@ -80,14 +75,8 @@ std::string choose_base_options(const DeviceInfo& d) {
 
 }  // namespace
 
-bool driver_caches_builds(const DeviceInfo& d) { return d.platform_name == "Portable Computing Language"; }
-
-ProgramCache::ProgramCache(cl_context context, const DeviceInfo& device, std::string disk_dir, DiskEntries entries)
-    : context_(context),
-      device_(device),
-      disk_dir_(std::move(disk_dir)),
-      base_options_(choose_base_options(device)),
-      store_binaries_(entries == DiskEntries::Binaries || !driver_caches_builds(device)) {
+ProgramCache::ProgramCache(cl_context context, const DeviceInfo& device, std::string disk_dir)
+    : context_(context), device_(device), disk_dir_(std::move(disk_dir)), base_options_(choose_base_options(device)) {
   RAYONET_CL_CHECK(clRetainContext(context_));
 }
 
@@ -124,8 +113,7 @@ cl_program ProgramCache::build_from_source(cl_context context, const std::string
   return program;
 }
 
-cl_program ProgramCache::load_from_disk(const std::string& path, const std::string& label, const std::string& source,
-                                        const std::string& options) {
+cl_program ProgramCache::load_from_disk(const std::string& path, const std::string& options) {
   std::ifstream in(path, std::ios::binary);
   if (!in) return nullptr;
   EntryHeader header{};
@@ -135,7 +123,6 @@ cl_program ProgramCache::load_from_disk(const std::string& path, const std::stri
   std::string payload(header.size, '\0');
   if (!in.read(payload.data(), static_cast<std::streamsize>(header.size))) return nullptr;
   if (fnv1a64(payload) != header.checksum) return nullptr;
-  if (payload == kBuiltByDriverCache) return build_from_source(context_, label, source, options);
   return load_binary(payload, options);
 }
 
@@ -154,10 +141,6 @@ cl_program ProgramCache::load_binary(const std::string& binary, const std::strin
     return nullptr;
   }
   return program;
-}
-
-std::string ProgramCache::disk_payload(cl_program program) const {
-  return store_binaries_ ? program_binary(program) : kBuiltByDriverCache;
 }
 
 void ProgramCache::store_to_disk(const std::string& path, const std::string& payload) {
@@ -204,7 +187,7 @@ cl_program ProgramCache::program(const std::string& label, const std::string& so
   const std::string path = disk_entry_path(source, options);
   cl_program program = nullptr;
   if (!path.empty() && fs::exists(path)) {
-    program = load_from_disk(path, label, source, options);
+    program = load_from_disk(path, options);
     if (program)
       stats_.disk_hits++;
     else
@@ -214,7 +197,7 @@ cl_program ProgramCache::program(const std::string& label, const std::string& so
     const auto t0 = std::chrono::steady_clock::now();
     program = build_from_source(context_, label, source, options);
     announce_build(label, options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-    store_to_disk(path, disk_payload(program));
+    if (!path.empty()) store_to_disk(path, program_binary(program));
   }
   programs_.emplace(key, program);
   return program;
@@ -239,12 +222,10 @@ void ProgramCache::compile_in_workers(std::vector<Build>& builds) {
         RAYONET_CL_CHECK(err);
         const auto t0 = std::chrono::steady_clock::now();
         cl_program program = build_from_source(context, b.label, b.source, b.options);
-        // A binary holds every kernel of the program compiled, the larger part of the work; where
-        // the driver caches its builds, this context's build from source finds this one.
-        const std::string payload = disk_payload(program);
-        if (store_binaries_) b.binary = payload;
+        // The binary holds every kernel of the program compiled, the larger part of the work.
+        b.binary = program_binary(program);
         clReleaseProgram(program);
-        store_to_disk(b.path, payload);
+        store_to_disk(b.path, b.binary);
         std::lock_guard<std::mutex> lock(mutex_);
         announce_build(b.label, b.options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
       } catch (...) {
@@ -271,7 +252,7 @@ void ProgramCache::prebuild(const std::vector<ProgramRequest>& requests) {
       if (programs_.count(key) || !queued.insert(key).second) continue;
       const std::string path = disk_entry_path(source, r.options);
       if (!path.empty() && fs::exists(path)) {
-        if (cl_program program = load_from_disk(path, r.source_name, source, r.options)) {
+        if (cl_program program = load_from_disk(path, r.options)) {
           stats_.disk_hits++;
           programs_.emplace(key, program);
           continue;

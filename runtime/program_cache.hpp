@@ -2,8 +2,6 @@
 // cache per device context); an on-disk cache of program binaries is keyed by device name,
 // driver version, rayonet version, source hash and options. Disk entries carry a checksum,
 // are written atomically, and an entry that fails to verify or load is rebuilt from source.
-// Where the driver caches its own builds (PoCL) an entry records the build, not the binary
-// (DiskEntries).
 // Compiling from source is announced on stderr (the device and the cache folder, then a line
 // per program), since a cold cache takes seconds to minutes on a CPU device; cache hits are
 // silent. prebuild() compiles the programs a command is known to need up front, one per core
@@ -30,19 +28,6 @@ struct ProgramRequest {
   std::string options;
 };
 
-// PoCL keeps each build in a disk cache of its own (POCL_CACHE_DIR, which rayonet points at its
-// cache folder when the user set none) and compiles each kernel again for the work-group size
-// it is first launched with. Asking it for a program's binary compiles every kernel once more,
-// for no size in particular: about two thirds of a first run's compile time, and never run.
-// On such a driver a disk entry only records the build, and a later run builds from source,
-// which the driver's cache answers in milliseconds.
-bool driver_caches_builds(const DeviceInfo& device);
-
-// What a disk entry holds. Auto: the program's binary, except on a driver that caches its own
-// builds (PoCL), where the entry only records the build and the driver's cache holds the
-// binary. Binaries: the binary on every driver (the disk cache's tests).
-enum class DiskEntries { Auto, Binaries };
-
 struct ProgramCacheStats {
   std::size_t memory_hits = 0;
   std::size_t disk_hits = 0;
@@ -53,8 +38,7 @@ struct ProgramCacheStats {
 class ProgramCache {
  public:
   // disk_dir empty disables the disk cache.
-  ProgramCache(cl_context context, const DeviceInfo& device, std::string disk_dir,
-               DiskEntries entries = DiskEntries::Auto);
+  ProgramCache(cl_context context, const DeviceInfo& device, std::string disk_dir);
   ~ProgramCache();
   ProgramCache(const ProgramCache&) = delete;
   ProgramCache& operator=(const ProgramCache&) = delete;
@@ -70,8 +54,7 @@ class ProgramCache {
   // Builds, or loads from disk, every program of `requests` that is not in memory yet, up to
   // one per core at a time. PoCL compiles on the thread that asks and one compile at a time
   // per OpenCL context, so each worker compiles in an OpenCL context of its own and the
-  // binary is then loaded into this cache's context (or, on PoCL, built again from source,
-  // which PoCL's cache answers). Throws BuildError as program() does.
+  // binary is then loaded into this cache's context. Throws BuildError as program() does.
   void prebuild(const std::vector<ProgramRequest>& requests);
 
   // A kernel from source text given directly (tests, generated code).
@@ -92,12 +75,9 @@ class ProgramCache {
 
   cl_program build_from_source(cl_context context, const std::string& label, const std::string& source,
                                const std::string& options);
-  cl_program load_from_disk(const std::string& path, const std::string& label, const std::string& source,
-                            const std::string& options);
+  cl_program load_from_disk(const std::string& path, const std::string& options);
   cl_program load_binary(const std::string& binary, const std::string& options);
-  // What the disk entry of a built program holds (DiskEntries).
-  std::string disk_payload(cl_program program) const;
-  void store_to_disk(const std::string& path, const std::string& payload);
+  void store_to_disk(const std::string& path, const std::string& binary);
   // The compile-from-source notice: the banner before the first, then this program's line.
   void announce_build(const std::string& label, const std::string& options, double seconds);
   void compile_in_workers(std::vector<Build>& builds);
@@ -106,7 +86,6 @@ class ProgramCache {
   DeviceInfo device_;
   std::string disk_dir_;
   std::string base_options_;
-  bool store_binaries_;  // disk entries hold binaries (DiskEntries)
   mutable std::mutex mutex_;
   std::map<std::pair<std::string, std::string>, cl_program> programs_;  // (source hash, options)
   std::map<std::pair<cl_program, std::string>, cl_kernel> kernels_;

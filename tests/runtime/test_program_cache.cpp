@@ -43,30 +43,15 @@ TEST(ProgramCache, SecondBuildHitsTheMemoryCache) {
   fs::remove_all(dir);
 }
 
-// The disk cache's tests run with each kind of entry: Auto is what a run gets (on PoCL, entries
-// that record the build while PoCL's own cache holds the binary), Binaries the binary itself.
-class ProgramCacheDisk : public ::testing::TestWithParam<DiskEntries> {
- protected:
-  ContextOptions disk_options(const std::string& dir) const {
-    ContextOptions o{dir, false};
-    o.program_disk_entries = GetParam();
-    return o;
-  }
-};
-
-TEST_P(ProgramCacheDisk, NewContextLoadsTheBinaryFromDisk) {
+TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
   const std::string dir = fresh_dir("disk");
   {
-    Context first("", disk_options(dir));
+    Context first("", ContextOptions{dir, false});
     first.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     EXPECT_EQ(first.programs().stats().builds, 1u);
-    const std::string entry = first.programs().disk_entry_path(kAddOne, "-DONE=1.0f");
-    ASSERT_TRUE(fs::exists(entry));
-    // A binary is kilobytes; an entry that records the build is a line.
-    const bool records_only = GetParam() == DiskEntries::Auto && driver_caches_builds(first.device());
-    EXPECT_EQ(fs::file_size(entry) < 200, records_only) << fs::file_size(entry) << " bytes";
+    EXPECT_TRUE(fs::exists(first.programs().disk_entry_path(kAddOne, "-DONE=1.0f")));
   }
-  Context second("", disk_options(dir));
+  Context second("", ContextOptions{dir, false});
   cl_kernel k = second.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
   auto s = second.programs().stats();
   EXPECT_EQ(s.disk_hits, 1u);
@@ -78,14 +63,14 @@ TEST_P(ProgramCacheDisk, NewContextLoadsTheBinaryFromDisk) {
   fs::remove_all(dir);
 }
 
-TEST_P(ProgramCacheDisk, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
+TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
   const std::string dir = fresh_dir("prebuild");
   const std::vector<ProgramRequest> requests = {{"selftest.cl", ""},
                                                 {"pool.cl", "-DPOOL_K=2 -DPOOL_STRIDE=2 -DPOOL_PAD=0"},
                                                 {"selftest.cl", ""},
                                                 {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=1 -DPOOL_PAD=1"}};
   {
-    Context ctx("", disk_options(dir));
+    Context ctx("", ContextOptions{dir, false});
     ctx.programs().prebuild(requests);
     EXPECT_EQ(ctx.programs().stats().builds, 3u);  // the repeated request is built once
     for (const ProgramRequest& r : requests)
@@ -101,18 +86,18 @@ TEST_P(ProgramCacheDisk, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
     ctx.programs().prebuild(requests);  // all in memory: nothing to do
     EXPECT_EQ(ctx.programs().stats().builds, 3u);
   }
-  Context second("", disk_options(dir));
+  Context second("", ContextOptions{dir, false});
   second.programs().prebuild(requests);
   EXPECT_EQ(second.programs().stats().builds, 0u);
   EXPECT_EQ(second.programs().stats().disk_hits, 3u);
   fs::remove_all(dir);
 }
 
-TEST_P(ProgramCacheDisk, CorruptDiskEntryIsRebuiltNotCrashedOn) {
+TEST(ProgramCache, CorruptDiskEntryIsRebuiltNotCrashedOn) {
   const std::string dir = fresh_dir("corrupt");
   std::string path;
   {
-    Context first("", disk_options(dir));
+    Context first("", ContextOptions{dir, false});
     first.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     path = first.programs().disk_entry_path(kAddOne, "-DONE=1.0f");
   }
@@ -127,24 +112,19 @@ TEST_P(ProgramCacheDisk, CorruptDiskEntryIsRebuiltNotCrashedOn) {
     } else {  // replace with nonsense
       std::ofstream(path, std::ios::binary | std::ios::trunc) << "not a program";
     }
-    Context ctx("", disk_options(dir));
+    Context ctx("", ContextOptions{dir, false});
     cl_kernel k = ctx.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     auto s = ctx.programs().stats();
     EXPECT_EQ(s.disk_rejects, 1u) << "damage " << damage;
     EXPECT_EQ(s.builds, 1u) << "damage " << damage;
     run_add_one(ctx, k);
     // The rebuilt entry replaced the corrupt one.
-    Context again("", disk_options(dir));
+    Context again("", ContextOptions{dir, false});
     again.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
     EXPECT_EQ(again.programs().stats().disk_hits, 1u) << "damage " << damage;
   }
   fs::remove_all(dir);
 }
-
-INSTANTIATE_TEST_SUITE_P(EntryKinds, ProgramCacheDisk, ::testing::Values(DiskEntries::Auto, DiskEntries::Binaries),
-                         [](const ::testing::TestParamInfo<DiskEntries>& entry_kind) {
-                           return entry_kind.param == DiskEntries::Auto ? "Auto" : "Binaries";
-                         });
 
 TEST(ProgramCache, BrokenKernelErrorCarriesTheCompilerLog) {
   Context ctx("", ContextOptions{"off", false});
