@@ -1,8 +1,15 @@
+#include <algorithm>
 #include <cstdint>
+#include <cstdio>
 #include <functional>
+#include <string>
+#include <tuple>
 #include <utility>
+#include <vector>
 
 #include "core/ops/conv2d.hpp"
+#include "core/ops/gemm.hpp"
+#include "tests/fast_random.hpp"
 #include "tests/reference/conv2d.hpp"
 #include "tests/testing.hpp"
 
@@ -251,5 +258,80 @@ TEST(Conv2d, RejectsInvalidArgumentsBeforeEnqueueing) {
 }
 
 }  // namespace
+
+}  // namespace rayonet
+
+namespace rayonet {
+
+namespace {
+
+// The device time of one kernel so far, from the profiler's totals (the queue finished).
+double kernel_ms(Context& ctx, const std::string& name) {
+  ctx.finish();
+  ctx.profiler().collect();
+  for (const ProfileEntry& e : ctx.profiler().entries())
+    if (e.name == name) return e.total_ms;
+  return 0.0;
+}
+
+}  // namespace
+
+// Device time and bandwidth of the column kernels at ResNet-18's training shapes (224 px,
+// B = 8), each pass's column kernel timed by profiling events, next to clEnqueueCopyBuffer of
+// the column matrix in the same run; run with --gtest_also_run_disabled_tests. Bytes moved:
+// the columns written (or read, by col2im) and the input read (written) once.
+TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
+  Context ctx("", ContextOptions{"", true});
+  struct Layer {
+    const char* role;
+    std::int64_t cin, size, kernel;
+    int stride, pad;
+  };
+  const Layer layers[] = {{"conv1", 3, 224, 7, 2, 3},       {"layer1", 64, 56, 3, 1, 1},
+                          {"layer2.0", 64, 56, 3, 2, 1},    {"layer2", 128, 28, 3, 1, 1},
+                          {"layer2 down", 64, 56, 1, 2, 0}, {"layer3.0", 128, 28, 3, 2, 1},
+                          {"layer3", 256, 14, 3, 1, 1},     {"layer3 down", 128, 28, 1, 2, 0}};
+  const std::int64_t n = 8, cout = 64;  // Cout changes the GEMMs, not the column kernels
+  const int reps = 5;
+  for (const Layer& l : layers) {
+    const std::int64_t out = conv2d_output_size(l.size, l.kernel, l.stride, l.pad), p = out * out;
+    const std::int64_t k = l.cin * l.kernel * l.kernel, x_floats = n * l.cin * l.size * l.size;
+    const Tensor x = Tensor::from_host(ctx, {n, l.cin, l.size, l.size}, testing::fast_random_vector(static_cast<std::size_t>(x_floats), 60));
+    const Tensor w = Tensor::from_host(ctx, {cout, l.cin, l.kernel, l.kernel},
+                                       testing::fast_random_vector(static_cast<std::size_t>(cout * k), 61));
+    const Tensor dy = Tensor::from_host(ctx, {n, cout, out, out}, testing::fast_random_vector(static_cast<std::size_t>(n * cout * p), 62));
+    const Tensor a = Tensor::empty(ctx, {n * k * p}), b = Tensor::empty(ctx, {n * k * p});
+    Conv2dParams params;
+    params.stride = l.stride;
+    params.padding = l.pad;
+    const bool strided_1x1 = l.kernel == 1;
+    const PanelLayout row_panels = gemm_panel_layout(1, k);
+    const std::int64_t padded_k = row_panels.panels * row_panels.width;
+    // (pass, kernel, floats moved)
+    const std::vector<std::tuple<std::function<void()>, std::string, double>> passes = {
+        {[&] { conv2d_forward(ctx, x, w, nullptr, params); }, "im2col_panels",
+         static_cast<double>(gemm_panel_layout(k, p).floats() * n + x_floats)},
+        {[&] { conv2d_backward_weights(ctx, x, dy, w.shape(), false, params); },
+         strided_1x1 ? "im2col_rows" : "im2col_rows_panels",
+         static_cast<double>((strided_1x1 ? n * p * k : n * p * padded_k) + x_floats)},
+        {[&] { conv2d_backward_data(ctx, dy, w, x.shape(), params); }, "col2im",
+         static_cast<double>(n * k * p + x_floats)},
+        {[&] { ctx.copy(a.buffer(), b.buffer()); }, "[copy]", 2.0 * static_cast<double>(n * k * p)}};
+    for (const auto& [pass, name, floats] : passes) {
+      pass();  // warm-up (and the kernels' first build)
+      std::vector<double> ms;
+      for (int r = 0; r < reps; ++r) {
+        const double before = kernel_ms(ctx, name);
+        pass();
+        ms.push_back(kernel_ms(ctx, name) - before);
+      }
+      std::sort(ms.begin(), ms.end());
+      const double median = ms[reps / 2];
+      std::printf("%-12s %dx%d/%d %3lldx%3lld  %-19s %8.2f ms  %6.2f GB/s\n", l.role, static_cast<int>(l.kernel),
+                  static_cast<int>(l.kernel), l.stride, static_cast<long long>(l.cin), static_cast<long long>(l.size),
+                  name.c_str(), median, floats * 4 / (median * 1e6));
+    }
+  }
+}
 
 }  // namespace rayonet
