@@ -23,30 +23,41 @@
 
 // im2col straight into the GEMM's panel layout (core/ops/gemm.hpp: gemm_panel_layout):
 // entry (r, p) of image n at n * image_stride + (p / width) * K * width + r * width + p % width,
-// so the forward product reads it without a packing pass. The work-items of the last output
-// pixel also zero the last panel's lanes past P.
+// so the forward product reads it without a packing pass. Work-item (j, c, n) writes panel
+// j's rows of channel c's taps r = c * KH * KW + kh * KW + kw: KH * KW runs of `width`
+// consecutive floats, one output row's pixels at a time (for stride 1, a contiguous run of an
+// input row), zeros past P. PoCL does not vectorise across work-items, so a work-item per
+// output pixel stored a float per panel row and paid its index divisions for KH * KW floats
+// (one work-item per entry was slower still); here the divisions are per KH * KW * width floats.
 __kernel void im2col_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
                             const int width, const int image_stride, __global const float* x, const int x_off,
                             __global float* col, const int col_off) {
-  const int ow = get_global_id(0);
-  const int oh = get_global_id(1);
-  const int nc = get_global_id(2);
-  if (ow >= OW || oh >= OH) return;
-  const int n = nc / C, c = nc % C, P = OH * OW, K = C * KH * KW, p = oh * OW + ow;
-  __global const float* src = x + x_off + nc * H * W;
-  __global float* image = col + col_off + n * image_stride;
-  __global float* dst = image + (p / width) * K * width + c * KH * KW * width + p % width;
-  for (int kh = 0; kh < KH; ++kh) {
-    const int h = oh * STRIDE - pad + kh;
-    for (int kw = 0; kw < KW; ++kw) {
-      const int w = ow * STRIDE - pad + kw;
-      dst[(kh * KW + kw) * width] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+  const int j = get_global_id(0);
+  const int c = get_global_id(1);
+  const int n = get_global_id(2);
+  const int P = OH * OW, K = C * KH * KW;
+  if (j * width >= P || c >= C) return;
+  __global const float* src = x + x_off + (n * C + c) * H * W;
+  __global float* dst = col + col_off + n * image_stride + j * K * width + c * KH * KW * width;
+  // Lanes [l, l + run) are the pixels (oh, ow ...) of one output row, or past P (oh = OH).
+  int oh = j * width / OW, ow = j * width - oh * OW;
+  for (int l = 0; l < width;) {
+    const int run = oh < OH ? min(width - l, OW - ow) : width - l;
+    for (int kh = 0; kh < KH; ++kh) {
+      const int h = oh * STRIDE - pad + kh;
+      const bool row_inside = oh < OH && h >= 0 && h < H;
+      for (int kw = 0; kw < KW; ++kw) {
+        __global float* out = dst + (kh * KW + kw) * width + l;
+        const int w0 = ow * STRIDE - pad + kw;
+        for (int i = 0; i < run; ++i) {
+          const int w = w0 + i * STRIDE;
+          out[i] = row_inside && w >= 0 && w < W ? src[h * W + w] : 0.0f;
+        }
+      }
     }
-  }
-  if (p == P - 1 && P % width != 0) {
-    __global float* last = image + (P / width) * K * width + c * KH * KW * width;
-    for (int t = 0; t < KH * KW; ++t)
-      for (int q = P % width; q < width; ++q) last[t * width + q] = 0.0f;
+    l += run;
+    ++oh;
+    ow = 0;
   }
 }
 
@@ -77,57 +88,84 @@ __kernel void im2col_rows(const int C, const int H, const int W, const int pad, 
 // dW += dy_block colT_block, read without a packing pass. A block starts at its first row
 // (n * P + p0) times padded_k (K rounded up to whole panels) floats; entry (p, r) lies at
 // (r / width) * rows * width + (p - p0) * width + r % width in it, width = 2^width_shift.
-// Work-item (ow, oh, n * C + c) writes its KH * KW entries; those of the last channel also
-// zero the last panel's lanes past K in their row.
+// Work-item (oh, j, n) writes panel j's lanes r = j * width + l (tap (kh, kw) of channel c,
+// stepped on from the first lane's; divisions, scalar on a CPU, cost more than the copy) in
+// the rows of output row oh, which lie in one block or two: along each lane, the row's pixels
+// read a run of one input row (every STRIDE-th float). PoCL does not vectorise across
+// work-items: a work-item per output pixel paid its index divisions for KH * KW entries and
+// was slower, one work-item per entry slower still. Lanes past K hold zeros.
 __kernel void im2col_rows_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
                                  const int width_shift, const int depth_shift, const int padded_k,
                                  __global const float* x, const int x_off, __global float* col, const int col_off) {
-  const int ow = get_global_id(0);
-  const int oh = get_global_id(1);
-  const int nc = get_global_id(2);
-  if (ow >= OW || oh >= OH) return;
-  const int n = nc / C, c = nc % C, P = OH * OW, p = oh * OW + ow, width = 1 << width_shift;
-  const int p0 = p >> depth_shift << depth_shift, rows = min(1 << depth_shift, P - p0);
-  __global const float* src = x + x_off + nc * H * W;
-  // The taps' entries r = c * KH * KW + t are consecutive lanes: the first found by shifts
-  // (integer divisions, scalar on a CPU, cost more than the copy), the others step on.
-  const int r0 = c * KH * KW;
-  int q = r0 & (width - 1);
-  __global float* dst = col + col_off + (n * P + p0) * padded_k + ((r0 >> width_shift) * rows + p - p0) * width;
-  for (int kh = 0; kh < KH; ++kh) {
-    const int h = oh * STRIDE - pad + kh;
-    for (int kw = 0; kw < KW; ++kw) {
-      const int w = ow * STRIDE - pad + kw;
-      dst[q] = h >= 0 && h < H && w >= 0 && w < W ? src[h * W + w] : 0.0f;
-      if (++q == width) {
-        q = 0;
-        dst += rows * width;
+  const int oh = get_global_id(0);
+  const int j = get_global_id(1);
+  const int n = get_global_id(2);
+  const int width = 1 << width_shift, P = OH * OW, K = C * KH * KW;
+  if (oh >= OH || j >= padded_k >> width_shift) return;
+  __global const float* image = x + x_off + n * C * H * W;
+  for (int p = oh * OW, row_end = p + OW; p < row_end;) {
+    // The pixels [p, end) of this row in the block of p0.
+    const int p0 = p >> depth_shift << depth_shift, rows = min(1 << depth_shift, P - p0);
+    const int end = min(row_end, p0 + rows), ow0 = p - oh * OW;
+    __global float* out = col + col_off + (n * P + p0) * padded_k + (j * rows + p - p0) * width;
+    const int r0 = j * width;
+    int c = r0 / (KH * KW), kh = r0 % (KH * KW) / KW, kw = r0 % KW;
+    for (int l = 0; l < width; ++l, ++out) {
+      const int h = oh * STRIDE - pad + kh;
+      if (r0 + l < K && h >= 0 && h < H) {
+        __global const float* src = image + (c * H + h) * W;
+        for (int i = 0; i < end - p; ++i) {
+          const int w = (ow0 + i) * STRIDE - pad + kw;
+          out[i * width] = w >= 0 && w < W ? src[w] : 0.0f;
+        }
+      } else {
+        for (int i = 0; i < end - p; ++i) out[i * width] = 0.0f;
+      }
+      if (++kw == KW) {
+        kw = 0;
+        if (++kh == KH) {
+          kh = 0;
+          ++c;
+        }
       }
     }
+    p = end;
   }
-  // dst and q now point just past lane K - 1 in the last channel's row.
-  if (c == C - 1)
-    for (; q > 0 && q < width; ++q) dst[q] = 0.0f;
 }
 
-// Work-item (w, h, n * C + c) sums the column entries that im2col copied from input pixel
-// (h, w), taps in (kh, kw) order. Tap kh reads row h for output row oh = (h + pad - kh) / STRIDE
-// when that divides exactly, so the taps step by the stride and oh steps down by one.
+// Work-item (h, n * C + c) sums, for each input pixel (h, w) of its row, the column entries
+// that im2col copied from it, taps in (kh, kw) order (the order of the loops below: each
+// pixel's sum gets its terms in that order whatever runs inside). Tap kh reads row h for
+// output row oh = (h + pad - kh) / STRIDE when that divides exactly, and tap kw reads input
+// column w for output column ow = (w + pad - kw) / STRIDE likewise: along the row, every
+// STRIDE-th pixel from the first that divides, ow stepping by one (a run of a column-matrix
+// row). The row is summed COL2IM_RUN pixels at a time in private memory. PoCL does not
+// vectorise across work-items: a work-item per input pixel paid its index arithmetic for
+// each KH * KW sum and was slower.
+#define COL2IM_RUN 64
 __kernel void col2im(const int H, const int W, const int pad, const int OH, const int OW, __global const float* col,
                      const int col_off, __global float* dx, const int dx_off) {
-  const int w = get_global_id(0);
-  const int h = get_global_id(1);
-  const int nc = get_global_id(2);
-  if (w >= W || h >= H) return;
+  const int h = get_global_id(0);
+  const int nc = get_global_id(1);
+  if (h >= H) return;
   const int P = OH * OW;
   __global const float* src = col + col_off + nc * KH * KW * P;
-  const int kh0 = (h + pad) % STRIDE, kw0 = (w + pad) % STRIDE;
-  const int oh0 = (h + pad) / STRIDE, ow0 = (w + pad) / STRIDE;
-  float acc = 0.0f;
-  for (int kh = kh0, oh = oh0; kh < KH; kh += STRIDE, --oh) {
-    if (oh < 0 || oh >= OH) continue;
-    for (int kw = kw0, ow = ow0; kw < KW; kw += STRIDE, --ow)
-      if (ow >= 0 && ow < OW) acc += src[(kh * KW + kw) * P + oh * OW + ow];
+  __global float* row = dx + dx_off + (nc * H + h) * W;
+  for (int w0 = 0; w0 < W; w0 += COL2IM_RUN) {
+    const int run = min(COL2IM_RUN, W - w0);
+    float acc[COL2IM_RUN];
+    for (int i = 0; i < run; ++i) acc[i] = 0.0f;
+    for (int kh = 0; kh < KH; ++kh) {
+      const int oh_stride = h + pad - kh;  // oh * STRIDE
+      if (oh_stride < 0 || oh_stride % STRIDE != 0 || oh_stride / STRIDE >= OH) continue;
+      for (int kw = 0; kw < KW; ++kw) {
+        __global const float* taps = src + (kh * KW + kw) * P + oh_stride / STRIDE * OW;
+        // The first i whose w0 + i + pad - kw (= ow * STRIDE) is a non-negative multiple of STRIDE.
+        const int ow_stride = w0 + pad - kw;
+        int i = ow_stride < 0 ? -ow_stride : (STRIDE - ow_stride % STRIDE) % STRIDE;
+        for (int ow = (ow_stride + i) / STRIDE; i < run && ow < OW; i += STRIDE, ++ow) acc[i] += taps[ow];
+      }
+    }
+    for (int i = 0; i < run; ++i) row[w0 + i] = acc[i];
   }
-  dx[dx_off + (nc * H + h) * W + w] = acc;
 }

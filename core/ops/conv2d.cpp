@@ -17,8 +17,9 @@ namespace {
 using detail::check_nchw;
 using detail::check_shape;
 
-// Work-groups: 64 work-items along the pixels of one image plane, as 16 x 4 (columns x rows)
-// where the kernel indexes a plane in 2-D, so that no index needs a division.
+// Work-groups: 64 work-items, as 16 x 4 along the first two dimensions of the column kernels'
+// 3-D indices (output columns and rows, panels and channels, or output rows and panels), so
+// that no index needs a division; col2im's are 16 input rows of a plane.
 constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 
 // The most pixels of one image a weight gradient product sums (its GEMM depth): the GEMM's
@@ -130,7 +131,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
     const std::int64_t count = std::min(chunk, g.n - first);
     args.x = operand(x, first * g.cin * g.h * g.w);
     launch(ctx, ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
-           {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
+           {to_size(panels.panels), to_size(g.cin), to_size(count)}, {kLocalX, kLocalY, 1}, args.list());
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(),
                                 {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
   }
@@ -166,7 +167,7 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     gemm_strided_batched(ctx, s, w_ref, 0, {&dy.buffer(), first * dy_stride, g.p()}, dy_stride,
                          {&col.buffer(), 0, g.p()}, g.k() * g.p(), count);
     args.dx = operand(dx, first * g.cin * g.h * g.w);
-    launch(ctx, col2im, {to_size(g.w), to_size(g.h), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
+    launch(ctx, col2im, {to_size(g.h), to_size(count * g.cin)}, {kLocalX, 1}, args.list());
   }
   return dx;
 }
@@ -232,7 +233,8 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
       args.x = operand(x, first * g.cin * g.h * g.w);
-      launch(ctx, im2col, {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
+      launch(ctx, im2col, {to_size(g.oh), to_size(row_panels.panels), to_size(count)}, {kLocalX, kLocalY, 1},
+             args.list());
       for (std::int64_t i = 0; i < count; ++i)
         for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
           s.k = std::min(kWeightGradDepth, g.p() - p0);

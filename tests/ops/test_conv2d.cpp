@@ -150,7 +150,8 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
 // 256, 256 and 63, the next image's first block right after a partial one); a 7x7/2 conv on
 // 37x41, one image per chunk, 399 (256 + 143); at 16x32, 512 (two whole blocks per image, the
 // next image's first right after a whole one), with K = 32 * 9 whole GEMM panels, so the
-// columns have no zero lanes.
+// columns have no zero lanes. Two at the network's own sizes: conv1 (7x7/2 at 224 px, rows
+// longer than col2im's private run of 64 pixels) and layer1 (3x3/1 at 56 px, 64 channels).
 INSTANTIATE_TEST_SUITE_P(
     ResNetShapes, Conv2dTest,
     ::testing::Values(ConvCase{{1, 3, 33, 33, 7, 7, 7, 2, 3}, false}, ConvCase{{3, 3, 13, 13, 5, 7, 7, 2, 3}, true, 1},
@@ -164,7 +165,8 @@ INSTANTIATE_TEST_SUITE_P(
                       ConvCase{{3, 33, 13, 13, 7, 1, 1, 1, 0}, false, 2 * 33 * 169},
                       ConvCase{{3, 7, 25, 23, 33, 3, 3, 1, 1}, false, 2 * 63 * 575},
                       ConvCase{{2, 3, 37, 41, 4, 7, 7, 2, 3}, true, 147 * 399},
-                      ConvCase{{2, 32, 16, 32, 5, 3, 3, 1, 1}, false}),
+                      ConvCase{{2, 32, 16, 32, 5, 3, 3, 1, 1}, false},
+                      ConvCase{{1, 3, 224, 224, 2, 7, 7, 2, 3}, false}, ConvCase{{1, 64, 56, 56, 3, 3, 3, 1, 1}, false}),
     [](const ::testing::TestParamInfo<ConvCase>& param_info) {
       const ConvCase& c = param_info.param;
       const Conv2dDims& d = c.d;
@@ -290,7 +292,9 @@ TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
   const Layer layers[] = {{"conv1", 3, 224, 7, 2, 3},       {"layer1", 64, 56, 3, 1, 1},
                           {"layer2.0", 64, 56, 3, 2, 1},    {"layer2", 128, 28, 3, 1, 1},
                           {"layer2 down", 64, 56, 1, 2, 0}, {"layer3.0", 128, 28, 3, 2, 1},
-                          {"layer3", 256, 14, 3, 1, 1},     {"layer3 down", 128, 28, 1, 2, 0}};
+                          {"layer3", 256, 14, 3, 1, 1},     {"layer3 down", 128, 28, 1, 2, 0},
+                          {"layer4.0", 256, 14, 3, 2, 1},   {"layer4", 512, 7, 3, 1, 1},
+                          {"layer4 down", 256, 14, 1, 2, 0}};
   const std::int64_t n = 8, cout = 64;  // Cout changes the GEMMs, not the column kernels
   const int reps = 5;
   for (const Layer& l : layers) {
