@@ -112,15 +112,16 @@ __kernel void im2col_rows_panels(const int C, const int H, const int W, const in
     int c = r0 / (KH * KW), kh = r0 % (KH * KW) / KW, kw = r0 % KW;
     for (int l = 0; l < width; ++l, ++out) {
       const int h = oh * STRIDE - pad + kh;
-      if (r0 + l < K && h >= 0 && h < H) {
-        __global const float* src = image + (c * H + h) * W;
-        for (int i = 0; i < end - p; ++i) {
-          const int w = (ow0 + i) * STRIDE - pad + kw;
-          out[i * width] = w >= 0 && w < W ? src[w] : 0.0f;
-        }
-      } else {
-        for (int i = 0; i < end - p; ++i) out[i * width] = 0.0f;
-      }
+      // Pixels [lo, hi) of the run read inside the input row (w = (ow0 + i) * STRIDE - pad + kw
+      // in [0, W)), the others padding; none where the lane is past K or its row is padding.
+      const int len = end - p, first_ow = pad > kw ? (pad - kw + STRIDE - 1) / STRIDE : 0;
+      const int end_ow = W + pad > kw ? (W + pad - kw + STRIDE - 1) / STRIDE : 0;
+      const bool live = r0 + l < K && h >= 0 && h < H;
+      const int lo = live ? clamp(first_ow - ow0, 0, len) : len, hi = live ? clamp(end_ow - ow0, lo, len) : len;
+      const int first = (c * H + h) * W + ow0 * STRIDE - pad + kw;  // pixel i reads image[first + i * STRIDE]
+      for (int i = 0; i < lo; ++i) out[i * width] = 0.0f;
+      for (int i = lo; i < hi; ++i) out[i * width] = image[first + i * STRIDE];
+      for (int i = hi; i < len; ++i) out[i * width] = 0.0f;
       if (++kw == KW) {
         kw = 0;
         if (++kh == KH) {
