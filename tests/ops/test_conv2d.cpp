@@ -294,7 +294,12 @@ TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
                           {"layer2 down", 64, 56, 1, 2, 0}, {"layer3.0", 128, 28, 3, 2, 1},
                           {"layer3", 256, 14, 3, 1, 1},     {"layer3 down", 128, 28, 1, 2, 0},
                           {"layer4.0", 256, 14, 3, 2, 1},   {"layer4", 512, 7, 3, 1, 1},
-                          {"layer4 down", 256, 14, 1, 2, 0}};
+                          {"layer4 down", 256, 14, 1, 2, 0},
+                          // 1x1 stride-1 convs run im2col_panels in the forward only: the image's
+                          // normalisation and conv_local's projections of f0 and layer1..3.
+                          {"normalize", 3, 224, 1, 1, 0},   {"local f0", 64, 112, 1, 1, 0},
+                          {"local l1", 64, 56, 1, 1, 0},    {"local l2", 128, 28, 1, 1, 0},
+                          {"local l3", 256, 14, 1, 1, 0}};
   const std::int64_t n = 8, cout = 64;  // Cout changes the GEMMs, not the column kernels
   const int reps = 5;
   for (const Layer& l : layers) {
@@ -308,7 +313,7 @@ TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
     Conv2dParams params;
     params.stride = l.stride;
     params.padding = l.pad;
-    const bool strided_1x1 = l.kernel == 1;
+    const bool strided_1x1 = l.kernel == 1 && l.stride > 1;
     const PanelLayout row_panels = gemm_panel_layout(1, k);
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     // (pass, kernel, floats moved)
@@ -322,6 +327,7 @@ TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
          static_cast<double>(n * k * p + x_floats)},
         {[&] { ctx.copy(a.buffer(), b.buffer()); }, "[copy]", 2.0 * static_cast<double>(n * k * p)}};
     for (const auto& [pass, name, floats] : passes) {
+      if (l.kernel == 1 && l.stride == 1 && name != "im2col_panels" && name != "[copy]") continue;
       pass();  // warm-up (and the kernels' first build)
       std::vector<double> ms;
       for (int r = 0; r < reps; ++r) {
