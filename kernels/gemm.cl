@@ -1,17 +1,21 @@
 // GEMM, row-major: C = epilogue(alpha * op(A) * op(B) + beta * C) for `batch` matrices.
 // TRANS_A selects op(A); op(B) is read as K rows of whole tiles, either the caller's B (the
 // host uses it only when it is not transposed and N is a multiple of TN) or the panels that
-// gemm_pack_b writes. HAS_SCALE multiplies the product by col_scale[n] (before beta * C);
-// HAS_BIAS adds bias[n]; RELU clamps at zero; SIGMOID stores the logistic of the result. OUT2 also stores relu(out2_scale[n] * v +
-// out2_shift[n]) of the final value v into a second [M, N] matrix: the decoder's next
-// (eval-mode) CBN + ReLU, so its activations need no separate pass.
+// gemm_pack_b writes. The epilogue's parts are the bits of the `epilogue` argument
+// (gemm_epilogue.h), in this order: GEMM_EPILOGUE_SCALE multiplies the product by
+// col_scale[n] (before beta * C); _BIAS adds bias[n]; _RELU clamps at zero; _SIGMOID stores
+// the logistic of the result. _OUT2 also stores relu(out2_scale[n] * v + out2_shift[n]) of
+// the final value v into a second [M, N] matrix: the decoder's next (eval-mode) CBN + ReLU,
+// so its activations need no separate pass. The bits are uniform per launch and act after the
+// K loop, so one program serves every epilogue; the -D options are what shapes that loop.
 //
-// Nonzero masks (A_MASK, OUT_MASK; batch 1, no split K; the layout is gemm_mask_layout.h's,
-// shared with the host): bit j of word r * words + w says whether rows [TM * r, TM * r + TM)
-// of a matrix hold a nonzero in column 32 * w + j. OUT_MASK writes that mask of the stored
-// result (out2 when OUT2, else C); A_MASK reads A's mask and skips the k where all TM rows of
-// the tile's A are zero: those terms add exactly zero, and the ReLU activations the decoder
-// multiplies are 50-80% such zeros (whole dead channels and zeros shared by neighbouring rays).
+// Nonzero masks (A_MASK, GEMM_EPILOGUE_OUT_MASK; batch 1, no split K; the layout is
+// gemm_mask_layout.h's, shared with the host): bit j of word r * words + w says whether rows
+// [TM * r, TM * r + TM) of a matrix hold a nonzero in column 32 * w + j. _OUT_MASK writes
+// that mask of the stored result (out2 when _OUT2, else C); A_MASK reads A's mask and skips
+// the k where all TM rows of the tile's A are zero: those terms add exactly zero, and the
+// ReLU activations the decoder multiplies are 50-80% such zeros (whole dead channels and
+// zeros shared by neighbouring rays).
 //
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
@@ -22,9 +26,6 @@
 #include "gemm_options.cl"
 #ifndef A_MASK
 #define A_MASK 0
-#endif
-#ifndef OUT_MASK
-#define OUT_MASK 0
 #endif
 #ifndef TM
 #define TM 8
@@ -37,8 +38,9 @@
 #endif
 // The work-item that stores a tile writes its mask word: a tile is one word wide (TNV = 2;
 // with TNV = 1, for N <= 16, the one tile of a row fills the word's low 16 bits) and as
-// tall as a word.
-#if (A_MASK || OUT_MASK) && (TM != GEMM_MASK_ROWS || (TNV == 2 && TN != GEMM_MASK_WORD_COLUMNS) || TNV > 2)
+// tall as a word. Every program can write an output mask (a runtime bit), so every one
+// needs such tiles.
+#if TM != GEMM_MASK_ROWS || (TNV == 2 && TN != GEMM_MASK_WORD_COLUMNS) || TNV > 2
 #error "masks need gemm_tiled's tiles to be GEMM_MASK_ROWS x GEMM_MASK_WORD_COLUMNS"
 #endif
 
@@ -71,7 +73,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
                          __global const float* B, const int b_off, const int ldb, const int b_tile_stride,
                          const int stride_b,
                          __global float* C, const int c_off, const int ldc, const int stride_c,
-                         const int c_split_stride,
+                         const int c_split_stride, const int epilogue,
                          __global const float* bias, const int bias_off,
                          __global const float* col_scale, const int scale_off,
                          __global float* out2, const int out2_off, const int ld2, const int stride2,
@@ -136,31 +138,33 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   }
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
-#if HAS_BIAS
-  float16 bias_v[TNV];
-#pragma unroll
-  for (int j = 0; j < TNV; ++j) bias_v[j] = load_columns(bias + bias_off, n0 + 16 * j, N);
-#endif
-#if HAS_SCALE
-  float16 scale_v[TNV];
-#pragma unroll
-  for (int j = 0; j < TNV; ++j) scale_v[j] = load_columns(col_scale + scale_off, n0 + 16 * j, N);
-#endif
-#if OUT2
-  float16 out2_scale_v[TNV], out2_shift_v[TNV];
+  const bool scaled = (epilogue & GEMM_EPILOGUE_SCALE) != 0, biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0;
+  const bool relu = (epilogue & GEMM_EPILOGUE_RELU) != 0, sigmoid = (epilogue & GEMM_EPILOGUE_SIGMOID) != 0;
+  const bool writes_out2 = (epilogue & GEMM_EPILOGUE_OUT2) != 0;
+  const bool writes_mask = (epilogue & GEMM_EPILOGUE_OUT_MASK) != 0;
+  // The tile's columns of the per-column operands; those the epilogue leaves off are not read.
+  float16 bias_v[TNV], scale_v[TNV], out2_scale_v[TNV], out2_shift_v[TNV];
 #pragma unroll
   for (int j = 0; j < TNV; ++j) {
-    out2_scale_v[j] = load_columns(out2_scale + out2_scale_off, n0 + 16 * j, N);
-    out2_shift_v[j] = load_columns(out2_shift + out2_shift_off, n0 + 16 * j, N);
+    const int n = n0 + 16 * j;
+    bias_v[j] = biased ? load_columns(bias + bias_off, n, N) : (float16)0.0f;
+    scale_v[j] = scaled ? load_columns(col_scale + scale_off, n, N) : (float16)0.0f;
+    out2_scale_v[j] = writes_out2 ? load_columns(out2_scale + out2_scale_off, n, N) : (float16)0.0f;
+    out2_shift_v[j] = writes_out2 ? load_columns(out2_shift + out2_shift_off, n, N) : (float16)0.0f;
   }
-  __global float* o2 = out2 + out2_off + batch * stride2;
-#endif
-#if OUT_MASK
   int16 nonzero[TNV];
 #pragma unroll
   for (int j = 0; j < TNV; ++j) nonzero[j] = (int16)0;
-#endif
+  // A loop over the tile's rows, not unrolled: the epilogue's code (every part, since the bits
+  // are known only at the launch) is compiled once, not TM times, which halves the time PoCL
+  // takes to compile the kernel. It reads a copy of the sums, so that the K loop's
+  // accumulators, indexed by constants only, stay in registers.
+  float16 sums[TM][TNV];
 #pragma unroll
+  for (int i = 0; i < TM; ++i)
+#pragma unroll
+    for (int j = 0; j < TNV; ++j) sums[i][j] = acc[i][j];
+#pragma unroll 1
   for (int i = 0; i < TM; ++i) {
     const int m = m0 + i;
     if (m >= M) break;
@@ -169,10 +173,8 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
     for (int j = 0; j < TNV; ++j) {
       const int n = n0 + 16 * j;
       const bool full = n + 16 <= N;
-      float16 out = alpha * acc[i][j];
-#if HAS_SCALE
-      out *= scale_v[j];
-#endif
+      float16 out = alpha * sums[i][j];
+      if (scaled) out *= scale_v[j];
       if (beta != 0.0f) {
         if (full) {
           out = fma((float16)beta, vload16(0, c_row + n), out);
@@ -180,45 +182,36 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
           for (int x = 0; x < 16 && n + x < N; ++x) ((float*)&out)[x] = fma(beta, c_row[n + x], ((float*)&out)[x]);
         }
       }
-#if HAS_BIAS
-      out += bias_v[j];
-#endif
-#if RELU
-      out = fmax(out, (float16)0.0f);
-#endif
-#if SIGMOID
-      out = 1.0f / (1.0f + exp(-out));
-#endif
+      if (biased) out += bias_v[j];
+      if (relu) out = fmax(out, (float16)0.0f);
+      if (sigmoid) out = 1.0f / (1.0f + exp(-out));
       if (full) {
         vstore16(out, 0, c_row + n);
       } else {
         for (int x = 0; x < 16 && n + x < N; ++x) c_row[n + x] = ((float*)&out)[x];
       }
-#if OUT2
-      const float16 v2 = fmax(fma(out2_scale_v[j], out, out2_shift_v[j]), (float16)0.0f);
-      __global float* o2_row = o2 + m * ld2;
-      if (full) {
-        vstore16(v2, 0, o2_row + n);
-      } else {
-        for (int x = 0; x < 16 && n + x < N; ++x) o2_row[n + x] = ((const float*)&v2)[x];
+      float16 stored = out;  // what the output mask describes: out2 when there is one, else C
+      if (writes_out2) {
+        const float16 v2 = fmax(fma(out2_scale_v[j], out, out2_shift_v[j]), (float16)0.0f);
+        __global float* o2_row = out2 + out2_off + batch * stride2 + m * ld2;
+        if (full) {
+          vstore16(v2, 0, o2_row + n);
+        } else {
+          for (int x = 0; x < 16 && n + x < N; ++x) o2_row[n + x] = ((const float*)&v2)[x];
+        }
+        stored = v2;
       }
-#endif
-#if OUT_MASK
-#if OUT2
-      const int16 stored_nonzero = v2 != (float16)0.0f;
-#else
-      const int16 stored_nonzero = out != (float16)0.0f;
-#endif
-      nonzero[j] |= stored_nonzero & ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) < (int16)(N - n));
-#endif
+      if (writes_mask)
+        nonzero[j] |= (stored != (float16)0.0f) &
+                      ((int16)(0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11, 12, 13, 14, 15) < (int16)(N - n));
     }
   }
-#if OUT_MASK
-  uint word = 0;
+  if (writes_mask) {
+    uint word = 0;
 #pragma unroll
-  for (int j = 0; j < TNV; ++j) word |= lane_bits(nonzero[j]) << (16 * j);
-  out_mask[out_mask_off + get_global_id(1) * GEMM_MASK_WORDS(N) + tile_n] = word;
-#endif
+    for (int j = 0; j < TNV; ++j) word |= lane_bits(nonzero[j]) << (16 * j);
+    out_mask[out_mask_off + get_global_id(1) * GEMM_MASK_WORDS(N) + tile_n] = word;
+  }
 }
 
 // Copies op(B) of every batch into panels: panel p holds columns [p * TN, (p + 1) * TN) as
@@ -242,15 +235,17 @@ __kernel void gemm_pack_b(const int N, const int K, __global const float* B, con
 
 // Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C) for 16 columns
 // per work-item (explicit vectors: PoCL does not vectorise the loop over s), summing the
-// partials in order s = 0, 1, ... so results are bitwise reproducible.
+// partials in order s = 0, 1, ... so results are bitwise reproducible. The epilogue's bits
+// here are GEMM_EPILOGUE_BIAS and _RELU (the host splits K for no other part).
 __kernel void gemm_reduce(const int M, const int N, const int splits, const float alpha, const float beta,
                           __global const float* P, const int split_stride, const int stride_p,
                           __global float* C, const int c_off, const int ldc, const int stride_c,
-                          __global const float* bias, const int bias_off) {
+                          const int epilogue, __global const float* bias, const int bias_off) {
   const int n0 = get_global_id(0) * 16;
   const int m = get_global_id(1);
   const int batch = get_global_id(2);
   if (n0 >= N || m >= M) return;
+  const bool biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0, relu = (epilogue & GEMM_EPILOGUE_RELU) != 0;
   __global const float* p = P + batch * stride_p + m * N;
   __global float* c = C + c_off + batch * stride_c + m * ldc;
   if (n0 + 16 <= N) {
@@ -258,12 +253,8 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
     for (int s = 1; s < splits; ++s) acc += vload16(0, p + s * split_stride + n0);
     float16 out = alpha * acc;
     if (beta != 0.0f) out = fma((float16)beta, vload16(0, c + n0), out);
-#if HAS_BIAS
-    out += vload16(0, bias + bias_off + n0);
-#endif
-#if RELU
-    out = fmax(out, (float16)0.0f);
-#endif
+    if (biased) out += vload16(0, bias + bias_off + n0);
+    if (relu) out = fmax(out, (float16)0.0f);
     vstore16(out, 0, c + n0);
     return;
   }
@@ -272,12 +263,8 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
     for (int s = 1; s < splits; ++s) acc += p[s * split_stride + n];
     float out = alpha * acc;
     if (beta != 0.0f) out = fma(beta, c[n], out);
-#if HAS_BIAS
-    out += bias[bias_off + n];
-#endif
-#if RELU
-    out = fmax(out, 0.0f);
-#endif
+    if (biased) out += bias[bias_off + n];
+    if (relu) out = fmax(out, 0.0f);
     c[n] = out;
   }
 }

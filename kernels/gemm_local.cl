@@ -8,8 +8,9 @@
 //
 // Each accumulator adds its terms in increasing k with one fma each, as gemm_tiled does, so
 // both kernels give the same bits for a product (the epilogue's exp may differ in the last
-// place). Nonzero masks are not supported here: their words describe gemm_tiled's 8-row tiles,
-// and the host runs gemm_tiled for every product that reads or writes one.
+// place). Nonzero masks are not supported here (no A_MASK, and the GEMM_EPILOGUE_OUT_MASK bit
+// is ignored): their words describe gemm_tiled's 8-row tiles, and the host runs gemm_tiled for
+// every product that reads or writes one.
 #include "gemm_options.cl"
 #ifndef MWG
 #define MWG 64
@@ -37,7 +38,7 @@ void gemm_local(const int M, const int N, const int K, const int k_chunk, const 
                 __global const float* B, const int b_off, const int ldb, const int b_tile_stride,
                 const int stride_b,
                 __global float* C, const int c_off, const int ldc, const int stride_c,
-                const int c_split_stride,
+                const int c_split_stride, const int epilogue,
                 __global const float* bias, const int bias_off,
                 __global const float* col_scale, const int scale_off,
                 __global float* out2, const int out2_off, const int ld2, const int stride2,
@@ -103,44 +104,31 @@ void gemm_local(const int M, const int N, const int K, const int k_chunk, const 
   }
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
-#if OUT2
-  __global float* o2 = out2 + out2_off + batch * stride2;
-#endif
+  const bool scaled = (epilogue & GEMM_EPILOGUE_SCALE) != 0, biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0;
+  const bool relu = (epilogue & GEMM_EPILOGUE_RELU) != 0, sigmoid = (epilogue & GEMM_EPILOGUE_SIGMOID) != 0;
+  const bool writes_out2 = (epilogue & GEMM_EPILOGUE_OUT2) != 0;
 #pragma unroll
   for (int j = 0; j < NWI; ++j) {
     const int n = n_base + x + j * NDIMC;
     if (n >= N) break;
-#if HAS_SCALE
-    const float scale_n = col_scale[scale_off + n];
-#endif
-#if HAS_BIAS
-    const float bias_n = bias[bias_off + n];
-#endif
-#if OUT2
-    const float out2_scale_n = out2_scale[out2_scale_off + n], out2_shift_n = out2_shift[out2_shift_off + n];
-#endif
+    // The column's per-column operands; those the epilogue leaves off are not read.
+    const float scale_n = scaled ? col_scale[scale_off + n] : 0.0f;
+    const float bias_n = biased ? bias[bias_off + n] : 0.0f;
+    const float out2_scale_n = writes_out2 ? out2_scale[out2_scale_off + n] : 0.0f;
+    const float out2_shift_n = writes_out2 ? out2_shift[out2_shift_off + n] : 0.0f;
 #pragma unroll
     for (int i = 0; i < MWI; ++i) {
       const int m = m_base + y + i * MDIMC;
       if (m >= M) break;
       float out = alpha * acc[i][j];
-#if HAS_SCALE
-      out *= scale_n;
-#endif
+      if (scaled) out *= scale_n;
       if (beta != 0.0f) out = fma(beta, c[m * ldc + n], out);
-#if HAS_BIAS
-      out += bias_n;
-#endif
-#if RELU
-      out = fmax(out, 0.0f);
-#endif
-#if SIGMOID
-      out = 1.0f / (1.0f + exp(-out));
-#endif
+      if (biased) out += bias_n;
+      if (relu) out = fmax(out, 0.0f);
+      if (sigmoid) out = 1.0f / (1.0f + exp(-out));
       c[m * ldc + n] = out;
-#if OUT2
-      o2[m * ld2 + n] = fmax(fma(out2_scale_n, out, out2_shift_n), 0.0f);
-#endif
+      if (writes_out2)
+        out2[out2_off + batch * stride2 + m * ld2 + n] = fmax(fma(out2_scale_n, out, out2_shift_n), 0.0f);
     }
   }
 }

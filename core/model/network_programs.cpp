@@ -11,10 +11,11 @@ namespace rayonet {
 
 namespace {
 
-// A GEMM variant's product program and its gemm.cl program (the packing and split-K kernels'),
-// one and the same where the profile runs products in gemm.cl.
+// A GEMM variant's product program and its gemm.cl program (the packing, split-K and mask
+// kernels', and the product's when it writes a mask), one and the same where the profile runs
+// products in gemm.cl. The epilogue is no part of a variant: one program serves them all.
 void add_gemm(std::vector<ProgramRequest>& programs, const DeviceProfile& p, const GemmVariant& v) {
-  for (const ProgramRequest& r : {gemm_product_program(p, v), gemm_tiled_program(v)}) {
+  for (const ProgramRequest& r : {gemm_product_program(p, v, false), gemm_tiled_program(v)}) {
     const bool listed = std::any_of(programs.begin(), programs.end(), [&](const ProgramRequest& q) {
       return q.source_name == r.source_name && q.options == r.options;
     });
@@ -29,7 +30,8 @@ ProgramRequest conv(int kernel, int stride) {
 
 // The ResNet-18 encoder's forward: conv1 7x7/2, 3x3/1 and 3x3/2 blocks, 1x1/2 downsamples,
 // the 1x1 projections (the ImageNet normalisation, conv_local),
-// batch norm, ReLU and adds, the stem's max pool, the global average pool.
+// batch norm, ReLU and adds, the stem's max pool, the global average pool; the plain GEMM
+// variant (the fc layers, and nonzero_mask's program).
 std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
   std::vector<ProgramRequest> programs = {{"conv2d_bias.cl", "-DBIAS_GRAD_LOCAL=64"},
                                           conv(7, 2),
@@ -49,36 +51,26 @@ std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
 
 std::vector<ProgramRequest> inference_programs(const DeviceProfile& p) {
   std::vector<ProgramRequest> programs = encoder_forward(p);
-  GemmVariant tb, tb_bias;
-  tb.trans_b = tb_bias.trans_b = tb_bias.bias = true;
-  // The decoder's inference path: fused epilogues over masked (sparse) activations.
-  GemmVariant relu, out2, scaled, sigmoid;
-  for (GemmVariant* v : {&relu, &out2, &scaled, &sigmoid}) v->a_mask = v->out_mask = v->bias = true;
-  relu.relu = scaled.relu = scaled.scale = true;
-  out2.out2 = true;
-  sigmoid.out_mask = false;
-  sigmoid.sigmoid = true;
-  for (const GemmVariant& v : {tb, tb_bias, relu, out2, scaled, sigmoid}) add_gemm(programs, p, v);
-  for (const char* file : {"gemm.cl", "concat.cl", "upsample.cl", "sample.cl"}) programs.push_back({file, ""});
+  // Linear layers (their weight matrices are B transposed), and the decoder's inference path:
+  // fused epilogues over masked (sparse) activations.
+  GemmVariant tb, masked;
+  tb.trans_b = true;
+  masked.a_mask = true;
+  for (const GemmVariant& v : {tb, masked}) add_gemm(programs, p, v);
+  for (const char* file : {"concat.cl", "upsample.cl", "sample.cl"}) programs.push_back({file, ""});
   return programs;
 }
 
 std::vector<ProgramRequest> training_programs(const DeviceProfile& p) {
   std::vector<ProgramRequest> programs = encoder_forward(p);
-  GemmVariant tb, tb_bias, tb_relu_mask, tb_masked, tb_masked_relu, ta, masked;
-  for (GemmVariant* v : {&tb, &tb_bias, &tb_relu_mask, &tb_masked, &tb_masked_relu}) v->trans_b = true;
-  for (GemmVariant* v : {&tb_bias, &tb_relu_mask, &tb_masked, &tb_masked_relu}) v->bias = true;
-  tb_relu_mask.out_mask = tb_relu_mask.relu = true;
-  tb_masked.a_mask = true;
-  tb_masked_relu.a_mask = tb_masked_relu.out_mask = tb_masked_relu.relu = true;
+  GemmVariant tb, tb_masked, ta, masked;
+  tb.trans_b = tb_masked.trans_b = true;
+  tb_masked.a_mask = masked.a_mask = true;
   ta.trans_a = true;
-  masked.a_mask = true;
-  for (const GemmVariant& v : {tb, tb_bias, tb_relu_mask, tb_masked, tb_masked_relu, ta, masked})
-    add_gemm(programs, p, v);
+  for (const GemmVariant& v : {tb, tb_masked, ta, masked}) add_gemm(programs, p, v);
   for (const ProgramRequest& r : std::vector<ProgramRequest>{{"reduce.cl", reduce_options(p)},
                                                              {"cbn.cl", norm_options(p)},
                                                              {"loss.cl", "-DREDUCE_LOCAL=256"},
-                                                             {"gemm.cl", ""},
                                                              {"sparse_sample.cl", ""},
                                                              {"normalize.cl", ""},
                                                              {"concat.cl", ""},

@@ -9,6 +9,7 @@
 #include "core/ops/gemm_args.hpp"
 #include "core/ops/int_cast.hpp"
 #include "core/ops/kernel_args.hpp"
+#include "kernels/gemm_epilogue.h"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -58,26 +59,25 @@ constexpr std::int64_t kPackMaxFloats = std::int64_t{1} << 20;
 
 std::string variant_options(const GemmVariant& v) {
   const auto flag = [](const char* name, bool on) { return std::string(" -D") + name + "=" + (on ? "1" : "0"); };
-  const std::string o = flag("A_MASK", v.a_mask) + flag("OUT_MASK", v.out_mask) + flag("TRANS_A", v.trans_a) +
-                        flag("TRANS_B", v.trans_b) + flag("HAS_BIAS", v.bias) + flag("RELU", v.relu) +
-                        flag("SIGMOID", v.sigmoid) + flag("HAS_SCALE", v.scale) + flag("OUT2", v.out2) +
+  const std::string o = flag("A_MASK", v.a_mask) + flag("TRANS_A", v.trans_a) + flag("TRANS_B", v.trans_b) +
                         " -DTM=" + std::to_string(kTileM) + " -DTNV=" + std::to_string(v.vecs);
   return o.substr(1);
 }
 
-GemmVariant variant(const GemmShape& s, const GemmEpilogue& e, int vecs, bool a_mask = false) {
+GemmVariant variant(const GemmShape& s, int vecs, bool a_mask = false) {
   GemmVariant v;
   v.a_mask = a_mask;
-  v.out_mask = e.mask != nullptr;
   v.trans_a = s.trans_a == Transpose::Yes;
   v.trans_b = s.trans_b == Transpose::Yes;
-  v.bias = e.bias != nullptr;
-  v.relu = e.relu;
-  v.sigmoid = e.sigmoid;
-  v.scale = e.scale != nullptr;
-  v.out2 = e.out2 != nullptr;
   v.vecs = vecs;
   return v;
+}
+
+// The kernels' epilogue argument for `e` (kernels/gemm_epilogue.h).
+int epilogue_bits(const GemmEpilogue& e) {
+  return (e.scale ? GEMM_EPILOGUE_SCALE : 0) | (e.bias ? GEMM_EPILOGUE_BIAS : 0) | (e.relu ? GEMM_EPILOGUE_RELU : 0) |
+         (e.sigmoid ? GEMM_EPILOGUE_SIGMOID : 0) | (e.out2 ? GEMM_EPILOGUE_OUT2 : 0) |
+         (e.mask ? GEMM_EPILOGUE_OUT_MASK : 0);
 }
 
 // The tile and work-group sizes of kernels/gemm_local.cl.
@@ -121,7 +121,7 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   args.panels = out.buffer;
   args.panel_stride = panel_stride;
   args.stride_p = stride_p;
-  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(variant(s, {}, vecs)).options);
+  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(variant(s, vecs)).options);
   launch(ctx, pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, args.list());
   return out;
 }
@@ -191,8 +191,9 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   // has no nonzero masks (their words describe gemm_tiled's 8-row tiles), so a product that
   // reads or writes one runs gemm_tiled on every profile.
   const DeviceProfile& p = ctx.profile();
-  const auto product = [&](const GemmEpilogue& pe) {
-    const ProgramRequest program = gemm_product_program(p, variant(s, pe, vecs, a_mask != nullptr));
+  const GemmVariant v = variant(s, vecs, a_mask != nullptr);
+  const ProgramRequest program = gemm_product_program(p, v, e.mask != nullptr);
+  const auto product = [&] {
     if (program.source_name == kLocalTilesSource) {
       cl_kernel k = ctx.kernel(program.source_name, "gemm_local", program.options);
       launch(ctx, k,
@@ -210,14 +211,15 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     args.c = matrix_operand(c);
     args.ldc = c.ld;
     args.stride_c = stride_c;
-    // The epilogue's operands; absent ones stay empty (their kernel options never read them).
+    // The epilogue's operands; absent ones stay empty (their epilogue bits are clear).
+    args.epilogue = epilogue_bits(e);
     args.bias = operand(e.bias);
     args.scale = operand(e.scale);
     args.out2 = operand(e.out2);
     args.out2_scale = operand(e.out2_scale);
     args.out2_shift = operand(e.out2_shift);
     if (e.mask) args.out_mask = operand(e.mask->words);
-    product(e);
+    product();
     return;
   }
   // Split K: raw partial sums per split (alpha 1, beta 0, no epilogue), then an ordered sum.
@@ -228,7 +230,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   args.ldc = s.n;
   args.stride_c = stride_p;
   args.c_split_stride = split_stride;
-  product({});
+  product();
   GemmReduceArgs reduce_args;
   reduce_args.m = s.m;
   reduce_args.n = s.n;
@@ -241,15 +243,16 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   reduce_args.c = matrix_operand(c);
   reduce_args.ldc = c.ld;
   reduce_args.stride_c = stride_c;
+  reduce_args.epilogue = epilogue_bits(e);  // only bias and ReLU reach a split product
   reduce_args.bias = operand(e.bias);
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(variant(s, e, vecs)).options);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
   launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, reduce_args.list());
 }
 
 }  // namespace
 
-ProgramRequest gemm_product_program(const DeviceProfile& p, const GemmVariant& v) {
-  if (p.gemm_local == 1 && !v.a_mask && !v.out_mask)
+ProgramRequest gemm_product_program(const DeviceProfile& p, const GemmVariant& v, bool writes_mask) {
+  if (p.gemm_local == 1 && !v.a_mask && !writes_mask)
     return {kLocalTilesSource, variant_options(v) + local_tile_options(p)};
   return gemm_tiled_program(v);
 }
@@ -384,8 +387,10 @@ NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
   args.cols = m.cols;
   args.x = operand(matrix);
   args.mask = operand(m.words);
-  launch(ctx, ctx.kernel("gemm.cl", "nonzero_mask"), {to_size(m.words_per_row_tile()), to_size(m.row_tiles())},
-         {8, 1}, args.list());
+  // The plain variant's program (which every network builds) holds the kernel: no program of
+  // its own.
+  cl_kernel k = ctx.kernel("gemm.cl", "nonzero_mask", gemm_tiled_program({}).options);
+  launch(ctx, k, {to_size(m.words_per_row_tile()), to_size(m.row_tiles())}, {8, 1}, args.list());
   return m;
 }
 

@@ -65,19 +65,21 @@ struct GemmShape {
 };
 
 // A GEMM program's compile-time variant (the -D options of kernels/gemm.cl and gemm_local.cl):
-// the transposes, which epilogue parts and nonzero masks are on, and the float16 vectors of a
-// tile's width (1 when N fits one, else 2). The entry points below compile from it, and
-// core/model/network_programs lists the network's variants to prebuild.
+// what shapes the product's inner loop, that is the transposes, whether A's nonzero mask is
+// read, and the float16 vectors of a tile's width (1 when N fits one, else 2). The epilogue is
+// a runtime argument of the kernels (kernels/gemm_epilogue.h), so one program serves every
+// epilogue of a variant. The entry points below compile from it, and core/model/
+// network_programs lists the network's variants to prebuild.
 struct GemmVariant {
-  bool a_mask = false, out_mask = false, trans_a = false, trans_b = false, bias = false, relu = false,
-       sigmoid = false, scale = false, out2 = false;
+  bool a_mask = false, trans_a = false, trans_b = false;
   int vecs = 2;
 };
 
 // The program that runs the product for `v` on a device of `profile`: gemm_local.cl with the
-// profile's tiles where the profile asks for it and no mask is read or written (gemm_local's
-// tiles are not the masks' 8-row tiles), else gemm.cl.
-ProgramRequest gemm_product_program(const DeviceProfile& profile, const GemmVariant& v);
+// profile's tiles where the profile asks for it and no mask is read or written (`writes_mask`:
+// the epilogue stores a NonzeroMask; gemm_local's tiles are not the masks' 8-row tiles), else
+// gemm.cl, gemm_tiled_program(v).
+ProgramRequest gemm_product_program(const DeviceProfile& profile, const GemmVariant& v, bool writes_mask);
 // gemm.cl compiled for `v`: its packing, split-K sum and mask kernels (and the product's
 // where gemm_product_program gives gemm.cl).
 ProgramRequest gemm_tiled_program(const GemmVariant& v);

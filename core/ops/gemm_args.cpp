@@ -15,7 +15,7 @@ KernelArgs product_args(const GemmProductArgs& p) {
       .arg(p.b).arg(p.ldb).arg(p.b_tile_stride)
       .arg(p.stride_b)
       .arg(p.c).arg(p.ldc).arg(p.stride_c)
-      .arg(p.c_split_stride)
+      .arg(p.c_split_stride).arg(p.epilogue)
       .arg(p.bias)
       .arg(p.scale)
       .arg(p.out2).arg(p.ld2).arg(p.stride2)
@@ -38,7 +38,7 @@ std::vector<KernelArg> GemmReduceArgs::list() const {
   return KernelArgs().arg(m).arg(n).arg(splits).arg(alpha).arg(beta)
       .arg(partials).arg(split_stride).arg(stride_p)
       .arg(c).arg(ldc).arg(stride_c)
-      .arg(bias).list();
+      .arg(epilogue).arg(bias).list();
 }
 
 std::vector<KernelArg> GemmPackBArgs::list() const {

@@ -1,7 +1,7 @@
 // The arguments of the kernels of kernels/gemm.cl and kernels/gemm_local.cl, by name. Each
 // list() writes them in the order the kernel declares them, the one place that order is
 // written on the host; integers are narrowed to the kernels' int with a check (int_cast.hpp).
-// A buffer left empty is passed as a null cl_mem: the kernel's options then never read it.
+// A buffer left empty is passed as a null cl_mem: the kernel's epilogue bits then never read it.
 #pragma once
 
 #include <cstdint>
@@ -24,6 +24,7 @@ struct GemmProductArgs {
   std::int64_t ldb = 0, b_tile_stride = 0, stride_b = 0;
   Operand<float> c;
   std::int64_t ldc = 0, stride_c = 0, c_split_stride = 0;
+  int epilogue = 0;  // GEMM_EPILOGUE_* bits (kernels/gemm_epilogue.h): which operands below are read
   Operand<float> bias, scale, out2;
   std::int64_t ld2 = 0, stride2 = 0;
   Operand<float> out2_scale, out2_shift;
@@ -41,6 +42,7 @@ struct GemmReduceArgs {
   std::int64_t split_stride = 0, stride_p = 0;
   Operand<float> c;
   std::int64_t ldc = 0, stride_c = 0;
+  int epilogue = 0;  // GEMM_EPILOGUE_BIAS and _RELU bits
   Operand<float> bias;
 
   std::vector<KernelArg> list() const;

@@ -28,7 +28,7 @@ Operand<T> operand(const Buffer<T>& b) {
 
 class KernelArgs {
  public:
-  // Room for the most arguments a kernel takes (gemm_tiled's 37), so building a list
+  // Room for the most arguments a kernel takes (gemm_tiled's 38), so building a list
   // allocates once.
   KernelArgs() { list_.reserve(40); }
 

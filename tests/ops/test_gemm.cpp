@@ -386,6 +386,38 @@ TEST(Gemm, NonzeroMaskOfAnyMatrixMatchesTheHost) {
   }
 }
 
+// The epilogue is a runtime argument of the kernels: once a product of a variant has run
+// (its program, packing and mask kernels built), products of that variant with any epilogue,
+// split K's second pass and nonzero_mask build or load no program more.
+TEST(Gemm, EveryEpilogueRunsInItsVariantsProgram) {
+  Context& ctx = testing::device();
+  const int m = 9, n = 40, k = 4100;  // N: packed B; M x N x K: split K where the epilogue allows
+  const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+  Tensor a = Tensor::from_host(ctx, {m, k}, testing::random_vector(z(m) * k, 41));
+  Tensor b = Tensor::from_host(ctx, {k, n}, testing::random_vector(z(k) * n, 42));
+  Tensor c = Tensor::zeros(ctx, {m, n}), out2 = Tensor::zeros(ctx, {m, n});
+  Tensor v = Tensor::from_host(ctx, {n}, testing::random_vector(z(n), 43));
+  NonzeroMask mask = NonzeroMask::for_matrix(ctx, m, n);
+  gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c);
+  const ProgramCacheStats before = ctx.programs().stats();
+
+  GemmEpilogue bias_relu, scaled, sigmoid, second, masked;
+  bias_relu.bias = &v;  // split K
+  bias_relu.relu = true;
+  scaled.scale = scaled.bias = &v;
+  sigmoid.sigmoid = true;
+  second.out2 = &out2;
+  second.out2_scale = second.out2_shift = &v;
+  masked.relu = true;
+  masked.mask = &mask;
+  for (const GemmEpilogue& e : {bias_relu, scaled, sigmoid, second, masked})
+    gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0.5f, c, e);
+  nonzero_mask(ctx, c);
+  const ProgramCacheStats after = ctx.programs().stats();
+  EXPECT_EQ(after.builds, before.builds) << "an epilogue compiled a program of its own";
+  EXPECT_EQ(after.disk_hits, before.disk_hits) << "an epilogue loaded a program of its own";
+}
+
 TEST(Gemm, RejectsMasksOfOtherShapes) {
   Context& ctx = testing::device();
   Tensor a = Tensor::zeros(ctx, {16, 8}), b = Tensor::zeros(ctx, {8, 32}), c = Tensor::zeros(ctx, {16, 32});

@@ -17,11 +17,12 @@ TEST(GemmMaskLayout, HostWordsFollowTheSharedLayout) {
   EXPECT_EQ(m.words_per_row_tile(), 1);
 }
 
-// gemm.cl refuses to compile a product that reads or writes masks with tiles whose height
-// is not a mask word's (its #error), rather than writing words of another layout.
+// gemm.cl refuses to compile with tiles whose height is not a mask word's (its #error), rather
+// than reading or writing words of another layout: every program can write an output mask
+// (an epilogue bit), with A's mask read or not.
 TEST(GemmMaskLayout, KernelRefusesTilesOfAnotherHeight) {
   Context& ctx = testing::device();
-  for (const char* options : {"-DOUT_MASK=1 -DTM=4", "-DA_MASK=1 -DTM=16"}) {
+  for (const char* options : {"-DTM=4", "-DA_MASK=1 -DTM=16"}) {
     try {
       ctx.kernel("gemm.cl", "gemm_tiled", options);
       ADD_FAILURE() << "gemm.cl compiled with " << options;
@@ -29,7 +30,7 @@ TEST(GemmMaskLayout, KernelRefusesTilesOfAnotherHeight) {
       EXPECT_NE(std::string(e.what()).find("GEMM_MASK_ROWS"), std::string::npos) << e.what();
     }
   }
-  EXPECT_NO_THROW(ctx.kernel("gemm.cl", "gemm_tiled", "-DOUT_MASK=1 -DTM=8"));
+  EXPECT_NO_THROW(ctx.kernel("gemm.cl", "gemm_tiled", "-DA_MASK=1 -DTM=8"));
 }
 
 }  // namespace rayonet

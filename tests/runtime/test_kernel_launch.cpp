@@ -69,7 +69,7 @@ TEST(KernelLaunch, DebugBuildsRefuseMistypedArguments) {
 
   std::vector<KernelArg> one_short = args.list();
   one_short.pop_back();
-  EXPECT_EQ(reduce_error(one_short), "kernel gemm_reduce takes 14 arguments, the launch passes 13");
+  EXPECT_EQ(reduce_error(one_short), "kernel gemm_reduce takes 15 arguments, the launch passes 14");
   EXPECT_EQ(ctx.download(args.c.buffer), (std::vector<float>{2, 4, 6, 8})) << "a refused launch ran";
 #endif
 }
