@@ -155,10 +155,10 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   int16 nonzero[TNV];
 #pragma unroll
   for (int j = 0; j < TNV; ++j) nonzero[j] = (int16)0;
-  // A loop over the tile's rows, not unrolled: the epilogue's code (every part, since the bits
-  // are known only at the launch) is compiled once, not TM times, which halves the time PoCL
-  // takes to compile the kernel. It reads a copy of the sums, so that the K loop's
-  // accumulators, indexed by constants only, stay in registers.
+  // A loop over the tile's rows, not unrolled: the epilogue's code (every part, the bits being
+  // known only at the launch) is compiled once, not TM times; unrolled, PoCL took about three
+  // times as long to compile the kernel at its first launch. It reads a copy of the sums, so
+  // that the K loop's accumulators, indexed by constants only, stay in registers.
   float16 sums[TM][TNV];
 #pragma unroll
   for (int i = 0; i < TM; ++i)
