@@ -1,5 +1,5 @@
-// The bundled demo model on held-out synthetic objects (test split of its training dataset,
-// models/README.md): the example images are exactly those objects' view 00, and reconstructing
+// The bundled demo model on held-out synthetic objects (its test set, of a seed never used in
+// training: models/README.md): the example images are exactly those objects' view 00, and reconstructing
 // them scores above the IoU floors stated below and in models/README.md. The objects are regenerated here
 // from their seeds (synth and prepare are deterministic), so no dataset is committed.
 #include <filesystem>
@@ -20,7 +20,9 @@ namespace fs = std::filesystem;
 
 namespace {
 
-constexpr std::uint64_t kDatasetSeed = 2026;  // `rayonet synth --seed 2026` and `prepare --seed 2026`
+// The test set of models/README.md: `rayonet synth --per-category 5 --seed 777` and `prepare
+// --seed 777`, a seed never used in training.
+constexpr std::uint64_t kDatasetSeed = 777;
 
 std::string demo_model() { return std::string(RAYONET_SOURCE_DIR) + "/models/rayonet-demo.safetensors"; }
 
@@ -35,14 +37,15 @@ struct HeldOut {
 // and render depend only on the object's seed) and fewer evaluation points.
 data::DatasetObject regenerate(const HeldOut& h, const fs::path& root) {
   const std::string name = std::string(h.category) + "/" + h.model;
-  const TriangleMesh mesh = data::synth_mesh(h.category, data::derive_seed(kDatasetSeed, name));
+  const data::SynthObject object = data::synth_object(h.category, data::derive_seed(kDatasetSeed, name));
   data::PrepareOptions o;
   o.views = 1;
   o.rays = 16;
   o.eval_points = 20000;
   o.seed = kDatasetSeed;
   const fs::path dir = root / h.category / h.model;
-  data::prepare_object(mesh, dir.string(), o, data::derive_seed(kDatasetSeed, name), name, 2);
+  data::prepare_object(object.mesh, dir.string(), o, data::derive_seed(kDatasetSeed, name), name, 2,
+                       &object.appearance);
   return {h.category, h.model, dir.string()};
 }
 
@@ -81,9 +84,9 @@ TEST_P(DemoModelTest, ReconstructsAHeldOutObjectAboveTheFloor) {
 }
 
 INSTANTIATE_TEST_SUITE_P(HeldOut, DemoModelTest,
-                         // Scored 0.330, 0.492 and 0.194 at S = 64 on PoCL (2026-12-13).
-                         ::testing::Values(HeldOut{"chair", "0038", "chair", 0.25}, HeldOut{"car", "0018", "car", 0.37},
-                                           HeldOut{"airplane", "0016", "airplane", 0.145}),
+                         // Scored 0.350, 0.606 and 0.342 at S = 64 on PoCL (2026-12-17).
+                         ::testing::Values(HeldOut{"chair", "0004", "chair", 0.26}, HeldOut{"car", "0000", "car", 0.45},
+                                           HeldOut{"airplane", "0003", "airplane", 0.26}),
                          [](const auto& param_info) { return std::string(param_info.param.example); });
 
 }  // namespace rayonet
