@@ -4,8 +4,8 @@
 // almost all compiling). A program missing here is still built when first used, and one
 // listed but unused costs only its compile. The options of the families a device profile
 // parameterises come from the ops' own functions, so the list follows the profile;
-// tests/model/test_network_programs.cpp checks that an inference pass and a training step
-// build nothing past the list.
+// tests/model/test_network_programs.cpp checks that an inference pass builds nothing past
+// its list; no test yet runs a training step against the training list.
 #pragma once
 
 #include <vector>
