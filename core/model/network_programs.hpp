@@ -1,7 +1,7 @@
 // The OpenCL programs the network's passes build with the default model's shapes, for
-// ProgramCache::prebuild: compiled up front on every core instead of one after another as
-// the first forward or training step reaches each kernel (a first run on a fresh cache is
-// almost all compiling). A program missing here is still built when first used, and one
+// ProgramCache::prebuild: compiled up front, on every core where the driver allows it (PoCL
+// compiles one program at a time per process), instead of as the first forward or training
+// step reaches each kernel (a first run on a fresh cache is almost all compiling). A program missing here is still built when first used, and one
 // listed but unused costs only its compile. The options of the families a device profile
 // parameterises come from the ops' own functions, so the list follows the profile;
 // tests/model/test_network_programs.cpp checks that an inference pass builds nothing past
