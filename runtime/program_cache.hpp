@@ -4,8 +4,8 @@
 // are written atomically, and an entry that fails to verify or load is rebuilt from source.
 // Compiling from source is announced on stderr (the device and the cache folder, then a line
 // per program), since a cold cache takes seconds to minutes on a CPU device; cache hits are
-// silent. prebuild() compiles the programs a command is known to need up front, one per core
-// at a time.
+// silent. prebuild() compiles the programs a command is known to need up front, on several
+// threads.
 #pragma once
 
 #include <CL/cl.h>
@@ -52,9 +52,10 @@ class ProgramCache {
   cl_kernel kernel(const std::string& source_name, const std::string& kernel_name, const std::string& options = "");
 
   // Builds, or loads from disk, every program of `requests` that is not in memory yet, up to
-  // one per core at a time. PoCL compiles on the thread that asks and one compile at a time
-  // per OpenCL context, so each worker compiles in an OpenCL context of its own and the
-  // binary is then loaded into this cache's context. Throws BuildError as program() does.
+  // one per core at a time. Each worker compiles in an OpenCL context of its own and the
+  // binary is then loaded into this cache's context. The workers overlap only where the
+  // driver compiles in parallel: PoCL runs one compile at a time in a process (its LLVM
+  // layer is behind one lock). Throws BuildError as program() does.
   void prebuild(const std::vector<ProgramRequest>& requests);
 
   // A kernel from source text given directly (tests, generated code).
