@@ -10,12 +10,14 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
+#include <memory>
 #include <set>
 #include <sstream>
 #include <thread>
 #include <vector>
 
 #include "rayonet/version.hpp"
+#include "runtime/build_worker.hpp"
 #include "runtime/cl_error.hpp"
 #include "runtime/hash.hpp"
 #include "runtime/kernel_sources.hpp"
@@ -205,39 +207,60 @@ cl_program ProgramCache::program(const std::string& label, const std::string& so
 
 struct ProgramCache::Build {
   std::string label, source, options, path;
-  std::string binary;  // filled by a worker
+  std::string binary;    // filled by a worker thread
+  bool on_disk = false;  // compiled into the disk cache by a worker process
   std::exception_ptr error;
 };
 
 void ProgramCache::compile_in_workers(std::vector<Build>& builds) {
   std::atomic<std::size_t> next{0};
-  const auto work = [&] {
-    const cl_context_properties props[] = {CL_CONTEXT_PLATFORM,
-                                           reinterpret_cast<cl_context_properties>(device_.platform), 0};
-    cl_int err = CL_SUCCESS;
-    cl_context context = clCreateContext(props, 1, &device_.id, nullptr, nullptr, &err);
+  // In this process: one OpenCL context per thread, the binary handed back in memory.
+  const auto compile_here = [&](cl_context context, cl_int context_error, Build& b) {
+    try {
+      RAYONET_CL_CHECK(context_error);
+      const auto t0 = std::chrono::steady_clock::now();
+      cl_program program = build_from_source(context, b.label, b.source, b.options);
+      // The binary holds every kernel of the program compiled, the larger part of the work.
+      b.binary = program_binary(program);
+      clReleaseProgram(program);
+      store_to_disk(b.path, b.binary);
+      std::lock_guard<std::mutex> lock(mutex_);
+      announce_build(b.label, b.options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
+    } catch (...) {
+      b.error = std::current_exception();
+    }
+  };
+  const auto work = [&](bool use_process) {
+    // A worker process where one can start; a build it fails on is compiled here instead.
+    std::unique_ptr<BuildWorker> process;
+    if (use_process) process = std::make_unique<BuildWorker>(device_, disk_dir_);
+    cl_context context = nullptr;
+    cl_int context_error = CL_SUCCESS;
     for (std::size_t i = next++; i < builds.size(); i = next++) {
       Build& b = builds[i];
-      try {
-        RAYONET_CL_CHECK(err);
-        const auto t0 = std::chrono::steady_clock::now();
-        cl_program program = build_from_source(context, b.label, b.source, b.options);
-        // The binary holds every kernel of the program compiled, the larger part of the work.
-        b.binary = program_binary(program);
-        clReleaseProgram(program);
-        store_to_disk(b.path, b.binary);
+      const auto t0 = std::chrono::steady_clock::now();
+      if (process && process->compile({b.label, b.options})) {
+        b.on_disk = true;
         std::lock_guard<std::mutex> lock(mutex_);
+        stats_.worker_builds++;
         announce_build(b.label, b.options, std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count());
-      } catch (...) {
-        b.error = std::current_exception();
+        continue;
       }
+      if (!context) {
+        const cl_context_properties props[] = {CL_CONTEXT_PLATFORM,
+                                               reinterpret_cast<cl_context_properties>(device_.platform), 0};
+        context = clCreateContext(props, 1, &device_.id, nullptr, nullptr, &context_error);
+      }
+      compile_here(context, context_error, b);
     }
     if (context) clReleaseContext(context);
   };
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
+  const std::size_t helpers = std::min<std::size_t>(cores, builds.size()) - (builds.empty() ? 0 : 1);
+  const bool processes = !build_worker_command().empty() && !disk_dir_.empty();
   std::vector<std::thread> workers;
-  for (std::size_t t = 1; t < std::min<std::size_t>(cores, builds.size()); ++t) workers.emplace_back(work);
-  work();
+  for (std::size_t t = 0; t < helpers; ++t) workers.emplace_back(work, processes);
+  work(false);
   for (std::thread& w : workers) w.join();
 }
 
@@ -259,7 +282,7 @@ void ProgramCache::prebuild(const std::vector<ProgramRequest>& requests) {
         }
         stats_.disk_rejects++;
       }
-      builds.push_back({r.source_name, std::move(source), r.options, path, "", nullptr});
+      builds.push_back({r.source_name, std::move(source), r.options, path, "", false, nullptr});
     }
   }
   compile_in_workers(builds);
@@ -269,6 +292,7 @@ void ProgramCache::prebuild(const std::vector<ProgramRequest>& requests) {
   for (const Build& b : builds) {
     // A driver that gives no binary, or one this context does not take, compiles here again.
     cl_program program = b.binary.empty() ? nullptr : load_binary(b.binary, b.options);
+    if (!program && b.on_disk) program = load_from_disk(b.path, b.options);
     if (!program) program = build_from_source(context_, b.label, b.source, b.options);
     programs_.emplace(std::make_pair(hex64(fnv1a64(b.source)), b.options), program);
   }

@@ -5,7 +5,7 @@
 // Compiling from source is announced on stderr (the device and the cache folder, then a line
 // per program), since a cold cache takes seconds to minutes on a CPU device; cache hits are
 // silent. prebuild() compiles the programs a command is known to need up front, on several
-// threads.
+// threads or worker processes.
 #pragma once
 
 #include <CL/cl.h>
@@ -32,6 +32,7 @@ struct ProgramCacheStats {
   std::size_t memory_hits = 0;
   std::size_t disk_hits = 0;
   std::size_t builds = 0;        // compilations from source
+  std::size_t worker_builds = 0;  // of them, in worker processes (build_worker.hpp)
   std::size_t disk_rejects = 0;  // disk entries that were corrupt or failed to load
 };
 
@@ -52,10 +53,12 @@ class ProgramCache {
   cl_kernel kernel(const std::string& source_name, const std::string& kernel_name, const std::string& options = "");
 
   // Builds, or loads from disk, every program of `requests` that is not in memory yet, up to
-  // one per core at a time. Each worker compiles in an OpenCL context of its own and the
-  // binary is then loaded into this cache's context. The workers overlap only where the
-  // driver compiles in parallel: PoCL runs one compile at a time in a process (its LLVM
-  // layer is behind one lock). Throws BuildError as program() does.
+  // one per core at a time: this thread compiles in an OpenCL context of its own, and each
+  // other core's share goes to a worker process (build_worker.hpp) when a worker command is
+  // set and the disk cache is on, else to a thread, whose compiles overlap only where the
+  // driver compiles in parallel (PoCL runs one at a time per process: its LLVM layer is
+  // behind one lock). The binaries are then loaded into this cache's context. Throws
+  // BuildError as program() does.
   void prebuild(const std::vector<ProgramRequest>& requests);
 
   // A kernel from source text given directly (tests, generated code).

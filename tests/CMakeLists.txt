@@ -7,7 +7,9 @@ list(FILTER RAYONET_TEST_SOURCES EXCLUDE REGEX "/tests/(mpi|faults)/")  # their 
 add_executable(rayonet_tests ${RAYONET_TEST_SOURCES})
 target_link_libraries(rayonet_tests PRIVATE rayonet_lib GTest::gtest GTest::gtest_main)
 target_include_directories(rayonet_tests PRIVATE "${CMAKE_CURRENT_SOURCE_DIR}/..")
-target_compile_definitions(rayonet_tests PRIVATE RAYONET_SOURCE_DIR="${CMAKE_SOURCE_DIR}")
+target_compile_definitions(rayonet_tests PRIVATE RAYONET_SOURCE_DIR="${CMAKE_SOURCE_DIR}"
+                                                 "RAYONET_TOOL=\"$<TARGET_FILE:rayonet>\"")
+add_dependencies(rayonet_tests rayonet)  # the build-worker tests run the tool
 rayonet_set_warnings(rayonet_tests)
 
 # Writable caches inside the build tree: PoCL cannot enumerate devices without one. rayonet

@@ -33,5 +33,8 @@ void add_import_command(CLI::App& app, const GlobalOptions& global);
 void add_plot_command(CLI::App& app, const GlobalOptions& global);
 void add_eval_command(CLI::App& app, const GlobalOptions& global);
 void add_tune_command(CLI::App& app, const GlobalOptions& global);
+// The hidden `build-worker` subcommand, and naming this executable as the worker command.
+void add_build_worker_command(CLI::App& app);
+void use_this_tool_as_build_worker();
 
 }  // namespace rayonet::tools

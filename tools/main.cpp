@@ -29,6 +29,8 @@ int main(int argc, char** argv) {
   rayonet::tools::add_eval_command(app, global);
   rayonet::tools::add_bench_command(app, global);
   rayonet::tools::add_tune_command(app, global);
+  rayonet::tools::add_build_worker_command(app);
+  rayonet::tools::use_this_tool_as_build_worker();
   for (CLI::App* sub : app.get_subcommands({})) sub->fallthrough();
 
   try {
