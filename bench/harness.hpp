@@ -42,6 +42,9 @@ double median(std::vector<double> v);
 // fn must finish its device work before it returns (call ctx.finish()).
 Timing time_median(const std::function<void()>& fn, const BenchOptions& options);
 
+// The device's fp32 FMA rate in GFLOP/s (kernels/fma_peak.cl): the ceiling of every kernel.
+double fma_peak_gflops(Context& ctx, const BenchOptions& options);
+
 // Each group of benchmarks is a function that returns its rows.
 std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& options);
 std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& options);

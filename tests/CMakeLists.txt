@@ -34,6 +34,8 @@ add_test(NAME cli.devices_bad_selector_exit COMMAND rayonet devices --device nos
 set_tests_properties(cli.devices_bad_selector_exit PROPERTIES WILL_FAIL TRUE)
 add_test(NAME cli.selftest COMMAND rayonet selftest)
 add_test(NAME cli.bench_model_quick COMMAND sh -c "$<TARGET_FILE:rayonet> bench model --quick --skip-stats --json | python3 -m json.tool > /dev/null")
+# bench kernels --quick: the tool's JSON, with the device's measured FMA peak in it.
+add_test(NAME cli.bench_kernels_quick COMMAND sh -c "$<TARGET_FILE:rayonet> bench kernels --quick --json | python3 -c 'import json, sys; d = json.load(sys.stdin); assert d[\"fma_peak_gflops\"] > 0 and d[\"results\"], d'")
 # --image: the forward runs that image, not the random one, so the share of zeros skipped
 # (which depends on the activations) must change.
 add_test(NAME cli.bench_model_image
@@ -43,7 +45,7 @@ add_test(NAME cli.bench_model_image
            echo "random: $random" && echo "image: $image" && test "$random" != "$image"]=]
          sh $<TARGET_FILE:rayonet> ${PROJECT_SOURCE_DIR}/examples/images/chair.png)
 set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
-                     cli.bench_model_quick cli.bench_model_image
+                     cli.bench_model_quick cli.bench_kernels_quick cli.bench_model_image
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
 set_property(TEST cli.devices_bad_selector APPEND PROPERTY ENVIRONMENT "RAYONET_DEVICE=nosuch")
 

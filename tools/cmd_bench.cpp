@@ -1,5 +1,6 @@
 // rayonet bench kernels [--json] [--quick]: GFLOP/s of our kernels next to OpenBLAS on the
-// same shapes, as medians of repeated runs in this one process.
+// same shapes, as medians of repeated runs in this one process, each also as a share of the
+// device's measured fp32 FMA peak.
 // rayonet bench data --data DIR: how fast the scheduler delivers training batches (no device).
 // rayonet bench train --data DIR [--batch B]: training step time and its breakdown.
 // rayonet bench model: whole-network time on synthetic inputs (tools/cmd_bench_model.cpp).
@@ -43,6 +44,8 @@ void run_kernels(const GlobalOptions& global, const BenchArgs& args) {
       if (group.rfind(o, 0) == 0) return true;
     return false;
   };
+  const double peak = bench::fma_peak_gflops(ctx, options);
+  const auto share_of_peak = [peak](double gflops) { return peak > 0 ? gflops / peak : 0.0; };
   std::vector<bench::BenchResult> rows;
   if (wanted("gemm"))
     for (auto& r : bench::gemm_benchmarks(ctx, options)) rows.push_back(r);
@@ -53,7 +56,8 @@ void run_kernels(const GlobalOptions& global, const BenchArgs& args) {
     nlohmann::json out = {{"rayonet_version", RAYONET_VERSION},
                           {"device", ctx.device().name},
                           {"repeats", options.repeats},
-                          {"reference_threads", bench::reference_threads()}};
+                          {"reference_threads", bench::reference_threads()},
+                          {"fma_peak_gflops", peak}};
     out["results"] = nlohmann::json::array();
     for (const auto& r : rows)
       out["results"].push_back({{"group", r.group},
@@ -65,17 +69,21 @@ void run_kernels(const GlobalOptions& global, const BenchArgs& args) {
                                 {"reference", r.reference},
                                 {"reference_ms", r.reference_ms},
                                 {"reference_gflops", r.reference_gflops()},
-                                {"ratio_of_reference", r.reference_ms > 0 ? r.reference_ms / r.ours_ms : 0.0}});
+                                {"ratio_of_reference", r.reference_ms > 0 ? r.reference_ms / r.ours_ms : 0.0},
+                                {"share_of_peak", share_of_peak(r.ours_gflops())},
+                                {"reference_share_of_peak", share_of_peak(r.reference_gflops())}});
     std::cout << out.dump(2) << "\n";
     return;
   }
-  std::printf("device: %s; reference: OpenBLAS with %d threads; medians of %d runs\n", ctx.device().name.c_str(),
-              bench::reference_threads(), options.repeats);
-  std::printf("%-16s %-44s %10s %9s %8s %10s %9s %7s\n", "group", "case", "ms", "GFLOP/s", "spread", "ref ms",
-              "ref GF/s", "ours/ref");
+  std::printf("device: %s; fp32 FMA peak %.1f GFLOP/s (kernels/fma_peak.cl); reference: OpenBLAS with %d threads; "
+              "medians of %d runs\n",
+              ctx.device().name.c_str(), peak, bench::reference_threads(), options.repeats);
+  std::printf("%-16s %-44s %10s %9s %6s %8s %10s %9s %6s %7s\n", "group", "case", "ms", "GFLOP/s", "peak", "spread",
+              "ref ms", "ref GF/s", "peak", "ours/ref");
   for (const auto& r : rows)
-    std::printf("%-16s %-44s %10.3f %9.1f %7.0f%% %10.3f %9.1f %6.0f%%\n", r.group.c_str(), r.name.c_str(), r.ours_ms,
-                r.ours_gflops(), 100 * r.ours_spread, r.reference_ms, r.reference_gflops(), 100 * r.ratio());
+    std::printf("%-16s %-44s %10.3f %9.1f %5.0f%% %7.0f%% %10.3f %9.1f %5.0f%% %6.0f%%\n", r.group.c_str(),
+                r.name.c_str(), r.ours_ms, r.ours_gflops(), 100 * share_of_peak(r.ours_gflops()), 100 * r.ours_spread,
+                r.reference_ms, r.reference_gflops(), 100 * share_of_peak(r.reference_gflops()), 100 * r.ratio());
 }
 
 struct DataBenchArgs {
