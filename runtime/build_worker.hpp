@@ -1,7 +1,8 @@
 // Compiling programs in helper processes. PoCL compiles one program at a time per process
 // (its LLVM layer is behind one lock), so threads cannot spread a first run's compiles over
 // the cores; processes can. An application that can serve as a worker names the command
-// that starts one (the rayonet tool runs itself as `rayonet build-worker`); without one,
+// that starts one (the rayonet tool runs itself as `rayonet build-worker`, the Python package
+// its interpreter; include/rayonet/rayonet.hpp declares these for applications); without one,
 // ProgramCache::prebuild compiles on threads. A worker compiles into the disk cache the
 // parent then loads from, so workers need the disk cache on.
 #pragma once

@@ -72,6 +72,17 @@ struct Device {
 // $RAYONET_DEVICE matches no device.
 std::vector<Device> devices();
 
+// Compiling on every core. A first run compiles its OpenCL programs up front, one per core at
+// a time; PoCL compiles one program at a time per process, so that takes worker processes.
+// `command` (a program, then its arguments) starts one: the device index and the cache folder
+// are appended, and the process must exit with serve_build_requests(index, folder). Empty, the
+// default, compiles on threads instead. The rayonet tool names itself (`rayonet
+// build-worker`), the Python package its interpreter. Set it before the first Reconstructor
+// or Trainer.
+void set_build_worker_command(std::vector<std::string> command);
+const std::vector<std::string>& build_worker_command();
+int serve_build_requests(int device_index, const std::string& cache_dir);
+
 // Called after each ray batch with the rays done so far and the rays in all.
 using ProgressCallback = std::function<void(std::int64_t done, std::int64_t total)>;
 

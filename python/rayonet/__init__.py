@@ -11,6 +11,7 @@ C++ errors are raised as rayonet.Error (a RuntimeError) with the library's messa
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 from typing import Callable, List, Optional, Sequence, Union
 
@@ -23,6 +24,15 @@ __all__ = ["Cutout", "Error", "Reconstruction", "Reconstructor", "TrainProgress"
            "default_model_path", "devices"]
 
 Error.__module__ = __name__  # shown as rayonet.Error in tracebacks
+
+# A first run compiles its OpenCL programs on every core through worker processes (PoCL
+# compiles one program at a time per process): this interpreter running rayonet._build_worker,
+# found through the folder this package was imported from.
+if sys.executable:
+    _rayonet._set_build_worker_command([
+        sys.executable, "-c",
+        f"import sys; sys.path.insert(0, {str(Path(__file__).resolve().parent.parent)!r}); "
+        "from rayonet._build_worker import main; sys.exit(main(sys.argv[1:]))"])
 
 PathLike = Union[str, "os.PathLike[str]"]
 

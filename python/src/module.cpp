@@ -61,6 +61,11 @@ NB_MODULE(_rayonet, m) {
 
   m.def("default_model_path", &rayonet::default_model_path, "first_dirs"_a = std::vector<std::string>{});
   m.def("devices", &devices);
+  m.def("_set_build_worker_command", &rayonet::set_build_worker_command, "command"_a);
+  m.def("_build_worker_command", &rayonet::build_worker_command);
+  // Releases the GIL: a worker process does nothing else while it serves.
+  m.def("_serve_build_requests", &rayonet::serve_build_requests, "device_index"_a, "cache_dir"_a,
+        nb::call_guard<nb::gil_scoped_release>());
 
   nb::enum_<rayonet::Cutout>(m, "Cutout")
       .value("none", rayonet::Cutout::None)
