@@ -3,10 +3,13 @@
 #pragma once
 
 #include <gtest/gtest.h>
+#include <unistd.h>
 
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
+#include <filesystem>
 #include <optional>
 #include <random>
 #include <string>
@@ -25,6 +28,17 @@ namespace rayonet::testing {
 inline Context& device() {
   static Context* ctx = new Context;
   return *ctx;
+}
+
+// A unique, empty folder under the system temp dir (the caller removes it).
+inline std::string fresh_temp_dir(const std::string& name) {
+  namespace fs = std::filesystem;
+  const fs::path dir = fs::temp_directory_path() /
+                       ("rayonet-test-" + name + "-" + std::to_string(::getpid()) + "-" +
+                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
+  fs::remove_all(dir);
+  fs::create_directories(dir);
+  return dir.string();
 }
 
 // Sets an environment variable (or unsets it, for nullopt) for one scope, restoring it after.

@@ -1,7 +1,6 @@
 // ProgramCache::prebuild with worker processes: the rayonet tool compiles into the disk cache,
 // the parent loads those binaries and they run; a worker that cannot start or dies leaves
 // the work to the parent, and a program that fails to compile still reports its log.
-#include <chrono>
 #include <filesystem>
 #include <thread>
 
@@ -20,15 +19,6 @@ struct WorkerCommand {
   explicit WorkerCommand(std::vector<std::string> command) { set_build_worker_command(std::move(command)); }
   ~WorkerCommand() { set_build_worker_command({}); }
 };
-
-std::string fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("rayonet-test-" + name + "-" + std::to_string(::getpid()) + "-" +
-                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
 
 const std::vector<ProgramRequest> kRequests = {{"selftest.cl", ""},
                                                {"pool.cl", "-DPOOL_K=2 -DPOOL_STRIDE=2 -DPOOL_PAD=0"},
@@ -57,7 +47,7 @@ void expect_built_and_runnable(Context& ctx) {
 TEST(BuildWorker, PrebuildSpreadsProgramsOverWorkerProcesses) {
   if (!several_cores()) GTEST_SKIP() << "one core: prebuild starts no workers";
   WorkerCommand command({RAYONET_TOOL, "build-worker"});
-  const std::string dir = fresh_dir("workers");
+  const std::string dir = testing::fresh_temp_dir("workers");
   {
     Context ctx("", ContextOptions{dir, false});
     ctx.programs().prebuild(kRequests);
@@ -75,7 +65,7 @@ TEST(BuildWorker, WorkersThatCannotStartOrDieLeaveTheWorkToThisProcess) {
         std::vector<std::string>{"/bin/sh", "-c", "exit 0"}}) {
     SCOPED_TRACE(cmd[0]);
     WorkerCommand command(cmd);
-    const std::string dir = fresh_dir("dead-workers");
+    const std::string dir = testing::fresh_temp_dir("dead-workers");
     {
       Context ctx("", ContextOptions{dir, false});
       ctx.programs().prebuild(kRequests);
@@ -88,7 +78,7 @@ TEST(BuildWorker, WorkersThatCannotStartOrDieLeaveTheWorkToThisProcess) {
 
 TEST(BuildWorker, AProgramThatFailsInAWorkerReportsTheCompilerLog) {
   WorkerCommand command({RAYONET_TOOL, "build-worker"});
-  const std::string dir = fresh_dir("worker-error");
+  const std::string dir = testing::fresh_temp_dir("worker-error");
   {
     Context ctx("", ContextOptions{dir, false});
     const std::vector<ProgramRequest> broken = {{"pool.cl", "-DPOOL_K=undeclared_size_a -DPOOL_STRIDE=1 -DPOOL_PAD=0"},

@@ -1,4 +1,3 @@
-#include <chrono>
 #include <filesystem>
 #include <fstream>
 
@@ -9,16 +8,6 @@ namespace rayonet {
 
 namespace fs = std::filesystem;
 
-// A unique, empty folder for a test's disk cache.
-static std::string fresh_dir(const std::string& name) {
-  const fs::path dir = fs::temp_directory_path() /
-                       ("rayonet-test-" + name + "-" + std::to_string(::getpid()) + "-" +
-                        std::to_string(std::chrono::steady_clock::now().time_since_epoch().count()));
-  fs::remove_all(dir);
-  fs::create_directories(dir);
-  return dir.string();
-}
-
 static const char* kAddOne = "__kernel void add_one(__global float* x) { x[get_global_id(0)] += ONE; }\n";
 
 static void run_add_one(Context& ctx, cl_kernel k) {
@@ -28,7 +17,7 @@ static void run_add_one(Context& ctx, cl_kernel k) {
 }
 
 TEST(ProgramCache, SecondBuildHitsTheMemoryCache) {
-  const std::string dir = fresh_dir("mem");
+  const std::string dir = testing::fresh_temp_dir("mem");
   Context ctx("", ContextOptions{dir, false});
   cl_kernel k1 = ctx.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
   cl_kernel k2 = ctx.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
@@ -44,7 +33,7 @@ TEST(ProgramCache, SecondBuildHitsTheMemoryCache) {
 }
 
 TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
-  const std::string dir = fresh_dir("disk");
+  const std::string dir = testing::fresh_temp_dir("disk");
   {
     Context first("", ContextOptions{dir, false});
     first.programs().kernel_from_source("add_one", kAddOne, "add_one", "-DONE=1.0f");
@@ -64,7 +53,7 @@ TEST(ProgramCache, NewContextLoadsTheBinaryFromDisk) {
 }
 
 TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
-  const std::string dir = fresh_dir("prebuild");
+  const std::string dir = testing::fresh_temp_dir("prebuild");
   const std::vector<ProgramRequest> requests = {{"selftest.cl", ""},
                                                 {"pool.cl", "-DPOOL_K=2 -DPOOL_STRIDE=2 -DPOOL_PAD=0"},
                                                 {"selftest.cl", ""},
@@ -94,7 +83,7 @@ TEST(ProgramCache, PrebuildCompilesDistinctProgramsOnceAndStoresThem) {
 }
 
 TEST(ProgramCache, CorruptDiskEntryIsRebuiltNotCrashedOn) {
-  const std::string dir = fresh_dir("corrupt");
+  const std::string dir = testing::fresh_temp_dir("corrupt");
   std::string path;
   {
     Context first("", ContextOptions{dir, false});
@@ -172,7 +161,7 @@ TEST(KernelSources, EmbeddedAndOverriddenSourcesWithIncludes) {
   EXPECT_NE(kernel_source("selftest.cl").find("__kernel void saxpy"), std::string::npos);
   EXPECT_THROW(kernel_source("no_such_file.cl"), Error);
 
-  const std::string dir = fresh_dir("src");
+  const std::string dir = testing::fresh_temp_dir("src");
   std::ofstream(dir + "/common.cl") << "#define TWO 2.0f\n";
   std::ofstream(dir + "/main.cl") << "#include \"common.cl\"\n#include \"common.cl\"\n__kernel void k() {}\n";
   setenv("RAYONET_KERNEL_DIR", dir.c_str(), 1);
