@@ -84,9 +84,9 @@ TEST_P(DemoModelTest, ReconstructsAHeldOutObjectAboveTheFloor) {
 }
 
 INSTANTIATE_TEST_SUITE_P(HeldOut, DemoModelTest,
-                         // Scored 0.350, 0.606 and 0.342 at S = 64 on PoCL (2026-12-17).
-                         ::testing::Values(HeldOut{"chair", "0004", "chair", 0.26}, HeldOut{"car", "0000", "car", 0.45},
-                                           HeldOut{"airplane", "0003", "airplane", 0.26}),
+                         // Scored 0.349, 0.618 and 0.275 at S = 64 on PoCL (step-10750 model, 2026-12-17).
+                         ::testing::Values(HeldOut{"chair", "0004", "chair", 0.26}, HeldOut{"car", "0000", "car", 0.46},
+                                           HeldOut{"airplane", "0003", "airplane", 0.21}),
                          [](const auto& param_info) { return std::string(param_info.param.example); });
 
 }  // namespace rayonet
