@@ -12,7 +12,7 @@
 #include <iostream>
 #include <string>
 
-#include "runtime/cl_error.hpp"
+#include "runtime/context.hpp"
 #include "runtime/kernel_sources.hpp"
 
 extern char** environ;
@@ -106,14 +106,7 @@ bool BuildWorker::compile(const ProgramRequest& request) {
 
 int serve_build_requests(int device_index, const std::string& disk_dir) {
   try {
-    const DeviceInfo device = select_device(std::to_string(device_index));
-    const cl_context_properties props[] = {CL_CONTEXT_PLATFORM,
-                                           reinterpret_cast<cl_context_properties>(device.platform), 0};
-    cl_int err = CL_SUCCESS;
-    cl_context context = clCreateContext(props, 1, &device.id, nullptr, nullptr, &err);
-    RAYONET_CL_CHECK(err);
-    ProgramCache cache(context, device, disk_dir);
-    clReleaseContext(context);  // the cache holds its own reference
+    Context ctx(select_device(std::to_string(device_index)), ContextOptions{disk_dir, false});
     std::string line;
     while (std::getline(std::cin, line)) {
       const std::size_t tab = line.find('\t');
@@ -121,7 +114,7 @@ int serve_build_requests(int device_index, const std::string& disk_dir) {
       if (ok) {
         try {
           const std::string source_name = line.substr(0, tab);
-          cache.program(source_name, kernel_source(source_name), line.substr(tab + 1));
+          ctx.programs().program(source_name, kernel_source(source_name), line.substr(tab + 1));
         } catch (const std::exception&) {
           ok = false;  // the parent compiles it again and reports the error
         }
