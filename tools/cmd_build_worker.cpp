@@ -4,6 +4,7 @@
 
 #include <climits>
 #include <cstdlib>
+#include <memory>
 #include <string>
 
 #include "runtime/build_worker.hpp"
@@ -14,11 +15,11 @@ namespace rayonet::tools {
 void add_build_worker_command(CLI::App& app) {
   CLI::App* cmd = app.add_subcommand("build-worker", "Compile OpenCL programs sent on stdin (used by rayonet itself)");
   cmd->group("");  // hidden from --help
-  static int device_index = 0;
-  static std::string disk_dir;
-  cmd->add_option("device_index", device_index)->required();
-  cmd->add_option("cache_dir", disk_dir)->required();
-  cmd->callback([] { std::exit(serve_build_requests(device_index, disk_dir)); });
+  auto device_index = std::make_shared<int>(0);
+  auto disk_dir = std::make_shared<std::string>();
+  cmd->add_option("device_index", *device_index)->required();
+  cmd->add_option("cache_dir", *disk_dir)->required();
+  cmd->callback([device_index, disk_dir] { std::exit(serve_build_requests(*device_index, *disk_dir)); });
 }
 
 void use_this_tool_as_build_worker() {
