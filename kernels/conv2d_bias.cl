@@ -4,17 +4,20 @@
 //   conv2d_bias_grad: db[c] = sum over n, p of dy[n][c][p], one work-group per channel, in a
 //                     fixed order: no atomics, bitwise-reproducible results.
 
+#include "vector_io.cl"
+
 #ifndef BIAS_GRAD_LOCAL
 #define BIAS_GRAD_LOCAL 64  // work-group size of conv2d_bias_grad; a power of two
 #endif
 
+// Work-item (b, c, n) fills pixels [VEC * b, VEC * b + VEC) of channel c of image n (vector_io.cl).
 __kernel void conv2d_bias_fill(const int C, const int P, __global const float* bias, const int bias_off,
                                __global float* y, const int y_off) {
-  const int p = get_global_id(0);
+  const int p0 = get_global_id(0) * VEC;
   const int c = get_global_id(1);
   const int n = get_global_id(2);
-  if (p >= P || c >= C) return;
-  y[y_off + (n * C + c) * P + p] = bias[bias_off + c];
+  if (p0 >= P || c >= C) return;
+  store_vec((floatV)bias[bias_off + c], y + y_off + (n * C + c) * P + p0, P - p0);
 }
 
 // Each lane sums every BIAS_GRAD_LOCAL-th value of the channel, then a tree reduction in local memory.

@@ -216,21 +216,24 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 
 // Copies op(B) of every batch into panels: panel p holds columns [p * TN, (p + 1) * TN) as
 // K rows of TN floats, zero past N, so gemm_tiled reads TN contiguous floats per k step.
+// Work-item (v, k, batch) writes the 16 columns [16 * v, 16 * v + 16) of row k: one vector
+// store (and, for a B that is not transposed and holds all 16, one vector load).
 __kernel void gemm_pack_b(const int N, const int K, __global const float* B, const int b_off, const int ldb,
                           const int stride_b, __global float* P, const int panel_stride, const int stride_p) {
-  const int n = get_global_id(0);
+  const int n0 = 16 * get_global_id(0);
   const int k = get_global_id(1);
   const int batch = get_global_id(2);
   if (k >= K) return;
-  float v = 0.0f;
-  if (n < N) {
+  __global const float* b = B + b_off + batch * stride_b;
+  float16 v;
 #if TRANS_B
-    v = B[b_off + batch * stride_b + n * ldb + k];
+  float t[16];
+  for (int x = 0; x < 16; ++x) t[x] = n0 + x < N ? b[(n0 + x) * ldb + k] : 0.0f;
+  v = vload16(0, t);
 #else
-    v = B[b_off + batch * stride_b + k * ldb + n];
+  v = load_columns(b + k * ldb, n0, N);
 #endif
-  }
-  P[batch * stride_p + (n / TN) * panel_stride + k * TN + n % TN] = v;
+  vstore16(v, 0, P + batch * stride_p + (n0 / TN) * panel_stride + k * TN + n0 % TN);
 }
 
 // Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C) for 16 columns

@@ -3,7 +3,7 @@
 // VEC neighbouring floats; a run of floats that ends inside a vector is read and written
 // lane by lane, so nothing past its end is touched.
 #ifndef VEC
-#define VEC 8
+#define VEC 8  // the host's kVectorFloats (core/ops/vector_items.hpp) for kernels built without -DVEC
 #endif
 #define CAT_(a, b) a##b
 #define CAT(a, b) CAT_(a, b)

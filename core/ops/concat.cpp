@@ -3,6 +3,7 @@
 #include <string>
 
 #include "core/ops/kernel_args.hpp"
+#include "core/ops/vector_items.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -49,8 +50,8 @@ Layout check(const char* op, const std::vector<Tensor>& parts, const Tensor& who
 
 void copy_block(Context& ctx, std::int64_t rows, std::int64_t cols, const Tensor& src, std::int64_t src_off,
                 std::int64_t src_ld, const Tensor& dst, std::int64_t dst_off, std::int64_t dst_ld) {
-  launch(ctx, ctx.kernel("concat.cl", "copy_block"), {static_cast<std::size_t>(cols), static_cast<std::size_t>(rows)},
-         {64, 1},
+  launch(ctx, ctx.kernel("concat.cl", "copy_block"),
+         {static_cast<std::size_t>(vector_items(cols)), static_cast<std::size_t>(rows)}, {8, 8},
          KernelArgs()
              .arg("rows", rows)
              .arg("cols", cols)

@@ -8,6 +8,7 @@
 #include "core/ops/int_cast.hpp"
 #include "core/ops/kernel_args.hpp"
 #include "core/ops/nchw_checks.hpp"
+#include "core/ops/vector_items.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -117,7 +118,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
     fill.bias = operand(*bias);
     fill.y = operand(y);
     launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
-           {to_size(g.p()), to_size(g.cout), to_size(g.n)}, {kLocal, 1, 1}, fill.list());
+           {to_size(vector_items(g.p())), to_size(g.cout), to_size(g.n)}, {8, 8, 1}, fill.list());
     s.beta = 1.0f;
   }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};

@@ -122,7 +122,8 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   args.panel_stride = panel_stride;
   args.stride_p = stride_p;
   cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(variant(s, vecs)).options);
-  launch(ctx, pack, {to_size(panels * tile_n), to_size(s.k), to_size(batch)}, {to_size(tile_n), 1, 1}, args.list());
+  // One work-item per 16 columns of a row of op(B).
+  launch(ctx, pack, {to_size(panels * vecs), to_size(s.k), to_size(batch)}, {to_size(vecs), 8, 1}, args.list());
   return out;
 }
 

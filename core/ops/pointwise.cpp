@@ -3,6 +3,7 @@
 #include <string>
 
 #include "core/ops/kernel_args.hpp"
+#include "core/ops/vector_items.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -21,7 +22,7 @@ void check_same(const char* op, const Tensor& a, const char* a_name, const Tenso
                 shape_string(b.shape()));
 }
 
-std::size_t global(const Tensor& t) { return static_cast<std::size_t>(t.numel()); }
+std::size_t global(const Tensor& t) { return static_cast<std::size_t>(vector_items(t.numel())); }
 
 }  // namespace
 

@@ -5,6 +5,7 @@
 
 #include "core/ops/int_cast.hpp"
 #include "core/ops/kernel_args.hpp"
+#include "core/ops/vector_items.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -55,7 +56,7 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   for (std::size_t i = 0; i < xs.size(); ++i) {
     const Sizes& s = sizes[i];
     rows[i] = {s.in_h, scale(s.in_h, s.out_h), Tensor::empty(ctx, {xs[i].dim(0), xs[i].dim(1), s.in_h, s.out_w})};
-    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(s.out_w), z(s.in_h), planes(y)}, {16, 4, 1},
+    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(vector_items(s.out_w)), z(s.in_h), planes(y)}, {4, 16, 1},
            KernelArgs()
                .arg("in_h", s.in_h)
                .arg("in_w", s.in_w)
@@ -67,8 +68,8 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   }
   for (std::size_t i = xs.size(); i < 3; ++i) rows[i] = {0, 0.0f, rows[0].t};  // absent: 0 rows, skipped
   // y pass, the three sums in one pass over y.
-  launch(ctx, ctx.kernel("upsample.cl", "upsample_columns_accumulate3"), {z(o.out_w), z(o.out_h), planes(y)},
-         {16, 4, 1},
+  launch(ctx, ctx.kernel("upsample.cl", "upsample_columns_accumulate3"),
+         {z(vector_items(o.out_w)), z(o.out_h), planes(y)}, {4, 16, 1},
          KernelArgs()
              .arg("out_h", o.out_h)
              .arg("out_w", o.out_w)
