@@ -27,6 +27,12 @@ std::string cache_dir() {
 }
 
 void prepare_opencl_environment() {
+  // PoCL compiles every kernel a second time at its first launch with each work-group size,
+  // unless told to run the generic work-group function that clBuildProgram already compiled:
+  // those compiles were most of a first run (docs/BENCHMARKS.md#first-run), and the kernels
+  // give each work-item explicit vectors, so they run as fast without. PoCL reads the variable
+  // once, at its first launch; a value the user set is kept.
+  setenv("POCL_WORK_GROUP_SPECIALIZATION", "0", 0);
   if (env_or_null("POCL_CACHE_DIR")) return;
   std::error_code ec;
   fs::path dir = fs::path(cache_dir()) / "pocl";

@@ -43,8 +43,10 @@ std::vector<DeviceInfo> list_devices();
 // A selector that matches nothing throws Error listing the devices that exist.
 DeviceInfo select_device(const std::string& selector = "");
 
-// Before the first OpenCL call: PoCL fails to enumerate devices when its kernel cache folder
-// is not writable, so point POCL_CACHE_DIR at rayonet's own cache when the user set none.
+// Before the first OpenCL call, PoCL's settings where the user set none: POCL_CACHE_DIR at
+// rayonet's own cache (PoCL fails to enumerate devices when its cache folder is not
+// writable), and POCL_WORK_GROUP_SPECIALIZATION=0 (no second compile of each kernel at its
+// first launch).
 void prepare_opencl_environment();
 
 // rayonet's cache folder: $RAYONET_CACHE_DIR, else $XDG_CACHE_HOME/rayonet, else

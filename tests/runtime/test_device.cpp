@@ -1,6 +1,9 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <fstream>
+#include <iterator>
+#include <string>
 
 #include "runtime/device.hpp"
 #include "runtime/cl_error.hpp"
@@ -20,6 +23,34 @@ TEST(Device, ListsAtLeastOneDeviceWithSaneProperties) {
     EXPECT_GE(d.opencl_c_major, 1);
     EXPECT_EQ(d.opencl_c_version.rfind("OpenCL C ", 0), 0u) << d.opencl_c_version;
   }
+}
+
+// Whether this process started with `name` in its environment (/proc/self/environ), and its value.
+static bool initial_environment_has(const std::string& name, std::string& value) {
+  std::ifstream in("/proc/self/environ", std::ios::binary);
+  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  for (std::size_t at = 0; at < all.size();) {
+    const std::size_t end = all.find('\0', at);
+    const std::string entry = all.substr(at, end == std::string::npos ? std::string::npos : end - at);
+    if (entry.rfind(name + "=", 0) == 0) {
+      value = entry.substr(name.size() + 1);
+      return true;
+    }
+    if (end == std::string::npos) break;
+    at = end + 1;
+  }
+  return false;
+}
+
+TEST(Device, TurnsOffPoclWorkGroupSpecialisationUnlessTheUserSetIt) {
+  list_devices();
+  const char* now = std::getenv("POCL_WORK_GROUP_SPECIALIZATION");
+  ASSERT_NE(now, nullptr);
+  std::string at_start;
+  if (initial_environment_has("POCL_WORK_GROUP_SPECIALIZATION", at_start))
+    EXPECT_EQ(now, at_start);  // the user's choice is kept
+  else
+    EXPECT_STREQ(now, "0");
 }
 
 TEST(Device, SelectsByIndexTypeAndName) {
