@@ -32,7 +32,9 @@ __kernel void add(const int n, __global const float* a, const int a_off, __globa
 __kernel void axpy(const int n, const float alpha, __global const float* x, const int x_off, __global float* y,
                    const int y_off) {
   const int i = get_global_id(0) * VEC;
-  if (i < n) store_vec(fma((floatV)alpha, load_vec(x + x_off + i, n - i), load_vec(y + y_off + i, n - i)), y + y_off + i, n - i);
+  if (i >= n) return;
+  const floatV v = fma((floatV)alpha, load_vec(x + x_off + i, n - i), load_vec(y + y_off + i, n - i));
+  store_vec(v, y + y_off + i, n - i);
 }
 
 // y = alpha * x

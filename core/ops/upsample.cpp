@@ -56,7 +56,8 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   for (std::size_t i = 0; i < xs.size(); ++i) {
     const Sizes& s = sizes[i];
     rows[i] = {s.in_h, scale(s.in_h, s.out_h), Tensor::empty(ctx, {xs[i].dim(0), xs[i].dim(1), s.in_h, s.out_w})};
-    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(vector_items(s.out_w)), z(s.in_h), planes(y)}, {4, 16, 1},
+    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(vector_items(s.out_w)), z(s.in_h), planes(y)},
+           {4, 16, 1},
            KernelArgs()
                .arg("in_h", s.in_h)
                .arg("in_w", s.in_w)

@@ -2,7 +2,6 @@
 
 #include <cstdlib>
 #include <fstream>
-#include <iterator>
 #include <string>
 
 #include "runtime/device.hpp"
@@ -28,16 +27,11 @@ TEST(Device, ListsAtLeastOneDeviceWithSaneProperties) {
 // Whether this process started with `name` in its environment (/proc/self/environ), and its value.
 static bool initial_environment_has(const std::string& name, std::string& value) {
   std::ifstream in("/proc/self/environ", std::ios::binary);
-  const std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
-  for (std::size_t at = 0; at < all.size();) {
-    const std::size_t end = all.find('\0', at);
-    const std::string entry = all.substr(at, end == std::string::npos ? std::string::npos : end - at);
+  for (std::string entry; std::getline(in, entry, '\0');) {
     if (entry.rfind(name + "=", 0) == 0) {
       value = entry.substr(name.size() + 1);
       return true;
     }
-    if (end == std::string::npos) break;
-    at = end + 1;
   }
   return false;
 }
