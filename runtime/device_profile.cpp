@@ -31,6 +31,8 @@ constexpr Parameter kParameters[] = {
     {"gemm_kwg", &DeviceProfile::gemm_kwg},
     {"gemm_mdimc", &DeviceProfile::gemm_mdimc},
     {"gemm_ndimc", &DeviceProfile::gemm_ndimc},
+    {"gemm_panel_group_max_k", &DeviceProfile::gemm_panel_group_max_k},
+    {"gemm_panel_group_min_b_kib", &DeviceProfile::gemm_panel_group_min_b_kib},
     {"norm_vec", &DeviceProfile::norm_vec},
     {"norm_rows_per_item", &DeviceProfile::norm_rows_per_item},
     {"norm_tile", &DeviceProfile::norm_tile},
@@ -120,6 +122,8 @@ DeviceProfile gpu_profile(const DeviceInfo& device) {
   DeviceProfile p;
   p.device_class = "gpu";
   p.gemm_local = 1;
+  // Products with masks still run gemm_tiled; its groups stay along N here (not measured on a GPU).
+  p.gemm_panel_group_max_k = p.gemm_panel_group_min_b_kib = 0;
   // 16 x 16 groups computing 64 x 64 tiles (4 x 4 per work-item) with K in steps of 16: 8 KiB
   // of __local memory. Smaller devices get 8 x 8 groups and 32 x 32 tiles (4 KiB).
   const bool small = (device.max_work_group_size != 0 && device.max_work_group_size < 256) ||

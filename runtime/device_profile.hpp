@@ -23,6 +23,12 @@ struct DeviceProfile {
   // NDIMC x MDIMC work-items, KWG values of K at a time in __local memory.
   int gemm_local = 0;
   int gemm_mwg = 64, gemm_nwg = 64, gemm_kwg = 16, gemm_mdimc = 16, gemm_ndimc = 16;
+  // gemm_tiled's work-groups of 8: along N by default (8 panels of op(B) against one row tile
+  // of A, which stays in L1), along M (8 row tiles against one panel: a panel group) for a
+  // product whose depth per split is at most gemm_panel_group_max_k (a panel that deep stays
+  // in L1) or whose op(B) takes more than gemm_panel_group_min_b_kib KiB (it would not stay in
+  // L2 from one row tile to the next). 0 turns a test off. Work-group shapes change no result.
+  int gemm_panel_group_max_k = 320, gemm_panel_group_min_b_kib = 1536;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
   int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;
@@ -43,7 +49,7 @@ struct DeviceProfile {
   void check(const DeviceInfo& device, const std::string& where) const;
 };
 
-// The built-in profiles. cpu_profile's parameters are the ones each kernel had before
+// The built-in profiles. cpu_profile's build options are the ones each kernel had before
 // profiles existed; gpu_profile picks 16 x 16 work-groups, or 8 x 8 when the device's group
 // or __local limits are smaller.
 DeviceProfile cpu_profile();

@@ -33,9 +33,10 @@ void check_ref(const MatrixRef& r, const char* name, std::int64_t rows, std::int
 }
 
 // gemm_tiled computes a kTileM x (16 * vecs) tile of C per work-item; vecs is 2 unless N
-// fits one float16. Groups of kGroupX work-items share their rows of A, which stay in L1.
+// fits one float16. Groups of kGroup work-items share a row tile of A or a panel of op(B)
+// (panel_groups).
 constexpr int kTileM = 8;
-constexpr int kGroupX = 8;
+constexpr int kGroup = 8;
 constexpr std::int64_t kFullTileWidth = 16 * 2;  // columns of a tile at two float16 vectors (N > 16)
 // A nonzero mask word covers one tile: the work-item that stores the tile writes its word,
 // and a product reading A's mask skips a row tile's zero columns a word at a time.
@@ -156,6 +157,18 @@ void check_a_mask(const NonzeroMask* mask, const GemmShape& s, std::int64_t batc
                 std::to_string(s.k) + (batch != 1 ? " in a batch" : ""));
 }
 
+// Whether gemm_tiled's groups run along M, sharing a panel of op(B), for a product of N
+// columns summing `depth` values of K per work-item (the profile's rule, device_profile.hpp).
+// A group's work-items run one after another on one core, so the operand they share is read
+// from memory once per group. Measured on PoCL (2-core Xeon, AVX-512): conv1 and layer1
+// forward products (N = 12544 and 3136) 0.6-0.66x the time of groups along N, the
+// 65536 x 256 x 256 products 0.91-0.97x; a layer3 forward (N = 196, K = 2304) was slower.
+bool panel_groups(const DeviceProfile& p, std::int64_t n, std::int64_t depth) {
+  const std::int64_t b_bytes = n * depth * static_cast<std::int64_t>(sizeof(float));
+  return (p.gemm_panel_group_max_k > 0 && depth <= p.gemm_panel_group_max_k) ||
+         (p.gemm_panel_group_min_b_kib > 0 && b_bytes > std::int64_t{p.gemm_panel_group_min_b_kib} * 1024);
+}
+
 // The products themselves, checked operands in, op(B) already in tiled form.
 void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
                const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e,
@@ -204,7 +217,9 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
       return;
     }
     cl_kernel k = ctx.kernel(program.source_name, "gemm_tiled", program.options);
-    launch(ctx, k, {z(panels), z(row_tiles), z(batch * args.splits)}, {kGroupX, 1, 1}, args.tiled_list());
+    const bool along_m = panel_groups(p, s.n, k_chunk);
+    launch(ctx, k, {z(panels), z(row_tiles), z(batch * args.splits)},
+           {along_m ? 1 : std::size_t{kGroup}, along_m ? std::size_t{kGroup} : 1, 1}, args.tiled_list());
   };
   if (splits == 1) {
     args.alpha = s.alpha;
@@ -247,7 +262,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   reduce_args.epilogue = epilogue_bits(e);  // only bias and ReLU reach a split product
   reduce_args.bias = operand(e.bias);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
-  launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroupX, 1, 1}, reduce_args.list());
+  launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroup, 1, 1}, reduce_args.list());
 }
 
 }  // namespace

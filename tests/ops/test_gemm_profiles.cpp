@@ -1,7 +1,11 @@
 // The gpu profile's GEMM (gemm_local, tiles in __local memory) against the cpu profile's
 // (gemm_tiled) on the same device: both add each output's terms in increasing k with one fma
 // each, so the products agree bit for bit; only the sigmoid's exp may differ in the last place.
+// gemm_tiled's two work-group shapes compute the same tiles in the same order, so they agree
+// bit for bit too.
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <map>
 
 #include "core/ops/gemm.hpp"
@@ -72,23 +76,51 @@ bool same_bits(const std::vector<float>& x, const std::vector<float>& y) {
   return x.size() == y.size() && std::memcmp(x.data(), y.data(), x.size() * sizeof(float)) == 0;
 }
 
+// The cases every test below runs: partial and whole tiles, both transposes, batches, split K.
+const ProfileCase kCases[] = {
+    // m, n, k, batch, ta, tb, alpha, beta, bias, relu, scale, out2, sigmoid
+    {37, 45, 70, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // partial tiles, packed B
+    {64, 128, 64, 1, false, false, 0.5f, 0.0f, true, true, false, false, false},   // whole tiles
+    {130, 96, 33, 1, true, false, 1.0f, 0.75f, true, false, false, false, false},  // op(A) transposed, beta
+    {20, 200, 50, 1, false, true, 1.0f, 0.0f, false, true, true, true, false},     // op(B) transposed, scale, out2
+    {9, 17, 3, 3, true, true, 2.0f, -1.0f, true, false, false, false, false},      // batched, one tile
+    {8, 32, 5000, 2, false, false, 1.0f, 0.5f, true, true, false, false, false},   // split K
+    {16, 256, 4200, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // B read in place, split K
+    {33, 40, 20, 1, false, false, 1.0f, 0.0f, true, false, false, false, true},    // sigmoid
+    {75, 300, 700, 1, true, false, 1.0f, 0.0f, true, true, false, true, false},    // row tiles past one group
+};
+
+// A cpu profile file whose gemm_tiled groups always run along N (panel_groups false) or
+// always along M; its path, in a folder kept for the process.
+std::string groups_profile(bool along_m) {
+  static const std::string dir = testing::fresh_temp_dir("gemm_groups");
+  const std::string path = dir + (along_m ? "/along_m.json" : "/along_n.json");
+  std::ofstream(path) << "{\"class\": \"cpu\", \"parameters\": {\"gemm_panel_group_max_k\": "
+                      << (along_m ? 1000000 : 0) << ", \"gemm_panel_group_min_b_kib\": 0}}";
+  return path;
+}
+
 }  // namespace
+
+TEST(GemmProfiles, PanelGroupsMatchRowTileGroups) {
+  Context& along_n = context_with(groups_profile(false));
+  Context& along_m = context_with(groups_profile(true));
+  ASSERT_EQ(along_n.profile().gemm_panel_group_max_k, 0);
+  ASSERT_EQ(along_m.profile().gemm_panel_group_max_k, 1000000);
+  for (const ProfileCase& p : kCases) {
+    SCOPED_TRACE(::testing::Message() << p.m << " x " << p.n << " x " << p.k << " batch " << p.batch);
+    const Outputs n_groups = run_case(along_n, p);
+    const Outputs m_groups = run_case(along_m, p);
+    EXPECT_TRUE(same_bits(m_groups.c, n_groups.c)) << testing::all_close(m_groups.c, n_groups.c, 0, 0).message();
+    EXPECT_TRUE(same_bits(m_groups.out2, n_groups.out2))
+        << testing::all_close(m_groups.out2, n_groups.out2, 0, 0).message();
+  }
+}
 
 TEST(GemmProfiles, LocalTilesMatchRegisterTiles) {
   ASSERT_EQ(context_with("gpu").profile().gemm_local, 1);
   ASSERT_EQ(context_with("cpu").profile().gemm_local, 0);
-  const ProfileCase cases[] = {
-      // m, n, k, batch, ta, tb, alpha, beta, bias, relu, scale, out2, sigmoid
-      {37, 45, 70, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // partial tiles, packed B
-      {64, 128, 64, 1, false, false, 0.5f, 0.0f, true, true, false, false, false},   // whole tiles
-      {130, 96, 33, 1, true, false, 1.0f, 0.75f, true, false, false, false, false},  // op(A) transposed, beta
-      {20, 200, 50, 1, false, true, 1.0f, 0.0f, false, true, true, true, false},     // op(B) transposed, scale, out2
-      {9, 17, 3, 3, true, true, 2.0f, -1.0f, true, false, false, false, false},      // batched, one tile
-      {8, 32, 5000, 2, false, false, 1.0f, 0.5f, true, true, false, false, false},   // split K
-      {16, 256, 4200, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // B read in place, split K
-      {33, 40, 20, 1, false, false, 1.0f, 0.0f, true, false, false, false, true},    // sigmoid
-  };
-  for (const ProfileCase& p : cases) {
+  for (const ProfileCase& p : kCases) {
     SCOPED_TRACE(::testing::Message() << p.m << " x " << p.n << " x " << p.k << " batch " << p.batch);
     const Outputs tiled = run_case(context_with("cpu"), p);
     const Outputs local = run_case(context_with("gpu"), p);
