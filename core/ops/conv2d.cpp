@@ -30,6 +30,12 @@ constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
 // image); products spanning several images (depth 1568 at layer3) ran at half the speed.
 // A power of two, as the panel width is: im2col_rows_panels divides by both with shifts.
 constexpr std::int64_t kWeightGradDepth = 256;
+// The fewest blocks of kWeightGradDepth pixels per image whose weight gradient products run as
+// one batch and a sum (below). Measured with `rayonet bench kernels` (2-core Xeon, 4
+// interleaved rounds): conv1 (49 blocks) 0.70x the time of a product per block, layer1 (13)
+// 0.86x, layer2 (4) 1.05x.
+constexpr std::int64_t kBatchedBlocks = 8;
+static_assert(kBatchedBlocks >= 2, "a batched image has at least one full block");
 
 // Every size of one convolution, checked.
 struct Geometry {
@@ -217,13 +223,24 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
       }
     }
   } else {
-    // dW [Cout, K] (+)= dy_b [Cout, rows] x colT_b [rows, K] for each block b of at most
-    // kWeightGradDepth pixels of one image, in order. The columns are written transposed,
-    // straight into each block's GEMM panels, and dy is read in place.
+    // dW [Cout, K] = the sum of dy_b [Cout, rows] x colT_b [rows, K] over the blocks b of at
+    // most kWeightGradDepth pixels of each image, in order. The columns are written transposed,
+    // straight into each block's GEMM panels, and dy is read in place. An image of at least
+    // kBatchedBlocks blocks has them computed as one batch of partial products (its full
+    // blocks) and one more (a partial last block), which gemm_sum_partials adds up in order
+    // onto the images before it: three launches, not one per block, and enough tiles to share
+    // among the cores (conv1's blocks are 5 tiles wide). Fewer blocks are added into dW one
+    // product at a time.
     const std::int64_t chunk = chunk_images(g, params);
     const PanelLayout row_panels = gemm_panel_layout(1, g.k());
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
+    const std::int64_t blocks = (g.p() + kWeightGradDepth - 1) / kWeightGradDepth;
+    const std::int64_t full_blocks = g.p() / kWeightGradDepth;
+    const std::int64_t block_floats = g.cout * g.k();
+    const bool batched = blocks >= kBatchedBlocks;
+    const Tensor partial = batched ? Tensor::empty(ctx, {blocks * block_floats}) : Tensor();
+    const MatrixRef partial_ref{batched ? &partial.buffer() : nullptr, 0, g.k()};
     cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
     Im2colRowsPanelsArgs args;
     args.plane = g.plane();
@@ -236,13 +253,31 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
       args.x = operand(x, first * g.cin * g.h * g.w);
       launch(ctx, im2col, {to_size(g.oh), to_size(row_panels.panels), to_size(count)}, {kLocalX, kLocalY, 1},
              args.list());
-      for (std::int64_t i = 0; i < count; ++i)
-        for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
-          s.k = std::min(kWeightGradDepth, g.p() - p0);
-          s.beta = first + i == 0 && p0 == 0 ? 0.0f : 1.0f;
-          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p() + p0, g.p()}, 0, col.buffer(),
-                                      (i * g.p() + p0) * padded_k, 0, dw_ref, 0, 1);
+      for (std::int64_t i = 0; i < count; ++i) {
+        const std::int64_t dy_offset = (first + i) * g.cout * g.p(), col_offset = i * g.p() * padded_k;
+        const float beta = first + i == 0 ? 0.0f : 1.0f;
+        if (!batched) {
+          for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
+            s.k = std::min(kWeightGradDepth, g.p() - p0);
+            s.beta = p0 == 0 ? beta : 1.0f;
+            gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset + p0, g.p()}, 0, col.buffer(),
+                                        col_offset + p0 * padded_k, 0, dw_ref, 0, 1);
+          }
+          continue;
         }
+        s.beta = 0.0f;  // batched means full_blocks >= kBatchedBlocks - 1 >= 1
+        s.k = kWeightGradDepth;
+        gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset, g.p()}, kWeightGradDepth, col.buffer(),
+                                    col_offset, kWeightGradDepth * padded_k, partial_ref, block_floats, full_blocks);
+        if (full_blocks < blocks) {
+          const std::int64_t p0 = full_blocks * kWeightGradDepth;
+          s.k = g.p() - p0;
+          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset + p0, g.p()}, 0, col.buffer(),
+                                      col_offset + p0 * padded_k, 0,
+                                      {&partial.buffer(), full_blocks * block_floats, g.k()}, 0, 1);
+        }
+        gemm_sum_partials(ctx, partial.buffer(), blocks, g.cout, g.k(), beta, dw_ref);
+      }
     }
   }
   if (with_bias) {

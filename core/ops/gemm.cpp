@@ -169,6 +169,31 @@ bool panel_groups(const DeviceProfile& p, std::int64_t n, std::int64_t depth) {
          (p.gemm_panel_group_min_b_kib > 0 && b_bytes > std::int64_t{p.gemm_panel_group_min_b_kib} * 1024);
 }
 
+// C = epilogue(alpha * (P[0] + P[1] + ... + P[count - 1]) + beta * C) for each of `batch`
+// matrices, P[s] the contiguous [M, N] partial sums at s * M * N floats into that batch's
+// count * M * N: gemm_reduce of gemm.cl built for `v`, 16 columns per work-item. The epilogue's
+// bias and ReLU are the only parts it applies.
+void sum_partials(Context& ctx, const GemmVariant& v, const Buffer<float>& partials, std::int64_t count,
+                  std::int64_t m, std::int64_t n, float alpha, float beta, const MatrixRef& c, std::int64_t stride_c,
+                  std::int64_t batch, const GemmEpilogue& e) {
+  GemmReduceArgs args;
+  args.m = m;
+  args.n = n;
+  args.splits = count;
+  args.alpha = alpha;
+  args.beta = beta;
+  args.partials = partials;
+  args.split_stride = m * n;
+  args.stride_p = count * m * n;
+  args.c = matrix_operand(c);
+  args.ldc = c.ld;
+  args.stride_c = stride_c;
+  args.epilogue = epilogue_bits(e);
+  args.bias = operand(e.bias);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
+  launch(ctx, reduce, {to_size(ceil_div(n, 16)), to_size(m), to_size(batch)}, {kGroup, 1, 1}, args.list());
+}
+
 // The products themselves, checked operands in, op(B) already in tiled form.
 void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a, const TiledB& b,
                const MatrixRef& c, std::int64_t stride_c, std::int64_t batch, const GemmEpilogue& e,
@@ -247,22 +272,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
   args.stride_c = stride_p;
   args.c_split_stride = split_stride;
   product();
-  GemmReduceArgs reduce_args;
-  reduce_args.m = s.m;
-  reduce_args.n = s.n;
-  reduce_args.splits = splits;
-  reduce_args.alpha = s.alpha;
-  reduce_args.beta = s.beta;
-  reduce_args.partials = partial;
-  reduce_args.split_stride = split_stride;
-  reduce_args.stride_p = stride_p;
-  reduce_args.c = matrix_operand(c);
-  reduce_args.ldc = c.ld;
-  reduce_args.stride_c = stride_c;
-  reduce_args.epilogue = epilogue_bits(e);  // only bias and ReLU reach a split product
-  reduce_args.bias = operand(e.bias);
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
-  launch(ctx, reduce, {z(ceil_div(s.n, 16)), z(s.m), z(batch)}, {kGroup, 1, 1}, reduce_args.list());
+  sum_partials(ctx, v, partial, splits, s.m, s.n, s.alpha, s.beta, c, stride_c, batch, e);
 }
 
 }  // namespace
@@ -329,6 +339,20 @@ void gemm_strided_batched_panels(Context& ctx, const GemmShape& s, const MatrixR
   run_tiled(ctx, s, a, stride_a,
             TiledB{panels, static_cast<std::int64_t>(panels.offset()) + b_offset, l.width, l.panel_stride, stride_b}, c,
             stride_c, batch, e);
+}
+
+void gemm_sum_partials(Context& ctx, const Buffer<float>& partials, std::int64_t count, std::int64_t m,
+                       std::int64_t n, float beta, const MatrixRef& c) {
+  if (count <= 0 || m <= 0 || n <= 0)
+    throw Error("gemm_sum_partials: empty problem (" + std::to_string(count) + " partials of " + std::to_string(m) +
+                " x " + std::to_string(n) + ")");
+  if (count * m * n > static_cast<std::int64_t>(partials.size()) ||
+      static_cast<std::int64_t>(partials.offset()) + count * m * n > INT_MAX)
+    throw Error("gemm_sum_partials: " + std::to_string(count) + " partials of " + std::to_string(m) + " x " +
+                std::to_string(n) + " run past the end of their buffer of " + std::to_string(partials.size()) +
+                " floats");
+  check_ref(c, "C", m, n, 0, 1);
+  sum_partials(ctx, variant(GemmShape{}, vectors_for(n)), partials, count, m, n, 1.0f, beta, c, 0, 1, {});
 }
 
 PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b) {

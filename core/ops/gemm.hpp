@@ -96,6 +96,12 @@ NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix);
 
 PackedB gemm_pack_b(Context& ctx, Transpose trans_b, const Tensor& b);
 
+// C = P[0] + P[1] + ... + P[count - 1] + beta * C, the `count` [M, N] matrices P[s] stored one
+// after another from the start of `partials`, added in that order (bitwise reproducible): the
+// second pass of a product whose terms were computed as a batch of partial products.
+void gemm_sum_partials(Context& ctx, const Buffer<float>& partials, std::int64_t count, std::int64_t m,
+                       std::int64_t n, float beta, const MatrixRef& c);
+
 // The panels the GEMM kernel reads op(B) (K x N) as: ceil(N / width) panels of K rows of
 // `width` floats, column j of op(B) at panel j / width, lane j % width, zero past N. A
 // producer that can write B this way (im2col) saves the copy into it.

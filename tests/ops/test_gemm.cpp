@@ -1,5 +1,6 @@
 #include <Eigen/Dense>
 
+#include <cmath>
 #include <cstring>
 #include <utility>
 
@@ -197,6 +198,32 @@ TEST(Gemm, TensorRowSlices) {
   std::vector<double> want(static_cast<std::size_t>(3 * n), 0.0);
   want.insert(want.end(), C.data(), C.data() + C.size());
   EXPECT_TRUE(testing::all_close(c_full.to_host(ctx), want, gemm_atol(k), kGemmRtol));
+}
+
+// gemm_sum_partials adds its matrices in order onto beta * C: the float sums of the host,
+// added in the same order, bit for bit (N = 37 ends inside a vector); a count that runs past
+// the buffer or an empty problem is refused before anything is enqueued.
+TEST(Gemm, SumOfPartialsAddsInOrder) {
+  Context& ctx = testing::device();
+  const int count = 5, m = 9, n = 37;
+  const auto pv = testing::random_vector(static_cast<std::size_t>(count) * m * n, 1);
+  const auto cv = testing::random_vector(static_cast<std::size_t>(m) * n, 2);
+  const Tensor partials = Tensor::from_host(ctx, {count * m * n}, pv);
+  for (const float beta : {0.0f, 1.0f, -0.5f}) {
+    Tensor c = Tensor::from_host(ctx, {m, n}, cv);
+    gemm_sum_partials(ctx, partials.buffer(), count, m, n, beta, {&c.buffer(), 0, n});
+    std::vector<float> want(cv.size());
+    for (std::size_t i = 0; i < want.size(); ++i) {
+      float acc = pv[i];
+      for (int s = 1; s < count; ++s) acc += pv[static_cast<std::size_t>(s) * m * n + i];
+      want[i] = beta != 0.0f ? std::fma(beta, cv[i], acc) : acc;
+    }
+    const auto got = c.to_host(ctx);
+    EXPECT_EQ(std::memcmp(got.data(), want.data(), want.size() * sizeof(float)), 0) << "beta " << beta;
+  }
+  Tensor c = Tensor::zeros(ctx, {m, n});
+  EXPECT_THROW(gemm_sum_partials(ctx, partials.buffer(), count + 1, m, n, 0.0f, {&c.buffer(), 0, n}), Error);
+  EXPECT_THROW(gemm_sum_partials(ctx, partials.buffer(), 0, m, n, 0.0f, {&c.buffer(), 0, n}), Error);
 }
 
 // The split-K path sums its partials in a fixed order: two runs agree bit for bit.
