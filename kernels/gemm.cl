@@ -90,24 +90,51 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   const int k_begin = split * k_chunk;
   const int k_end = min(K, k_begin + k_chunk);
 
-  __global const float* a_rows[TM];
-#pragma unroll
-  for (int i = 0; i < TM; ++i) {
-    const int m = min(m0 + i, M - 1);
-#if TRANS_A
-    a_rows[i] = A + a_off + batch * stride_a + m;
-#else
-    a_rows[i] = A + a_off + batch * stride_a + m * lda;
-#endif
-  }
   __global const float* b = B + b_off + batch * stride_b + tile_n * b_tile_stride;
-
   float16 acc[TM][TNV];
 #pragma unroll
   for (int i = 0; i < TM; ++i)
 #pragma unroll
     for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
 
+  // One k step: TNV vectors of op(B)'s row k, times TM scalars of op(A)'s column k, A_AT(i)
+  // being row i's.
+#define GEMM_K_STEP(A_AT, B_ROW)                                        \
+  {                                                                     \
+    float16 bv[TNV];                                                    \
+    _Pragma("unroll") for (int j = 0; j < TNV; ++j) bv[j] = vload16(j, B_ROW); \
+    _Pragma("unroll") for (int i = 0; i < TM; ++i) {                    \
+      const float16 av = (float16)(A_AT(i));                            \
+      _Pragma("unroll") for (int j = 0; j < TNV; ++j) acc[i][j] = fma(av, bv[j], acc[i][j]); \
+    }                                                                   \
+  }
+  // The first row the tile computes: m0, except that with op(A) transposed a last, partial row
+  // tile moves up to end at row M - 1, so that its TM rows are consecutive floats of each row
+  // of A: one pointer and constant offsets instead of TM pointers, which the compiler kept on
+  // the stack (bench kernels' TN weight gradient: 0.94x the time). The rows it recomputes
+  // above m0 are not stored.
+  int first_row = m0;
+#if TRANS_A
+  __global const float* a_col = A + a_off + batch * stride_a;
+  if (M >= TM) {
+    first_row = min(m0, M - TM);
+    __global const float* ak = a_col + first_row + k_begin * lda;
+    __global const float* bk = b + k_begin * ldb;
+#define A_AT_CONSECUTIVE(i) ak[i]
+    for (int k = k_begin; k < k_end; ++k, ak += lda, bk += ldb) GEMM_K_STEP(A_AT_CONSECUTIVE, bk)
+#undef A_AT_CONSECUTIVE
+  } else {
+    // Fewer than TM rows: the rows past M read row M - 1.
+#define A_AT_CLAMPED(i) a_col[k * lda + min(i, M - 1)]
+    for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_CLAMPED, b + k * ldb)
+#undef A_AT_CLAMPED
+  }
+#else
+  // Tile rows past M read row M - 1 (valid memory) and are never stored.
+  __global const float* a_rows[TM];
+#pragma unroll
+  for (int i = 0; i < TM; ++i) a_rows[i] = A + a_off + batch * stride_a + min(m0 + i, M - 1) * lda;
+#define A_AT_ROWS(i) a_rows[i][k]
 #if A_MASK
   // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
   const int words = GEMM_MASK_WORDS(K);
@@ -117,25 +144,15 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
     while (bits != 0) {
       const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
       bits &= bits - 1;
-#else
-  for (int k = k_begin; k < k_end; ++k) {
-    {
-#endif
-    float16 bv[TNV];
-#pragma unroll
-    for (int j = 0; j < TNV; ++j) bv[j] = vload16(j, b + k * ldb);
-#pragma unroll
-    for (int i = 0; i < TM; ++i) {
-#if TRANS_A
-      const float16 av = (float16)a_rows[i][k * lda];
-#else
-      const float16 av = (float16)a_rows[i][k];
-#endif
-#pragma unroll
-      for (int j = 0; j < TNV; ++j) acc[i][j] = fma(av, bv[j], acc[i][j]);
-    }
+      GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
     }
   }
+#else
+  for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+#endif
+#undef A_AT_ROWS
+#endif
+#undef GEMM_K_STEP
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
   const bool scaled = (epilogue & GEMM_EPILOGUE_SCALE) != 0, biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0;
@@ -166,7 +183,8 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
     for (int j = 0; j < TNV; ++j) sums[i][j] = acc[i][j];
 #pragma unroll 1
   for (int i = 0; i < TM; ++i) {
-    const int m = m0 + i;
+    const int m = first_row + i;
+    if (m < m0) continue;
     if (m >= M) break;
     __global float* c_row = c + m * ldc;
 #pragma unroll
