@@ -545,8 +545,8 @@ def main():
                     help="training: max abs difference of logits and gradients, relative to their largest magnitude")
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--quick", action="store_true", help="S = 16, 64 rays (with a tiny checkpoint: a smoke test)")
-    ap.add_argument("--note", default="shared machine, loaded: other builds, tests and a training run beside it",
-                    help="the conditions, recorded in the JSON")
+    ap.add_argument("--note", default="conditions not given",
+                    help="the conditions (what else ran, the commit), recorded in the JSON")
     ap.add_argument("--json", dest="json_out", help="default: bench/results/<date>-<machine>.json")
     args = ap.parse_args()
     args.cases = [c for c in args.cases.split(",") if c]
