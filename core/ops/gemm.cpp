@@ -48,11 +48,15 @@ static_assert(GEMM_MASK_WORDS(1) == 1 && GEMM_MASK_WORDS(kFullTileWidth) == 1 &&
               "a row tile has one mask word per started tile of columns");
 // Split K when there are fewer tiles than this (both cores need many tiles to share) and
 // K is long; each split covers about kSplitChunk values of K, and there are at most
-// kMaxSplits (the partial sums take splits * M * N floats per batch).
+// kMaxSplits (the partial sums take splits * M * N floats per batch). A group of 8 work-items
+// streams 8 panels of kSplitChunk rows (1 KiB per row), which should stay in L2: measured on
+// the 2-core Xeon (PoCL), the TN 256 x 256 x 65536 weight gradient took 0.84x the time with
+// 512 and 128 splits than with 1024 and 64, and 1.69x with 2048 and 32; bench model train8
+// and train64 0.96x (3 interleaved rounds each).
 constexpr std::int64_t kSplitMaxTiles = 1024;
 constexpr std::int64_t kSplitMinK = 4096;
-constexpr std::int64_t kSplitChunk = 1024;
-constexpr std::int64_t kMaxSplits = 64;
+constexpr std::int64_t kSplitChunk = 512;
+constexpr std::int64_t kMaxSplits = 128;
 // B is packed into panels when transposed, when N is no multiple of the tile width, and
 // when it is small enough that the copy is cheap: panels read 32 contiguous floats per k,
 // where rows of B a power of two apart land in few cache sets (NN 65536x256x256: ~7% faster).

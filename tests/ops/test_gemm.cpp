@@ -229,7 +229,7 @@ TEST(Gemm, SumOfPartialsAddsInOrder) {
 // The split-K path sums its partials in a fixed order: two runs agree bit for bit.
 TEST(Gemm, SplitKIsBitwiseDeterministic) {
   Context& ctx = testing::device();
-  const int m = 256, n = 256, k = 8192;  // the weight-gradient form: 256 tiles, 8 splits, B read in place
+  const int m = 256, n = 256, k = 8192;  // the weight-gradient form: 256 tiles, 16 splits, B read in place
   Tensor a = Tensor::from_host(ctx, {k, m}, testing::random_vector(static_cast<std::size_t>(k) * m, 1));
   Tensor b = Tensor::from_host(ctx, {k, n}, testing::random_vector(static_cast<std::size_t>(k) * n, 2));
   Tensor c1 = Tensor::zeros(ctx, {m, n}), c2 = Tensor::zeros(ctx, {m, n});
