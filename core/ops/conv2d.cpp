@@ -240,7 +240,6 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
     const std::int64_t block_floats = g.cout * g.k();
     const bool batched = blocks >= kBatchedBlocks;
     const Tensor partial = batched ? Tensor::empty(ctx, {blocks * block_floats}) : Tensor();
-    const MatrixRef partial_ref{batched ? &partial.buffer() : nullptr, 0, g.k()};
     cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
     Im2colRowsPanelsArgs args;
     args.plane = g.plane();
@@ -268,7 +267,8 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
         s.beta = 0.0f;  // batched means full_blocks >= kBatchedBlocks - 1 >= 1
         s.k = kWeightGradDepth;
         gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset, g.p()}, kWeightGradDepth, col.buffer(),
-                                    col_offset, kWeightGradDepth * padded_k, partial_ref, block_floats, full_blocks);
+                                    col_offset, kWeightGradDepth * padded_k, {&partial.buffer(), 0, g.k()}, block_floats,
+                                    full_blocks);
         if (full_blocks < blocks) {
           const std::int64_t p0 = full_blocks * kWeightGradDepth;
           s.k = g.p() - p0;
