@@ -121,10 +121,25 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
       {"layer3", 8, 256, 14, 256, 3, 1, 1},      {"layer3 down", 8, 128, 28, 256, 1, 2, 0},
       {"conv_local", 8, 512, 112, 256, 1, 1, 0},
   };
+  // The eval forward's shapes: one image, every convolution of the trunk and conv_local's
+  // projection of each source map at its own resolution.
+  const std::vector<ConvBenchShape> inference = {
+      {"conv1", 1, 3, 224, 64, 7, 2, 3},          {"layer1", 1, 64, 56, 64, 3, 1, 1},
+      {"layer2.0", 1, 64, 56, 128, 3, 2, 1},      {"layer2", 1, 128, 28, 128, 3, 1, 1},
+      {"layer2 down", 1, 64, 56, 128, 1, 2, 0},   {"layer3.0", 1, 128, 28, 256, 3, 2, 1},
+      {"layer3", 1, 256, 14, 256, 3, 1, 1},       {"layer3 down", 1, 128, 28, 256, 1, 2, 0},
+      {"layer4.0", 1, 256, 14, 512, 3, 2, 1},     {"layer4", 1, 512, 7, 512, 3, 1, 1},
+      {"layer4 down", 1, 256, 14, 512, 1, 2, 0},  {"local f0", 1, 64, 112, 256, 1, 1, 0},
+      {"local l1", 1, 64, 56, 256, 1, 1, 0},      {"local l2", 1, 128, 28, 256, 1, 1, 0},
+      {"local l3", 1, 256, 14, 256, 1, 1, 0},
+  };
   if (options.quick) shapes = {{"quick", 2, 16, 14, 16, 3, 1, 1}};
+  const std::size_t trained = shapes.size();  // the rest time the forward only
+  if (!options.quick) shapes.insert(shapes.end(), inference.begin(), inference.end());
 
   std::vector<BenchResult> out;
-  for (const auto& s : shapes) {
+  for (std::size_t i = 0; i < shapes.size(); ++i) {
+    const ConvBenchShape& s = shapes[i];
     const HostConv host(s);
     const auto xv = random_vector(host.x_image() * s.n, 1);
     const auto wv = random_vector(static_cast<std::size_t>(s.cout) * host.k, 2);
@@ -158,6 +173,7 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
     row(
         "conv2d_forward", [&] { conv2d_forward(ctx, x, w, nullptr, params); },
         [&] { host.forward(xv.data(), wv.data(), col.data(), result.data()); });
+    if (i >= trained) continue;
     row(
         "conv2d_bwd_data", [&] { conv2d_backward_data(ctx, dy, w, x.shape(), params); },
         [&] { host.backward_data(dyv.data(), wv.data(), col.data(), result.data()); });

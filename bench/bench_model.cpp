@@ -89,12 +89,14 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
                         "eval, 1 image, S = " + std::to_string(ro.resolution) + ": " +
                         std::to_string(row.rays_per_image) + " rays x " + std::to_string(M) + " samples in " +
                         std::to_string(ro.ray_batch) + "-ray batches";
+      // Prepared once, as for every image a loaded model reconstructs.
+      InferenceNetwork inference(ctx, *net);
       std::vector<double> decoder_ms;  // per call, warm-ups first
       row.timing = time_median(
           [&] {
             double encoder_ms = 0;
             const auto t0 = std::chrono::steady_clock::now();
-            (void)query_frustum(ctx, *net, image, ro, {}, &encoder_ms);
+            (void)query_frustum(ctx, inference, image, ro, {}, &encoder_ms);
             decoder_ms.push_back(std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count() -
                                  encoder_ms);
           },
@@ -105,7 +107,7 @@ ModelBenchReport model_benchmarks(Context& ctx, const ModelBenchOptions& o) {
       row.decoder_gflops = decoder_flops_per_ray(c) * static_cast<double>(row.rays_per_image) / (row.decoder_ms * 1e6);
       if (o.skip_stats) {
         DecoderInference::SkipCounts counts;
-        (void)query_frustum(ctx, *net, image, ro, {}, nullptr, &counts);
+        (void)query_frustum(ctx, inference, image, ro, {}, nullptr, &counts);
         row.skipped_fraction = 1.0 - counts.done_flops / counts.dense_flops;
       }
     } else {

@@ -71,6 +71,7 @@ void run(const GlobalOptions& global, const ReconstructBenchArgs& a) {
   Context ctx(global.device);
   RayONet net(ctx, checkpoint_config(a.model));
   load_checkpoint(ctx, a.model, net.weights());
+  InferenceNetwork inference(ctx, net);
   const std::vector<float> image = to_planar_rgb(read_image(a.image, net.config().image_size));
   const std::string mesh_path =
       (std::filesystem::temp_directory_path() / ("rayonet-bench-" + std::to_string(::getpid()) + ".obj")).string();
@@ -88,7 +89,7 @@ void run(const GlobalOptions& global, const ReconstructBenchArgs& a) {
     std::vector<double> enc, dec, res, mc, wr, tot;
     std::size_t faces = 0;
     for (int r = 0; r <= a.repeats; ++r) {
-      const Reconstruction out = reconstruct(ctx, net, image, o);
+      const Reconstruction out = reconstruct(ctx, inference, image, o);
       const auto t0 = std::chrono::steady_clock::now();
       write_mesh(mesh_path, out.mesh);
       const double write_ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -82,7 +82,7 @@ std::vector<ObjectRecord> list_objects(const EvalArgs& args) {
 // One ONet model: its view's image and camera from img_choy2016, the ground truth from
 // points.npz and pointcloud.npz (normalised frame: the mesh goes through world_mat, then loc
 // and scale, as the reference's fix_Rt_camera).
-ObjectEvaluation evaluate_onet_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+ObjectEvaluation evaluate_onet_object(Context& ctx, InferenceNetwork& net, const data::DatasetObject& object,
                                       const EvalOptions& options) {
   const data::OnetModel m{object.category, object.model, object.dir};
   const data::EvalGroundTruth truth = data::load_onet_ground_truth(m);
@@ -243,6 +243,7 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
   Context ctx(global.device);
   RayONet net(ctx, checkpoint_config(args.model));
   load_checkpoint(ctx, args.model, net.weights());
+  InferenceNetwork inference(ctx, net);
   std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), ctx.device().name.c_str());
   const bool onet = !args.onet.empty();
   std::map<std::string, std::string> metadata;
@@ -269,8 +270,8 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
     const auto start = std::chrono::steady_clock::now();
     try {
       if (r.failed) throw Error(r.error);  // listed but absent or unfinished
-      r.evaluation = onet ? evaluate_onet_object(ctx, net, r.object, args.options)
-                          : evaluate_object(ctx, net, r.object, args.options);
+      r.evaluation = onet ? evaluate_onet_object(ctx, inference, r.object, args.options)
+                          : evaluate_object(ctx, inference, r.object, args.options);
     } catch (const std::exception& e) {  // rayonet's Errors, and filesystem errors on a bad tree
       r.failed = true;
       r.error = e.what();

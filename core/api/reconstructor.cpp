@@ -1,4 +1,5 @@
 // The public API of include/rayonet/rayonet.hpp over core/inference/reconstruct.
+#include <optional>
 #include <utility>
 
 #include "core/api/mesh_conversion.hpp"
@@ -21,6 +22,7 @@ struct Reconstructor::Impl {
       : ctx(device), net(ctx, checkpoint_config(model_path)) {
     load_checkpoint(ctx, model_path, net.weights());
     ctx.programs().prebuild(inference_programs(ctx.profile()));
+    inference.emplace(ctx, net);  // packs the loaded weights
   }
 
   ReconstructionResult run(const Image& image, const ReconstructOptions& options, const ProgressCallback& progress) {
@@ -35,7 +37,7 @@ struct Reconstructor::Impl {
       const Image cut = cut_out_object(image, options.cutout, &box);
       input = frame_object(cut, box);
     }
-    Reconstruction r = rayonet::reconstruct(ctx, net, to_planar_rgb(resize_image(input, c.image_size, c.image_size)),
+    Reconstruction r = rayonet::reconstruct(ctx, *inference, to_planar_rgb(resize_image(input, c.image_size, c.image_size)),
                                             options, progress);
     ReconstructionResult out;
     out.resolution = options.resolution;
@@ -51,6 +53,7 @@ struct Reconstructor::Impl {
 
   Context ctx;
   RayONet net;  // uses ctx, so it comes after it
+  std::optional<InferenceNetwork> inference;  // of net's weights once loaded
 };
 
 Reconstructor::Reconstructor(const std::string& model_path, const std::string& device)

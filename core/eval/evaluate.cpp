@@ -45,10 +45,10 @@ Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const data::Datase
   return compute_metrics(camera_to_ground_truth_frame(camera_mesh, camera, truth), truth, options);
 }
 
-ObjectEvaluation evaluate_view(Context& ctx, RayONet& net, const std::string& image_path, const Camera& camera,
+ObjectEvaluation evaluate_view(Context& ctx, InferenceNetwork& net, const std::string& image_path, const Camera& camera,
                                const data::EvalGroundTruth& truth, const EvalOptions& options,
                                const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  const Image image = read_image(image_path, net.config().image_size);
+  const Image image = read_image(image_path, net.net.config().image_size);
   ReconstructOptions reconstruct_options = options.reconstruct;
   if (reconstruct_options.scale == 0) reconstruct_options.scale = static_cast<float>(camera.scale());
   const Reconstruction r = reconstruct(ctx, net, to_planar_rgb(image), reconstruct_options, progress);
@@ -64,7 +64,7 @@ ObjectEvaluation evaluate_view(Context& ctx, RayONet& net, const std::string& im
   return e;
 }
 
-ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+ObjectEvaluation evaluate_object(Context& ctx, InferenceNetwork& net, const data::DatasetObject& object,
                                  const EvalOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress) {
   const data::EvalGroundTruth truth = data::load_eval_ground_truth(object);

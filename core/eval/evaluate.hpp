@@ -46,13 +46,13 @@ Metrics evaluate_camera_mesh(const TriangleMesh& camera_mesh, const data::Datase
 // Reconstructs `image_path` (s = |t| of `camera` unless options set one), takes the mesh to
 // the ground truth's frame with `camera` and scores it: the step shared by evaluate_object and
 // the ONet layout's evaluation (`rayonet eval --onet`).
-ObjectEvaluation evaluate_view(Context& ctx, RayONet& net, const std::string& image_path, const Camera& camera,
+ObjectEvaluation evaluate_view(Context& ctx, InferenceNetwork& net, const std::string& image_path, const Camera& camera,
                                const data::EvalGroundTruth& truth, const EvalOptions& options,
                                const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 
 // Reads the ground truth and camera first, then reconstructs the view's image and scores it.
 // progress(done, total) is reconstruct's, after each ray batch. Errors name the file.
-ObjectEvaluation evaluate_object(Context& ctx, RayONet& net, const data::DatasetObject& object,
+ObjectEvaluation evaluate_object(Context& ctx, InferenceNetwork& net, const data::DatasetObject& object,
                                  const EvalOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 

@@ -17,11 +17,11 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 
 }  // namespace
 
-std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+std::vector<float> query_frustum(Context& ctx, InferenceNetwork& net, const std::vector<float>& image,
                                  const ReconstructOptions& options,
                                  const std::function<void(std::int64_t, std::int64_t)>& progress,
                                  double* encoder_ms, DecoderInference::SkipCounts* skip_counts) {
-  const ModelConfig& c = net.config();
+  const ModelConfig& c = net.net.config();
   const std::int64_t size = c.image_size, half = size / 2;
   if (static_cast<std::int64_t>(image.size()) != 3 * size * size)
     throw Error("reconstruct: the image has " + std::to_string(image.size()) + " values, the model takes 3 x " +
@@ -29,7 +29,7 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   if (options.resolution < 2 || options.grid_size < 2 || options.ray_batch < 1)
     throw Error("reconstruct: resolution and grid size must be at least 2, the ray batch at least 1");
   if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
-  ModelWeights& w = net.weights();
+  ModelWeights& w = net.net.weights();
   const auto t0 = std::chrono::steady_clock::now();
 
   // The encoder runs once; every ray batch reuses z and the local map.
@@ -43,7 +43,8 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   }
   if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
-  DecoderInference decoder(ctx, w, options.skip_zero_activations);
+  DecoderInference& decoder = net.decoder;
+  decoder.set_skip_zeros(options.skip_zero_activations);
   decoder.count_skips(skip_counts);
   decoder.set_condition(z, s);
 
@@ -68,10 +69,10 @@ std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<f
   return probabilities;
 }
 
-Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+Reconstruction reconstruct(Context& ctx, InferenceNetwork& net, const std::vector<float>& image,
                            const ReconstructOptions& options,
                            const std::function<void(std::int64_t, std::int64_t)>& progress) {
-  const ModelConfig& c = net.config();
+  const ModelConfig& c = net.net.config();
   const auto t0 = std::chrono::steady_clock::now();
   Reconstruction out;
   out.probabilities = query_frustum(ctx, net, image, options, progress, &out.encoder_ms);

@@ -14,6 +14,15 @@
 
 namespace rayonet {
 
+// A network prepared for reconstruction: its decoder's weights packed and the values its
+// conditional batch norms fold copied once (DecoderInference), then used for every image it
+// reconstructs. The network's weights must not change while it is in use.
+struct InferenceNetwork {
+  InferenceNetwork(Context& ctx, RayONet& network) : net(network), decoder(ctx, network.weights()) {}
+  RayONet& net;
+  DecoderInference decoder;
+};
+
 struct Reconstruction {
   std::vector<float> probabilities;  // [S * S rays (v * S + u), M]
   TriangleMesh mesh;
@@ -26,14 +35,14 @@ struct Reconstruction {
 // probabilities [S * S rays (v * S + u), M]. image and progress as for reconstruct().
 // `rayonet bench model` times this function. encoder_ms, when given, receives the encoder's
 // time; skip_counts, when given, the decoder's dense and done FLOPs (slower: for statistics).
-std::vector<float> query_frustum(Context& ctx, RayONet& net, const std::vector<float>& image,
+std::vector<float> query_frustum(Context& ctx, InferenceNetwork& net, const std::vector<float>& image,
                                  const ReconstructOptions& options = {},
                                  const std::function<void(std::int64_t, std::int64_t)>& progress = {},
                                  double* encoder_ms = nullptr, DecoderInference::SkipCounts* skip_counts = nullptr);
 
 // image: planar RGB [3, image_size, image_size] in [0, 1] (core/io/image's to_planar_rgb).
 // progress(done, total) is called after each ray batch when given.
-Reconstruction reconstruct(Context& ctx, RayONet& net, const std::vector<float>& image,
+Reconstruction reconstruct(Context& ctx, InferenceNetwork& net, const std::vector<float>& image,
                            const ReconstructOptions& options = {},
                            const std::function<void(std::int64_t, std::int64_t)>& progress = {});
 

@@ -18,8 +18,7 @@ void check_rows(const char* what, const Tensor& t, std::int64_t rows, std::int64
 
 }  // namespace
 
-DecoderInference::DecoderInference(Context& ctx, ModelWeights& weights, bool skip_zeros)
-    : ctx_(ctx), weights_(weights), skip_zeros_(skip_zeros) {
+DecoderInference::DecoderInference(Context& ctx, ModelWeights& weights) : ctx_(ctx), weights_(weights) {
   const ModelConfig& cfg = weights.config();
   const NetworkLayers& layers = weights.layers();
   // The training decoder's weight matrices (weight_matrix), packed once.

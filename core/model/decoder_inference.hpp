@@ -28,9 +28,12 @@ namespace rayonet {
 
 class DecoderInference {
  public:
-  // Packs the weights; they must not change while this object is used. skip_zeros off
-  // multiplies every zero too (the dense products, for comparisons).
-  DecoderInference(Context& ctx, ModelWeights& weights, bool skip_zeros = true);
+  // Packs the weights; they must not change while this object is used.
+  DecoderInference(Context& ctx, ModelWeights& weights);
+
+  // On (the default), run() skips the zero blocks of the activations; off, it multiplies
+  // every zero too (the dense products, for comparisons). Either gives the same bits.
+  void set_skip_zeros(bool on) { skip_zeros_ = on; }
 
   // The image's condition: z [1, global_dim] (on the device) and its scale s.
   void set_condition(const Tensor& z, float scale);

@@ -60,7 +60,8 @@ TEST_F(ReconstructorTest, GivesWhatTheLibraryGives) {
 
   RayONet net(testing::device(), ModelConfig::tiny());
   load_checkpoint(testing::device(), path("model.safetensors"), net.weights());
-  const Reconstruction want = reconstruct(testing::device(), net, to_planar_rgb(image), options_);
+  InferenceNetwork inference(testing::device(), net);
+  const Reconstruction want = reconstruct(testing::device(), inference, to_planar_rgb(image), options_);
   EXPECT_EQ(r.resolution, 9);
   EXPECT_EQ(r.samples, net.config().samples);
   EXPECT_EQ(r.depth_min, net.config().depth_min);

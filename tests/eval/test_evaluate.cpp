@@ -113,17 +113,18 @@ TEST_F(EvalPreparedObject, TinyModelEndToEnd) {
   Context& ctx = testing::device();
   RayONet net(ctx, ModelConfig::tiny());
   net.weights().initialize(ctx, 1);
+  InferenceNetwork inference(ctx, net);
   EvalOptions o;
   o.reconstruct.resolution = 8;
   o.reconstruct.grid_size = 16;
   o.metrics.surface_samples = 2000;
-  const ObjectEvaluation e = evaluate_object(ctx, net, object_, o);
+  const ObjectEvaluation e = evaluate_object(ctx, inference, object_, o);
   EXPECT_EQ(e.metrics.empty, e.faces == 0);
   for (const MetricField& f : metric_fields()) EXPECT_TRUE(std::isfinite(e.metrics.*f.member)) << f.name;
   EXPECT_GE(e.metrics.iou, 0.0);
   EXPECT_LE(e.metrics.iou, 1.0);
   o.view = 5;
-  EXPECT_THROW(evaluate_object(ctx, net, object_, o), Error);
+  EXPECT_THROW(evaluate_object(ctx, inference, object_, o), Error);
 }
 
 }  // namespace rayonet

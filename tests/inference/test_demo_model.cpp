@@ -70,11 +70,12 @@ TEST_P(DemoModelTest, ReconstructsAHeldOutObjectAboveTheFloor) {
   Context& ctx = testing::device();
   RayONet net(ctx, checkpoint_config(demo_model()));
   load_checkpoint(ctx, demo_model(), net.weights());
+  InferenceNetwork inference(ctx, net);
   EvalOptions options;
   options.reconstruct.resolution = 64;
   options.reconstruct.grid_size = 128;
   options.metrics.surface_samples = 20000;
-  const ObjectEvaluation e = evaluate_object(ctx, net, object, options);
+  const ObjectEvaluation e = evaluate_object(ctx, inference, object, options);
   std::cout << h.category << "/" << h.model << ": IoU " << e.metrics.iou << ", Chamfer-L1 " << e.metrics.chamfer_l1
             << ", NC " << e.metrics.normal_consistency << ", F-score " << e.metrics.fscore << "\n";
   ::testing::Test::RecordProperty("iou", std::to_string(e.metrics.iou));

@@ -13,6 +13,7 @@ TEST(Reconstruct, BatchedRaysMatchOneForwardAndTheMeshIsClosed) {
   Context& ctx = testing::device();
   RayONet net(ctx, ModelConfig::tiny());
   testing::load_fixture_state(ctx, net.weights());
+  InferenceNetwork inference(ctx, net);
   const ModelConfig& c = net.config();
   const auto& image_both = testing::fixture_tensor("in.image").values;  // two images; take the first
   const std::vector<float> image(image_both.begin(), image_both.begin() + 3 * c.image_size * c.image_size);
@@ -23,7 +24,7 @@ TEST(Reconstruct, BatchedRaysMatchOneForwardAndTheMeshIsClosed) {
   options.ray_batch = 7;  // no divisor of 81: the last batch is partial
   options.threshold = 0.5f;
   std::int64_t calls = 0, last = 0;
-  const Reconstruction r = reconstruct(ctx, net, image, options, [&](std::int64_t done, std::int64_t total) {
+  const Reconstruction r = reconstruct(ctx, inference, image, options, [&](std::int64_t done, std::int64_t total) {
     ++calls;
     last = done;
     EXPECT_EQ(total, 81);
@@ -53,14 +54,15 @@ TEST(Reconstruct, RejectsBadInputs) {
   Context& ctx = testing::device();
   RayONet net(ctx, ModelConfig::tiny());
   net.weights().initialize(ctx, 1);
-  EXPECT_THROW(reconstruct(ctx, net, std::vector<float>(10)), Error);
+  InferenceNetwork inference(ctx, net);
+  EXPECT_THROW(reconstruct(ctx, inference, std::vector<float>(10)), Error);
   const std::vector<float> image(3 * 64 * 64, 0.5f);
   ReconstructOptions bad;
   bad.resolution = 1;
-  EXPECT_THROW(reconstruct(ctx, net, image, bad), Error);
+  EXPECT_THROW(reconstruct(ctx, inference, image, bad), Error);
   bad = {};
   bad.threshold = 1.5f;
-  EXPECT_THROW(reconstruct(ctx, net, image, bad), Error);
+  EXPECT_THROW(reconstruct(ctx, inference, image, bad), Error);
 }
 
 }  // namespace rayonet

@@ -108,7 +108,8 @@ TEST(DecoderInference, SkippingZeroBlocksGivesBitwiseTheDenseLogits) {
   const ModelConfig cfg = checkpoint_config(path);
   ModelWeights w(ctx, cfg);
   load_checkpoint(ctx, path, w);
-  DecoderInference sparse(ctx, w), dense(ctx, w, false);
+  DecoderInference sparse(ctx, w), dense(ctx, w);
+  dense.set_skip_zeros(false);
   const std::int64_t R = 997;
   const Tensor points = Tensor::from_host(ctx, {R, 2}, testing::random_vector(n(R * 2), 5, 0.0f, 1.0f));
   const Tensor c_p =

@@ -16,13 +16,14 @@ void expect_inference_builds_nothing_past_the_list(Context& ctx) {
   load_checkpoint(ctx, model, net.weights());
   ctx.programs().prebuild(inference_programs(ctx.profile()));
   const ProgramCacheStats before = ctx.programs().stats();
+  InferenceNetwork inference(ctx, net);
 
   const int size = net.config().image_size;
   std::vector<float> image(static_cast<std::size_t>(3 * size * size));
   for (std::size_t i = 0; i < image.size(); ++i) image[i] = static_cast<float>(i % 7) / 7.0f;
   ReconstructOptions options;
   options.resolution = 16;
-  const std::vector<float> probabilities = query_frustum(ctx, net, image, options);
+  const std::vector<float> probabilities = query_frustum(ctx, inference, image, options);
   EXPECT_EQ(probabilities.size(), static_cast<std::size_t>(16 * 16 * net.config().samples));
 
   const ProgramCacheStats after = ctx.programs().stats();
