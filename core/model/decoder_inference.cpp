@@ -74,15 +74,31 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
     const std::vector<double>&w = host(layer.name + ".weight"), &b = host(layer.name + ".bias");
     std::vector<double> out(H);
     for (std::size_t o = 0; o < H; ++o) {
-      double acc = b[o];
-      for (std::size_t k = 0; k < Cd; ++k) acc += w[o * Cd + k] * c[k];
-      out[o] = acc;
+      // Four partial sums: one chain would wait on each add's latency.
+      double acc[4] = {b[o], 0.0, 0.0, 0.0};
+      const double* row = &w[o * Cd];
+      std::size_t k = 0;
+      for (; k + 4 <= Cd; k += 4)
+        for (std::size_t j = 0; j < 4; ++j) acc[j] += row[k + j] * c[k + j];
+      for (; k < Cd; ++k) acc[0] += row[k] * c[k];
+      out[o] = (acc[0] + acc[1]) + (acc[2] + acc[3]);
     }
     return out;
   };
+  // Every per-column vector of this image goes up in one write: AffineRelu scale and shift
+  // per CBN, then fc_0's folded bias per decoder block, each a slice of folded_.
+  const std::vector<const CbnLayer*> cbns = cbn_layers(weights_.layers());
+  const std::size_t vectors = 2 * cbns.size() + weights_.layers().decoder_blocks.size();
+  if (folded_.empty()) folded_ = Tensor::empty(ctx_, {static_cast<std::int64_t>(vectors), cfg.hidden_dim});
+  std::vector<float> folded(vectors * H);
+  std::size_t next = 0;
+  const auto slot = [&](const std::vector<double>& v) {
+    std::copy(v.begin(), v.end(), folded.begin() + static_cast<std::ptrdiff_t>(next * H));
+    return Tensor({cfg.hidden_dim}, folded_.buffer().slice(next++ * H, H));
+  };
   std::map<std::string, std::vector<double>> a_of, b_of;
   cbn_.clear();
-  for (const CbnLayer* cbn : cbn_layers(weights_.layers())) {
+  for (const CbnLayer* cbn : cbns) {
     const std::vector<double> gamma = conv(cbn->gamma), beta = conv(cbn->beta);
     const BatchNormState& bn = weights_.batchnorm(cbn->bn.name);
     const std::vector<double>&mean = host(cbn->bn.name + ".running_mean"), &var = host(cbn->bn.name + ".running_var");
@@ -94,8 +110,8 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
       a[j] = gamma[j] / std::sqrt(var[j] + static_cast<double>(bn.eps));
       b[j] = beta[j] - mean[j] * a[j];
     }
-    const std::vector<float> af(a.begin(), a.end()), bf(b.begin(), b.end());
-    cbn_[cbn->name] = {Tensor::from_host(ctx_, {cfg.hidden_dim}, af), Tensor::from_host(ctx_, {cfg.hidden_dim}, bf)};
+    Tensor a_slot = slot(a);
+    cbn_[cbn->name] = {a_slot, slot(b)};
   }
   // fc_0 followed by bn_1 + ReLU: relu(a * (x W^T + bias) + b) = relu(a * (x W^T) + (a * bias + b)).
   fc0_scale_.clear();
@@ -103,11 +119,12 @@ void DecoderInference::set_condition(const Tensor& z, float scale) {
   for (const DecoderBlock& block : weights_.layers().decoder_blocks) {
     const std::vector<double>&bias = host(block.fc_0.name + ".bias"), &a = a_of[block.bn_1.name],
                                &b = b_of[block.bn_1.name];
-    std::vector<float> folded(H);
-    for (std::size_t j = 0; j < H; ++j) folded[j] = static_cast<float>(a[j] * bias[j] + b[j]);
+    std::vector<double> bias_folded(H);
+    for (std::size_t j = 0; j < H; ++j) bias_folded[j] = a[j] * bias[j] + b[j];
     fc0_scale_[block.name] = cbn_[block.bn_1.name].scale;
-    fc0_bias_[block.name] = Tensor::from_host(ctx_, {cfg.hidden_dim}, folded);
+    fc0_bias_[block.name] = slot(bias_folded);
   }
+  ctx_.write(folded_.buffer(), folded.data());
   have_condition_ = true;
 }
 

@@ -79,6 +79,7 @@ class DecoderInference {
   AffineRelu identity_relu_;                       // scale 1, shift 0
   std::map<std::string, AffineRelu> cbn_;          // by CBN name, for the current image
   std::map<std::string, Tensor> fc0_scale_, fc0_bias_;  // decoder fc_0 folded with its bn_1
+  Tensor folded_;  // the per-column vectors above, one row each, written once per image
   bool skip_zeros_ = true;
   SkipCounts* counts_ = nullptr;
   bool have_condition_ = false;
