@@ -1,4 +1,5 @@
-// Bilinear sampling of NCHW feature maps at ray coordinates, as torch grid_sample with
+// Bilinear sampling of channels-last feature maps at ray coordinates, as torch grid_sample (of
+// the NCHW map) with
 // mode='bilinear', padding_mode='border', align_corners=True at grid (2u - 1, 2v - 1).
 // Contraction into fma stays off, so the weights round alike on every device.
 #pragma OPENCL FP_CONTRACT OFF
@@ -10,11 +11,14 @@ inline float source_position(const float u, const int size) {
   return fmin(fmax(x, 0.0f), (float)(size - 1));
 }
 
-// Bilinear sampling (taps right of / below the last pixel have weight 0, as in torch) then the
-// row-wise L2 normalisation (normalize.cl) in one pass, for inference: one work-item per ray
-// loops over the channels, so neighbouring work-items read neighbouring pixels of each channel
-// plane, and the ray's row is rescaled while it is still in cache. out[ray] = s / max(||s||,
-// eps) for the sampled s.
+// Bilinear sampling (taps right of / below the last pixel have weight 0, as in torch) of a
+// channels-last map [B, H, W, channels], then the row-wise L2 normalisation (normalize.cl) in
+// one pass, for inference: one work-item per ray reads its four taps as contiguous rows of
+// channels, VEC at a time (vector_io.cl), and rescales its row while it is still in cache.
+// out[ray] = s / max(||s||, eps) for the sampled s; the squares are summed lane by lane, the
+// lanes then in a fixed order.
+#include "vector_io.cl"
+
 __kernel void grid_sample_rays_normalized(const int channels, const int height, const int width, const int rays,
                                           const int total_rays, const float eps, __global const float* features,
                                           const int f_off, __global const float* coords, const int c_off,
@@ -28,22 +32,25 @@ __kernel void grid_sample_rays_normalized(const int channels, const int height, 
   const float wx1 = x - (float)x0, wy1 = y - (float)y0;
   const float wx0 = 1.0f - wx1, wy0 = 1.0f - wy1;
   // A missing right or lower tap has weight 0; reading the pixel itself keeps the loop uniform.
-  const int dx = x0 + 1 < width ? 1 : 0, dy = y0 + 1 < height ? width : 0;
+  const int dx = x0 + 1 < width ? channels : 0, dy = y0 + 1 < height ? width * channels : 0;
   const float w00 = wy0 * wx0, w01 = dx ? wy0 * wx1 : 0.0f, w10 = dy ? wy1 * wx0 : 0.0f,
               w11 = dx && dy ? wy1 * wx1 : 0.0f;
-  const int plane = height * width;
-  __global const float* map = features + f_off + b * channels * plane + y0 * width + x0;
+  __global const float* pixel = features + f_off + ((b * height + y0) * width + x0) * channels;
   __global float* row = out + o_off + ray * channels;
-  float sq = 0.0f;
-  for (int ch = 0; ch < channels; ++ch) {
-    __global const float* m = map + ch * plane;
-    float acc = w00 * m[0];
-    acc += w01 * m[dx];
-    acc += w10 * m[dy];
-    acc += w11 * m[dx + dy];
-    row[ch] = acc;
+  floatV sq = (floatV)0.0f;
+  for (int ch = 0; ch < channels; ch += VEC) {
+    const int valid = channels - ch;
+    __global const float* m = pixel + ch;
+    floatV acc = w00 * load_vec(m, valid);
+    acc += w01 * load_vec(m + dx, valid);
+    acc += w10 * load_vec(m + dy, valid);
+    acc += w11 * load_vec(m + dx + dy, valid);
+    store_vec(acc, row + ch, valid);
     sq += acc * acc;
   }
-  const float inv = 1.0f / fmax(sqrt(sq), eps);
-  for (int ch = 0; ch < channels; ++ch) row[ch] *= inv;
+  const float inv = 1.0f / fmax(sqrt(lane_sum(sq)), eps);
+  for (int ch = 0; ch < channels; ch += VEC) {
+    const int valid = channels - ch;
+    store_vec(inv * load_vec(row + ch, valid), row + ch, valid);
+  }
 }

@@ -70,6 +70,18 @@ inline std::vector<float> random_vector(std::size_t n, std::uint32_t seed, float
   return v;
 }
 
+// The channels-last order [N, H, W, C] of NCHW values [N, C, H, W] (any element type).
+template <class T>
+std::vector<T> channels_last(const std::vector<T>& nchw, std::int64_t n, std::int64_t c, std::int64_t h,
+                             std::int64_t w) {
+  std::vector<T> out(nchw.size());
+  for (std::int64_t i = 0; i < n; ++i)
+    for (std::int64_t ch = 0; ch < c; ++ch)
+      for (std::int64_t q = 0; q < h * w; ++q)
+        out[static_cast<std::size_t>((i * h * w + q) * c + ch)] = nchw[static_cast<std::size_t>((i * c + ch) * h * w + q)];
+  return out;
+}
+
 // Passes when |actual - expected| <= atol + rtol * |expected| for every element; otherwise
 // reports the count of failures and the worst element.
 template <class Expected>

@@ -35,7 +35,7 @@ std::vector<float> query_frustum(Context& ctx, InferenceNetwork& net, const std:
   // The encoder runs once; every ray batch reuses z and the local map.
   Tensor img = Tensor::from_host(ctx, {1, 3, size, size}, image);
   Tensor z = Tensor::empty(ctx, {1, c.global_dim});
-  Tensor local = Tensor::empty(ctx, {1, c.local_dim, half, half});
+  Tensor local = Tensor::empty(ctx, {1, half, half, c.local_dim});  // channels last
   {
     EncoderCache cache;
     encoder_forward(ctx, w, img, BatchNormMode::Eval, z, local, cache);

@@ -5,7 +5,7 @@
 #include <vector>
 
 #include "core/model/layer_ops.hpp"
-#include "core/ops/concat.hpp"
+#include "core/ops/gemm.hpp"
 #include "core/ops/conv2d.hpp"
 #include "core/ops/nchw_checks.hpp"
 #include "core/ops/pointwise.hpp"
@@ -116,7 +116,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
   detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
   detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
-  if (!local.empty()) detail::check_shape(op, "local", local.shape(), {B, cfg.local_dim, S / 2, S / 2});
+  if (!local.empty()) detail::check_shape(op, "local", local.shape(), {B, S / 2, S / 2, cfg.local_dim});
   // layer4 is S/32 square; its batch statistics need more than one value per channel.
   if (mode == BatchNormMode::Train && B * (S / 32) * (S / 32) < 2)
     throw Error("encoder_forward: train mode needs more than one value per channel in layer4 (B = " +
@@ -147,20 +147,34 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   // local_dim channels at its own resolution and then upsampled and summed:
   //   local = W_0 f0 + b + sum_i up(W_i l_i),  W = [W_0 | W_1 | W_2 | W_3] by input channels.
   // Same result up to rounding, at 0.6 instead of 3.3 GFLOP per 224 px image, and the
-  // 512-channel concatenation is never built.
+  // 512-channel concatenation is never built. The map is channels last: each projection is a
+  // product with pixels as rows, [P_i, local_dim] = l_i^T W_i^T (l_i is [C_i, P_i] per image,
+  // W_i the columns of W for its channels), the bias in the first one's epilogue; the
+  // upsampling and the decoder's sampling then read each pixel's channels contiguously.
   if (local.empty()) return;
   const std::array<Tensor, 4> sources = local_sources(cache);
   const LinearLayer conv_local = as_linear(layers.conv_local);
   const Tensor& bias = weights.tensor(conv_local.name + ".bias");
-  const Tensor weight = weight_matrix(weights, conv_local);
-  std::vector<Tensor> slices;
-  for (const Tensor& src : sources) slices.push_back(Tensor::empty(ctx, {cfg.local_dim, src.dim(1)}));
-  concat_columns_backward(ctx, weight, slices);  // the split of W's columns, i.e. concat's backward
-  const auto as_conv = [&](const Tensor& w) { return w.view({w.dim(0), w.dim(1), 1, 1}); };
-  conv2d_forward(ctx, sources[0], as_conv(slices[0]), &bias, {}, local);
+  const Tensor weight = weight_matrix(weights, conv_local);  // [local_dim, 512]
+  const std::int64_t L = cfg.local_dim;
   std::vector<Tensor> projected;
-  for (std::size_t i = 1; i < sources.size(); ++i)
-    projected.push_back(conv2d_forward(ctx, sources[i], as_conv(slices[i]), nullptr, {}));
+  std::int64_t first_channel = 0;  // of W's columns, for source i
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    const Tensor& src = sources[i];
+    const std::int64_t C = src.dim(1), H = src.dim(2), W = src.dim(3), P = H * W;
+    Tensor& out = i == 0 ? local : projected.emplace_back(Tensor::empty(ctx, {B, H, W, L}));
+    GemmShape s;
+    s.m = P;
+    s.n = L;
+    s.k = C;
+    s.trans_a = Transpose::Yes;
+    s.trans_b = Transpose::Yes;
+    GemmEpilogue e;
+    e.bias = i == 0 ? &bias : nullptr;
+    gemm_strided_batched(ctx, s, {&src.buffer(), 0, P}, C * P, {&weight.buffer(), first_channel, weight.dim(1)}, 0,
+                         {&out.buffer(), 0, L}, P * L, B, e);
+    first_channel += C;
+  }
   upsample_bilinear_accumulate(ctx, projected, local);
 }
 

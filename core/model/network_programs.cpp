@@ -51,12 +51,14 @@ std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
 
 std::vector<ProgramRequest> inference_programs(const DeviceProfile& p) {
   std::vector<ProgramRequest> programs = encoder_forward(p);
-  // Linear layers (their weight matrices are B transposed), and the decoder's inference path:
-  // fused epilogues over masked (sparse) activations.
-  GemmVariant tb, masked;
-  tb.trans_b = true;
+  // Linear layers (their weight matrices are B transposed), the local map's projections
+  // (pixels as rows: both operands transposed), and the decoder's inference path: fused
+  // epilogues over masked (sparse) activations.
+  GemmVariant tb, tt, masked;
+  tb.trans_b = tt.trans_b = true;
+  tt.trans_a = true;
   masked.a_mask = true;
-  for (const GemmVariant& v : {tb, masked}) add_gemm(programs, p, v);
+  for (const GemmVariant& v : {tb, tt, masked}) add_gemm(programs, p, v);
   for (const char* file : {"concat.cl", "upsample.cl", "sample.cl"}) programs.push_back({file, ""});
   return programs;
 }

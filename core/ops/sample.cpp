@@ -15,9 +15,9 @@ struct SampleSizes {
 
 SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& coords, const Tensor& out) {
   if (features.rank() != 4 || features.empty())
-    throw Error(std::string(op) + ": features must be a non-empty [B, Ch, H, W] map, got " +
+    throw Error(std::string(op) + ": features must be a non-empty [B, H, W, Ch] map, got " +
                 shape_string(features.shape()));
-  const std::int64_t b = features.dim(0), ch = features.dim(1), h = features.dim(2), w = features.dim(3);
+  const std::int64_t b = features.dim(0), h = features.dim(1), w = features.dim(2), ch = features.dim(3);
   if (coords.rank() != 3 || coords.dim(0) != b || coords.dim(2) != 2 || coords.empty())
     throw Error(std::string(op) + ": coords must be [B=" + std::to_string(b) + ", T > 0, 2], got " +
                 shape_string(coords.shape()));

@@ -5,7 +5,6 @@
 
 #include "core/ops/int_cast.hpp"
 #include "core/ops/kernel_args.hpp"
-#include "core/ops/vector_items.hpp"
 #include "runtime/kernel_launch.hpp"
 
 namespace rayonet {
@@ -16,25 +15,23 @@ struct Sizes {
   int in_h, in_w, out_h, out_w;
 };
 
-// Checks an input/output pair of non-empty NCHW maps that differ only in H and W.
+// Checks an input/output pair of non-empty NHWC maps that differ only in H and W.
 Sizes check(const char* op, const Tensor& in, const Tensor& out) {
   if (in.rank() != 4 || out.rank() != 4)
-    throw Error(std::string(op) + ": NCHW tensors expected, got " + shape_string(in.shape()) + " and " +
+    throw Error(std::string(op) + ": NHWC tensors expected, got " + shape_string(in.shape()) + " and " +
                 shape_string(out.shape()));
   if (in.empty() || out.empty())
     throw Error(std::string(op) + ": empty tensor (" + shape_string(in.shape()) + ", " + shape_string(out.shape()) +
                 ")");
-  if (in.dim(0) != out.dim(0) || in.dim(1) != out.dim(1))
+  if (in.dim(0) != out.dim(0) || in.dim(3) != out.dim(3))
     throw Error(std::string(op) + ": batch and channels differ: " + shape_string(in.shape()) + " vs " +
                 shape_string(out.shape()));
-  return {static_cast<int>(in.dim(2)), static_cast<int>(in.dim(3)), static_cast<int>(out.dim(2)),
-          static_cast<int>(out.dim(3))};
+  return {static_cast<int>(in.dim(1)), static_cast<int>(in.dim(2)), static_cast<int>(out.dim(1)),
+          static_cast<int>(out.dim(2))};
 }
 
 // align_corners=True ratio, in float like PyTorch's area_pixel_compute_scale.
 float scale(int in, int out) { return out > 1 ? static_cast<float>(in - 1) / static_cast<float>(out - 1) : 0.0f; }
-
-std::size_t planes(const Tensor& t) { return static_cast<std::size_t>(t.dim(0) * t.dim(1)); }
 
 }  // namespace
 
@@ -45,46 +42,26 @@ void upsample_bilinear_accumulate(Context& ctx, const std::vector<Tensor>& xs, T
   std::vector<Sizes> sizes;
   for (const Tensor& x : xs) sizes.push_back(check(op, x, y));
   const Sizes& o = sizes[0];
-  const auto z = to_size;
-  // x pass: each source resized along x to the output width, in_h rows per plane.
-  struct Rows {
-    int h = 0;
-    float sh = 0;
-    Tensor t;
-  };
-  std::vector<Rows> rows(3);
-  for (std::size_t i = 0; i < xs.size(); ++i) {
-    const Sizes& s = sizes[i];
-    rows[i] = {s.in_h, scale(s.in_h, s.out_h), Tensor::empty(ctx, {xs[i].dim(0), xs[i].dim(1), s.in_h, s.out_w})};
-    launch(ctx, ctx.kernel("upsample.cl", "upsample_rows"), {z(vector_items(s.out_w)), z(s.in_h), planes(y)},
-           {4, 16, 1},
-           KernelArgs()
-               .arg("in_h", s.in_h)
-               .arg("in_w", s.in_w)
-               .arg("out_w", s.out_w)
-               .arg("scale_w", scale(s.in_w, s.out_w))
-               .arg("x", xs[i])
-               .arg("t", rows[i].t)
-               .list());
+  KernelArgs args;
+  args.arg("out_h", o.out_h).arg("out_w", o.out_w).arg("channels", y.dim(3));
+  // The kernel's names of each source's arguments (a_h, a_w, ..., then b_*, c_*).
+  static const char* const kNames[3][5] = {{"a_h", "a_w", "a_sh", "a_sw", "a"},
+                                           {"b_h", "b_w", "b_sh", "b_sw", "b"},
+                                           {"c_h", "c_w", "c_sh", "c_sw", "c"}};
+  for (std::size_t i = 0; i < 3; ++i) {
+    // An absent source has 0 rows (the kernel skips it) and stands on the first one's buffer.
+    const bool given = i < xs.size();
+    const Sizes s = given ? sizes[i] : Sizes{0, 0, 0, 0};
+    const char* const* name = kNames[i];
+    args.arg(name[0], s.in_h)
+        .arg(name[1], s.in_w)
+        .arg(name[2], scale(s.in_h, o.out_h))
+        .arg(name[3], scale(s.in_w, o.out_w))
+        .arg(name[4], given ? xs[i] : xs[0]);
   }
-  for (std::size_t i = xs.size(); i < 3; ++i) rows[i] = {0, 0.0f, rows[0].t};  // absent: 0 rows, skipped
-  // y pass, the three sums in one pass over y.
-  launch(ctx, ctx.kernel("upsample.cl", "upsample_columns_accumulate3"),
-         {z(vector_items(o.out_w)), z(o.out_h), planes(y)}, {4, 16, 1},
-         KernelArgs()
-             .arg("out_h", o.out_h)
-             .arg("out_w", o.out_w)
-             .arg("a_h", rows[0].h)
-             .arg("a_sh", rows[0].sh)
-             .arg("a", rows[0].t)
-             .arg("b_h", rows[1].h)
-             .arg("b_sh", rows[1].sh)
-             .arg("b", rows[1].t)
-             .arg("c_h", rows[2].h)
-             .arg("c_sh", rows[2].sh)
-             .arg("c", rows[2].t)
-             .arg("y", y)
-             .list());
+  args.arg("y", y);
+  launch(ctx, ctx.kernel("upsample.cl", "upsample_accumulate3_nhwc"),
+         {to_size(o.out_w), to_size(o.out_h), to_size(y.dim(0))}, {16, 4, 1}, args.list());
 }
 
 }  // namespace rayonet

@@ -53,7 +53,7 @@ struct Outputs {
 Outputs empty_outputs(Context& ctx) {
   const ModelConfig cfg = ModelConfig::tiny();
   const std::int64_t B = fixture_tensor("in.image").shape[0], half = cfg.image_size / 2;
-  return {Tensor::empty(ctx, {B, cfg.global_dim}), Tensor::empty(ctx, {B, cfg.local_dim, half, half})};
+  return {Tensor::empty(ctx, {B, cfg.global_dim}), Tensor::empty(ctx, {B, half, half, cfg.local_dim})};
 }
 
 // Rays at every pixel of the S/2 local map, (u, v) = (x, y) / (S/2 - 1) (align_corners), in
@@ -71,7 +71,7 @@ std::vector<float> pixel_rays(std::int64_t images, std::int64_t side) {
   return coords;
 }
 
-// An NCHW map [B, C, H, W] as the rows of pixel_rays, [B * H * W, C].
+// An NCHW map [B, C, H, W] as the rows of pixel_rays, [B * H * W, C]: its channels-last layout.
 std::vector<float> map_as_rays(const HostTensor& map) {
   const std::int64_t B = map.shape[0], C = map.shape[1], HW = map.shape[2] * map.shape[3];
   std::vector<float> rows(map.values.size());
@@ -117,7 +117,9 @@ TEST(EncoderParity, EvalForwardMatchesReference) {
   encoder_forward(ctx, w, upload(ctx, "in.image"), BatchNormMode::Eval, out.z, out.local, cache);
 
   for (const char* name : {"z", "local"}) {
-    const auto& want = fixture_tensor(std::string("out.eval.") + name).values;
+    // The reference's map is NCHW, rayonet's channels last.
+    const HostTensor& ref = fixture_tensor(std::string("out.eval.") + name);
+    const std::vector<float> want = std::string(name) == "z" ? ref.values : map_as_rays(ref);
     const auto got = (std::string(name) == "z" ? out.z : out.local).to_host(ctx);
     report(std::string(name) + "_eval", max_abs_diff(got, want), max_abs(want));
     EXPECT_TRUE(testing::all_close(got, want, 3e-6, 1e-6)) << name;
@@ -139,7 +141,9 @@ TEST(EncoderParity, TrainForwardMatchesReferenceAndUpdatesRunningStatistics) {
   encoder_forward(ctx, w, upload(ctx, "in.image"), BatchNormMode::Train, out.z, out.local, cache);
 
   for (const char* name : {"z", "local"}) {
-    const auto& want = fixture_tensor(std::string("out.train.") + name).values;
+    // The reference's map is NCHW, rayonet's channels last.
+    const HostTensor& ref = fixture_tensor(std::string("out.train.") + name);
+    const std::vector<float> want = std::string(name) == "z" ? ref.values : map_as_rays(ref);
     const auto got = (std::string(name) == "z" ? out.z : out.local).to_host(ctx);
     report(std::string(name) + "_train", max_abs_diff(got, want), max_abs(want));
     EXPECT_TRUE(testing::all_close(got, want, 1e-5, 1e-5)) << name;
@@ -241,13 +245,13 @@ TEST(EncoderParity, RejectsMismatchedShapesBeforeRunning) {
   const Tensor image = upload(ctx, "in.image");
   Tensor small_z = Tensor::empty(ctx, {B, cfg.global_dim - 1});
   expect_rejected(image, small_z, out.local, "z is");
-  Tensor small_local = Tensor::empty(ctx, {B, cfg.local_dim, S / 4, S / 4});
+  Tensor small_local = Tensor::empty(ctx, {B, S / 4, S / 4, cfg.local_dim});
   expect_rejected(image, out.z, small_local, "local is");
   // One image of the smallest size leaves one value per channel in layer4: no batch statistics.
   ModelConfig small = cfg;
   small.image_size = 32;
   ModelWeights ws(ctx, small);
-  Tensor z1 = Tensor::empty(ctx, {1, cfg.global_dim}), local1 = Tensor::empty(ctx, {1, cfg.local_dim, 16, 16});
+  Tensor z1 = Tensor::empty(ctx, {1, cfg.global_dim}), local1 = Tensor::empty(ctx, {1, 16, 16, cfg.local_dim});
   EncoderCache cache;
   EXPECT_THROW(encoder_forward(ctx, ws, Tensor::zeros(ctx, {1, 3, 32, 32}), BatchNormMode::Train, z1, local1, cache),
                Error);

@@ -52,7 +52,9 @@ TEST_P(SampleTest, NormalizedForwardMatchesDoubleReference) {
   const auto cv = ray_coords(p.batch, p.rays, 122);
   const double pos = 2.0 * std::max(p.height, p.width) * std::ldexp(1.0, -24);
 
-  Tensor features = Tensor::from_host(ctx, {p.batch, p.channels, p.height, p.width}, fv);
+  // The reference reads NCHW, the kernel channels last.
+  Tensor features = Tensor::from_host(ctx, {p.batch, p.height, p.width, p.channels},
+                                      testing::channels_last(fv, p.batch, p.channels, p.height, p.width));
   Tensor coords = Tensor::from_host(ctx, {p.batch, p.rays, 2}, cv);
   Tensor normalized = Tensor::empty(ctx, {p.batch * p.rays, p.channels});
   grid_sample_normalized_forward(ctx, features, coords, normalized);
@@ -90,7 +92,7 @@ TEST(Sample, ReferenceBackwardMatchesFiniteDifferences) {
 
 TEST(Sample, RejectsBadShapes) {
   Context& ctx = testing::device();
-  Tensor features = Tensor::zeros(ctx, {2, 3, 4, 5}), coords = Tensor::zeros(ctx, {2, 6, 2});
+  Tensor features = Tensor::zeros(ctx, {2, 4, 5, 3}), coords = Tensor::zeros(ctx, {2, 6, 2});
   Tensor out = Tensor::zeros(ctx, {12, 3}), out_wide = Tensor::zeros(ctx, {12, 4});
   Tensor out_no_channels = Tensor::zeros(ctx, {12, 0}), out_no_rays = Tensor::zeros(ctx, {0, 3});
   const auto sample = [&](const Tensor& f, const Tensor& c, Tensor& o) {
@@ -99,8 +101,8 @@ TEST(Sample, RejectsBadShapes) {
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {1, 6, 2}), out), Error);  // batch
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {2, 6, 3}), out), Error);  // not (u, v)
   EXPECT_THROW(sample(features, coords, out_wide), Error);
-  EXPECT_THROW(sample(features.view({6, 4, 5}), coords, out), Error);
-  EXPECT_THROW(sample(Tensor::zeros(ctx, {2, 0, 4, 5}), coords, out_no_channels), Error);
+  EXPECT_THROW(sample(features.view({8, 5, 3}), coords, out), Error);
+  EXPECT_THROW(sample(Tensor::zeros(ctx, {2, 4, 5, 0}), coords, out_no_channels), Error);
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {2, 0, 2}), out_no_rays), Error);
 }
 

@@ -24,13 +24,16 @@ TEST_P(UpsampleTest, AccumulateMatchesDoubleReference) {
   const double pos = 2.0 * std::max(p.h, p.w) * std::ldexp(1.0, -24);
   const auto xv = testing::random_vector(static_cast<std::size_t>(planes) * p.h * p.w, 101);
   const auto base = testing::random_vector(static_cast<std::size_t>(planes) * p.out_h * p.out_w, 103);
-  Tensor x = Tensor::from_host(ctx, {p.n, p.c, p.h, p.w}, xv);
-  Tensor acc = Tensor::from_host(ctx, {p.n, p.c, p.out_h, p.out_w}, base);
+  // The reference resizes NCHW planes; the kernel reads and writes channels last.
+  Tensor x = Tensor::from_host(ctx, {p.n, p.h, p.w, p.c}, testing::channels_last(xv, p.n, p.c, p.h, p.w));
+  Tensor acc =
+      Tensor::from_host(ctx, {p.n, p.out_h, p.out_w, p.c}, testing::channels_last(base, p.n, p.c, p.out_h, p.out_w));
   upsample_bilinear_accumulate(ctx, {x}, acc);
   std::vector<double> want =
       reference::upsample_bilinear_forward(reference::to_double(xv), planes, p.h, p.w, p.out_h, p.out_w);
   for (std::size_t i = 0; i < want.size(); ++i) want[i] += base[i];
-  EXPECT_TRUE(testing::all_close(acc.to_host(ctx), want, 2 * pos + 2e-6, 0));
+  EXPECT_TRUE(
+      testing::all_close(acc.to_host(ctx), testing::channels_last(want, p.n, p.c, p.out_h, p.out_w), 2 * pos + 2e-6, 0));
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, UpsampleTest,
@@ -38,6 +41,7 @@ INSTANTIATE_TEST_SUITE_P(Sizes, UpsampleTest,
                                            UpsampleCase{3, 1, 14, 14, 112, 112}, UpsampleCase{1, 3, 7, 13, 33, 17},
                                            UpsampleCase{2, 1, 7, 13, 7, 13},  // same size: the identity
                                            UpsampleCase{1, 2, 13, 7, 5, 3},   // downsampling
+                                           UpsampleCase{2, 19, 7, 5, 12, 9},  // channels: 2 vectors and 3 lanes
                                            UpsampleCase{1, 1, 1, 1, 4, 3},    // one input pixel
                                            UpsampleCase{1, 2, 5, 4, 1, 1}),   // one output pixel: reads the corner
                          [](const ::testing::TestParamInfo<UpsampleCase>& param_info) {
@@ -64,7 +68,7 @@ TEST(Upsample, ReferenceBackwardMatchesFiniteDifferences) {
 
 namespace {
 
-// Three maps of the given sizes summed into one [n, c, oh, ow] in a single pass, against the
+// Three maps of the given sizes summed into one [n, oh, ow, c] in a single pass, against the
 // reference upsampling of each; each source errs by up to 2 * pos (as in
 // AccumulateMatchesDoubleReference). Returns the sources.
 std::vector<Tensor> check_three_maps(int n, int c, int oh, int ow, const int (&sizes)[3][2]) {
@@ -77,14 +81,15 @@ std::vector<Tensor> check_three_maps(int n, int c, int oh, int ow, const int (&s
   for (int i = 0; i < 3; ++i) {
     atol += 4.0 * std::max(sizes[i][0], sizes[i][1]) * std::ldexp(1.0, -24);
     const auto xv = testing::random_vector(static_cast<std::size_t>(planes) * sizes[i][0] * sizes[i][1], 141 + i);
-    xs.push_back(Tensor::from_host(ctx, {n, c, sizes[i][0], sizes[i][1]}, xv));
+    xs.push_back(Tensor::from_host(ctx, {n, sizes[i][0], sizes[i][1], c},
+                                   testing::channels_last(xv, n, c, sizes[i][0], sizes[i][1])));
     const auto up =
         reference::upsample_bilinear_forward(reference::to_double(xv), planes, sizes[i][0], sizes[i][1], oh, ow);
     for (std::size_t j = 0; j < want.size(); ++j) want[j] += up[j];
   }
-  Tensor y = Tensor::from_host(ctx, {n, c, oh, ow}, base);
+  Tensor y = Tensor::from_host(ctx, {n, oh, ow, c}, testing::channels_last(base, n, c, oh, ow));
   upsample_bilinear_accumulate(ctx, xs, y);
-  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, atol, 0));
+  EXPECT_TRUE(testing::all_close(y.to_host(ctx), testing::channels_last(want, n, c, oh, ow), atol, 0));
   return xs;
 }
 
@@ -94,7 +99,7 @@ TEST(Upsample, AccumulatesThreeMapsOfDifferentSizes) {
   Context& ctx = testing::device();
   const int sizes[3][2] = {{15, 9}, {8, 5}, {4, 3}};
   const std::vector<Tensor> xs = check_three_maps(2, 3, 29, 17, sizes);
-  Tensor y = Tensor::empty(ctx, {2, 3, 29, 17}), wrong = Tensor::empty(ctx, {2, 4, 3, 3});
+  Tensor y = Tensor::empty(ctx, {2, 29, 17, 3}), wrong = Tensor::empty(ctx, {2, 3, 3, 4});
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], wrong}, y), Error);
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {xs[0], xs[1], xs[2], xs[0]}, y), Error);
 }
@@ -108,9 +113,9 @@ TEST(Upsample, AccumulatesTheEncoderLocalMap) {
 
 TEST(Upsample, RejectsBadShapes) {
   Context& ctx = testing::device();
-  Tensor x = Tensor::zeros(ctx, {2, 3, 7, 7}), y = Tensor::zeros(ctx, {2, 3, 14, 14});
-  Tensor other_c = Tensor::zeros(ctx, {2, 4, 14, 14}), other_n = Tensor::zeros(ctx, {1, 3, 14, 14});
-  Tensor flat = Tensor::zeros(ctx, {6, 49}), e = Tensor::zeros(ctx, {2, 3, 0, 14});
+  Tensor x = Tensor::zeros(ctx, {2, 7, 7, 3}), y = Tensor::zeros(ctx, {2, 14, 14, 3});
+  Tensor other_c = Tensor::zeros(ctx, {2, 14, 14, 4}), other_n = Tensor::zeros(ctx, {1, 14, 14, 3});
+  Tensor flat = Tensor::zeros(ctx, {6, 49}), e = Tensor::zeros(ctx, {2, 0, 14, 3});
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {x}, other_c), Error);
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {x}, other_n), Error);
   EXPECT_THROW(upsample_bilinear_accumulate(ctx, {flat}, y), Error);
