@@ -1,6 +1,7 @@
 // The bias of a conv2d, NCHW, fp32; one program for every kernel size and stride (none of it
 // depends on them), so a convolution that needs no im2col (1x1, stride 1) builds no other.
-//   conv2d_bias_fill: y[n][c][p] = bias[c] (the GEMM then accumulates onto it)
+//   conv2d_bias_fill: y[n][c][p] = bias[c] + residual[n][c][p], each term optional (the GEMM
+//                     then accumulates onto it); residual may be y itself
 //   conv2d_bias_grad: db[c] = sum over n, p of dy[n][c][p], one work-group per channel, in a
 //                     fixed order: no atomics, bitwise-reproducible results.
 
@@ -11,13 +12,18 @@
 #endif
 
 // Work-item (b, c, n) fills pixels [VEC * b, VEC * b + VEC) of channel c of image n (vector_io.cl).
+// A null bias or residual is left out.
 __kernel void conv2d_bias_fill(const int C, const int P, __global const float* bias, const int bias_off,
-                               __global float* y, const int y_off) {
+                               __global const float* residual, const int residual_off, __global float* y,
+                               const int y_off) {
   const int p0 = get_global_id(0) * VEC;
   const int c = get_global_id(1);
   const int n = get_global_id(2);
   if (p0 >= P || c >= C) return;
-  store_vec((floatV)bias[bias_off + c], y + y_off + (n * C + c) * P + p0, P - p0);
+  const int at = (n * C + c) * P + p0;
+  floatV v = (floatV)(bias ? bias[bias_off + c] : 0.0f);
+  if (residual) v += load_vec(residual + residual_off + at, P - p0);
+  store_vec(v, y + y_off + at, P - p0);
 }
 
 // Each lane sums every BIAS_GRAD_LOCAL-th value of the channel, then a tree reduction in local memory.

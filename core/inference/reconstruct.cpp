@@ -29,18 +29,14 @@ std::vector<float> query_frustum(Context& ctx, InferenceNetwork& net, const std:
   if (options.resolution < 2 || options.grid_size < 2 || options.ray_batch < 1)
     throw Error("reconstruct: resolution and grid size must be at least 2, the ray batch at least 1");
   if (!(options.threshold > 0 && options.threshold < 1)) throw Error("reconstruct: threshold must lie in (0, 1)");
-  ModelWeights& w = net.net.weights();
   const auto t0 = std::chrono::steady_clock::now();
 
   // The encoder runs once; every ray batch reuses z and the local map.
   Tensor img = Tensor::from_host(ctx, {1, 3, size, size}, image);
   Tensor z = Tensor::empty(ctx, {1, c.global_dim});
   Tensor local = Tensor::empty(ctx, {1, half, half, c.local_dim});  // channels last
-  {
-    EncoderCache cache;
-    encoder_forward(ctx, w, img, BatchNormMode::Eval, z, local, cache);
-    ctx.finish();
-  }
+  net.encoder.run(img, z, local);
+  ctx.finish();
   if (encoder_ms) *encoder_ms = ms_since(t0);
   const float s = options.scale > 0 ? options.scale : c.default_scale;
   DecoderInference& decoder = net.decoder;

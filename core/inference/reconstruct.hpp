@@ -9,17 +9,21 @@
 
 #include "core/geometry/mesh.hpp"
 #include "core/model/decoder_inference.hpp"
+#include "core/model/encoder_inference.hpp"
 #include "core/model/rayonet.hpp"
 #include "rayonet/reconstruct_options.hpp"
 
 namespace rayonet {
 
-// A network prepared for reconstruction: its decoder's weights packed and the values its
-// conditional batch norms fold copied once (DecoderInference), then used for every image it
-// reconstructs. The network's weights must not change while it is in use.
+// A network prepared for reconstruction, once, then used for every image it reconstructs:
+// the encoder's batch norms folded into its convolutions (EncoderInference), the decoder's
+// weights packed and the values its conditional batch norms fold copied (DecoderInference).
+// The network's weights must not change while it is in use.
 struct InferenceNetwork {
-  InferenceNetwork(Context& ctx, RayONet& network) : net(network), decoder(ctx, network.weights()) {}
+  InferenceNetwork(Context& ctx, RayONet& network)
+      : net(network), encoder(ctx, network.weights()), decoder(ctx, network.weights()) {}
   RayONet& net;
+  EncoderInference encoder;
   DecoderInference decoder;
 };
 

@@ -17,20 +17,6 @@ namespace rayonet {
 
 namespace {
 
-// (image - mean) / std per channel, as a 1x1 conv with the diagonal weight 1 / std and the
-// bias -mean / std (no elementwise op takes per-channel constants). It cannot be folded into
-// conv1: conv1 zero-pads the normalised image, not the raw one.
-Tensor imagenet_normalize(Context& ctx, const Tensor& image) {
-  constexpr double kMean[3] = {0.485, 0.456, 0.406}, kStd[3] = {0.229, 0.224, 0.225};
-  std::vector<float> weight(9, 0.0f), bias(3);
-  for (int c = 0; c < 3; ++c) {
-    weight[static_cast<std::size_t>(c * 4)] = static_cast<float>(1.0 / kStd[c]);
-    bias[static_cast<std::size_t>(c)] = static_cast<float>(-kMean[c] / kStd[c]);
-  }
-  const Tensor w = Tensor::from_host(ctx, {3, 3, 1, 1}, weight), b = Tensor::from_host(ctx, {3}, bias);
-  return conv2d_forward(ctx, image, w, &b, {});
-}
-
 Conv2dParams conv_params(const Conv2dLayer& conv) {
   Conv2dParams p;
   p.stride = conv.stride;
@@ -97,15 +83,80 @@ Tensor block_backward(Context& ctx, const ModelWeights& w, const EncoderBlock& l
   return dx;
 }
 
-// The maps the local feature comes from: f0 and the outputs of layer1, layer2 and layer3.
+// local_map_sources of the cached maps.
 std::array<Tensor, 4> local_sources(const EncoderCache& c) {
-  const auto last_of = [&](int stage) {
-    return c.blocks[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)].y;
-  };
-  return {c.f0, last_of(0), last_of(1), last_of(2)};
+  std::vector<Tensor> outputs;
+  for (const EncoderCache::Block& b : c.blocks) outputs.push_back(b.y);
+  return local_map_sources(outputs, c.f0);
 }
 
 }  // namespace
+
+// (image - mean) / std per channel, as a 1x1 conv with the diagonal weight 1 / std and the
+// bias -mean / std (no elementwise op takes per-channel constants). It cannot be folded into
+// conv1: conv1 zero-pads the normalised image, not the raw one.
+Tensor imagenet_normalize(Context& ctx, const Tensor& image) {
+  constexpr double kMean[3] = {0.485, 0.456, 0.406}, kStd[3] = {0.229, 0.224, 0.225};
+  std::vector<float> weight(9, 0.0f), bias(3);
+  for (int c = 0; c < 3; ++c) {
+    weight[static_cast<std::size_t>(c * 4)] = static_cast<float>(1.0 / kStd[c]);
+    bias[static_cast<std::size_t>(c)] = static_cast<float>(-kMean[c] / kStd[c]);
+  }
+  const Tensor w = Tensor::from_host(ctx, {3, 3, 1, 1}, weight), b = Tensor::from_host(ctx, {3}, bias);
+  return conv2d_forward(ctx, image, w, &b, {});
+}
+
+std::array<Tensor, 4> local_map_sources(const std::vector<Tensor>& block_outputs, const Tensor& f0) {
+  const auto last_of = [&](int stage) { return block_outputs[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)]; };
+  return {f0, last_of(0), last_of(1), last_of(2)};
+}
+
+void global_feature_forward(Context& ctx, const ModelWeights& weights, const Tensor& f4, Tensor& pooled, Tensor& h,
+                            Tensor& z) {
+  const NetworkLayers& layers = weights.layers();
+  pooled = global_avgpool_forward(ctx, f4);
+  h = Tensor::empty(ctx, {f4.dim(0), weights.config().global_dim});
+  linear_forward(ctx, weights, layers.fc, pooled, 0.0f, false, h);
+  linear_forward(ctx, weights, layers.fc_global, h, 0.0f, false, z);
+}
+
+void local_map_forward(Context& ctx, const ModelWeights& weights, const std::array<Tensor, 4>& sources,
+                       Tensor& local) {
+  // Local feature map: conv_local of the multi-scale concatenation. conv_local (1x1) and the
+  // bilinear upsampling are both linear and commute, so each source is projected to
+  // local_dim channels at its own resolution and then upsampled and summed:
+  //   local = W_0 f0 + b + sum_i up(W_i l_i),  W = [W_0 | W_1 | W_2 | W_3] by input channels.
+  // Same result up to rounding, at 0.6 instead of 3.3 GFLOP per 224 px image, and the
+  // 512-channel concatenation is never built. The map is channels last: each projection is a
+  // product with pixels as rows, [P_i, local_dim] = l_i^T W_i^T (l_i is [C_i, P_i] per image,
+  // W_i the columns of W for its channels), the bias in the first one's epilogue; the
+  // upsampling and the decoder's sampling then read each pixel's channels contiguously.
+  const ModelConfig& cfg = weights.config();
+  const std::int64_t B = local.dim(0);
+  const LinearLayer conv_local = as_linear(weights.layers().conv_local);
+  const Tensor& bias = weights.tensor(conv_local.name + ".bias");
+  const Tensor weight = weight_matrix(weights, conv_local);  // [local_dim, 512]
+  const std::int64_t L = cfg.local_dim;
+  std::vector<Tensor> projected;
+  std::int64_t first_channel = 0;  // of W's columns, for source i
+  for (std::size_t i = 0; i < sources.size(); ++i) {
+    const Tensor& src = sources[i];
+    const std::int64_t C = src.dim(1), H = src.dim(2), W = src.dim(3), P = H * W;
+    Tensor& out = i == 0 ? local : projected.emplace_back(Tensor::empty(ctx, {B, H, W, L}));
+    GemmShape s;
+    s.m = P;
+    s.n = L;
+    s.k = C;
+    s.trans_a = Transpose::Yes;
+    s.trans_b = Transpose::Yes;
+    GemmEpilogue e;
+    e.bias = i == 0 ? &bias : nullptr;
+    gemm_strided_batched(ctx, s, {&src.buffer(), 0, P}, C * P, {&weight.buffer(), first_channel, weight.dim(1)}, 0,
+                         {&out.buffer(), 0, L}, P * L, B, e);
+    first_channel += C;
+  }
+  upsample_bilinear_accumulate(ctx, projected, local);
+}
 
 void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, BatchNormMode mode, Tensor& z,
                      Tensor& local, EncoderCache& cache) {
@@ -137,45 +188,10 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
     x = block_forward(ctx, weights, block, x, mode, cache.blocks.emplace_back());
 
   // Global feature: z = fc_global(fc(avgpool(f4))), no activation between.
-  cache.pooled = global_avgpool_forward(ctx, x);
-  cache.h = Tensor::empty(ctx, {B, cfg.global_dim});
-  linear_forward(ctx, weights, layers.fc, cache.pooled, 0.0f, false, cache.h);
-  linear_forward(ctx, weights, layers.fc_global, cache.h, 0.0f, false, z);
+  global_feature_forward(ctx, weights, x, cache.pooled, cache.h, z);
 
-  // Local feature map: conv_local of the multi-scale concatenation. conv_local (1x1) and the
-  // bilinear upsampling are both linear and commute, so each source is projected to
-  // local_dim channels at its own resolution and then upsampled and summed:
-  //   local = W_0 f0 + b + sum_i up(W_i l_i),  W = [W_0 | W_1 | W_2 | W_3] by input channels.
-  // Same result up to rounding, at 0.6 instead of 3.3 GFLOP per 224 px image, and the
-  // 512-channel concatenation is never built. The map is channels last: each projection is a
-  // product with pixels as rows, [P_i, local_dim] = l_i^T W_i^T (l_i is [C_i, P_i] per image,
-  // W_i the columns of W for its channels), the bias in the first one's epilogue; the
-  // upsampling and the decoder's sampling then read each pixel's channels contiguously.
   if (local.empty()) return;
-  const std::array<Tensor, 4> sources = local_sources(cache);
-  const LinearLayer conv_local = as_linear(layers.conv_local);
-  const Tensor& bias = weights.tensor(conv_local.name + ".bias");
-  const Tensor weight = weight_matrix(weights, conv_local);  // [local_dim, 512]
-  const std::int64_t L = cfg.local_dim;
-  std::vector<Tensor> projected;
-  std::int64_t first_channel = 0;  // of W's columns, for source i
-  for (std::size_t i = 0; i < sources.size(); ++i) {
-    const Tensor& src = sources[i];
-    const std::int64_t C = src.dim(1), H = src.dim(2), W = src.dim(3), P = H * W;
-    Tensor& out = i == 0 ? local : projected.emplace_back(Tensor::empty(ctx, {B, H, W, L}));
-    GemmShape s;
-    s.m = P;
-    s.n = L;
-    s.k = C;
-    s.trans_a = Transpose::Yes;
-    s.trans_b = Transpose::Yes;
-    GemmEpilogue e;
-    e.bias = i == 0 ? &bias : nullptr;
-    gemm_strided_batched(ctx, s, {&src.buffer(), 0, P}, C * P, {&weight.buffer(), first_channel, weight.dim(1)}, 0,
-                         {&out.buffer(), 0, L}, P * L, B, e);
-    first_channel += C;
-  }
-  upsample_bilinear_accumulate(ctx, projected, local);
+  local_map_forward(ctx, weights, local_sources(cache), local);
 }
 
 namespace {

@@ -52,6 +52,20 @@ struct EncoderCache {
 void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, BatchNormMode mode, Tensor& z,
                      Tensor& local, EncoderCache& cache);
 
+// The parts of the forward that EncoderInference (core/model/encoder_inference) shares:
+//   imagenet_normalize: (image - mean) / std per channel;
+//   local_map_sources: the maps C comes from, f0 and the outputs of layer1..3, out of f0 and
+//     the eight blocks' outputs;
+//   global_feature_forward: z = fc_global(fc(avgpool(f4))) (pooled and h are fc's and
+//     fc_global's inputs, kept for backward);
+//   local_map_forward: C [B, S/2, S/2, local_dim] (channels last) from those sources.
+Tensor imagenet_normalize(Context& ctx, const Tensor& image);
+std::array<Tensor, 4> local_map_sources(const std::vector<Tensor>& block_outputs, const Tensor& f0);
+void global_feature_forward(Context& ctx, const ModelWeights& weights, const Tensor& f4, Tensor& pooled, Tensor& h,
+                            Tensor& z);
+void local_map_forward(Context& ctx, const ModelWeights& weights, const std::array<Tensor, 4>& sources,
+                       Tensor& local);
+
 // C sampled at rays without the full map: the bilinear upsampling and the sampling at the rays
 // are linear and conv_local is a 1x1 conv, so
 //   sample(conv_local(concat(f0, up(f1), up(f2), up(f3))), p) = conv_local(concat(sample(up(f_i), p)))

@@ -94,18 +94,22 @@ std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stri
 }
 
 Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
-                      const Conv2dParams& params) {
+                      const Conv2dParams& params, const Conv2dEpilogue& epilogue) {
   Tensor y = Tensor::empty(ctx, geometry("conv2d_forward", x.shape(), weight.shape(), params).y_shape());
-  conv2d_forward(ctx, x, weight, bias, params, y);
+  conv2d_forward(ctx, x, weight, bias, params, y, epilogue);
   return y;
 }
 
 void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
-                    const Conv2dParams& params, Tensor& y) {
+                    const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue) {
   constexpr const char* op = "conv2d_forward";
   const Geometry g = geometry(op, x.shape(), weight.shape(), params);
   if (bias) check_shape(op, "bias", bias->shape(), {g.cout});
   check_shape(op, "y", y.shape(), g.y_shape());
+  const Tensor* residual = epilogue.residual;
+  if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
+  const bool residual_is_y = residual && residual->buffer().mem() == y.buffer().mem() &&
+                             residual->offset() == y.offset();
 
   const std::int64_t chunk = chunk_images(g, params);
   // im2col writes the columns in the GEMM's panel layout (no packing pass). A 1x1 stride-1
@@ -117,16 +121,21 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   s.m = g.cout;
   s.n = g.p();
   s.k = g.k();
-  if (bias) {
+  // y starts as bias + residual, and the product accumulates onto it (nothing to fill when y
+  // is the residual and there is no bias).
+  if (bias || (residual && !residual_is_y)) {
     Conv2dBiasFillArgs fill;
     fill.channels = g.cout;
     fill.pixels = g.p();
-    fill.bias = operand(*bias);
+    fill.bias = operand(bias);
+    fill.residual = operand(residual);
     fill.y = operand(y);
     launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
            {to_size(vector_items(g.p())), to_size(g.cout), to_size(g.n)}, {8, 8, 1}, fill.list());
-    s.beta = 1.0f;
   }
+  if (bias || residual) s.beta = 1.0f;
+  GemmEpilogue gemm_epilogue;
+  gemm_epilogue.relu = epilogue.relu;
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
   Im2colPanelsArgs args;
@@ -140,7 +149,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
     launch(ctx, ctx.kernel("conv2d.cl", "im2col_panels", g.options()),
            {to_size(panels.panels), to_size(g.cin), to_size(count)}, {kLocalX, kLocalY, 1}, args.list());
     gemm_strided_batched_panels(ctx, s, w_ref, 0, col.buffer(), 0, panels.floats(),
-                                {&y.buffer(), first * y_stride, g.p()}, y_stride, count);
+                                {&y.buffer(), first * y_stride, g.p()}, y_stride, count, gemm_epilogue);
   }
 }
 

@@ -29,12 +29,20 @@ struct Conv2dParams {
 // kernel does not fit); throws Error when stride < 1.
 std::int64_t conv2d_output_size(std::int64_t size, std::int64_t kernel, int stride, int padding);
 
+// What conv2d_forward adds after the convolution and the bias, in this order: a residual map
+// of y's shape (y itself adds onto what y holds), then a ReLU. With eval-mode batch norms
+// folded into the weight and bias, a conv + BN (+ shortcut) + ReLU is one convolution.
+struct Conv2dEpilogue {
+  const Tensor* residual = nullptr;
+  bool relu = false;
+};
+
 // bias may be null.
 Tensor conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
-                      const Conv2dParams& params);
+                      const Conv2dParams& params, const Conv2dEpilogue& epilogue = {});
 // The same into y [N, Cout, OH, OW], a tensor of the caller's (shape checked).
 void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const Tensor* bias,
-                    const Conv2dParams& params, Tensor& y);
+                    const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue = {});
 
 // dx [N, Cin, H, W] from dy [N, Cout, OH, OW]; x_shape gives H and W, which the output size
 // alone does not determine when stride > 1.

@@ -32,7 +32,7 @@ std::vector<KernelArg> Col2imArgs::list() const {
 }
 
 std::vector<KernelArg> Conv2dBiasFillArgs::list() const {
-  return KernelArgs().arg(channels).arg(pixels).arg(bias).arg(y).list();
+  return KernelArgs().arg(channels).arg(pixels).arg(bias).arg(residual).arg(y).list();
 }
 
 std::vector<KernelArg> Conv2dBiasGradArgs::list() const {

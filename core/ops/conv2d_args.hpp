@@ -61,7 +61,8 @@ struct Col2imArgs {
 // conv2d_bias_fill: y[n][c][p] = bias[c] over `channels` planes of `pixels`.
 struct Conv2dBiasFillArgs {
   std::int64_t channels = 0, pixels = 0;
-  Operand<float> bias;
+  Operand<float> bias;      // empty: none
+  Operand<float> residual;  // empty: none
   Operand<float> y;
 
   std::vector<KernelArg> list() const;

@@ -71,6 +71,23 @@ TEST_P(Conv2dTest, ForwardMatchesReference) {
   EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, atol_for(c.d.cin * c.d.kh * c.d.kw), kRtol));
 }
 
+// The fused epilogue: relu(conv + bias + residual), with the residual another tensor and with
+// the residual y itself (y holding it before the call). dy stands in for the residual map.
+TEST_P(Conv2dTest, ForwardEpilogueAddsTheResidualThenTheReLU) {
+  const ConvCase c = GetParam();
+  Context& ctx = testing::device();
+  const ConvData data(ctx, c.d);
+  std::vector<double> want = reference::conv2d_forward(c.d, data.x, data.w, c.bias ? &data.b : nullptr);
+  for (std::size_t i = 0; i < want.size(); ++i) want[i] = std::max(0.0, want[i] + data.dy[i]);
+  const Tensor* bias = c.bias ? &data.tb : nullptr;
+  const Tensor y = conv2d_forward(ctx, data.tx, data.tw, bias, params_of(c), {&data.tdy, true});
+  Tensor in_place = Tensor::from_host(ctx, y_shape(c.d), data.dy);
+  conv2d_forward(ctx, data.tx, data.tw, bias, params_of(c), in_place, {&in_place, true});
+  const double atol = atol_for(c.d.cin * c.d.kh * c.d.kw);
+  EXPECT_TRUE(testing::all_close(y.to_host(ctx), want, atol, kRtol));
+  EXPECT_TRUE(testing::all_close(in_place.to_host(ctx), want, atol, kRtol));
+}
+
 TEST_P(Conv2dTest, BackwardDataMatchesReference) {
   const ConvCase c = GetParam();
   Context& ctx = testing::device();
@@ -230,12 +247,14 @@ TEST(Conv2d, RejectsInvalidArgumentsBeforeEnqueueing) {
   const Tensor dy = Tensor::zeros(ctx, {2, 4, 8, 8});
   const auto rejects = [](const std::function<void()>& f) { EXPECT_THROW(f(), Error); };
 
-  // Shape mismatches: channels, ranks, bias, dy, x_shape.
+  // Shape mismatches: channels, ranks, bias, residual, dy, x_shape.
   rejects([&] { conv2d_forward(ctx, x, Tensor::zeros(ctx, {4, 2, 3, 3}), nullptr, p); });
   rejects([&] { conv2d_forward(ctx, x.view({6, 8, 8}), w, nullptr, p); });
   rejects([&] { conv2d_forward(ctx, x, w.view({4, 27}), nullptr, p); });
   const Tensor bad_bias = Tensor::zeros(ctx, {3});
   rejects([&] { conv2d_forward(ctx, x, w, &bad_bias, p); });
+  const Tensor bad_residual = Tensor::zeros(ctx, {2, 4, 8, 7});
+  rejects([&] { conv2d_forward(ctx, x, w, nullptr, p, {&bad_residual, true}); });
   rejects([&] { conv2d_backward_data(ctx, Tensor::zeros(ctx, {2, 4, 7, 8}), w, x.shape(), p); });
   rejects([&] { conv2d_backward_data(ctx, dy, w, {2, 4, 8, 8}, p); });
   rejects([&] { conv2d_backward_weights(ctx, x, Tensor::zeros(ctx, {1, 4, 8, 8}), w.shape(), true, p); });

@@ -1,0 +1,95 @@
+#include "core/model/encoder_inference.hpp"
+
+#include <array>
+#include <cmath>
+#include <vector>
+
+#include "core/model/encoder.hpp"
+#include "core/ops/nchw_checks.hpp"
+#include "core/ops/pool.hpp"
+
+namespace rayonet {
+
+EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(ctx), weights_(weights) {
+  const NetworkLayers& layers = weights.layers();
+  const auto fold = [&](const ConvBnLayer& layer) {
+    const std::string& bn = layer.bn.name;
+    const Tensor& w = weights.tensor(layer.conv.name + ".weight");
+    const std::vector<float> weight = w.to_host(ctx), mean = weights.tensor(bn + ".running_mean").to_host(ctx),
+                             var = weights.tensor(bn + ".running_var").to_host(ctx);
+    const std::size_t channels = mean.size(), per_channel = weight.size() / channels;
+    const std::vector<float> gamma = layer.bn.affine ? weights.tensor(bn + ".weight").to_host(ctx)
+                                                     : std::vector<float>(channels, 1.0f),
+                             beta = layer.bn.affine ? weights.tensor(bn + ".bias").to_host(ctx)
+                                                    : std::vector<float>(channels, 0.0f);
+    const double eps = weights.batchnorm(bn).eps;
+    std::vector<float> folded(weight.size()), bias(channels);
+    for (std::size_t c = 0; c < channels; ++c) {
+      const double a = gamma[c] / std::sqrt(static_cast<double>(var[c]) + eps);
+      for (std::size_t i = c * per_channel; i < (c + 1) * per_channel; ++i)
+        folded[i] = static_cast<float>(a * weight[i]);
+      bias[c] = static_cast<float>(beta[c] - mean[c] * a);
+    }
+    FoldedConv f;
+    f.weight = Tensor::from_host(ctx, w.shape(), folded);
+    f.bias = Tensor::from_host(ctx, {static_cast<std::int64_t>(channels)}, bias);
+    f.params.stride = layer.conv.stride;
+    f.params.padding = layer.conv.padding();
+    convs_.emplace(layer.conv.name, std::move(f));
+    return bias;
+  };
+  fold(layers.stem);
+  for (const EncoderBlock& block : layers.encoder_blocks) {
+    fold(block.conv1);
+    const std::vector<float> conv2_bias = fold(block.conv2);
+    if (!block.downsample) continue;
+    std::vector<float> both = fold(*block.downsample);
+    for (std::size_t c = 0; c < both.size(); ++c) both[c] += conv2_bias[c];
+    shortcut_bias_.emplace(block.name, Tensor::from_host(ctx, {static_cast<std::int64_t>(both.size())}, both));
+  }
+}
+
+const EncoderInference::FoldedConv& EncoderInference::conv(const std::string& name) const { return convs_.at(name); }
+
+void EncoderInference::run(const Tensor& image, Tensor& z, Tensor& local) {
+  const char* op = "encoder inference";
+  const ModelConfig& cfg = weights_.config();
+  const NetworkLayers& layers = weights_.layers();
+  const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
+  if (B < 1) throw Error("encoder inference: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
+  detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
+  detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
+  detail::check_shape(op, "local", local.shape(), {B, S / 2, S / 2, cfg.local_dim});
+
+  // conv + BN + ReLU as one convolution, with the shortcut added before the ReLU when given.
+  const auto conv_relu = [&](const ConvBnLayer& layer, const Tensor& x, const Tensor* residual) {
+    const FoldedConv& f = conv(layer.conv.name);
+    return conv2d_forward(ctx_, x, f.weight, &f.bias, f.params, {residual, true});
+  };
+
+  // Stem: f0 = relu(bn1(conv1(x))), then the 3x3/2 max pool.
+  const Tensor f0 = conv_relu(layers.stem, imagenet_normalize(ctx_, image), nullptr);
+  Tensor x = maxpool2d_forward(ctx_, f0).output;
+
+  // BasicBlocks: y = relu(bn2(conv2(a1)) + shortcut(x)), a1 = relu(bn1(conv1(x))).
+  std::vector<Tensor> outputs;
+  for (const EncoderBlock& block : layers.encoder_blocks) {
+    const Tensor a1 = conv_relu(block.conv1, x, nullptr);
+    if (block.downsample) {
+      // y starts as the downsample's output with both biases, and conv2 adds onto it.
+      const FoldedConv &down = conv(block.downsample->conv.name), &second = conv(block.conv2.conv.name);
+      Tensor y = conv2d_forward(ctx_, x, down.weight, &shortcut_bias_.at(block.name), down.params);
+      conv2d_forward(ctx_, a1, second.weight, nullptr, second.params, y, {&y, true});
+      x = y;
+    } else {
+      x = conv_relu(block.conv2, a1, &x);
+    }
+    outputs.push_back(x);
+  }
+
+  Tensor pooled, h;
+  global_feature_forward(ctx_, weights_, x, pooled, h, z);
+  local_map_forward(ctx_, weights_, local_map_sources(outputs, f0), local);
+}
+
+}  // namespace rayonet
