@@ -121,17 +121,15 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
       {"layer3", 8, 256, 14, 256, 3, 1, 1},      {"layer3 down", 8, 128, 28, 256, 1, 2, 0},
       {"conv_local", 8, 512, 112, 256, 1, 1, 0},
   };
-  // The eval forward's shapes: one image, every convolution of the trunk and conv_local's
-  // projection of each source map at its own resolution.
+  // The eval forward's convolutions: one image, every convolution of the trunk (conv_local's
+  // projections are GEMMs there, in the gemm group).
   const std::vector<ConvBenchShape> inference = {
       {"conv1", 1, 3, 224, 64, 7, 2, 3},          {"layer1", 1, 64, 56, 64, 3, 1, 1},
       {"layer2.0", 1, 64, 56, 128, 3, 2, 1},      {"layer2", 1, 128, 28, 128, 3, 1, 1},
       {"layer2 down", 1, 64, 56, 128, 1, 2, 0},   {"layer3.0", 1, 128, 28, 256, 3, 2, 1},
       {"layer3", 1, 256, 14, 256, 3, 1, 1},       {"layer3 down", 1, 128, 28, 256, 1, 2, 0},
       {"layer4.0", 1, 256, 14, 512, 3, 2, 1},     {"layer4", 1, 512, 7, 512, 3, 1, 1},
-      {"layer4 down", 1, 256, 14, 512, 1, 2, 0},  {"local f0", 1, 64, 112, 256, 1, 1, 0},
-      {"local l1", 1, 64, 56, 256, 1, 1, 0},      {"local l2", 1, 128, 28, 256, 1, 1, 0},
-      {"local l3", 1, 256, 14, 256, 1, 1, 0},
+      {"layer4 down", 1, 256, 14, 512, 1, 2, 0},
   };
   if (options.quick) shapes = {{"quick", 2, 16, 14, 16, 3, 1, 1}};
   const std::size_t trained = shapes.size();  // the rest time the forward only

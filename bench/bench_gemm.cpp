@@ -18,13 +18,18 @@ struct GemmBenchShape {
 
 std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& options) {
   // The model's shapes: mixer/decoder layers in training and inference (y = x W^T), the
-  // gradient to their inputs (dX = dY W) and the weight gradient (dW = dY^T X).
+  // gradient to their inputs (dX = dY W), the weight gradient (dW = dY^T X), and the local
+  // map's projections in inference (pixels as rows: l^T W_i^T of f0 and layer1..3).
   std::vector<GemmBenchShape> shapes = {
       {"mixer fc_geo1 (train)", 65536, 256, 258, false, true},
       {"decoder fc (train)", 65536, 256, 256, false, true},
       {"decoder fc (inference)", 16384, 256, 256, false, true},
       {"input gradient", 65536, 256, 256, false, false},
       {"weight gradient", 256, 256, 65536, true, false},
+      {"local f0 projection", 12544, 256, 64, true, true},
+      {"local layer1 projection", 3136, 256, 64, true, true},
+      {"local layer2 projection", 784, 256, 128, true, true},
+      {"local layer3 projection", 196, 256, 256, true, true},
   };
   if (options.quick) shapes = {{"decoder fc (quick)", 1024, 256, 256, false, true}};
 
