@@ -5,7 +5,6 @@
 #include "core/geometry/camera.hpp"
 #include "core/geometry/marching_cubes.hpp"
 #include "core/model/decoder_inference.hpp"
-#include "core/ops/sample.hpp"
 
 namespace rayonet {
 
@@ -55,10 +54,8 @@ std::vector<float> query_frustum(Context& ctx, InferenceNetwork& net, const std:
       uv[static_cast<std::size_t>(2 * r + 1)] = static_cast<float>(ray / S) / static_cast<float>(S - 1);
     }
     const Tensor points = Tensor::from_host(ctx, {n, 2}, uv);
-    Tensor c_p = Tensor::empty(ctx, {n, c.local_dim});
-    grid_sample_normalized_forward(ctx, local, points.view({1, n, 2}), c_p);
     Tensor out = Tensor::empty(ctx, {n, M});
-    decoder.run(points, c_p, out, DecoderInference::Output::Probabilities);
+    decoder.run_at_points(points, local, out, DecoderInference::Output::Probabilities);
     ctx.read(out.buffer(), probabilities.data() + begin * M);
     if (progress) progress(begin + n, rays);
   }

@@ -5,6 +5,7 @@
 
 #include "core/model/layer_ops.hpp"
 #include "core/ops/pointwise.hpp"
+#include "core/ops/sample.hpp"
 
 namespace rayonet {
 
@@ -146,20 +147,41 @@ void DecoderInference::ensure_scratch(std::int64_t rays) {
   scratch_rays_ = rays;
 }
 
-void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& out, Output what) {
+std::int64_t DecoderInference::check_run(const Tensor& points, const Tensor& out) {
   if (!have_condition_) throw Error("decoder inference: set_condition must come before run");
-  const ModelConfig& cfg = weights_.config();
   if (points.rank() != 2 || points.dim(0) < 1)
     throw Error("decoder inference: points must be a non-empty [R, 2], got " + shape_string(points.shape()));
-  const std::int64_t R = points.dim(0), H = cfg.hidden_dim;
+  const std::int64_t R = points.dim(0);
   check_rows("points", points, R, 2);
-  check_rows("local", local, R, cfg.local_dim);
-  check_rows("out", out, R, cfg.samples);
+  check_rows("out", out, R, weights_.config().samples);
   ensure_scratch(R);
-  const auto rows = [R](const Tensor& t, std::int64_t cols) {
-    return Tensor({R, cols}, t.buffer().slice(0, static_cast<std::size_t>(R * cols)));
-  };
-  Tensor x0 = rows(x0_, cfg.mixer_in()), x = rows(x_, H), t = rows(t_, H), a = rows(a_, H);
+  return R;
+}
+
+Tensor DecoderInference::rows(const Tensor& scratch, std::int64_t r, std::int64_t cols) {
+  return Tensor({r, cols}, scratch.buffer().slice(0, static_cast<std::size_t>(r * cols)));
+}
+
+void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& out, Output what) {
+  const std::int64_t R = check_run(points, out), in = weights_.config().mixer_in();
+  check_rows("local", local, R, weights_.config().local_dim);
+  Tensor x0 = rows(x0_, R, in), a0 = rows(a_, R, in);
+  mixer_input(ctx_, points, local, x0);
+  relu_forward(ctx_, x0, a0);
+  run_rows(x0, a0, out, what);
+}
+
+void DecoderInference::run_at_points(const Tensor& points, const Tensor& local_map, Tensor& out, Output what) {
+  const std::int64_t R = check_run(points, out), in = weights_.config().mixer_in();
+  Tensor x0 = rows(x0_, R, in), a0 = rows(a_, R, in);
+  sample_decoder_input(ctx_, local_map, points.view({1, R, 2}), x0, a0);  // checks the map's shape
+  run_rows(x0, a0, out, what);
+}
+
+void DecoderInference::run_rows(const Tensor& x0, const Tensor& a0, Tensor& out, Output what) {
+  const ModelConfig& cfg = weights_.config();
+  const std::int64_t R = x0.dim(0), H = cfg.hidden_dim;
+  Tensor x = rows(x_, R, H), t = rows(t_, R, H), a = rows(a_, R, H);
 
   // The ReLU outputs come with their NonzeroMask (from the epilogue of the GEMM that writes
   // them, or a nonzero_mask pass), so the products that read them skip the blocks of zeros.
@@ -194,9 +216,6 @@ void DecoderInference::run(const Tensor& points, const Tensor& local, Tensor& ou
 
   // Mixer J: x = concat(p, C_p); per block h = fc_0(relu(x)), x = shortcut(x) + fc_1(relu(h)).
   const NetworkLayers& layers = weights_.layers();
-  mixer_input(ctx_, points, local, x0);
-  Tensor a0 = rows(a_, cfg.mixer_in());
-  relu_forward(ctx_, x0, a0);
   // Neighbouring rays sample C nearby, so relu(C_p) shares its zeros too.
   const NonzeroMask a0_mask = skip_zeros_ ? nonzero_mask(ctx_, a0) : NonzeroMask{};
   for (std::size_t i = 0; i < layers.mixer.size(); ++i) {

@@ -54,6 +54,10 @@ class DecoderInference {
   // local [R, local_dim] (C_p, already L2-normalised), as DecoderInputs. Throws Error before
   // set_condition or on mismatched shapes.
   void run(const Tensor& points, const Tensor& local, Tensor& out, Output what = Output::Logits);
+  // The same with C_p sampled from the image's channels-last local map [1, S/2, S/2,
+  // local_dim] at the points (encoder_forward's `local`), the mixer's input rows written in
+  // the same pass (sample_decoder_input): what reconstruction runs.
+  void run_at_points(const Tensor& points, const Tensor& local_map, Tensor& out, Output what = Output::Logits);
 
  private:
   // One linear layer: the packed weight and its bias (null when it has none).
@@ -71,6 +75,12 @@ class DecoderInference {
   // block `block` (one of them is -1): ReLU inside the mixer, else the next CBN + ReLU.
   const AffineRelu& next_activation(int mixer, int block) const;
   void ensure_scratch(std::int64_t rays);
+  // run's checks of points and out, then the scratch for their R rays; returns R.
+  std::int64_t check_run(const Tensor& points, const Tensor& out);
+  // The first r rows of a scratch matrix, as [r, cols].
+  static Tensor rows(const Tensor& scratch, std::int64_t r, std::int64_t cols);
+  // The mixer and decoder from x0 = concat(p, C_p) and a0 = relu(x0), [R, mixer_in] each.
+  void run_rows(const Tensor& x0, const Tensor& a0, Tensor& out, Output what);
 
   Context& ctx_;
   ModelWeights& weights_;

@@ -13,7 +13,8 @@ struct SampleSizes {
   std::int64_t b, ch, h, w, t;
 };
 
-SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& coords, const Tensor& out) {
+SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& coords, const Tensor& x0,
+                          const Tensor& relu_x0) {
   if (features.rank() != 4 || features.empty())
     throw Error(std::string(op) + ": features must be a non-empty [B, H, W, Ch] map, got " +
                 shape_string(features.shape()));
@@ -22,18 +23,19 @@ SampleSizes check_forward(const char* op, const Tensor& features, const Tensor& 
     throw Error(std::string(op) + ": coords must be [B=" + std::to_string(b) + ", T > 0, 2], got " +
                 shape_string(coords.shape()));
   const std::int64_t t = coords.dim(1);
-  if (out.shape() != Shape{b * t, ch})
-    throw Error(std::string(op) + ": out must be [B * T, Ch] = " + shape_string({b * t, ch}) + ", got " +
-                shape_string(out.shape()));
+  for (const Tensor* out : {&x0, &relu_x0})
+    if (out->shape() != Shape{b * t, ch + 2})
+      throw Error(std::string(op) + ": x0 and relu_x0 must be [B * T, 2 + Ch] = " + shape_string({b * t, ch + 2}) +
+                  ", got " + shape_string(out->shape()));
   return {b, ch, h, w, t};
 }
 
 }  // namespace
 
-void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& out,
-                                    float eps) {
-  const SampleSizes s = check_forward("grid_sample_normalized_forward", features, coords, out);
-  launch(ctx, ctx.kernel("sample.cl", "grid_sample_rays_normalized"), {static_cast<std::size_t>(s.b * s.t)},
+void sample_decoder_input(Context& ctx, const Tensor& features, const Tensor& coords, Tensor& x0, Tensor& relu_x0,
+                          float eps) {
+  const SampleSizes s = check_forward("sample_decoder_input", features, coords, x0, relu_x0);
+  launch(ctx, ctx.kernel("sample.cl", "mixer_input_rays"), {static_cast<std::size_t>(s.b * s.t)},
          {static_cast<std::size_t>(ctx.profile().sample_rays_local)},
          KernelArgs()
              .arg("channels", s.ch)
@@ -44,7 +46,8 @@ void grid_sample_normalized_forward(Context& ctx, const Tensor& features, const 
              .arg("eps", eps)
              .arg("features", features)
              .arg("coords", coords)
-             .arg("out", out)
+             .arg("x0", x0)
+             .arg("a0", relu_x0)
              .list());
 }
 

@@ -40,11 +40,12 @@ struct SampleCase {
 
 class SampleTest : public ::testing::TestWithParam<SampleCase> {};
 
-// The fused sample + L2 normalisation against the two double references composed. Sampled
-// values: fp32 positions are off by up to ~2 * size * 2^-24 pixels, which moves a weight by as
-// much, and values in [-1, 1] differ by up to 2 between neighbours; a normalised value errs by
-// that over the row norm (at least ~sqrt(channels / 3) / 2 here): atol 4 * size * 2^-24 + 2e-6.
-TEST_P(SampleTest, NormalizedForwardMatchesDoubleReference) {
+// The fused sample + L2 normalisation + concatenation after (u, v) + ReLU against the double
+// references composed. Sampled values: fp32 positions are off by up to ~2 * size * 2^-24
+// pixels, which moves a weight by as much, and values in [-1, 1] differ by up to 2 between
+// neighbours; a normalised value errs by that over the row norm (at least ~sqrt(channels / 3)
+// / 2 here): atol 4 * size * 2^-24 + 2e-6. The coordinates are copied exactly.
+TEST_P(SampleTest, DecoderInputMatchesDoubleReference) {
   Context& ctx = testing::device();
   const SampleCase p = GetParam();
   const reference::SampleDims d{p.batch, p.channels, p.height, p.width, p.rays};
@@ -56,12 +57,20 @@ TEST_P(SampleTest, NormalizedForwardMatchesDoubleReference) {
   Tensor features = Tensor::from_host(ctx, {p.batch, p.height, p.width, p.channels},
                                       testing::channels_last(fv, p.batch, p.channels, p.height, p.width));
   Tensor coords = Tensor::from_host(ctx, {p.batch, p.rays, 2}, cv);
-  Tensor normalized = Tensor::empty(ctx, {p.batch * p.rays, p.channels});
-  grid_sample_normalized_forward(ctx, features, coords, normalized);
+  const std::int64_t rays = static_cast<std::int64_t>(p.batch) * p.rays, cols = p.channels + 2;
+  Tensor x0 = Tensor::empty(ctx, {rays, cols}), relu_x0 = Tensor::empty(ctx, {rays, cols});
+  sample_decoder_input(ctx, features, coords, x0, relu_x0);
   const auto sampled = reference::grid_sample_forward(reference::to_double(fv), reference::to_double(cv), d);
-  EXPECT_TRUE(testing::all_close(
-      normalized.to_host(ctx), reference::l2_normalize_forward(sampled, p.batch * p.rays, p.channels, 1e-12),
-      4 * pos + 2e-6, 1e-6));
+  const auto normalized = reference::l2_normalize_forward(sampled, rays, p.channels, 1e-12);
+  std::vector<double> want(static_cast<std::size_t>(rays * cols)), want_relu(want.size());
+  for (std::int64_t r = 0; r < rays; ++r)
+    for (std::int64_t j = 0; j < cols; ++j) {
+      const std::size_t at = static_cast<std::size_t>(r * cols + j);
+      want[at] = j < 2 ? cv[static_cast<std::size_t>(2 * r + j)] : normalized[static_cast<std::size_t>(r * p.channels + j - 2)];
+      want_relu[at] = std::max(0.0, want[at]);
+    }
+  EXPECT_TRUE(testing::all_close(x0.to_host(ctx), want, 4 * pos + 2e-6, 1e-6));
+  EXPECT_TRUE(testing::all_close(relu_x0.to_host(ctx), want_relu, 4 * pos + 2e-6, 1e-6));
 }
 
 INSTANTIATE_TEST_SUITE_P(Sizes, SampleTest,
@@ -93,10 +102,11 @@ TEST(Sample, ReferenceBackwardMatchesFiniteDifferences) {
 TEST(Sample, RejectsBadShapes) {
   Context& ctx = testing::device();
   Tensor features = Tensor::zeros(ctx, {2, 4, 5, 3}), coords = Tensor::zeros(ctx, {2, 6, 2});
-  Tensor out = Tensor::zeros(ctx, {12, 3}), out_wide = Tensor::zeros(ctx, {12, 4});
-  Tensor out_no_channels = Tensor::zeros(ctx, {12, 0}), out_no_rays = Tensor::zeros(ctx, {0, 3});
+  Tensor out = Tensor::zeros(ctx, {12, 5}), out_wide = Tensor::zeros(ctx, {12, 6});
+  Tensor out_no_channels = Tensor::zeros(ctx, {12, 2}), out_no_rays = Tensor::zeros(ctx, {0, 5});
   const auto sample = [&](const Tensor& f, const Tensor& c, Tensor& o) {
-    grid_sample_normalized_forward(ctx, f, c, o);
+    Tensor relu = Tensor::zeros(ctx, o.shape());
+    sample_decoder_input(ctx, f, c, o, relu);
   };
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {1, 6, 2}), out), Error);  // batch
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {2, 6, 3}), out), Error);  // not (u, v)
@@ -104,6 +114,8 @@ TEST(Sample, RejectsBadShapes) {
   EXPECT_THROW(sample(features.view({8, 5, 3}), coords, out), Error);
   EXPECT_THROW(sample(Tensor::zeros(ctx, {2, 4, 5, 0}), coords, out_no_channels), Error);
   EXPECT_THROW(sample(features, Tensor::zeros(ctx, {2, 0, 2}), out_no_rays), Error);
+  Tensor relu_wide = Tensor::zeros(ctx, {12, 6});
+  EXPECT_THROW(sample_decoder_input(ctx, features, coords, out, relu_wide), Error);  // the two outputs differ
 }
 
 }  // namespace rayonet
