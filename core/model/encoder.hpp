@@ -44,7 +44,8 @@ struct EncoderCache {
 
 // image [B, 3, S, S] with values in [0, 1] (S = config().image_size); the ImageNet
 // normalisation happens inside. z must be [B, global_dim], local [B, S/2, S/2, local_dim]
-// (channels last, as grid_sample_normalized_forward reads it) or empty (the map is then not built: encoder_local_at_rays gives C at the rays instead).
+// (channels last, as sample_decoder_input reads it) or empty (the map is then not built:
+// encoder_local_at_rays gives C at the rays instead).
 // Train mode normalises with batch statistics and updates the running statistics in weights
 // (weights.batchnorm("encoder.features.bn1"), "encoder.features.layer1.0.bn1", ...); Eval uses
 // them. Fills cache for encoder_local_at_rays and encoder_backward_at_rays. Throws Error on
