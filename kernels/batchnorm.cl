@@ -42,12 +42,14 @@ __kernel void bn_stats_eval(const int C, const float eps, __global const float* 
   inv_std[inv_off + c] = 1.0f / sqrt(running_var[rv_off + c] + eps);
 }
 
-// out = (x - mean) * inv_std, then * gamma + beta when affine.
+// out = (x - mean) * inv_std, then * gamma + beta when affine, then + residual when it is not
+// null, then max(., 0) when relu: a ResNet block's BN, shortcut and ReLU in one pass.
 __kernel void bn_forward(const int width, const int rows, const int C, const int planes, const int affine,
                          __global const float* x, const int x_off, __global const float* mean, const int mean_off,
                          __global const float* inv_std, const int inv_off, __global const float* gamma,
-                         const int gamma_off, __global const float* beta, const int beta_off, __global float* out,
-                         const int out_off) {
+                         const int gamma_off, __global const float* beta, const int beta_off,
+                         __global const float* residual, const int residual_off, const int relu,
+                         __global float* out, const int out_off) {
   const int col = get_global_id(0) * VEC, r0 = get_global_id(1) * ROWS_PER_ITEM;
   if (col >= width || r0 >= rows) return;
   const int valid = min(VEC, width - col), r1 = min(rows, r0 + ROWS_PER_ITEM);
@@ -63,7 +65,10 @@ __kernel void bn_forward(const int width, const int rows, const int C, const int
       }
     }
     const int i = r * width + col;
-    store_vec(fma((load_vec(x + x_off + i, valid) - m) * s, g, b), out + out_off + i, valid);
+    floatV v = fma((load_vec(x + x_off + i, valid) - m) * s, g, b);
+    if (residual) v += load_vec(residual + residual_off + i, valid);
+    if (relu) v = fmax(v, (floatV)0.0f);
+    store_vec(v, out + out_off + i, valid);
   }
 }
 

@@ -24,15 +24,15 @@ Conv2dParams conv_params(const Conv2dLayer& conv) {
   return p;
 }
 
-// The BatchNorm2d of a bias-free conv of x. Keeps the conv output (BN's input) and BN's
-// statistics for backward.
+// The BatchNorm2d of a bias-free conv of x, then the epilogue's shortcut and ReLU. Keeps the
+// conv output (BN's input) and BN's statistics for backward.
 Tensor conv_bn_forward(Context& ctx, ModelWeights& w, const ConvBnLayer& layer, const Tensor& x, BatchNormMode mode,
-                       Tensor& conv_out, BatchNormSaved& saved) {
+                       Tensor& conv_out, BatchNormSaved& saved, const BatchNormEpilogue& epilogue = {}) {
   const std::string& bn = layer.bn.name;
   conv_out = conv2d_forward(ctx, x, w.tensor(layer.conv.name + ".weight"), nullptr, conv_params(layer.conv));
   Tensor out = Tensor::empty(ctx, conv_out.shape());
   batchnorm2d_forward(ctx, conv_out, &w.tensor(bn + ".weight"), &w.tensor(bn + ".bias"), w.batchnorm(bn), mode, out,
-                      saved);
+                      saved, epilogue);
   return out;
 }
 
@@ -56,16 +56,12 @@ Tensor conv_bn_backward(Context& ctx, const ModelWeights& w, const ConvBnLayer& 
 Tensor block_forward(Context& ctx, ModelWeights& w, const EncoderBlock& layer, const Tensor& x, BatchNormMode mode,
                      EncoderCache::Block& c) {
   c.x = x;
-  c.a1 = conv_bn_forward(ctx, w, layer.conv1, x, mode, c.c1, c.bn1);
-  relu_forward(ctx, c.a1, c.a1);
-  Tensor y = conv_bn_forward(ctx, w, layer.conv2, c.a1, mode, c.c2, c.bn2);
-  if (layer.downsample)
-    add_inplace(ctx, y, conv_bn_forward(ctx, w, *layer.downsample, x, mode, c.down, c.bn_down));
-  else
-    add_inplace(ctx, y, x);
-  relu_forward(ctx, y, y);
-  c.y = y;
-  return y;
+  c.a1 = conv_bn_forward(ctx, w, layer.conv1, x, mode, c.c1, c.bn1, {nullptr, true});
+  // The shortcut first, so that conv2's BN adds it and applies the ReLU in its own pass.
+  const Tensor shortcut =
+      layer.downsample ? conv_bn_forward(ctx, w, *layer.downsample, x, mode, c.down, c.bn_down) : x;
+  c.y = conv_bn_forward(ctx, w, layer.conv2, c.a1, mode, c.c2, c.bn2, {&shortcut, true});
+  return c.y;
 }
 
 // Backward of block_forward from dy (overwritten: it becomes the gradient before the final
@@ -177,8 +173,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   cache.input = imagenet_normalize(ctx, image);
 
   // Stem: f0 = relu(bn1(conv1(x))), then the 3x3/2 max pool.
-  cache.f0 = conv_bn_forward(ctx, weights, layers.stem, cache.input, mode, cache.c0, cache.bn0);
-  relu_forward(ctx, cache.f0, cache.f0);
+  cache.f0 = conv_bn_forward(ctx, weights, layers.stem, cache.input, mode, cache.c0, cache.bn0, {nullptr, true});
   MaxPool2dResult pool = maxpool2d_forward(ctx, cache.f0);
   cache.pool_indices = pool.indices;
 

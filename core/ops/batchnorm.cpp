@@ -137,7 +137,8 @@ void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& l,
 }
 
 void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, const Tensor* gamma, const Tensor* beta,
-                       BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
+                       BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved,
+                       const BatchNormEpilogue& epilogue) {
   const NormParams np = norm_params(ctx);
   const char* op = "batchnorm_forward";
   check_input(op, x, l);
@@ -147,6 +148,7 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
     check_vector(op, "gamma", *gamma, l.channels);
     check_vector(op, "beta", *beta, l.channels);
   }
+  if (epilogue.residual) check_same_shape(op, "residual", *epilogue.residual, x);
   batchnorm_statistics(ctx, x, l, state, mode, saved);
 
   const Rows r = rows_of(l);
@@ -157,6 +159,8 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   args.planes = r.planes;
   args.affine = gamma != nullptr;
   args.in = normalized_operands(x, saved, gamma, beta);
+  args.residual = operand(epilogue.residual);
+  args.relu = epilogue.relu;
   args.out = operand(out);
   launch(ctx, ctx.kernel("batchnorm.cl", "bn_forward", np.options),
          {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, args.list());

@@ -64,11 +64,18 @@ class BatchNormSync {
 void batchnorm_statistics(Context& ctx, const Tensor& x, const ChannelLayout& layout, BatchNormState& state,
                           BatchNormMode mode, BatchNormSaved& saved);
 
-// out = (x - mean) * inv_std [* gamma + beta]. gamma and beta are [C], both given (affine) or
-// both null. out has x's shape.
+// What batchnorm_forward adds to the normalised values, in this order: a residual of x's
+// shape, then a ReLU (a ResNet block's shortcut and activation).
+struct BatchNormEpilogue {
+  const Tensor* residual = nullptr;
+  bool relu = false;
+};
+
+// out = (x - mean) * inv_std [* gamma + beta], then the epilogue. gamma and beta are [C], both
+// given (affine) or both null. out has x's shape.
 void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& layout, const Tensor* gamma,
                        const Tensor* beta, BatchNormState& state, BatchNormMode mode, Tensor& out,
-                       BatchNormSaved& saved);
+                       BatchNormSaved& saved, const BatchNormEpilogue& epilogue = {});
 
 // dx from dout; dgamma = sum(dout * xhat) and dbeta = sum(dout) when affine (both given
 // exactly when gamma is). In train mode dx includes the path through the batch statistics.
@@ -77,8 +84,9 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
 
 // x is [N, C, H, W].
 inline void batchnorm2d_forward(Context& ctx, const Tensor& x, const Tensor* gamma, const Tensor* beta,
-                                BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved) {
-  batchnorm_forward(ctx, x, nchw_layout(x), gamma, beta, state, mode, out, saved);
+                                BatchNormState& state, BatchNormMode mode, Tensor& out, BatchNormSaved& saved,
+                                const BatchNormEpilogue& epilogue = {}) {
+  batchnorm_forward(ctx, x, nchw_layout(x), gamma, beta, state, mode, out, saved, epilogue);
 }
 inline void batchnorm2d_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor* gamma,
                                  const BatchNormSaved& saved, Tensor& dx, Tensor* dgamma, Tensor* dbeta) {

@@ -25,7 +25,7 @@ std::vector<KernelArg> BnStatsEvalArgs::list() const {
 std::vector<KernelArg> BnForwardArgs::list() const {
   KernelArgs args;
   args.arg(width).arg(rows).arg(channels).arg(planes).arg(affine);
-  in.add_to(args).arg(out);
+  in.add_to(args).arg(residual).arg(relu).arg(out);
   return args.list();
 }
 

@@ -47,6 +47,8 @@ struct BnForwardArgs {
   std::int64_t width = 0, rows = 0, channels = 0, planes = 0;
   bool affine = false;  // gamma and beta given
   NormalizedOperands in;
+  Operand<float> residual;  // empty: none
+  bool relu = false;
   Operand<float> out;
 
   std::vector<KernelArg> list() const;

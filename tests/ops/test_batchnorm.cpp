@@ -197,6 +197,36 @@ INSTANTIATE_TEST_SUITE_P(
                       BnCase{true, 3, 256, 1, 1, false, true}, BnCase{true, 1, 2, 1, 2, true, true}),
     [](const ::testing::TestParamInfo<BnCase>& param_info) { return case_name(param_info.param); });
 
+// BatchNorm2d's epilogue, as a ResNet block's end uses it: relu(bn(x) + residual), in train
+// and eval mode, against the double reference's normalised values plus the residual.
+TEST(BatchNorm, EpilogueAddsTheResidualThenTheReLU) {
+  Context& ctx = testing::device();
+  for (const BnCase& p : {BnCase{true, 3, 7, 5, 5, true, true}, BnCase{true, 2, 3, 9, 70, true, false},
+                          BnCase{true, 1, 33, 4, 4, true, true}}) {
+    const BnLayout l = layout_of(p);
+    const std::size_t n = static_cast<std::size_t>(l.outer * l.channels * l.inner), C = static_cast<std::size_t>(p.c);
+    const auto xv = make_input(l, 21), rv = testing::random_vector(n, 22, -2.0f, 2.0f);
+    const auto gv = testing::random_vector(C, 23, 0.5f, 1.5f), bv = testing::random_vector(C, 24);
+    Tensor x = Tensor::from_host(ctx, shape_of(p), xv), residual = Tensor::from_host(ctx, shape_of(p), rv);
+    Tensor gamma = Tensor::from_host(ctx, {p.c}, gv), beta = Tensor::from_host(ctx, {p.c}, bv);
+    Tensor out = Tensor::empty(ctx, shape_of(p));
+    BatchNormState state = BatchNormState::create(ctx, p.c);
+    BatchNormSaved saved;
+    batchnorm2d_forward(ctx, x, &gamma, &beta, state, p.train ? BatchNormMode::Train : BatchNormMode::Eval, out,
+                        saved, {&residual, true});
+    std::vector<double> rm(C, 0.0), var(C, 1.0);
+    auto want = reference::batchnorm_forward(to_double(xv), l, to_double(gv), to_double(bv), rm, var, p.train).out;
+    std::size_t zeros = 0;
+    for (std::size_t i = 0; i < n; ++i) {
+      want[i] = std::max(0.0, want[i] + rv[i]);
+      zeros += want[i] == 0.0;
+    }
+    EXPECT_GT(zeros, 0u);  // the ReLU acted
+    EXPECT_LT(zeros, n);
+    EXPECT_TRUE(testing::all_close(out.to_host(ctx), want, 1e-5, 2e-5)) << case_name(p);
+  }
+}
+
 // Two train steps then eval: running statistics follow PyTorch's update each step, and eval
 // mode normalises with them.
 TEST(BatchNorm, RunningStatisticsOverSeveralSteps) {
@@ -316,6 +346,8 @@ TEST(BatchNorm, RejectsBadArgumentsBeforeEnqueueing) {
   EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, state, train, wrong_out, saved), Error);
   EXPECT_THROW(batchnorm2d_forward(ctx, x, &c4, nullptr, state, train, out, saved), Error);  // gamma without beta
   EXPECT_THROW(batchnorm2d_forward(ctx, x, &c3, &c3, state, train, out, saved), Error);      // wrong channel count
+  EXPECT_THROW(batchnorm2d_forward(ctx, x, nullptr, nullptr, state, train, out, saved, {&wrong_out, true}),
+               Error);  // residual shape
   Tensor rows = Tensor::zeros(ctx, {6, 4});
   EXPECT_THROW(batchnorm2d_forward(ctx, rows, nullptr, nullptr, state, train, rows, saved), Error);  // not NCHW
   Tensor one = Tensor::zeros(ctx, {1, 4, 1, 1}), empty = Tensor::zeros(ctx, {0, 4, 1, 1});
