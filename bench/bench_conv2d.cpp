@@ -119,7 +119,8 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
       {"layer2.0", 8, 64, 56, 128, 3, 2, 1},     {"layer2", 8, 128, 28, 128, 3, 1, 1},
       {"layer2 down", 8, 64, 56, 128, 1, 2, 0},  {"layer3.0", 8, 128, 28, 256, 3, 2, 1},
       {"layer3", 8, 256, 14, 256, 3, 1, 1},      {"layer3 down", 8, 128, 28, 256, 1, 2, 0},
-      {"conv_local", 8, 512, 112, 256, 1, 1, 0},
+      {"layer4.0", 8, 256, 14, 512, 3, 2, 1},    {"layer4", 8, 512, 7, 512, 3, 1, 1},
+      {"layer4 down", 8, 256, 14, 512, 1, 2, 0}, {"conv_local", 8, 512, 112, 256, 1, 1, 0},
   };
   // The eval forward's convolutions: one image, every convolution of the trunk (conv_local's
   // projections are GEMMs there, in the gemm group).
