@@ -3,7 +3,10 @@
 // ("grad.*") and running statistics after one train step ("running.*").
 #pragma once
 
+#include <algorithm>
+#include <cmath>
 #include <string>
+#include <vector>
 
 #include "core/io/safetensors.hpp"
 #include "core/model/weights.hpp"
@@ -34,5 +37,19 @@ inline TensorFile fixture_state_dict() {
 }
 
 inline void load_fixture_state(Context& ctx, ModelWeights& w) { w.load_tensor_file(ctx, fixture_state_dict()); }
+
+// The measures the parity tests print: the largest |v| and the largest |a - b| over the
+// elements both have.
+inline double max_abs(const std::vector<float>& v) {
+  double m = 0;
+  for (float x : v) m = std::max(m, static_cast<double>(std::fabs(x)));
+  return m;
+}
+inline double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
+  double m = 0;
+  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
+    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
+  return m;
+}
 
 }  // namespace rayonet::testing

@@ -17,7 +17,9 @@ namespace rayonet {
 
 namespace {
 
+using testing::max_abs;
 using testing::fixture_tensor;
+using testing::max_abs_diff;
 
 void load_initial_state(Context& ctx, ModelWeights& w) { testing::load_fixture_state(ctx, w); }
 
@@ -40,19 +42,6 @@ DecoderInputs fixture_inputs(Context& ctx, const std::string& mode) {
   const Sizes n = fixture_sizes();
   return {upload(ctx, "in.p", {n.R, 2}), upload(ctx, "out." + mode + ".local_sampled", {n.R, cfg.local_dim}),
           upload(ctx, "out." + mode + ".z", {n.B, cfg.global_dim}), upload(ctx, "in.s", {n.B})};
-}
-
-double max_abs(const std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m = std::max(m, static_cast<double>(std::fabs(x)));
-  return m;
-}
-
-double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
-    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-  return m;
 }
 
 // Prints the measured error of a group (and records it in the gtest XML output).

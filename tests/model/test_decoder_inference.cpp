@@ -18,19 +18,13 @@ namespace rayonet {
 namespace {
 
 using testing::fixture_tensor;
+using testing::max_abs_diff;
 
 std::size_t n(std::int64_t v) { return static_cast<std::size_t>(v); }
 
 // Rows [begin, begin + count) of a host [rows, cols] matrix.
 std::vector<float> host_rows(const std::vector<float>& v, std::int64_t cols, std::int64_t begin, std::int64_t count) {
   return std::vector<float>(v.begin() + begin * cols, v.begin() + (begin + count) * cols);
-}
-
-double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
-    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-  return m;
 }
 
 }  // namespace

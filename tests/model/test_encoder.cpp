@@ -16,26 +16,15 @@ namespace rayonet {
 
 namespace {
 
+using testing::max_abs;
 using testing::fixture_tensor;
+using testing::max_abs_diff;
 
 void load_initial_state(Context& ctx, ModelWeights& w) { testing::load_fixture_state(ctx, w); }
 
 Tensor upload(Context& ctx, const std::string& name) {
   const HostTensor& t = fixture_tensor(name);
   return Tensor::from_host(ctx, t.shape, t.values);
-}
-
-double max_abs(const std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m = std::max(m, static_cast<double>(std::fabs(x)));
-  return m;
-}
-
-double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
-    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-  return m;
 }
 
 // Prints the measured error of a group (and records it in the gtest XML output).

@@ -14,22 +14,8 @@
 
 namespace rayonet {
 
-namespace {
-
-double max_abs_diff(const std::vector<float>& a, const std::vector<float>& b) {
-  double m = 0;
-  for (std::size_t i = 0; i < a.size() && i < b.size(); ++i)
-    m = std::max(m, std::fabs(static_cast<double>(a[i]) - static_cast<double>(b[i])));
-  return m;
-}
-
-double max_abs(const std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m = std::max(m, static_cast<double>(std::fabs(x)));
-  return m;
-}
-
-}  // namespace
+using testing::max_abs;
+using testing::max_abs_diff;
 
 // The fixture's weights have running statistics from three train-mode batches, so every
 // fold changes its conv. Tolerances as encoder_forward's eval parity test (EncoderParity).

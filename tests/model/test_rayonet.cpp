@@ -16,6 +16,8 @@ namespace rayonet {
 
 namespace {
 
+using testing::max_abs;
+
 const std::vector<float>& values(const std::string& name) { return testing::fixture_tensor(name).values; }
 
 struct Loaded {
@@ -28,12 +30,6 @@ struct Loaded {
     testing::load_fixture_state(ctx, net.weights());
   }
 };
-
-double max_abs(const std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m = std::max(m, static_cast<double>(std::fabs(x)));
-  return m;
-}
 
 double norm(const std::vector<float>& v) {
   double s = 0;
