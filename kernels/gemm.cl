@@ -3,7 +3,8 @@
 // host uses it only when it is not transposed and N is a multiple of TN) or the panels that
 // gemm_pack_b writes. The epilogue's parts are the bits of the `epilogue` argument
 // (gemm_epilogue.h), in this order: GEMM_EPILOGUE_SCALE multiplies the product by
-// col_scale[n] (before beta * C); _BIAS adds bias[n]; _RELU clamps at zero; _SIGMOID stores
+// col_scale[n] (before beta * C); _BIAS adds bias[n] (_ROW_BIAS bias[m] instead: a conv's
+// output channels are the rows); _RELU clamps at zero; _SIGMOID stores
 // the logistic of the result. _OUT2 also stores relu(out2_scale[n] * v + out2_shift[n]) of
 // the final value v into a second [M, N] matrix: the decoder's next (eval-mode) CBN + ReLU,
 // so its activations need no separate pass. The bits are uniform per launch and act after the
@@ -156,6 +157,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
   const bool scaled = (epilogue & GEMM_EPILOGUE_SCALE) != 0, biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0;
+  const bool row_biased = (epilogue & GEMM_EPILOGUE_ROW_BIAS) != 0;
   const bool relu = (epilogue & GEMM_EPILOGUE_RELU) != 0, sigmoid = (epilogue & GEMM_EPILOGUE_SIGMOID) != 0;
   const bool writes_out2 = (epilogue & GEMM_EPILOGUE_OUT2) != 0;
   const bool writes_mask = (epilogue & GEMM_EPILOGUE_OUT_MASK) != 0;
@@ -201,6 +203,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
         }
       }
       if (biased) out += bias_v[j];
+      if (row_biased) out += bias[bias_off + m];
       if (relu) out = fmax(out, (float16)0.0f);
       if (sigmoid) out = 1.0f / (1.0f + exp(-out));
       if (full) {
@@ -257,7 +260,7 @@ __kernel void gemm_pack_b(const int N, const int K, __global const float* B, con
 // Split-K second pass: C = epilogue(alpha * sum over s of P[s] + beta * C) for 16 columns
 // per work-item (explicit vectors: PoCL does not vectorise the loop over s), summing the
 // partials in order s = 0, 1, ... so results are bitwise reproducible. The epilogue's bits
-// here are GEMM_EPILOGUE_BIAS and _RELU (the host splits K for no other part).
+// here are GEMM_EPILOGUE_BIAS, _ROW_BIAS and _RELU (the host splits K for no other part).
 __kernel void gemm_reduce(const int M, const int N, const int splits, const float alpha, const float beta,
                           __global const float* P, const int split_stride, const int stride_p,
                           __global float* C, const int c_off, const int ldc, const int stride_c,
@@ -267,6 +270,8 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
   const int batch = get_global_id(2);
   if (n0 >= N || m >= M) return;
   const bool biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0, relu = (epilogue & GEMM_EPILOGUE_RELU) != 0;
+  const bool row_biased = (epilogue & GEMM_EPILOGUE_ROW_BIAS) != 0;
+  const float row_bias = row_biased ? bias[bias_off + m] : 0.0f;
   __global const float* p = P + batch * stride_p + m * N;
   __global float* c = C + c_off + batch * stride_c + m * ldc;
   if (n0 + 16 <= N) {
@@ -275,6 +280,7 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
     float16 out = alpha * acc;
     if (beta != 0.0f) out = fma((float16)beta, vload16(0, c + n0), out);
     if (biased) out += vload16(0, bias + bias_off + n0);
+    if (row_biased) out += row_bias;
     if (relu) out = fmax(out, (float16)0.0f);
     vstore16(out, 0, c + n0);
     return;
@@ -285,6 +291,7 @@ __kernel void gemm_reduce(const int M, const int N, const int splits, const floa
     float out = alpha * acc;
     if (beta != 0.0f) out = fma(beta, c[n], out);
     if (biased) out += bias[bias_off + n];
+    if (row_biased) out += row_bias;
     if (relu) out = fmax(out, 0.0f);
     c[n] = out;
   }

@@ -12,5 +12,6 @@
 #define GEMM_EPILOGUE_SIGMOID 8   /* stores 1 / (1 + exp(-v)) */
 #define GEMM_EPILOGUE_OUT2 16     /* also stores relu(out2_scale[n] * v + out2_shift[n]) into out2 */
 #define GEMM_EPILOGUE_OUT_MASK 32 /* writes the NonzeroMask of the stored result (gemm_tiled only) */
+#define GEMM_EPILOGUE_ROW_BIAS 64 /* + bias[m], one value per row, where _BIAS adds one per column */
 
 #endif

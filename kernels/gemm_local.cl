@@ -105,6 +105,7 @@ void gemm_local(const int M, const int N, const int K, const int k_chunk, const 
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
   const bool scaled = (epilogue & GEMM_EPILOGUE_SCALE) != 0, biased = (epilogue & GEMM_EPILOGUE_BIAS) != 0;
+  const bool row_biased = (epilogue & GEMM_EPILOGUE_ROW_BIAS) != 0;
   const bool relu = (epilogue & GEMM_EPILOGUE_RELU) != 0, sigmoid = (epilogue & GEMM_EPILOGUE_SIGMOID) != 0;
   const bool writes_out2 = (epilogue & GEMM_EPILOGUE_OUT2) != 0;
 #pragma unroll
@@ -124,6 +125,7 @@ void gemm_local(const int M, const int N, const int K, const int k_chunk, const 
       if (scaled) out *= scale_n;
       if (beta != 0.0f) out = fma(beta, c[m * ldc + n], out);
       if (biased) out += bias_n;
+      if (row_biased) out += bias[bias_off + m];
       if (relu) out = fmax(out, 0.0f);
       if (sigmoid) out = 1.0f / (1.0f + exp(-out));
       c[m * ldc + n] = out;

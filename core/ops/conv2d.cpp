@@ -121,21 +121,26 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   s.m = g.cout;
   s.n = g.p();
   s.k = g.k();
-  // y starts as bias + residual, and the product accumulates onto it (nothing to fill when y
-  // is the residual and there is no bias).
-  if (bias || (residual && !residual_is_y)) {
-    Conv2dBiasFillArgs fill;
-    fill.channels = g.cout;
-    fill.pixels = g.p();
-    fill.bias = operand(bias);
-    fill.residual = operand(residual);
-    fill.y = operand(y);
-    launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
-           {to_size(vector_items(g.p())), to_size(g.cout), to_size(g.n)}, {8, 8, 1}, fill.list());
-  }
-  if (bias || residual) s.beta = 1.0f;
+  // Without a residual the bias is the product's per-row (per-channel) epilogue. With one, y
+  // starts as bias + residual and the product accumulates onto it (nothing to fill when y is
+  // the residual and there is no bias).
   GemmEpilogue gemm_epilogue;
   gemm_epilogue.relu = epilogue.relu;
+  if (!residual) {
+    gemm_epilogue.row_bias = bias;
+  } else {
+    if (bias || !residual_is_y) {
+      Conv2dBiasFillArgs fill;
+      fill.channels = g.cout;
+      fill.pixels = g.p();
+      fill.bias = operand(bias);
+      fill.residual = operand(residual);
+      fill.y = operand(y);
+      launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_fill", kBiasOptions),
+             {to_size(vector_items(g.p())), to_size(g.cout), to_size(g.n)}, {8, 8, 1}, fill.list());
+    }
+    s.beta = 1.0f;
+  }
   const MatrixRef w_ref{&weight.buffer(), 0, g.k()};
   const std::int64_t y_stride = g.cout * g.p();
   Im2colPanelsArgs args;

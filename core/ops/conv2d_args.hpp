@@ -58,7 +58,8 @@ struct Col2imArgs {
   std::vector<KernelArg> list() const;
 };
 
-// conv2d_bias_fill: y[n][c][p] = bias[c] over `channels` planes of `pixels`.
+// conv2d_bias_fill: y[n][c][p] = bias[c] + residual[n][c][p] (each optional) over `channels`
+// planes of `pixels`.
 struct Conv2dBiasFillArgs {
   std::int64_t channels = 0, pixels = 0;
   Operand<float> bias;      // empty: none

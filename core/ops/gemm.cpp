@@ -80,7 +80,8 @@ GemmVariant variant(const GemmShape& s, int vecs, bool a_mask = false) {
 
 // The kernels' epilogue argument for `e` (kernels/gemm_epilogue.h).
 int epilogue_bits(const GemmEpilogue& e) {
-  return (e.scale ? GEMM_EPILOGUE_SCALE : 0) | (e.bias ? GEMM_EPILOGUE_BIAS : 0) | (e.relu ? GEMM_EPILOGUE_RELU : 0) |
+  return (e.scale ? GEMM_EPILOGUE_SCALE : 0) | (e.bias ? GEMM_EPILOGUE_BIAS : 0) |
+         (e.row_bias ? GEMM_EPILOGUE_ROW_BIAS : 0) | (e.relu ? GEMM_EPILOGUE_RELU : 0) |
          (e.sigmoid ? GEMM_EPILOGUE_SIGMOID : 0) | (e.out2 ? GEMM_EPILOGUE_OUT2 : 0) |
          (e.mask ? GEMM_EPILOGUE_OUT_MASK : 0);
 }
@@ -138,8 +139,15 @@ void check_vector(const Tensor* v, const char* name, std::int64_t n) {
                 std::to_string(n));
 }
 
+// The kernels' one bias operand: per column (bias) or per row (row_bias).
+Operand<float> bias_operand(const GemmEpilogue& e) { return operand(e.bias ? e.bias : e.row_bias); }
+
 void check_epilogue(const GemmEpilogue& e, std::int64_t m, std::int64_t n, std::int64_t batch) {
   check_vector(e.bias, "bias", n);
+  if (e.bias && e.row_bias) throw Error("gemm: give bias or row_bias, not both");
+  if (e.row_bias && e.row_bias->numel() != m)
+    throw Error("gemm: row_bias has " + std::to_string(e.row_bias->numel()) + " values, expected M=" +
+                std::to_string(m));
   check_vector(e.scale, "scale", n);
   if (!e.out2 != !e.out2_scale || !e.out2 != !e.out2_shift)
     throw Error("gemm: out2, out2_scale and out2_shift must be given together");
@@ -193,7 +201,7 @@ void sum_partials(Context& ctx, const GemmVariant& v, const Buffer<float>& parti
   args.ldc = c.ld;
   args.stride_c = stride_c;
   args.epilogue = epilogue_bits(e);
-  args.bias = operand(e.bias);
+  args.bias = bias_operand(e);
   cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
   launch(ctx, reduce, {to_size(ceil_div(n, 16)), to_size(m), to_size(batch)}, {kGroup, 1, 1}, args.list());
 }
@@ -258,7 +266,7 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
     args.stride_c = stride_c;
     // The epilogue's operands; absent ones stay empty (their epilogue bits are clear).
     args.epilogue = epilogue_bits(e);
-    args.bias = operand(e.bias);
+    args.bias = bias_operand(e);
     args.scale = operand(e.scale);
     args.out2 = operand(e.out2);
     args.out2_scale = operand(e.out2_scale);

@@ -32,6 +32,7 @@ struct NonzeroMask {
 struct GemmEpilogue {
   const Tensor* scale = nullptr;  // [N]: alpha * op(A) op(B) times scale[n], before beta * C
   const Tensor* bias = nullptr;   // [N], added to every row of C
+  const Tensor* row_bias = nullptr;  // [M], added to every column of row m of C (not with bias)
   bool relu = false;
   bool sigmoid = false;  // stores 1 / (1 + exp(-v)) of the result v (after the ReLU, if any)
   // out2 = relu(out2_scale[n] * C + out2_shift[n]) of C's final value, into a contiguous

@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <cstring>
+#include <tuple>
 #include <utility>
 
 #include "core/ops/gemm.hpp"
@@ -413,6 +414,38 @@ TEST(Gemm, NonzeroMaskOfAnyMatrixMatchesTheHost) {
   }
 }
 
+// A per-row bias (a convolution's, its output channels being the rows) then ReLU, after
+// alpha * op(A) op(B) + beta * C: one product tile by tile, one with K split (the bias then
+// added by the second pass), both with a partial last row tile.
+TEST(Gemm, RowBiasAddsOneValuePerRowBeforeTheReLU) {
+  Context& ctx = testing::device();
+  for (const auto& [m, n, k] : {std::tuple<int, int, int>{13, 37, 19}, {21, 40, 4100}}) {
+    const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+    const auto av = testing::random_vector(z(m) * k, 51), bv = testing::random_vector(z(k) * n, 52);
+    const auto cv = testing::random_vector(z(m) * n, 53), rv = testing::random_vector(z(m), 54, -2.0f, 2.0f);
+    Tensor a = Tensor::from_host(ctx, {m, k}, av), b = Tensor::from_host(ctx, {k, n}, bv);
+    Tensor c = Tensor::from_host(ctx, {m, n}, cv), rows = Tensor::from_host(ctx, {m}, rv);
+    GemmEpilogue e;
+    e.row_bias = &rows;
+    e.relu = true;
+    gemm(ctx, Transpose::No, Transpose::No, 0.5f, a, b, 0.25f, c, e);
+    Mat C = 0.5 * (to_mat(av, m, k) * to_mat(bv, k, n)) + 0.25 * to_mat(cv, m, n);
+    C.colwise() += to_mat(rv, m, 1).col(0);
+    C = C.cwiseMax(0.0);
+    const std::vector<double> want(C.data(), C.data() + C.size());
+    EXPECT_TRUE(testing::all_close(c.to_host(ctx), want, gemm_atol(k), kGemmRtol)) << m << " x " << n << " x " << k;
+  }
+  Tensor a = Tensor::zeros(ctx, {4, 3}), b = Tensor::zeros(ctx, {3, 5}), c = Tensor::zeros(ctx, {4, 5});
+  Tensor wrong = Tensor::zeros(ctx, {5}), cols = Tensor::zeros(ctx, {5}), rows = Tensor::zeros(ctx, {4});
+  GemmEpilogue bad;
+  bad.row_bias = &wrong;  // N values, not M
+  EXPECT_THROW(gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c, bad), Error);
+  GemmEpilogue both;
+  both.bias = &cols;
+  both.row_bias = &rows;
+  EXPECT_THROW(gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c, both), Error);
+}
+
 // The epilogue is a runtime argument of the kernels: once a product of a variant has run
 // (its program, packing and mask kernels built), products of that variant with any epilogue,
 // split K's second pass and nonzero_mask build or load no program more.
@@ -428,16 +461,18 @@ TEST(Gemm, EveryEpilogueRunsInItsVariantsProgram) {
   gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0, c);
   const ProgramCacheStats before = ctx.programs().stats();
 
-  GemmEpilogue bias_relu, scaled, sigmoid, second, masked;
+  GemmEpilogue bias_relu, row_bias, scaled, sigmoid, second, masked;
   bias_relu.bias = &v;  // split K
   bias_relu.relu = true;
+  Tensor rows = Tensor::from_host(ctx, {m}, testing::random_vector(z(m), 44));
+  row_bias.row_bias = &rows;  // split K
   scaled.scale = scaled.bias = &v;
   sigmoid.sigmoid = true;
   second.out2 = &out2;
   second.out2_scale = second.out2_shift = &v;
   masked.relu = true;
   masked.mask = &mask;
-  for (const GemmEpilogue& e : {bias_relu, scaled, sigmoid, second, masked})
+  for (const GemmEpilogue& e : {bias_relu, row_bias, scaled, sigmoid, second, masked})
     gemm(ctx, Transpose::No, Transpose::No, 1, a, b, 0.5f, c, e);
   nonzero_mask(ctx, c);
   const ProgramCacheStats after = ctx.programs().stats();

@@ -33,6 +33,7 @@ struct ProfileCase {
   bool ta, tb;
   float alpha, beta;
   bool bias, relu, scale, out2, sigmoid;
+  bool row_bias = false;  // a per-row bias (where bias is false)
 };
 
 struct Outputs {
@@ -46,11 +47,13 @@ Outputs run_case(Context& ctx, const ProfileCase& p) {
   const Tensor b = Tensor::from_host(ctx, {p.batch * b_size}, testing::random_vector(p.batch * b_size, 2));
   Tensor c = Tensor::from_host(ctx, {p.batch * c_size}, testing::random_vector(p.batch * c_size, 3));
   const Tensor bias = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 4));
+  const Tensor row_bias = Tensor::from_host(ctx, {p.m}, testing::random_vector(p.m, 7));
   const Tensor scale = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 5, 0.5f, 2.0f));
   const Tensor shift = Tensor::from_host(ctx, {p.n}, testing::random_vector(p.n, 6));
   Tensor out2 = Tensor::zeros(ctx, {p.batch * c_size});
   GemmEpilogue e;
   e.bias = p.bias ? &bias : nullptr;
+  e.row_bias = p.row_bias ? &row_bias : nullptr;
   e.relu = p.relu;
   e.scale = p.scale ? &scale : nullptr;
   e.sigmoid = p.sigmoid;
@@ -78,7 +81,7 @@ bool same_bits(const std::vector<float>& x, const std::vector<float>& y) {
 
 // The cases every test below runs: partial and whole tiles, both transposes, batches, split K.
 const ProfileCase kCases[] = {
-    // m, n, k, batch, ta, tb, alpha, beta, bias, relu, scale, out2, sigmoid
+    // m, n, k, batch, ta, tb, alpha, beta, bias, relu, scale, out2, sigmoid[, row_bias]
     {37, 45, 70, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // partial tiles, packed B
     {64, 128, 64, 1, false, false, 0.5f, 0.0f, true, true, false, false, false},   // whole tiles
     {130, 96, 33, 1, true, false, 1.0f, 0.75f, true, false, false, false, false},  // op(A) transposed, beta
@@ -88,6 +91,8 @@ const ProfileCase kCases[] = {
     {16, 256, 4200, 1, false, false, 1.0f, 0.0f, false, false, false, false, false},  // B read in place, split K
     {33, 40, 20, 1, false, false, 1.0f, 0.0f, true, false, false, false, true},    // sigmoid
     {75, 300, 700, 1, true, false, 1.0f, 0.0f, true, true, false, true, false},    // row tiles past one group
+    {29, 70, 40, 2, false, false, 1.0f, 0.5f, false, true, false, false, false, true},    // per-row bias, batched
+    {24, 36, 4500, 1, false, false, 1.0f, 0.0f, false, false, false, false, false, true},  // per-row bias, split K
 };
 
 // A cpu profile file whose gemm_tiled groups always run along N (panel_groups false) or
