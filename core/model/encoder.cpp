@@ -102,6 +102,18 @@ Tensor imagenet_normalize(Context& ctx, const Tensor& image) {
   return conv2d_forward(ctx, image, w, &b, {});
 }
 
+std::int64_t check_encoder_shapes(const char* op, const ModelConfig& cfg, const Tensor& image, const Tensor& z,
+                                  const Tensor& local, bool local_required) {
+  const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
+  if (B < 1)
+    throw Error(std::string(op) + ": image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
+  detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
+  detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
+  if (local_required || !local.empty())
+    detail::check_shape(op, "local", local.shape(), {B, S / 2, S / 2, cfg.local_dim});
+  return B;
+}
+
 std::array<Tensor, 4> local_map_sources(const std::vector<Tensor>& block_outputs, const Tensor& f0) {
   const auto last_of = [&](int stage) { return block_outputs[static_cast<std::size_t>((stage + 1) * kBlocksPerStage - 1)]; };
   return {f0, last_of(0), last_of(1), last_of(2)};
@@ -159,11 +171,7 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
   const char* op = "encoder_forward";
   const ModelConfig& cfg = weights.config();
   const NetworkLayers& layers = weights.layers();
-  const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
-  if (B < 1) throw Error("encoder_forward: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
-  detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
-  detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
-  if (!local.empty()) detail::check_shape(op, "local", local.shape(), {B, S / 2, S / 2, cfg.local_dim});
+  const std::int64_t S = cfg.image_size, B = check_encoder_shapes(op, cfg, image, z, local, false);
   // layer4 is S/32 square; its batch statistics need more than one value per channel.
   if (mode == BatchNormMode::Train && B * (S / 32) * (S / 32) < 2)
     throw Error("encoder_forward: train mode needs more than one value per channel in layer4 (B = " +

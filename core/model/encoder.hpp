@@ -54,12 +54,16 @@ void encoder_forward(Context& ctx, ModelWeights& weights, const Tensor& image, B
                      Tensor& local, EncoderCache& cache);
 
 // The parts of the forward that EncoderInference (core/model/encoder_inference) shares:
+//   check_encoder_shapes: image [B, 3, S, S] with B >= 1, z [B, global_dim] and local
+//     [B, S/2, S/2, local_dim] (when required or given), else Error naming op; returns B;
 //   imagenet_normalize: (image - mean) / std per channel;
 //   local_map_sources: the maps C comes from, f0 and the outputs of layer1..3, out of f0 and
 //     the eight blocks' outputs;
 //   global_feature_forward: z = fc_global(fc(avgpool(f4))) (pooled and h are fc's and
 //     fc_global's inputs, kept for backward);
 //   local_map_forward: C [B, S/2, S/2, local_dim] (channels last) from those sources.
+std::int64_t check_encoder_shapes(const char* op, const ModelConfig& cfg, const Tensor& image, const Tensor& z,
+                                  const Tensor& local, bool local_required);
 Tensor imagenet_normalize(Context& ctx, const Tensor& image);
 std::array<Tensor, 4> local_map_sources(const std::vector<Tensor>& block_outputs, const Tensor& f0);
 void global_feature_forward(Context& ctx, const ModelWeights& weights, const Tensor& f4, Tensor& pooled, Tensor& h,

@@ -5,7 +5,6 @@
 #include <vector>
 
 #include "core/model/encoder.hpp"
-#include "core/ops/nchw_checks.hpp"
 #include "core/ops/pool.hpp"
 
 namespace rayonet {
@@ -52,14 +51,8 @@ EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(c
 const EncoderInference::FoldedConv& EncoderInference::conv(const std::string& name) const { return convs_.at(name); }
 
 void EncoderInference::run(const Tensor& image, Tensor& z, Tensor& local) {
-  const char* op = "encoder inference";
-  const ModelConfig& cfg = weights_.config();
   const NetworkLayers& layers = weights_.layers();
-  const std::int64_t S = cfg.image_size, B = image.rank() == 4 ? image.dim(0) : 0;
-  if (B < 1) throw Error("encoder inference: image must be a non-empty [B, 3, S, S], got " + shape_string(image.shape()));
-  detail::check_shape(op, "image", image.shape(), {B, 3, S, S});
-  detail::check_shape(op, "z", z.shape(), {B, cfg.global_dim});
-  detail::check_shape(op, "local", local.shape(), {B, S / 2, S / 2, cfg.local_dim});
+  check_encoder_shapes("encoder inference", weights_.config(), image, z, local, true);
 
   // conv + BN + ReLU as one convolution, with the shortcut added before the ReLU when given.
   const auto conv_relu = [&](const ConvBnLayer& layer, const Tensor& x, const Tensor* residual) {
