@@ -6,6 +6,8 @@
 //   im2col_rows_panels: x -> col^T (rows = output pixels) as the panels of the weight
 //                       gradient's products, one per block of pixels of one image
 //   col2im:             col -> dx as a gather: each input pixel sums its taps in (kh, kw) order
+//   flip_weights:       W [Cout, Cin, KH, KW] -> W' [Cin, Cout, KH, KW], each kernel turned by
+//                       180 degrees: a stride-1 data gradient as a forward convolution of dy
 // (The bias kernels, which no kernel size changes, are in conv2d_bias.cl.)
 // All sums run in a fixed order: no atomics, bitwise-reproducible results.
 
@@ -169,4 +171,19 @@ __kernel void col2im(const int H, const int W, const int pad, const int OH, cons
     }
     for (int i = 0; i < run; ++i) row[w0 + i] = acc[i];
   }
+}
+
+// W'[ci][co][kh][kw] = W[co][ci][KH - 1 - kh][KW - 1 - kw]: with it, a stride-1 convolution's
+// data gradient dx = conv(dy, W') at padding KH - 1 - pad, the forward path. Work-item
+// (j, ci) writes the `run` kernels co = j * run ... of row ci, one contiguous run of W' (one
+// work-item per kernel paid its index arithmetic per KH * KW floats and took 1.4x the time).
+__kernel void flip_weights(const int Cout, const int Cin, const int run, __global const float* w, const int w_off,
+                           __global float* flipped, const int flipped_off) {
+  const int co0 = get_global_id(0) * run;
+  const int ci = get_global_id(1);
+  if (co0 >= Cout || ci >= Cin) return;
+  __global const float* src = w + w_off + (co0 * Cin + ci) * KH * KW;
+  __global float* dst = flipped + flipped_off + (ci * Cout + co0) * KH * KW;
+  for (int co = co0; co < min(Cout, co0 + run); ++co, src += Cin * KH * KW, dst += KH * KW)
+    for (int t = 0; t < KH * KW; ++t) dst[t] = src[KH * KW - 1 - t];
 }

@@ -22,6 +22,8 @@ using detail::check_shape;
 // 3-D indices (output columns and rows, panels and channels, or output rows and panels), so
 // that no index needs a division; col2im's are 16 input rows of a plane.
 constexpr std::size_t kLocal = 64, kLocalX = 16, kLocalY = 4;
+// Kernels per flip_weights work-item.
+constexpr std::int64_t kFlipRun = 16;
 
 // The most pixels of one image a weight gradient product sums (its GEMM depth): the GEMM's
 // speed falls with a long depth, and many short products pay a launch each. Measured on
@@ -165,6 +167,25 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
   check_shape(op, "dy", dy.shape(), g.y_shape());
 
   Tensor dx = Tensor::empty(ctx, g.x_shape());
+  if (g.stride == 1 && g.kh == g.kw && g.kh > 1 && g.pad <= g.kh - 1) {
+    // dx = conv(dy, W') with each kernel turned by 180 degrees and Cin, Cout swapped, at padding
+    // KH - 1 - pad: the forward's im2col and a product of depth Cout * KH * KW that writes
+    // Cin planes, where the GEMM below writes KH * KW times as many for col2im to gather.
+    // bench kernels' stride-1 3x3 data gradients at batch 8 took 0.70-0.90x the time.
+    Tensor flipped = Tensor::empty(ctx, {g.cin, g.cout, g.kh, g.kw});
+    FlipWeightsArgs flip;
+    flip.cout = g.cout;
+    flip.cin = g.cin;
+    flip.run = kFlipRun;
+    flip.weight = operand(weight);
+    flip.flipped = operand(flipped);
+    launch(ctx, ctx.kernel("conv2d.cl", "flip_weights", g.options()),
+           {to_size((g.cout + kFlipRun - 1) / kFlipRun), to_size(g.cin)}, {1, kLocal}, flip.list());
+    Conv2dParams as_forward = params;
+    as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
+    conv2d_forward(ctx, dy, flipped, nullptr, as_forward, dx);
+    return dx;
+  }
   GemmShape s;  // dcol_n [K, P] = W^T [K, Cout] x dy_n [Cout, P]
   s.m = g.k();
   s.n = g.p();

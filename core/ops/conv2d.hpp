@@ -1,8 +1,9 @@
 // 2-D convolution, NCHW, fp32: y = conv(x, weight) + bias, with zero padding.
 // x is [N, Cin, H, W], weight [Cout, Cin, KH, KW] (PyTorch layout), bias [Cout] (optional),
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
-// Implemented as im2col + GEMM over chunks of images: the forward and the data gradient (a
-// GEMM, then a gather col2im) one product per image, the weight gradient of a kernel larger
+// Implemented as im2col + GEMM over chunks of images: the forward and the data gradient one
+// product per image (a stride-1 data gradient is the forward on dy with the kernels turned by
+// 180 degrees; any other a GEMM, then a gather col2im), the weight gradient of a kernel larger
 // than 1x1 one per block of at most 256 pixels of one image, of a 1x1 one per image (on x
 // itself at stride 1).
 // Every sum runs in a fixed order, so every result is bitwise reproducible. Each function

@@ -31,6 +31,10 @@ std::vector<KernelArg> Col2imArgs::list() const {
       .arg(col).arg(dx).list();
 }
 
+std::vector<KernelArg> FlipWeightsArgs::list() const {
+  return KernelArgs().arg(cout).arg(cin).arg(run).arg(weight).arg(flipped).list();
+}
+
 std::vector<KernelArg> Conv2dBiasFillArgs::list() const {
   return KernelArgs().arg(channels).arg(pixels).arg(bias).arg(residual).arg(y).list();
 }

@@ -58,6 +58,16 @@ struct Col2imArgs {
   std::vector<KernelArg> list() const;
 };
 
+// flip_weights: W [cout, cin, KH, KW] -> W' [cin, cout, KH, KW], each kernel turned by 180
+// degrees, `run` kernels per work-item.
+struct FlipWeightsArgs {
+  std::int64_t cout = 0, cin = 0, run = 0;
+  Operand<float> weight;
+  Operand<float> flipped;
+
+  std::vector<KernelArg> list() const;
+};
+
 // conv2d_bias_fill: y[n][c][p] = bias[c] + residual[n][c][p] (each optional) over `channels`
 // planes of `pixels`.
 struct Conv2dBiasFillArgs {

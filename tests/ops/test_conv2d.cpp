@@ -159,6 +159,15 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
   }
 }
 
+std::string case_name(const ::testing::TestParamInfo<ConvCase>& param_info) {
+  const ConvCase& c = param_info.param;
+  const Conv2dDims& d = c.d;
+  return "k" + std::to_string(d.kh) + "s" + std::to_string(d.stride) + "p" + std::to_string(d.pad) + "_n" +
+         std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
+         "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") +
+         (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "");
+}
+
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
 // batch 1 and 3, channel counts and spatial sizes that are no tile multiple, non-square inputs,
 // with and without bias, and with workspaces for one image per chunk and for chunks of 2 + 1
@@ -184,14 +193,16 @@ INSTANTIATE_TEST_SUITE_P(
                       ConvCase{{2, 3, 37, 41, 4, 7, 7, 2, 3}, true, 147 * 399},
                       ConvCase{{2, 32, 16, 32, 5, 3, 3, 1, 1}, false},
                       ConvCase{{1, 3, 224, 224, 2, 7, 7, 2, 3}, false}, ConvCase{{1, 64, 56, 56, 3, 3, 3, 1, 1}, false}),
-    [](const ::testing::TestParamInfo<ConvCase>& param_info) {
-      const ConvCase& c = param_info.param;
-      const Conv2dDims& d = c.d;
-      return "k" + std::to_string(d.kh) + "s" + std::to_string(d.stride) + "p" + std::to_string(d.pad) + "_n" +
-             std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
-             "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") +
-             (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "");
-    });
+    case_name);
+
+// A stride-1 data gradient runs as a forward convolution of dy at padding K - 1 - pad when
+// that is not negative: at pad 0 (dy padded by 2), with a 5x5 kernel, and, past it, at pad 3
+// of a 3x3 kernel, which takes the column path.
+INSTANTIATE_TEST_SUITE_P(StrideOnePaddings, Conv2dTest,
+                         ::testing::Values(ConvCase{{2, 5, 9, 11, 6, 3, 3, 1, 0}, true},
+                                           ConvCase{{2, 4, 8, 10, 3, 5, 5, 1, 2}, false, 1},
+                                           ConvCase{{1, 3, 6, 6, 4, 3, 3, 1, 3}, false}),
+                         case_name);
 
 // Central differences of L = sum(forward(x, w, b) * g), all in double. L is linear in each of
 // x, w and b, so the differences are exact up to rounding (~1e-13 here).
