@@ -46,8 +46,8 @@ Tensor conv_bn_backward(Context& ctx, const ModelWeights& w, const ConvBnLayer& 
   batchnorm2d_backward(ctx, dout, conv_out, &w.tensor(bn + ".weight"), saved, dconv, &dgamma, &dbeta);
   const Tensor& weight = w.tensor(layer.conv.name + ".weight");
   const Conv2dParams p = conv_params(layer.conv);
-  const Conv2dWeightGrads g = conv2d_backward_weights(ctx, x, dconv, weight.shape(), false, p);
-  ctx.copy(g.weight.buffer(), w.grad(layer.conv.name + ".weight").buffer());
+  Tensor dweight = w.grad(layer.conv.name + ".weight");
+  conv2d_backward_weights(ctx, x, dconv, p, dweight);
   if (!need_dx) return {};
   return conv2d_backward_data(ctx, dconv, weight, x.shape(), p);
 }

@@ -216,17 +216,25 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
 
 Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
                                           bool with_bias, const Conv2dParams& params) {
-  constexpr const char* op = "conv2d_backward_weights";
-  const Geometry g = geometry(op, x.shape(), weight_shape, params);
-  check_shape(op, "dy", dy.shape(), g.y_shape());
-
+  const Geometry g = geometry("conv2d_backward_weights", x.shape(), weight_shape, params);
   Conv2dWeightGrads grads;
   grads.weight = Tensor::empty(ctx, g.w_shape());
   if (with_bias) grads.bias = Tensor::empty(ctx, {g.cout});
+  conv2d_backward_weights(ctx, x, dy, params, grads.weight, with_bias ? &grads.bias : nullptr);
+  return grads;
+}
+
+void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
+                             Tensor& dweight, Tensor* dbias) {
+  constexpr const char* op = "conv2d_backward_weights";
+  const Geometry g = geometry(op, x.shape(), dweight.shape(), params);
+  check_shape(op, "dy", dy.shape(), g.y_shape());
+  if (dbias) check_shape(op, "bias gradient", dbias->shape(), {g.cout});
+
   GemmShape s;
   s.m = g.cout;
   s.n = g.k();
-  const MatrixRef dw_ref{&grads.weight.buffer(), 0, g.k()};
+  const MatrixRef dw_ref{&dweight.buffer(), 0, g.k()};
   if (!g.needs_im2col()) {
     // dW (+)= dy_n [Cout, P] x x_n^T [P, Cin], one image at a time: the GEMM packs x_n and
     // splits the long P over the cores (conv_local: 5-15% faster than the blocks below).
@@ -315,17 +323,16 @@ Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const T
       }
     }
   }
-  if (with_bias) {
+  if (dbias) {
     Conv2dBiasGradArgs args;
     args.images = g.n;
     args.channels = g.cout;
     args.pixels = g.p();
     args.dy = operand(dy);
-    args.db = operand(grads.bias);
+    args.db = operand(*dbias);
     launch(ctx, ctx.kernel("conv2d_bias.cl", "conv2d_bias_grad", kBiasOptions), {kLocal, to_size(g.cout)}, {kLocal, 1},
            args.list());
   }
-  return grads;
 }
 
 }  // namespace rayonet

@@ -59,5 +59,9 @@ struct Conv2dWeightGrads {
 // in order 0, 1, ..., N - 1, each in blocks of pixels in order.
 Conv2dWeightGrads conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Shape& weight_shape,
                                           bool with_bias, const Conv2dParams& params);
+// The same into the caller's dweight [Cout, Cin, KH, KW] (whose shape gives the kernel) and,
+// when dbias is given, dbias [Cout]: a parameter's gradient view, written without a copy.
+void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
+                             Tensor& dweight, Tensor* dbias = nullptr);
 
 }  // namespace rayonet

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <cmath>
 #include <cstdint>
 #include <cstdio>
 #include <functional>
@@ -156,6 +157,24 @@ TEST_P(Conv2dTest, ViewsAtAnOffsetGiveTheSameResults) {
   EXPECT_EQ(got.weight.to_host(ctx), want.weight.to_host(ctx));
   if (c.bias) {
     EXPECT_EQ(got.bias.to_host(ctx), want.bias.to_host(ctx));
+  }
+  // Written into views 5 floats into buffers that hold NaN (a parameter's gradient inside the
+  // flat buffer), the floats around them left as they were.
+  const auto nan_buffer = [&](std::int64_t n) {
+    return Tensor::from_host(ctx, {n + 6}, std::vector<float>(static_cast<std::size_t>(n + 6), std::nanf("")));
+  };
+  const std::int64_t w_count = want.weight.numel();
+  const Tensor w_whole = nan_buffer(w_count), b_whole = nan_buffer(c.d.cout);
+  Tensor into_w(w_shape(c.d), w_whole.buffer().slice(5, static_cast<std::size_t>(w_count)));
+  Tensor into_b({c.d.cout}, b_whole.buffer().slice(5, static_cast<std::size_t>(c.d.cout)));
+  conv2d_backward_weights(ctx, x, dy, p, into_w, c.bias ? &into_b : nullptr);
+  EXPECT_EQ(into_w.to_host(ctx), want.weight.to_host(ctx));
+  if (c.bias) {
+    EXPECT_EQ(into_b.to_host(ctx), want.bias.to_host(ctx));
+  }
+  for (const Tensor* whole : {&w_whole, &b_whole}) {
+    const std::vector<float> all = whole->to_host(ctx);
+    for (std::size_t i : {std::size_t{0}, std::size_t{4}, all.size() - 1}) EXPECT_TRUE(std::isnan(all[i])) << i;
   }
 }
 
