@@ -171,7 +171,8 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     // dx = conv(dy, W') with each kernel turned by 180 degrees and Cin, Cout swapped, at padding
     // KH - 1 - pad: the forward's im2col and a product of depth Cout * KH * KW that writes
     // Cin planes, where the GEMM below writes KH * KW times as many for col2im to gather.
-    // bench kernels' stride-1 3x3 data gradients at batch 8 took 0.70-0.90x the time.
+    // Alternated with the column path in one process at the ResNet-18 stride-1 3x3 shapes,
+    // batch 8, it took 0.69-0.87x the time, the flip included (docs/BENCHMARKS.md).
     Tensor flipped = Tensor::empty(ctx, {g.cin, g.cout, g.kh, g.kw});
     FlipWeightsArgs flip;
     flip.cout = g.cout;
