@@ -34,6 +34,8 @@ EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(c
     f.bias = Tensor::from_host(ctx, {static_cast<std::int64_t>(channels)}, bias);
     f.params.stride = layer.conv.stride;
     f.params.padding = layer.conv.padding();
+    if (w.shape()[2] == w.shape()[3] && winograd_applies(ctx.profile(), w.shape()[1], w.shape()[2], f.params))
+      f.winograd = winograd_weights(ctx, f.weight);
     convs_.emplace(layer.conv.name, std::move(f));
     return bias;
   };
@@ -50,6 +52,24 @@ EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(c
 
 const EncoderInference::FoldedConv& EncoderInference::conv(const std::string& name) const { return convs_.at(name); }
 
+void EncoderInference::run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias, Tensor& y,
+                                const Conv2dEpilogue& epilogue) {
+  if (f.winograd.u.empty())
+    conv2d_forward(ctx_, x, f.weight, bias, f.params, y, epilogue);
+  else
+    winograd_forward(ctx_, x, f.winograd, bias, f.params, y, epilogue);
+}
+
+Tensor EncoderInference::run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias,
+                                  const Conv2dEpilogue& epilogue) {
+  const Shape& xs = x.shape();
+  const Shape& ws = f.weight.shape();
+  Tensor y = Tensor::empty(ctx_, {xs[0], ws[0], conv2d_output_size(xs[2], ws[2], f.params.stride, f.params.padding),
+                                  conv2d_output_size(xs[3], ws[3], f.params.stride, f.params.padding)});
+  run_conv(f, x, bias, y, epilogue);
+  return y;
+}
+
 void EncoderInference::run(const Tensor& image, Tensor& z, Tensor& local) {
   const NetworkLayers& layers = weights_.layers();
   check_encoder_shapes("encoder inference", weights_.config(), image, z, local, true);
@@ -57,7 +77,7 @@ void EncoderInference::run(const Tensor& image, Tensor& z, Tensor& local) {
   // conv + BN + ReLU as one convolution, with the shortcut added before the ReLU when given.
   const auto conv_relu = [&](const ConvBnLayer& layer, const Tensor& x, const Tensor* residual) {
     const FoldedConv& f = conv(layer.conv.name);
-    return conv2d_forward(ctx_, x, f.weight, &f.bias, f.params, {residual, true});
+    return run_conv(f, x, &f.bias, {residual, true});
   };
 
   // Stem: f0 = relu(bn1(conv1(x))), then the 3x3/2 max pool.
@@ -71,8 +91,8 @@ void EncoderInference::run(const Tensor& image, Tensor& z, Tensor& local) {
     if (block.downsample) {
       // y starts as the downsample's output with both biases, and conv2 adds onto it.
       const FoldedConv &down = conv(block.downsample->conv.name), &second = conv(block.conv2.conv.name);
-      Tensor y = conv2d_forward(ctx_, x, down.weight, &shortcut_bias_.at(block.name), down.params);
-      conv2d_forward(ctx_, a1, second.weight, nullptr, second.params, y, {&y, true});
+      Tensor y = run_conv(down, x, &shortcut_bias_.at(block.name), {});
+      run_conv(second, a1, nullptr, y, {&y, true});
       x = y;
     } else {
       x = conv_relu(block.conv2, a1, &x);

@@ -7,6 +7,8 @@
 //   - The folded conv adds its bias, the block's shortcut and the ReLU as it stores its
 //     output (Conv2dEpilogue): a BasicBlock is its two convolutions (three with a
 //     downsample, whose output the second one accumulates onto, its bias carrying both).
+//   - A folded 3x3 conv that runs by Winograd on this device keeps its transformed kernels
+//     (conv2d_winograd.hpp), computed once here, not once per image.
 // The layers come from the same table (weights.layers()), the ImageNet normalisation, the
 // global feature and the local map from encoder_forward's own functions (core/model/encoder);
 // only the folding and the fused epilogues differ. Training keeps encoder_forward: train mode
@@ -18,6 +20,7 @@
 
 #include "core/model/weights.hpp"
 #include "core/ops/conv2d.hpp"
+#include "core/ops/conv2d_winograd.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -33,13 +36,18 @@ class EncoderInference {
   void run(const Tensor& image, Tensor& z, Tensor& local);
 
  private:
-  // A conv with its batch norm folded in.
+  // A conv with its batch norm folded in, and its Winograd transform where it runs that way
+  // (winograd.u empty otherwise).
   struct FoldedConv {
     Tensor weight, bias;
     Conv2dParams params;
+    WinogradWeights winograd;
   };
 
   const FoldedConv& conv(const std::string& name) const;  // by the conv's layer name
+  // y = the folded conv of x with `bias` (null: none) and the epilogue.
+  void run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias, Tensor& y, const Conv2dEpilogue& epilogue);
+  Tensor run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias, const Conv2dEpilogue& epilogue);
 
   Context& ctx_;
   const ModelWeights& weights_;

@@ -28,7 +28,7 @@ ProgramRequest conv(int kernel, int stride) {
   return {"conv2d.cl", "-DKH=" + k + " -DKW=" + k + " -DSTRIDE=" + std::to_string(stride)};
 }
 
-// The ResNet-18 encoder's forward: conv1 7x7/2, 3x3/1 and 3x3/2 blocks, 1x1/2 downsamples,
+// The ResNet-18 encoder's forward: conv1 7x7/2, 3x3/1 (im2col or Winograd) and 3x3/2 blocks, 1x1/2 downsamples,
 // the 1x1 projections (the ImageNet normalisation, conv_local),
 // batch norm, ReLU and adds, the stem's max pool, the global average pool; the plain GEMM
 // variant (the fc layers, and nonzero_mask's program).
@@ -39,11 +39,15 @@ std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
                                           conv(3, 1),
                                           conv(3, 2),
                                           conv(1, 2),
+                                          {"conv2d_winograd.cl", ""},
                                           {"batchnorm.cl", norm_options(p)},
                                           {"pointwise.cl", ""},
                                           {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"},
                                           {"pool.cl", ""}};
   add_gemm(programs, p, {});
+  GemmVariant narrow;  // Winograd's products over 16 tiles or fewer (layer4 at batch 1)
+  narrow.vecs = 1;
+  add_gemm(programs, p, narrow);
   return programs;
 }
 

@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/ops/conv2d_args.hpp"
+#include "core/ops/conv2d_winograd.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/int_cast.hpp"
 #include "core/ops/kernel_args.hpp"
@@ -110,6 +111,10 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
   const Tensor* residual = epilogue.residual;
   if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
+  if (g.kh == g.kw && winograd_applies(ctx.profile(), g.cin, g.kh, params)) {
+    winograd_forward(ctx, x, winograd_weights(ctx, weight), bias, params, y, epilogue);
+    return;
+  }
   const bool residual_is_y = residual && residual->buffer().mem() == y.buffer().mem() &&
                              residual->offset() == y.offset();
 
@@ -172,7 +177,14 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     // KH - 1 - pad: the forward's im2col and a product of depth Cout * KH * KW that writes
     // Cin planes, where the GEMM below writes KH * KW times as many for col2im to gather.
     // Alternated with the column path in one process at the ResNet-18 stride-1 3x3 shapes,
-    // batch 8, it took 0.69-0.87x the time, the flip included (docs/BENCHMARKS.md).
+    // batch 8, it took 0.69-0.87x the time, the flip included (docs/BENCHMARKS.md). Where the
+    // forward would run by Winograd, the flip is part of the kernels' transform.
+    Conv2dParams as_forward = params;
+    as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
+    if (winograd_applies(ctx.profile(), g.cout, g.kh, as_forward)) {
+      winograd_forward(ctx, dy, winograd_weights(ctx, weight, true), nullptr, as_forward, dx);
+      return dx;
+    }
     Tensor flipped = Tensor::empty(ctx, {g.cin, g.cout, g.kh, g.kw});
     FlipWeightsArgs flip;
     flip.cout = g.cout;
@@ -182,8 +194,6 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     flip.flipped = operand(flipped);
     launch(ctx, ctx.kernel("conv2d.cl", "flip_weights", g.options()),
            {to_size((g.cout + kFlipRun - 1) / kFlipRun), to_size(g.cin)}, {1, kLocal}, flip.list());
-    Conv2dParams as_forward = params;
-    as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
     conv2d_forward(ctx, dy, flipped, nullptr, as_forward, dx);
     return dx;
   }

@@ -3,7 +3,8 @@
 // y [N, Cout, OH, OW] with OH = (H + 2 * padding - KH) / stride + 1 (likewise OW).
 // Implemented as im2col + GEMM over chunks of images: the forward and the data gradient one
 // product per image (a stride-1 data gradient is the forward on dy with the kernels turned by
-// 180 degrees; any other a GEMM, then a gather col2im), the weight gradient of a kernel larger
+// 180 degrees; any other a GEMM, then a gather col2im), a 3x3 stride-1 forward with enough
+// input channels by Winograd instead (conv2d_winograd.hpp), the weight gradient of a kernel larger
 // than 1x1 one per block of at most 256 pixels of one image, of a 1x1 one per image (on x
 // itself at stride 1).
 // Every sum runs in a fixed order, so every result is bitwise reproducible. Each function

@@ -43,4 +43,20 @@ std::vector<KernelArg> Conv2dBiasGradArgs::list() const {
   return KernelArgs().arg(images).arg(channels).arg(pixels).arg(dy).arg(db).list();
 }
 
+std::vector<KernelArg> WinogradWeightsArgs::list() const {
+  return KernelArgs().arg(cout).arg(cin).arg(flip).arg(weight).arg(u).list();
+}
+
+std::vector<KernelArg> WinogradInputArgs::list() const {
+  return KernelArgs()
+      .arg(channels).arg(height).arg(width).arg(pad).arg(tiles.tile_rows).arg(tiles.tile_cols).arg(tiles.tiles)
+      .arg(panel_width).arg(e_stride).arg(x).arg(v).list();
+}
+
+std::vector<KernelArg> WinogradOutputArgs::list() const {
+  return KernelArgs()
+      .arg(cout).arg(out_height).arg(out_width).arg(tiles.tile_rows).arg(tiles.tile_cols).arg(tiles.tiles)
+      .arg(ldm).arg(e_stride).arg(m).arg(bias).arg(residual).arg(relu).arg(y).list();
+}
+
 }  // namespace rayonet

@@ -1,4 +1,4 @@
-// The arguments of the kernels of kernels/conv2d.cl and kernels/conv2d_bias.cl, by name. Each
+// The arguments of the kernels of kernels/conv2d.cl, conv2d_bias.cl and conv2d_winograd.cl, by name. Each
 // list() writes them in the order the kernel declares them, the one place that order is
 // written on the host (as core/ops/gemm_args.hpp does for the GEMM); operands' offsets are in
 // elements of their buffers' blocks.
@@ -84,6 +84,48 @@ struct Conv2dBiasGradArgs {
   std::int64_t images = 0, channels = 0, pixels = 0;
   Operand<float> dy;
   Operand<float> db;
+
+  std::vector<KernelArg> list() const;
+};
+
+// winograd_weights: W -> U [cout][16][cin], each kernel turned by 180 degrees (and W read as
+// [cin, cout, 3, 3]) when `flip` is 1.
+struct WinogradWeightsArgs {
+  std::int64_t cout = 0, cin = 0, flip = 0;
+  Operand<float> weight;
+  Operand<float> u;
+
+  std::vector<KernelArg> list() const;
+};
+
+// The tiles of a chunk of images: tile_rows x tile_cols per image, `tiles` in all.
+struct WinogradTiles {
+  std::int64_t tile_rows = 0, tile_cols = 0, tiles = 0;
+};
+
+// winograd_input: x [images, channels, height, width] -> V_e, panels `panel_width` lanes wide,
+// element e at e * e_stride floats.
+struct WinogradInputArgs {
+  std::int64_t channels = 0, height = 0, width = 0, pad = 0;
+  WinogradTiles tiles;
+  std::int64_t panel_width = 0, e_stride = 0;
+  Operand<float> x;
+  Operand<float> v;
+
+  std::vector<KernelArg> list() const;
+};
+
+// winograd_output: M_e [cout, tiles] (rows ldm floats apart, element e at e * e_stride) -> y
+// [images, cout, out_height, out_width], + bias, + residual (each optional), ReLU when relu is 1.
+struct WinogradOutputArgs {
+  std::int64_t cout = 0, out_height = 0, out_width = 0;
+  WinogradTiles tiles;
+  std::int64_t ldm = 0, e_stride = 0;
+  Operand<float> m;
+  Operand<float> bias;      // empty: none
+  Operand<float> residual;  // empty: none
+  std::int64_t relu = 0;
+  Operand<float> y;
 
   std::vector<KernelArg> list() const;
 };

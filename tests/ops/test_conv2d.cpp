@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "core/ops/conv2d.hpp"
+#include "core/ops/conv2d_winograd.hpp"
 #include "core/ops/gemm.hpp"
 #include "tests/fast_random.hpp"
 #include "tests/reference/conv2d.hpp"
@@ -24,11 +25,16 @@ struct ConvCase {
   Conv2dDims d;
   bool bias;
   std::int64_t workspace = Conv2dParams{}.max_workspace_floats;  // smaller: several im2col chunks
+  // Run with the Winograd path on from one input channel (3x3 stride-1 forwards and data
+  // gradients take it); otherwise with the device's own profile.
+  bool winograd = false;
 };
 
 Shape x_shape(const Conv2dDims& d) { return {d.n, d.cin, d.h, d.w}; }
 Shape w_shape(const Conv2dDims& d) { return {d.cout, d.cin, d.kh, d.kw}; }
 Shape y_shape(const Conv2dDims& d) { return {d.n, d.cout, d.oh(), d.ow()}; }
+
+constexpr std::int64_t kDefaultWorkspace = Conv2dParams{}.max_workspace_floats;
 
 Conv2dParams params_of(const ConvCase& c) {
   Conv2dParams p;
@@ -60,7 +66,23 @@ struct ConvData {
         tdy(Tensor::from_host(ctx, y_shape(d), dy)) {}
 };
 
-class Conv2dTest : public ::testing::TestWithParam<ConvCase> {};
+// The profile with the Winograd path on from `min_channels` input channels (0: off).
+DeviceProfile with_winograd_from(const DeviceProfile& profile, int min_channels) {
+  DeviceProfile p = profile;
+  p.conv_winograd_min_channels = min_channels;
+  return p;
+}
+
+class Conv2dTest : public ::testing::TestWithParam<ConvCase> {
+ protected:
+  void SetUp() override {
+    if (GetParam().winograd) testing::device().set_profile(with_winograd_from(saved_, 1));
+  }
+  void TearDown() override { testing::device().set_profile(saved_); }
+
+ private:
+  const DeviceProfile saved_ = testing::device().profile();
+};
 
 TEST_P(Conv2dTest, ForwardMatchesReference) {
   const ConvCase c = GetParam();
@@ -184,7 +206,8 @@ std::string case_name(const ::testing::TestParamInfo<ConvCase>& param_info) {
   return "k" + std::to_string(d.kh) + "s" + std::to_string(d.stride) + "p" + std::to_string(d.pad) + "_n" +
          std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
          "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") +
-         (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "");
+         (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "") +
+         (c.winograd ? "_winograd" : "");
 }
 
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
@@ -222,6 +245,86 @@ INSTANTIATE_TEST_SUITE_P(StrideOnePaddings, Conv2dTest,
                                            ConvCase{{2, 4, 8, 10, 3, 5, 5, 1, 2}, false, 1},
                                            ConvCase{{1, 3, 6, 6, 4, 3, 3, 1, 3}, false}),
                          case_name);
+
+// The Winograd path (3x3, stride 1): output sizes odd and even (tiles past the output's edge),
+// paddings 0, 1 and 2 (the data gradient's 2, 1 and 0), channel counts past a multiple of the
+// 16 lanes, a chunk of 16 tiles or fewer (GEMM panels 16 wide) and of several images, three
+// chunks of 2 + 1 images, and layer4 at batch 1 and layer3 at batch 2 at the network's sizes,
+// with the device's own profile.
+INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest,
+                         ::testing::Values(ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true, kDefaultWorkspace, true},
+                                           ConvCase{{2, 5, 9, 11, 6, 3, 3, 1, 0}, false, kDefaultWorkspace, true},
+                                           ConvCase{{3, 17, 6, 5, 19, 3, 3, 1, 2}, true, kDefaultWorkspace, true},
+                                           ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false, kDefaultWorkspace, true},
+                                           ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, false, 16 * 7 * 49 * 2, true},
+                                           ConvCase{{1, 512, 7, 7, 512, 3, 3, 1, 1}, true},
+                                           ConvCase{{2, 256, 14, 14, 256, 3, 3, 1, 1}, false}),
+                         case_name);
+
+// The Winograd path runs where the profile asks for it, and differs from the column path's
+// result by rounding only: layer3's shape at batch 1, bias, ReLU and a residual.
+TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
+  Context& ctx = testing::device();
+  const DeviceProfile saved = ctx.profile();
+  const Conv2dDims d{1, 256, 14, 14, 256, 3, 3, 1, 1};
+  const ConvData data(ctx, d);
+  Conv2dParams p;
+  p.padding = 1;
+  EXPECT_TRUE(winograd_applies(with_winograd_from(saved, 256), 256, 3, p));
+  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 257), 256, 3, p));
+  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 0), 256, 3, p));
+  Conv2dParams strided = p;
+  strided.stride = 2;
+  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), 256, 3, strided));
+  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), 256, 5, p));
+
+  const auto run = [&](int min_channels) {
+    ctx.set_profile(with_winograd_from(saved, min_channels));
+    return conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx);
+  };
+  const std::vector<float> columns = run(0), winograd = run(1);
+  ctx.set_profile(saved);
+  EXPECT_NE(columns, winograd) << "the two paths gave bitwise the same result: one of them did not run";
+  std::vector<double> want = reference::conv2d_forward(d, data.x, data.w, &data.b);
+  for (std::size_t i = 0; i < want.size(); ++i) want[i] = std::max(0.0, want[i] + data.dy[i]);
+  EXPECT_TRUE(testing::all_close(winograd, want, atol_for(d.cin * 9), kRtol));
+  EXPECT_TRUE(testing::all_close(columns, want, atol_for(d.cin * 9), kRtol));
+
+  // Transformed once, the kernels give the same result as the transform conv2d_forward makes.
+  ctx.set_profile(with_winograd_from(saved, 1));
+  Tensor y = Tensor::empty(ctx, data.tdy.shape());
+  winograd_forward(ctx, data.tx, winograd_weights(ctx, data.tw), &data.tb, p, y, {&data.tdy, true});
+  ctx.set_profile(saved);
+  EXPECT_EQ(y.to_host(ctx), winograd);
+}
+
+TEST(Conv2dWinograd, RejectsInvalidArgumentsBeforeEnqueueing) {
+  Context& ctx = testing::device();
+  const Tensor x = Tensor::zeros(ctx, {2, 3, 8, 8});
+  const WinogradWeights u = winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}));
+  EXPECT_EQ(u.u.shape(), (Shape{4, 16, 3}));
+  EXPECT_EQ(winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}), true).u.shape(), (Shape{3, 16, 4}));
+  Conv2dParams p;
+  p.padding = 1;
+  Tensor y = Tensor::zeros(ctx, {2, 4, 8, 8});
+  const auto rejects = [](const std::function<void()>& f) { EXPECT_THROW(f(), Error); };
+  rejects([&] { winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 5, 5})); });
+  rejects([&] { winograd_weights(ctx, Tensor::zeros(ctx, {4, 27})); });
+  rejects([&] { winograd_forward(ctx, Tensor::zeros(ctx, {2, 5, 8, 8}), u, nullptr, p, y); });
+  Tensor wrong_y = Tensor::zeros(ctx, {2, 4, 8, 7});
+  rejects([&] { winograd_forward(ctx, x, u, nullptr, p, wrong_y); });
+  const Tensor bad_bias = Tensor::zeros(ctx, {3});
+  rejects([&] { winograd_forward(ctx, x, u, &bad_bias, p, y); });
+  const Tensor bad_residual = Tensor::zeros(ctx, {2, 4, 7, 8});
+  rejects([&] { winograd_forward(ctx, x, u, nullptr, p, y, {&bad_residual, false}); });
+  Conv2dParams strided = p;
+  strided.stride = 2;
+  rejects([&] { winograd_forward(ctx, x, u, nullptr, strided, y); });
+  Conv2dParams unpadded;
+  Tensor small_y = Tensor::zeros(ctx, {2, 4, 1, 1});
+  rejects([&] { winograd_forward(ctx, Tensor::zeros(ctx, {2, 3, 2, 2}), u, nullptr, unpadded, small_y); });
+  ctx.finish();
+}
 
 // Central differences of L = sum(forward(x, w, b) * g), all in double. L is linear in each of
 // x, w and b, so the differences are exact up to rounding (~1e-13 here).
@@ -333,6 +436,7 @@ double kernel_ms(Context& ctx, const std::string& name) {
 // the columns written (or read, by col2im) and the input read (written) once.
 TEST(Conv2d, DISABLED_ColumnKernelThroughput) {
   Context ctx("", ContextOptions{"", true});
+  ctx.set_profile(with_winograd_from(ctx.profile(), 0));  // every pass through its column kernel
   struct Layer {
     const char* role;
     std::int64_t cin, size, kernel;

@@ -1,0 +1,134 @@
+#include "core/ops/conv2d_winograd.hpp"
+
+#include <algorithm>
+#include <string>
+
+#include "core/ops/conv2d_args.hpp"
+#include "core/ops/gemm.hpp"
+#include "core/ops/int_cast.hpp"
+#include "core/ops/kernel_args.hpp"
+#include "core/ops/nchw_checks.hpp"
+#include "runtime/kernel_launch.hpp"
+
+namespace rayonet {
+
+namespace {
+
+using detail::check_nchw;
+using detail::check_shape;
+
+constexpr const char* kSource = "conv2d_winograd.cl";
+constexpr std::int64_t kElements = 16;  // of a 4x4 transformed tile
+constexpr std::int64_t kLanes = 16;     // tiles (or input channels) per work-item: float16
+
+// The distance between two elements' planes: at least `floats`, an odd number of 64-byte lines.
+// A work-item reads or writes all 16 planes; a distance that is a multiple of 4 KiB put the 16
+// streams in one cache set (layer1's input transform at batch 8 took 2.6x the time).
+std::int64_t element_stride(std::int64_t floats) {
+  std::int64_t lines = (floats + 15) / 16;
+  if (lines % 2 == 0) ++lines;
+  return lines * 16;
+}
+
+std::int64_t round_up(std::int64_t v, std::int64_t to) { return (v + to - 1) / to * to; }
+
+}  // namespace
+
+bool winograd_applies(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+                      const Conv2dParams& params) {
+  return kernel_size == 3 && params.stride == 1 && profile.conv_winograd_min_channels > 0 &&
+         cin >= profile.conv_winograd_min_channels;
+}
+
+WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) {
+  check_nchw("winograd_weights", "weight", weight.shape());
+  const Shape& w = weight.shape();
+  if (w[2] != 3 || w[3] != 3)
+    throw Error("winograd_weights: the weight must hold 3x3 kernels, got " + shape_string(w));
+  WinogradWeights out;
+  out.cout = flip ? w[1] : w[0];
+  out.cin = flip ? w[0] : w[1];
+  out.u = Tensor::empty(ctx, {out.cout, kElements, out.cin});
+  WinogradWeightsArgs args;
+  args.cout = out.cout;
+  args.cin = out.cin;
+  args.flip = flip ? 1 : 0;
+  args.weight = operand(weight);
+  args.u = operand(out.u);
+  launch(ctx, ctx.kernel(kSource, "winograd_weights"), {to_size((out.cin + kLanes - 1) / kLanes), to_size(out.cout)},
+         {1, 8}, args.list());
+  return out;
+}
+
+void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
+                      const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue) {
+  constexpr const char* op = "winograd_forward";
+  check_nchw(op, "input", x.shape());
+  check_shape(op, "transformed weight", u.u.shape(), {u.cout, kElements, u.cin});
+  if (x.shape()[1] != u.cin)
+    throw Error(std::string(op) + ": input " + shape_string(x.shape()) + " has " + std::to_string(x.shape()[1]) +
+                " channels but the weight expects " + std::to_string(u.cin));
+  if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
+  if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
+  const std::int64_t n = x.shape()[0], h = x.shape()[2], w = x.shape()[3];
+  const std::int64_t oh = conv2d_output_size(h, 3, 1, params.padding), ow = conv2d_output_size(w, 3, 1, params.padding);
+  if (oh < 1 || ow < 1)
+    throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(h) + "x" + std::to_string(w) +
+                " with padding " + std::to_string(params.padding));
+  const Shape y_shape{n, u.cout, oh, ow};
+  if (bias) check_shape(op, "bias", bias->shape(), {u.cout});
+  check_shape(op, "y", y.shape(), y_shape);
+  if (epilogue.residual) check_shape(op, "residual", epilogue.residual->shape(), y_shape);
+
+  WinogradTiles tiles;
+  tiles.tile_rows = (oh + 1) / 2;
+  tiles.tile_cols = (ow + 1) / 2;
+  const std::int64_t per_image = tiles.tile_rows * tiles.tile_cols;
+  // Images per chunk: V within the workspace limit, at least one image.
+  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (kElements * u.cin * per_image), 1, n);
+  const auto v_stride_for = [&](std::int64_t count) {
+    return element_stride(gemm_panel_layout(u.cin, count * per_image).floats());
+  };
+  const auto ldm_for = [&](std::int64_t count) { return round_up(count * per_image, kLanes); };
+  const Tensor v = Tensor::empty(ctx, {kElements * v_stride_for(chunk)});
+  const Tensor m = Tensor::empty(ctx, {kElements * element_stride(u.cout * ldm_for(chunk))});
+
+  cl_kernel input = ctx.kernel(kSource, "winograd_input"), output = ctx.kernel(kSource, "winograd_output");
+  WinogradInputArgs in;
+  in.channels = u.cin;
+  in.height = h;
+  in.width = w;
+  in.pad = params.padding;
+  in.v = operand(v);
+  WinogradOutputArgs out;
+  out.cout = u.cout;
+  out.out_height = oh;
+  out.out_width = ow;
+  out.m = operand(m);
+  out.bias = operand(bias);
+  out.relu = epilogue.relu ? 1 : 0;
+  GemmShape s;  // M_e [Cout, T] = U_e [Cout, Cin] x V_e [Cin, T], e = 0 .. 15
+  s.m = u.cout;
+  s.k = u.cin;
+  for (std::int64_t first = 0; first < n; first += chunk) {
+    const std::int64_t count = std::min(chunk, n - first);
+    tiles.tiles = count * per_image;
+    const PanelLayout panels = gemm_panel_layout(u.cin, tiles.tiles);
+    in.tiles = out.tiles = tiles;
+    in.panel_width = panels.width;
+    in.e_stride = v_stride_for(count);
+    in.x = operand(x, first * u.cin * h * w);
+    launch(ctx, input, {to_size(panels.panels * panels.width / kLanes), to_size(u.cin)}, {1, kLanes}, in.list());
+    out.ldm = ldm_for(count);
+    out.e_stride = element_stride(u.cout * out.ldm);
+    s.n = tiles.tiles;
+    gemm_strided_batched_panels(ctx, s, {&u.u.buffer(), 0, kElements * u.cin}, u.cin, v.buffer(), 0, in.e_stride,
+                                {&m.buffer(), 0, out.ldm}, out.e_stride, kElements);
+    const std::int64_t y_offset = first * u.cout * oh * ow;
+    out.residual = epilogue.residual ? operand(*epilogue.residual, y_offset) : Operand<float>{};
+    out.y = operand(y, y_offset);
+    launch(ctx, output, {to_size((tiles.tiles + kLanes - 1) / kLanes), to_size(u.cout)}, {kLanes, 1}, out.list());
+  }
+}
+
+}  // namespace rayonet

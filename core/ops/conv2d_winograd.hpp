@@ -1,0 +1,42 @@
+// 3x3 stride-1 convolutions by Winograd's F(2x2, 3x3) (kernels/conv2d_winograd.cl): the input
+// cut into 4x4 patches a 2x2 tile of output apart, each patch and each kernel transformed, 16
+// GEMMs of depth Cin over the tiles (2.25x fewer multiply-adds than im2col's one of depth
+// 9 Cin), and each 4x4 product transformed back into its 2x2 output pixels. conv2d_forward
+// and conv2d_backward_data take this path on their own where winograd_applies; inference,
+// whose weights do not change, transforms them once (WinogradWeights) and calls
+// winograd_forward itself. The results differ from the direct convolution's by rounding only
+// (the transforms add and halve; about 1e-6 relative at the network's sizes), and are bitwise
+// reproducible.
+#pragma once
+
+#include <cstdint>
+
+#include "core/ops/conv2d.hpp"
+#include "runtime/device_profile.hpp"
+
+namespace rayonet {
+
+// Whether a convolution of Cin input channels with kernels of kernel_size x kernel_size at
+// `params` takes this path on a device of `profile`: a 3x3 kernel, stride 1, and at least
+// profile.conv_winograd_min_channels input channels (0 turns the path off).
+bool winograd_applies(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+                      const Conv2dParams& params);
+
+// The 16 transformed kernels of a [Cout, Cin, 3, 3] weight, stored [Cout][16][Cin].
+struct WinogradWeights {
+  Tensor u;
+  std::int64_t cout = 0, cin = 0;
+};
+
+// U of `weight` [Cout, Cin, 3, 3]; with `flip`, U of the weight's data-gradient form, each
+// kernel turned by 180 degrees and Cin and Cout swapped (the result has Cout = weight's Cin).
+// Throws Error when weight is not 3x3.
+WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip = false);
+
+// y = conv(x, W) + bias, then the epilogue (conv2d.hpp), for the W that `u` came from; bias may
+// be null. x is [N, u.cin, H, W]; y [N, u.cout, OH, OW] with OH = H + 2 * padding - 2. Throws
+// Error on mismatched shapes or a stride other than 1, before anything is enqueued.
+void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
+                      const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue = {});
+
+}  // namespace rayonet
