@@ -13,6 +13,11 @@
 //   winograd_input:   x -> V_e in the GEMM's panel layout (core/ops/gemm.hpp), zero past T
 //   winograd_output:  M_e -> y = A^T m A (+ bias, + residual, ReLU), the pixels of each tile
 //                     that lie inside the output
+// The weight gradient is the same product's: dU_e [Cout, Cin] = dM_e [Cout, T] x V_e^T with
+// dM = A dy A^T for each 2x2 tile of dy, then dW = G^T dU G:
+//   winograd_input_by_channel: x -> V_e^T [T, Cin] in the GEMM's panel layout
+//   winograd_dy:               dy -> dM_e [Cout, T], rows of ldm floats
+//   winograd_weights_grad:     dU_e -> dW [Cout, Cin, 3, 3]
 // Work-items handle 16 neighbouring tiles (or input channels) as float16 lanes: PoCL does not
 // vectorise across work-items. Element e of U, V and M starts e * e_stride floats after
 // element 0. Every value is a fixed formula of its inputs and the GEMM sums in a fixed order:
@@ -58,52 +63,33 @@ __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __
   }
 }
 
-// Work-item (b, c): tiles t = 16 b .. 16 b + 15 of the chunk, t = (n * TH + ty) * TW + tx for
-// tile (ty, tx) of image n, which reads input rows 2 ty - pad .. + 3 and columns 2 tx - pad ..
-// + 3 of channel c (zero outside the image). Lane l of element e goes to
-// v + e * e_stride + (t / width) * C * width + c * width + t % width; 16 lanes never cross a
-// panel (width is 16 or 32). The launch covers every panel lane, those past T written as zero.
-__kernel void winograd_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
-                             const int T, const int width, const int e_stride, __global const float* x,
-                             const int x_off, __global float* v, const int v_off) {
-  const int t0 = get_global_id(0) * 16;
-  const int c = get_global_id(1);
-  if (c >= C) return;
-  // The patches, lane by lane: d[4 * i + j][l].
-  float d[16][16];
-  const int per_image = TH * TW;
-  int n = t0 / per_image, ty = t0 % per_image / TW, tx = t0 % TW;
-  for (int l = 0; l < 16; ++l) {
-    const bool live = t0 + l < T;
-    __global const float* plane = x + x_off + (n * C + c) * H * W;
-    const int h0 = 2 * ty - pad, w0 = 2 * tx - pad;
-    if (live && h0 >= 0 && h0 + 3 < H && w0 >= 0 && w0 + 3 < W) {  // inside the image: no tests
-      for (int i = 0; i < 4; ++i) {
-        const float4 row = vload4(0, plane + (h0 + i) * W + w0);
-        d[4 * i][l] = row.x;
-        d[4 * i + 1][l] = row.y;
-        d[4 * i + 2][l] = row.z;
-        d[4 * i + 3][l] = row.w;
-      }
-    } else {
-      for (int i = 0; i < 4; ++i) {
-        const int h = h0 + i;
-        const bool row_inside = live && h >= 0 && h < H;
-        for (int j = 0; j < 4; ++j) {
-          const int w = w0 + j;
-          d[4 * i + j][l] = row_inside && w >= 0 && w < W ? plane[h * W + w] : 0.0f;
-        }
-      }
+// Lane l of d, d[4 * i + j][l] = element (i, j) of the 4x4 patch of `plane` (H x W) at rows
+// h0 .., columns w0 ..: zero outside the image, and everywhere unless `live`.
+void load_patch(float d[16][16], const int l, const bool live, __global const float* plane, const int H,
+                const int W, const int h0, const int w0) {
+  if (live && h0 >= 0 && h0 + 3 < H && w0 >= 0 && w0 + 3 < W) {  // inside the image: no tests
+    for (int i = 0; i < 4; ++i) {
+      const float4 row = vload4(0, plane + (h0 + i) * W + w0);
+      d[4 * i][l] = row.x;
+      d[4 * i + 1][l] = row.y;
+      d[4 * i + 2][l] = row.z;
+      d[4 * i + 3][l] = row.w;
     }
-    if (++tx == TW) {
-      tx = 0;
-      if (++ty == TH) {
-        ty = 0;
-        ++n;
-      }
+    return;
+  }
+  for (int i = 0; i < 4; ++i) {
+    const int h = h0 + i;
+    const bool row_inside = live && h >= 0 && h < H;
+    for (int j = 0; j < 4; ++j) {
+      const int w = w0 + j;
+      d[4 * i + j][l] = row_inside && w >= 0 && w < W ? plane[h * W + w] : 0.0f;
     }
   }
-  // r = B^T d (down the rows i), then B^T applied along the columns j.
+}
+
+// v[e] = element e of B^T d B, lane by lane: r = B^T d down the rows i, then B^T along the
+// columns j.
+void transform_patches(float d[16][16], float16 v[16]) {
   float16 r[4][4];
   for (int j = 0; j < 4; ++j) {
     const float16 d0 = vload16(0, d[j]), d1 = vload16(0, d[4 + j]), d2 = vload16(0, d[8 + j]),
@@ -113,13 +99,55 @@ __kernel void winograd_input(const int C, const int H, const int W, const int pa
     r[2][j] = d2 - d1;
     r[3][j] = d1 - d3;
   }
-  __global float* out = v + v_off + (t0 / width) * C * width + c * width + t0 % width;
   for (int i = 0; i < 4; ++i) {
-    vstore16(r[i][0] - r[i][2], 0, out + (4 * i + 0) * e_stride);
-    vstore16(r[i][1] + r[i][2], 0, out + (4 * i + 1) * e_stride);
-    vstore16(r[i][2] - r[i][1], 0, out + (4 * i + 2) * e_stride);
-    vstore16(r[i][1] - r[i][3], 0, out + (4 * i + 3) * e_stride);
+    v[4 * i + 0] = r[i][0] - r[i][2];
+    v[4 * i + 1] = r[i][1] + r[i][2];
+    v[4 * i + 2] = r[i][2] - r[i][1];
+    v[4 * i + 3] = r[i][1] - r[i][3];
   }
+}
+
+// Tile t of a chunk of TH x TW tiles per image: image n, tile row ty, tile column tx.
+int3 tile_of(const int t, const int TH, const int TW) {
+  const int per_image = TH * TW;
+  return (int3)(t / per_image, t % per_image / TW, t % TW);
+}
+
+// The next tile after (n, ty, tx).
+int3 next_tile(int3 tile, const int TH, const int TW) {
+  if (++tile.z == TW) {
+    tile.z = 0;
+    if (++tile.y == TH) {
+      tile.y = 0;
+      ++tile.x;
+    }
+  }
+  return tile;
+}
+
+// Work-item (b, c): tiles t = 16 b .. 16 b + 15 of the chunk, t = (n * TH + ty) * TW + tx for
+// tile (ty, tx) of image n, which reads input rows 2 ty - pad .. + 3 and columns 2 tx - pad ..
+// + 3 of channel c (zero outside the image). Lane l of element e goes to
+// v + e * e_stride + (t / width) * C * width + c * width + t % width; 16 lanes never cross a
+// panel (width is 16 or 32). The launch covers every panel lane, those past T written as zero.
+__kernel void winograd_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
+                             const int T, const int width, const int e_stride, __global const float* x,
+                             const int x_off, __global float* v_out, const int v_off) {
+  const int t0 = get_global_id(0) * 16;
+  const int c = get_global_id(1);
+  if (c >= C) return;
+  // The patches, lane by lane: d[4 * i + j][l].
+  float d[16][16];
+  int3 tile = tile_of(t0, TH, TW);
+  for (int l = 0; l < 16; ++l) {
+    __global const float* plane = x + x_off + (tile.x * C + c) * H * W;
+    load_patch(d, l, t0 + l < T, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
+    tile = next_tile(tile, TH, TW);
+  }
+  float16 v[16];
+  transform_patches(d, v);
+  __global float* out = v_out + v_off + (t0 / width) * C * width + c * width + t0 % width;
+  for (int e = 0; e < 16; ++e) vstore16(v[e], 0, out + e * e_stride);
 }
 
 // Work-item (b, co): the output pixels of tiles t = 16 b .. 16 b + 15 (numbered as in
@@ -148,14 +176,14 @@ __kernel void winograd_output(const int Cout, const int OH, const int OW, const 
     vstore16(s[a][1] - s[a][2] - s[a][3], 0, out[2 * a + 1]);
   }
   const float b = bias ? bias[bias_off + co] : 0.0f;
-  const int per_image = TH * TW, lanes = min(16, T - t0);
-  int n = t0 / per_image, ty = t0 % per_image / TW, tx = t0 % TW;
+  const int lanes = min(16, T - t0);
+  int3 tile = tile_of(t0, TH, TW);
   for (int l = 0; l < lanes; ++l) {
-    const int base = (n * Cout + co) * OH * OW;
+    const int base = (tile.x * Cout + co) * OH * OW;
     for (int a = 0; a < 2; ++a) {
-      const int oh = 2 * ty + a;
+      const int oh = 2 * tile.y + a;
       for (int k = 0; k < 2; ++k) {
-        const int ow = 2 * tx + k;
+        const int ow = 2 * tile.z + k;
         if (oh >= OH || ow >= OW) continue;
         const int p = base + oh * OW + ow;
         float value = out[2 * a + k][l] + b;
@@ -163,12 +191,108 @@ __kernel void winograd_output(const int Cout, const int OH, const int OW, const 
         y[y_off + p] = relu ? fmax(value, 0.0f) : value;
       }
     }
-    if (++tx == TW) {
-      tx = 0;
-      if (++ty == TH) {
-        ty = 0;
-        ++n;
+    tile = next_tile(tile, TH, TW);
+  }
+}
+
+// Work-item (t, b): tile t (numbered as in winograd_input), input channels ci = 16 b .. 16 b +
+// 15 as lanes. Element e of the tile's transform for channel ci goes to
+// v + e * e_stride + (ci / width) * T * width + t * width + ci % width: row t of V_e^T, whose
+// panels the weight gradient's products read as op(B). The launch covers every panel lane,
+// those past C written as zero.
+__kernel void winograd_input_by_channel(const int C, const int H, const int W, const int pad, const int TH,
+                                        const int TW, const int T, const int width, const int e_stride,
+                                        __global const float* x, const int x_off, __global float* v_out,
+                                        const int v_off) {
+  const int t = get_global_id(0);
+  const int c0 = get_global_id(1) * 16;
+  if (t >= T) return;
+  const int3 tile = tile_of(t, TH, TW);
+  float d[16][16];
+  for (int l = 0; l < 16; ++l) {
+    __global const float* plane = x + x_off + (tile.x * C + c0 + l) * H * W;
+    load_patch(d, l, c0 + l < C, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
+  }
+  float16 v[16];
+  transform_patches(d, v);
+  __global float* out = v_out + v_off + (c0 / width) * T * width + t * width + c0 % width;
+  for (int e = 0; e < 16; ++e) vstore16(v[e], 0, out + e * e_stride);
+}
+
+// Work-item (b, co): dM_e[co][t] for tiles t = 16 b .. 16 b + 15 of channel co, dM = A dY A^T
+// with dY the tile's 2x2 block of dy (zero outside the output) and A = [1 0; 1 1; 1 -1; 0 -1]:
+// the adjoint of winograd_output's A^T m A. Rows of dM_e are ldm >= T floats (a multiple of 16)
+// apart, element e at e * e_stride; lanes past T are written as zero.
+__kernel void winograd_dy(const int Cout, const int OH, const int OW, const int TH, const int TW, const int T,
+                          const int ldm, const int e_stride, __global const float* dy, const int dy_off,
+                          __global float* m, const int m_off) {
+  const int t0 = get_global_id(0) * 16;
+  const int co = get_global_id(1);
+  if (t0 >= T || co >= Cout) return;
+  float g[4][16];  // g[2 * a + b][l]: pixel (a, b) of lane l's tile
+  int3 tile = tile_of(t0, TH, TW);
+  for (int l = 0; l < 16; ++l) {
+    const bool live = t0 + l < T;
+    __global const float* plane = dy + dy_off + (tile.x * Cout + co) * OH * OW;
+    for (int a = 0; a < 2; ++a)
+      for (int b = 0; b < 2; ++b) {
+        const int oh = 2 * tile.y + a, ow = 2 * tile.z + b;
+        g[2 * a + b][l] = live && oh < OH && ow < OW ? plane[oh * OW + ow] : 0.0f;
       }
+    tile = next_tile(tile, TH, TW);
+  }
+  // r = A dY (4 x 2, down the rows), then r A^T (4 x 4).
+  float16 r[4][2];
+  for (int b = 0; b < 2; ++b) {
+    const float16 y0 = vload16(0, g[b]), y1 = vload16(0, g[2 + b]);
+    r[0][b] = y0;
+    r[1][b] = y0 + y1;
+    r[2][b] = y0 - y1;
+    r[3][b] = -y1;
+  }
+  __global float* out = m + m_off + co * ldm + t0;
+  for (int i = 0; i < 4; ++i) {
+    vstore16(r[i][0], 0, out + (4 * i + 0) * e_stride);
+    vstore16(r[i][0] + r[i][1], 0, out + (4 * i + 1) * e_stride);
+    vstore16(r[i][0] - r[i][1], 0, out + (4 * i + 2) * e_stride);
+    vstore16(-r[i][1], 0, out + (4 * i + 3) * e_stride);
+  }
+}
+
+// Work-item (b, co): dW[co][ci] = G^T dU G for ci = 16 b .. 16 b + 15 as lanes, dU_e [Cout,
+// Cin] at du + e * e_stride. The lanes' 9 taps each are 16 * 9 consecutive floats of dW.
+__kernel void winograd_weights_grad(const int Cout, const int Cin, const int e_stride, __global const float* du,
+                                    const int du_off, __global float* dw, const int dw_off) {
+  const int ci0 = get_global_id(0) * 16;
+  const int co = get_global_id(1);
+  if (ci0 >= Cin || co >= Cout) return;
+  const int lanes = min(16, Cin - ci0);
+  __global const float* in = du + du_off + co * Cin + ci0;
+  float16 u[16];
+  for (int e = 0; e < 16; ++e) {
+    if (lanes == 16) {
+      u[e] = vload16(0, in + e * e_stride);
+    } else {
+      float s[16];
+      for (int l = 0; l < 16; ++l) s[l] = l < lanes ? in[e * e_stride + l] : 0.0f;
+      u[e] = vload16(0, s);
     }
   }
+  // t = G^T dU (3 x 4, down the rows), then t G (3 x 3); G^T = [1 .5 .5 0; 0 .5 -.5 0; 0 .5 .5 1].
+  float taps[9][16];
+  for (int j = 0; j < 4; ++j) {
+    const float16 u0 = u[j], u1 = u[4 + j], u2 = u[8 + j], u3 = u[12 + j];
+    u[j] = u0 + 0.5f * (u1 + u2);
+    u[4 + j] = 0.5f * (u1 - u2);
+    u[8 + j] = 0.5f * (u1 + u2) + u3;
+  }
+  for (int a = 0; a < 3; ++a) {
+    const float16 t0 = u[4 * a], t1 = u[4 * a + 1], t2 = u[4 * a + 2], t3 = u[4 * a + 3];
+    vstore16(t0 + 0.5f * (t1 + t2), 0, taps[3 * a]);
+    vstore16(0.5f * (t1 - t2), 0, taps[3 * a + 1]);
+    vstore16(0.5f * (t1 + t2) + t3, 0, taps[3 * a + 2]);
+  }
+  __global float* out = dw + dw_off + (co * Cin + ci0) * 9;
+  for (int l = 0; l < lanes; ++l)
+    for (int k = 0; k < 9; ++k) out[l * 9 + k] = taps[k][l];
 }

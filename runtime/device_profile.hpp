@@ -34,9 +34,10 @@ struct DeviceProfile {
   // ResNet-18 shapes alternated with im2col + GEMM in one process, kernels transformed once,
   // time against im2col + GEMM for 64, 128, 256 and 512 channels: batch 1 0.89-1.19x,
   // 0.68-0.82x, 0.63-0.68x, 0.73-0.79x; batch 8 1.03-1.11x, 0.77-0.80x, 0.52-0.53x, 0.50-0.51x;
-  // 512 at batch 8 with the transform in the call (training) 0.86-0.89x. The gpu profile keeps
-  // the value (not measured on a GPU).
-  int conv_winograd_min_channels = 128;
+  // 512 at batch 8 with the transform in the call (training) 0.86-0.89x. The weight gradient
+  // by the same transforms from conv_winograd_weight_grad_min_channels on, batch 8: 0.67x, 0.54x,
+  // 0.55x, 0.57x. The gpu profile keeps both values (not measured on a GPU).
+  int conv_winograd_min_channels = 128, conv_winograd_weight_grad_min_channels = 64;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
   int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;

@@ -111,7 +111,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
   const Tensor* residual = epilogue.residual;
   if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
-  if (g.kh == g.kw && winograd_applies(ctx.profile(), g.cin, g.kh, params)) {
+  if (g.kh == g.kw && winograd_applies(ctx.profile(), WinogradPass::Forward, g.cin, g.kh, params)) {
     winograd_forward(ctx, x, winograd_weights(ctx, weight), bias, params, y, epilogue);
     return;
   }
@@ -181,7 +181,7 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     // forward would run by Winograd, the flip is part of the kernels' transform.
     Conv2dParams as_forward = params;
     as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
-    if (winograd_applies(ctx.profile(), g.cout, g.kh, as_forward)) {
+    if (winograd_applies(ctx.profile(), WinogradPass::Forward, g.cout, g.kh, as_forward)) {
       winograd_forward(ctx, dy, winograd_weights(ctx, weight, true), nullptr, as_forward, dx);
       return dx;
     }
@@ -276,6 +276,8 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
              dw_ref);
       }
     }
+  } else if (g.kh == 3 && g.kw == 3 && winograd_applies(ctx.profile(), WinogradPass::WeightGradient, g.cin, 3, params)) {
+    winograd_backward_weights(ctx, x, dy, params, dweight);
   } else {
     // dW [Cout, K] = the sum of dy_b [Cout, rows] x colT_b [rows, K] over the blocks b of at
     // most kWeightGradDepth pixels of each image, in order. The columns are written transposed,

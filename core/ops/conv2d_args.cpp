@@ -59,4 +59,14 @@ std::vector<KernelArg> WinogradOutputArgs::list() const {
       .arg(ldm).arg(e_stride).arg(m).arg(bias).arg(residual).arg(relu).arg(y).list();
 }
 
+std::vector<KernelArg> WinogradDyArgs::list() const {
+  return KernelArgs()
+      .arg(cout).arg(out_height).arg(out_width).arg(tiles.tile_rows).arg(tiles.tile_cols).arg(tiles.tiles)
+      .arg(ldm).arg(e_stride).arg(dy).arg(m).list();
+}
+
+std::vector<KernelArg> WinogradWeightsGradArgs::list() const {
+  return KernelArgs().arg(cout).arg(cin).arg(e_stride).arg(du).arg(dw).list();
+}
+
 }  // namespace rayonet

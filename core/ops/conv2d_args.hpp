@@ -103,8 +103,8 @@ struct WinogradTiles {
   std::int64_t tile_rows = 0, tile_cols = 0, tiles = 0;
 };
 
-// winograd_input: x [images, channels, height, width] -> V_e, panels `panel_width` lanes wide,
-// element e at e * e_stride floats.
+// winograd_input and winograd_input_by_channel: x [images, channels, height, width] -> V_e
+// (or V_e^T), panels `panel_width` lanes wide, element e at e * e_stride floats.
 struct WinogradInputArgs {
   std::int64_t channels = 0, height = 0, width = 0, pad = 0;
   WinogradTiles tiles;
@@ -126,6 +126,27 @@ struct WinogradOutputArgs {
   Operand<float> residual;  // empty: none
   std::int64_t relu = 0;
   Operand<float> y;
+
+  std::vector<KernelArg> list() const;
+};
+
+// winograd_dy: dy [images, cout, out_height, out_width] -> dM_e [cout, tiles] (rows ldm floats
+// apart, element e at e * e_stride).
+struct WinogradDyArgs {
+  std::int64_t cout = 0, out_height = 0, out_width = 0;
+  WinogradTiles tiles;
+  std::int64_t ldm = 0, e_stride = 0;
+  Operand<float> dy;
+  Operand<float> m;
+
+  std::vector<KernelArg> list() const;
+};
+
+// winograd_weights_grad: dU_e [cout, cin] (element e at e * e_stride) -> dW [cout, cin, 3, 3].
+struct WinogradWeightsGradArgs {
+  std::int64_t cout = 0, cin = 0, e_stride = 0;
+  Operand<float> du;
+  Operand<float> dw;
 
   std::vector<KernelArg> list() const;
 };

@@ -34,10 +34,11 @@ std::int64_t round_up(std::int64_t v, std::int64_t to) { return (v + to - 1) / t
 
 }  // namespace
 
-bool winograd_applies(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
                       const Conv2dParams& params) {
-  return kernel_size == 3 && params.stride == 1 && profile.conv_winograd_min_channels > 0 &&
-         cin >= profile.conv_winograd_min_channels;
+  const int min_channels = pass == WinogradPass::Forward ? profile.conv_winograd_min_channels
+                                                         : profile.conv_winograd_weight_grad_min_channels;
+  return kernel_size == 3 && params.stride == 1 && min_channels > 0 && cin >= min_channels;
 }
 
 WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) {
@@ -129,6 +130,82 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
     out.y = operand(y, y_offset);
     launch(ctx, output, {to_size((tiles.tiles + kLanes - 1) / kLanes), to_size(u.cout)}, {kLanes, 1}, out.list());
   }
+}
+
+void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
+                               Tensor& dweight) {
+  constexpr const char* op = "winograd_backward_weights";
+  check_nchw(op, "input", x.shape());
+  check_nchw(op, "weight gradient", dweight.shape());
+  const std::int64_t n = x.shape()[0], cin = x.shape()[1], h = x.shape()[2], w = x.shape()[3];
+  const std::int64_t cout = dweight.shape()[0];
+  check_shape(op, "weight gradient", dweight.shape(), {cout, cin, 3, 3});
+  if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
+  if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
+  const std::int64_t oh = conv2d_output_size(h, 3, 1, params.padding), ow = conv2d_output_size(w, 3, 1, params.padding);
+  if (oh < 1 || ow < 1)
+    throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(h) + "x" + std::to_string(w) +
+                " with padding " + std::to_string(params.padding));
+  check_shape(op, "dy", dy.shape(), {n, cout, oh, ow});
+
+  WinogradTiles tiles;
+  tiles.tile_rows = (oh + 1) / 2;
+  tiles.tile_cols = (ow + 1) / 2;
+  const std::int64_t per_image = tiles.tile_rows * tiles.tile_cols;
+  const auto v_stride_for = [&](std::int64_t count) {
+    return element_stride(gemm_panel_layout(count * per_image, cin).floats());
+  };
+  const auto ldm_for = [&](std::int64_t count) { return round_up(count * per_image, kLanes); };
+  const std::int64_t per_image_floats = v_stride_for(1);
+  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (kElements * per_image_floats), 1, n);
+  const Tensor v = Tensor::empty(ctx, {kElements * v_stride_for(chunk)});
+  const Tensor m = Tensor::empty(ctx, {kElements * element_stride(cout * ldm_for(chunk))});
+  const std::int64_t du_stride = element_stride(cout * cin);
+  const Tensor du = Tensor::empty(ctx, {kElements * du_stride});
+
+  cl_kernel input = ctx.kernel(kSource, "winograd_input_by_channel"), transform_dy = ctx.kernel(kSource, "winograd_dy");
+  WinogradInputArgs in;
+  in.channels = cin;
+  in.height = h;
+  in.width = w;
+  in.pad = params.padding;
+  in.v = operand(v);
+  WinogradDyArgs grad;
+  grad.cout = cout;
+  grad.out_height = oh;
+  grad.out_width = ow;
+  grad.m = operand(m);
+  GemmShape s;  // dU_e [Cout, Cin] (+)= dM_e [Cout, T] x V_e^T [T, Cin], e = 0 .. 15, chunk after chunk
+  s.m = cout;
+  s.n = cin;
+  for (std::int64_t first = 0; first < n; first += chunk) {
+    const std::int64_t count = std::min(chunk, n - first);
+    tiles.tiles = count * per_image;
+    const PanelLayout panels = gemm_panel_layout(tiles.tiles, cin);
+    in.tiles = grad.tiles = tiles;
+    in.panel_width = panels.width;
+    in.e_stride = v_stride_for(count);
+    in.x = operand(x, first * cin * h * w);
+    launch(ctx, input, {to_size(tiles.tiles), to_size(panels.panels * panels.width / kLanes)}, {kLanes, 1},
+           in.list());
+    grad.ldm = ldm_for(count);
+    grad.e_stride = element_stride(cout * grad.ldm);
+    grad.dy = operand(dy, first * cout * oh * ow);
+    launch(ctx, transform_dy, {to_size((tiles.tiles + kLanes - 1) / kLanes), to_size(cout)}, {kLanes, 1},
+           grad.list());
+    s.k = tiles.tiles;
+    s.beta = first == 0 ? 0.0f : 1.0f;
+    gemm_strided_batched_panels(ctx, s, {&m.buffer(), 0, grad.ldm}, grad.e_stride, v.buffer(), 0, in.e_stride,
+                                {&du.buffer(), 0, cin}, du_stride, kElements);
+  }
+  WinogradWeightsGradArgs out;
+  out.cout = cout;
+  out.cin = cin;
+  out.e_stride = du_stride;
+  out.du = operand(du);
+  out.dw = operand(dweight);
+  launch(ctx, ctx.kernel(kSource, "winograd_weights_grad"), {to_size((cin + kLanes - 1) / kLanes), to_size(cout)},
+         {1, 8}, out.list());
 }
 
 }  // namespace rayonet

@@ -1,8 +1,9 @@
 // 3x3 stride-1 convolutions by Winograd's F(2x2, 3x3) (kernels/conv2d_winograd.cl): the input
 // cut into 4x4 patches a 2x2 tile of output apart, each patch and each kernel transformed, 16
 // GEMMs of depth Cin over the tiles (2.25x fewer multiply-adds than im2col's one of depth
-// 9 Cin), and each 4x4 product transformed back into its 2x2 output pixels. conv2d_forward
-// and conv2d_backward_data take this path on their own where winograd_applies; inference,
+// 9 Cin), and each 4x4 product transformed back into its 2x2 output pixels; the weight
+// gradient by the same transforms. conv2d_forward, conv2d_backward_data and
+// conv2d_backward_weights take this path on their own where winograd_applies; inference,
 // whose weights do not change, transforms them once (WinogradWeights) and calls
 // winograd_forward itself. The results differ from the direct convolution's by rounding only
 // (the transforms add and halve; about 1e-6 relative at the network's sizes), and are bitwise
@@ -16,10 +17,15 @@
 
 namespace rayonet {
 
-// Whether a convolution of Cin input channels with kernels of kernel_size x kernel_size at
-// `params` takes this path on a device of `profile`: a 3x3 kernel, stride 1, and at least
-// profile.conv_winograd_min_channels input channels (0 turns the path off).
-bool winograd_applies(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+// The passes with a threshold of their own in the device profile: the forward (which a
+// stride-1 data gradient runs too) and the weight gradient.
+enum class WinogradPass { Forward, WeightGradient };
+
+// Whether `pass` of a convolution of Cin input channels with kernels of kernel_size x
+// kernel_size at `params` takes this path on a device of `profile`: a 3x3 kernel, stride 1,
+// and at least the pass's threshold of input channels (profile.conv_winograd_min_channels or
+// conv_winograd_weight_grad_min_channels; 0 turns the pass's path off).
+bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
                       const Conv2dParams& params);
 
 // The 16 transformed kernels of a [Cout, Cin, 3, 3] weight, stored [Cout][16][Cin].
@@ -38,5 +44,12 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip =
 // Error on mismatched shapes or a stride other than 1, before anything is enqueued.
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
                       const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue = {});
+
+// dweight [Cout, Cin, 3, 3] = the gradient of that convolution's weight from x and dy, summed
+// over the images in order: dU_e = dM_e x V_e^T over the tiles, dM = A dY A^T for each 2x2
+// tile of dy, then dW = G^T dU G. Throws Error on mismatched shapes or a stride other than 1,
+// before anything is enqueued.
+void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
+                               Tensor& dweight);
 
 }  // namespace rayonet

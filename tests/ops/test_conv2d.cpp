@@ -66,10 +66,10 @@ struct ConvData {
         tdy(Tensor::from_host(ctx, y_shape(d), dy)) {}
 };
 
-// The profile with the Winograd path on from `min_channels` input channels (0: off).
+// The profile with the Winograd path on from `min_channels` input channels (0: off), every pass.
 DeviceProfile with_winograd_from(const DeviceProfile& profile, int min_channels) {
   DeviceProfile p = profile;
-  p.conv_winograd_min_channels = min_channels;
+  p.conv_winograd_min_channels = p.conv_winograd_weight_grad_min_channels = min_channels;
   return p;
 }
 
@@ -262,7 +262,8 @@ INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest,
                          case_name);
 
 // The Winograd path runs where the profile asks for it, and differs from the column path's
-// result by rounding only: layer3's shape at batch 1, bias, ReLU and a residual.
+// result by rounding only: layer3's shape at batch 1, the forward with bias, ReLU and a
+// residual, and the weight gradient.
 TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   Context& ctx = testing::device();
   const DeviceProfile saved = ctx.profile();
@@ -270,21 +271,36 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   const ConvData data(ctx, d);
   Conv2dParams p;
   p.padding = 1;
-  EXPECT_TRUE(winograd_applies(with_winograd_from(saved, 256), 256, 3, p));
-  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 257), 256, 3, p));
-  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 0), 256, 3, p));
-  Conv2dParams strided = p;
-  strided.stride = 2;
-  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), 256, 3, strided));
-  EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), 256, 5, p));
+  for (const WinogradPass pass : {WinogradPass::Forward, WinogradPass::WeightGradient}) {
+    EXPECT_TRUE(winograd_applies(with_winograd_from(saved, 256), pass, 256, 3, p));
+    EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 257), pass, 256, 3, p));
+    EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 0), pass, 256, 3, p));
+    Conv2dParams strided = p;
+    strided.stride = 2;
+    EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 3, strided));
+    EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 5, p));
+  }
+  DeviceProfile forward_only = with_winograd_from(saved, 1);
+  forward_only.conv_winograd_weight_grad_min_channels = 0;
+  EXPECT_TRUE(winograd_applies(forward_only, WinogradPass::Forward, 256, 3, p));
+  EXPECT_FALSE(winograd_applies(forward_only, WinogradPass::WeightGradient, 256, 3, p));
 
   const auto run = [&](int min_channels) {
     ctx.set_profile(with_winograd_from(saved, min_channels));
     return conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx);
   };
   const std::vector<float> columns = run(0), winograd = run(1);
+  const auto run_weight_grad = [&](int min_channels) {
+    ctx.set_profile(with_winograd_from(saved, min_channels));
+    return conv2d_backward_weights(ctx, data.tx, data.tdy, data.tw.shape(), false, p).weight.to_host(ctx);
+  };
+  const std::vector<float> dw_columns = run_weight_grad(0), dw_winograd = run_weight_grad(1);
   ctx.set_profile(saved);
   EXPECT_NE(columns, winograd) << "the two paths gave bitwise the same result: one of them did not run";
+  EXPECT_NE(dw_columns, dw_winograd) << "the weight gradient's two paths gave bitwise the same result";
+  const std::vector<double> dw_want = reference::conv2d_backward_weights(d, data.x, data.dy);
+  EXPECT_TRUE(testing::all_close(dw_winograd, dw_want, atol_for(d.oh() * d.ow()), kRtol));
+  EXPECT_TRUE(testing::all_close(dw_columns, dw_want, atol_for(d.oh() * d.ow()), kRtol));
   std::vector<double> want = reference::conv2d_forward(d, data.x, data.w, &data.b);
   for (std::size_t i = 0; i < want.size(); ++i) want[i] = std::max(0.0, want[i] + data.dy[i]);
   EXPECT_TRUE(testing::all_close(winograd, want, atol_for(d.cin * 9), kRtol));
@@ -323,6 +339,13 @@ TEST(Conv2dWinograd, RejectsInvalidArgumentsBeforeEnqueueing) {
   Conv2dParams unpadded;
   Tensor small_y = Tensor::zeros(ctx, {2, 4, 1, 1});
   rejects([&] { winograd_forward(ctx, Tensor::zeros(ctx, {2, 3, 2, 2}), u, nullptr, unpadded, small_y); });
+  // The weight gradient: dy or dW of the wrong shape, a kernel other than 3x3, stride 2.
+  Tensor dw = Tensor::zeros(ctx, {4, 3, 3, 3}), dw5 = Tensor::zeros(ctx, {4, 3, 5, 5});
+  rejects([&] { winograd_backward_weights(ctx, x, Tensor::zeros(ctx, {2, 4, 8, 7}), p, dw); });
+  rejects([&] { winograd_backward_weights(ctx, x, y, p, dw5); });
+  Tensor dw_wrong_channels = Tensor::zeros(ctx, {4, 2, 3, 3});
+  rejects([&] { winograd_backward_weights(ctx, x, y, p, dw_wrong_channels); });
+  rejects([&] { winograd_backward_weights(ctx, x, y, strided, dw); });
   ctx.finish();
 }
 
