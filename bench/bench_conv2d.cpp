@@ -1,6 +1,7 @@
 // Conv2d benchmarks: our conv2d passes against OpenBLAS on the ResNet-18 encoder's shapes at
 // batch 8. The reference does what our GEMM path does, on the host: im2col (col2im for the
-// data gradient) per image and cblas_sgemm; a 1x1 stride-1 conv is a plain sgemm.
+// data gradient) per image and cblas_sgemm; a 1x1 stride-1 conv is a plain sgemm. Rows marked
+// winograd time our Winograd path (core/ops/conv2d_winograd.hpp) against that same reference.
 #include <cblas.h>
 
 #include <algorithm>
@@ -9,6 +10,7 @@
 
 #include "bench/harness.hpp"
 #include "core/ops/conv2d.hpp"
+#include "core/ops/conv2d_winograd.hpp"
 
 namespace rayonet::bench {
 
@@ -152,10 +154,13 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
     params.stride = s.stride;
     params.padding = s.pad;
 
-    const auto row = [&](const char* group, const std::function<void()>& ours, const std::function<void()>& ref) {
+    // Rows that run by Winograd say so; their FLOPs are still the direct convolution's (the
+    // reference's work), which Winograd's products do with 2.25x fewer multiply-adds.
+    const auto row = [&](const char* group, bool winograd, const std::function<void()>& ours,
+                         const std::function<void()>& ref) {
       BenchResult r;
       r.group = group;
-      r.name = describe(s, host.out);
+      r.name = describe(s, host.out) + (winograd ? " winograd" : "");
       r.flops = 2.0 * s.n * s.cout * host.k * host.p;
       const Timing t = time_median(
           [&] {
@@ -169,15 +174,21 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
       r.reference_ms = time_median(ref, options).median_ms;
       out.push_back(r);
     };
+    const DeviceProfile& profile = ctx.profile();
+    Conv2dParams data_as_forward = params;  // a stride-1 data gradient runs as this forward
+    data_as_forward.padding = s.kernel - 1 - s.pad;
     row(
-        "conv2d_forward", [&] { conv2d_forward(ctx, x, w, nullptr, params); },
+        "conv2d_forward", winograd_pays_per_call(profile, s.cin, s.kernel, x.shape(), params),
+        [&] { conv2d_forward(ctx, x, w, nullptr, params); },
         [&] { host.forward(xv.data(), wv.data(), col.data(), result.data()); });
     if (i >= trained) continue;
     row(
-        "conv2d_bwd_data", [&] { conv2d_backward_data(ctx, dy, w, x.shape(), params); },
+        "conv2d_bwd_data", winograd_pays_per_call(profile, s.cout, s.kernel, dy.shape(), data_as_forward),
+        [&] { conv2d_backward_data(ctx, dy, w, x.shape(), params); },
         [&] { host.backward_data(dyv.data(), wv.data(), col.data(), result.data()); });
     row(
-        "conv2d_bwd_wgrad", [&] { conv2d_backward_weights(ctx, x, dy, w.shape(), false, params); },
+        "conv2d_bwd_wgrad", winograd_applies(profile, WinogradPass::WeightGradient, s.cin, s.kernel, params),
+        [&] { conv2d_backward_weights(ctx, x, dy, w.shape(), false, params); },
         [&] { host.backward_weights(xv.data(), dyv.data(), col.data(), dw.data()); });
   }
   return out;

@@ -35,6 +35,7 @@ constexpr Parameter kParameters[] = {
     {"gemm_panel_group_min_b_kib", &DeviceProfile::gemm_panel_group_min_b_kib},
     {"conv_winograd_min_channels", &DeviceProfile::conv_winograd_min_channels},
     {"conv_winograd_weight_grad_min_channels", &DeviceProfile::conv_winograd_weight_grad_min_channels},
+    {"conv_winograd_min_tiles", &DeviceProfile::conv_winograd_min_tiles},
     {"norm_vec", &DeviceProfile::norm_vec},
     {"norm_rows_per_item", &DeviceProfile::norm_rows_per_item},
     {"norm_tile", &DeviceProfile::norm_tile},

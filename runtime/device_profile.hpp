@@ -38,6 +38,13 @@ struct DeviceProfile {
   // by the same transforms from conv_winograd_weight_grad_min_channels on, batch 8: 0.67x, 0.54x,
   // 0.55x, 0.57x. The gpu profile keeps both values (not measured on a GPU).
   int conv_winograd_min_channels = 128, conv_winograd_weight_grad_min_channels = 64;
+  // A forward (or stride-1 data gradient) that transforms its kernels in the call takes that
+  // path only from this many output tiles on (N ceil(OH / 2) ceil(OW / 2)): the transform
+  // writes 16 Cout Cin floats, which fewer tiles do not pay back. Measured as above with the
+  // transform in the call: layer4 at batch 1 (16 tiles) 3.0-3.6x the column path's time,
+  // layer3 at batch 1 (49) 1.05-1.14x, layer2 at batch 1 (196) 0.98x, layer4 at batch 8 (128)
+  // 0.86-0.89x. Kernels transformed once (inference) take the path whatever the tiles.
+  int conv_winograd_min_tiles = 128;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
   int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;

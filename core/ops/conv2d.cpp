@@ -111,7 +111,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
   const Tensor* residual = epilogue.residual;
   if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
-  if (g.kh == g.kw && winograd_applies(ctx.profile(), WinogradPass::Forward, g.cin, g.kh, params)) {
+  if (g.kh == g.kw && winograd_pays_per_call(ctx.profile(), g.cin, g.kh, x.shape(), params)) {
     winograd_forward(ctx, x, winograd_weights(ctx, weight), bias, params, y, epilogue);
     return;
   }
@@ -181,7 +181,7 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     // forward would run by Winograd, the flip is part of the kernels' transform.
     Conv2dParams as_forward = params;
     as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
-    if (winograd_applies(ctx.profile(), WinogradPass::Forward, g.cout, g.kh, as_forward)) {
+    if (winograd_pays_per_call(ctx.profile(), g.cout, g.kh, dy.shape(), as_forward)) {
       winograd_forward(ctx, dy, winograd_weights(ctx, weight, true), nullptr, as_forward, dx);
       return dx;
     }

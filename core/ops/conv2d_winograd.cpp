@@ -41,6 +41,14 @@ bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int6
   return kernel_size == 3 && params.stride == 1 && min_channels > 0 && cin >= min_channels;
 }
 
+bool winograd_pays_per_call(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+                            const Shape& x_shape, const Conv2dParams& params) {
+  if (!winograd_applies(profile, WinogradPass::Forward, cin, kernel_size, params) || x_shape.size() != 4) return false;
+  const std::int64_t oh = conv2d_output_size(x_shape[2], 3, 1, params.padding),
+                     ow = conv2d_output_size(x_shape[3], 3, 1, params.padding);
+  return x_shape[0] * ((oh + 1) / 2) * ((ow + 1) / 2) >= profile.conv_winograd_min_tiles;
+}
+
 WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) {
   check_nchw("winograd_weights", "weight", weight.shape());
   const Shape& w = weight.shape();

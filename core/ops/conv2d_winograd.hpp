@@ -28,6 +28,12 @@ enum class WinogradPass { Forward, WeightGradient };
 bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
                       const Conv2dParams& params);
 
+// Whether a forward (or a stride-1 data gradient run as one) of x_shape's images at `params`
+// takes this path when it transforms its kernels in the call: winograd_applies for
+// WinogradPass::Forward, and at least profile.conv_winograd_min_tiles output tiles.
+bool winograd_pays_per_call(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
+                            const Shape& x_shape, const Conv2dParams& params);
+
 // The 16 transformed kernels of a [Cout, Cin, 3, 3] weight, stored [Cout][16][Cin].
 struct WinogradWeights {
   Tensor u;

@@ -66,10 +66,12 @@ struct ConvData {
         tdy(Tensor::from_host(ctx, y_shape(d), dy)) {}
 };
 
-// The profile with the Winograd path on from `min_channels` input channels (0: off), every pass.
+// The profile with the Winograd path on from `min_channels` input channels (0: off), every pass,
+// whatever the number of tiles.
 DeviceProfile with_winograd_from(const DeviceProfile& profile, int min_channels) {
   DeviceProfile p = profile;
   p.conv_winograd_min_channels = p.conv_winograd_weight_grad_min_channels = min_channels;
+  p.conv_winograd_min_tiles = 0;
   return p;
 }
 
@@ -248,17 +250,17 @@ INSTANTIATE_TEST_SUITE_P(StrideOnePaddings, Conv2dTest,
 
 // The Winograd path (3x3, stride 1): output sizes odd and even (tiles past the output's edge),
 // paddings 0, 1 and 2 (the data gradient's 2, 1 and 0), channel counts past a multiple of the
-// 16 lanes, a chunk of 16 tiles or fewer (GEMM panels 16 wide) and of several images, three
-// chunks of 2 + 1 images, and layer4 at batch 1 and layer3 at batch 2 at the network's sizes,
-// with the device's own profile.
+// 16 lanes, a chunk of 16 tiles or fewer (GEMM panels 16 wide) and of several images, chunks of
+// 2 + 1 images (of one image each in the weight gradient), and layer4 at batch 1 and layer3 at
+// batch 2 at the network's sizes.
 INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest,
                          ::testing::Values(ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true, kDefaultWorkspace, true},
                                            ConvCase{{2, 5, 9, 11, 6, 3, 3, 1, 0}, false, kDefaultWorkspace, true},
                                            ConvCase{{3, 17, 6, 5, 19, 3, 3, 1, 2}, true, kDefaultWorkspace, true},
                                            ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false, kDefaultWorkspace, true},
                                            ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, false, 16 * 7 * 49 * 2, true},
-                                           ConvCase{{1, 512, 7, 7, 512, 3, 3, 1, 1}, true},
-                                           ConvCase{{2, 256, 14, 14, 256, 3, 3, 1, 1}, false}),
+                                           ConvCase{{1, 512, 7, 7, 512, 3, 3, 1, 1}, true, kDefaultWorkspace, true},
+                                           ConvCase{{2, 256, 14, 14, 256, 3, 3, 1, 1}, false, kDefaultWorkspace, true}),
                          case_name);
 
 // The Winograd path runs where the profile asks for it, and differs from the column path's
@@ -280,6 +282,12 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 3, strided));
     EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 5, p));
   }
+  // 49 tiles of 2x2 pixels cover the 14x14 output.
+  DeviceProfile tiles_49 = with_winograd_from(saved, 1), tiles_50 = tiles_49;
+  tiles_49.conv_winograd_min_tiles = 49;
+  tiles_50.conv_winograd_min_tiles = 50;
+  EXPECT_TRUE(winograd_pays_per_call(tiles_49, 256, 3, data.tx.shape(), p));
+  EXPECT_FALSE(winograd_pays_per_call(tiles_50, 256, 3, data.tx.shape(), p));
   DeviceProfile forward_only = with_winograd_from(saved, 1);
   forward_only.conv_winograd_weight_grad_min_channels = 0;
   EXPECT_TRUE(winograd_applies(forward_only, WinogradPass::Forward, 256, 3, p));
@@ -290,6 +298,8 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     return conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx);
   };
   const std::vector<float> columns = run(0), winograd = run(1);
+  ctx.set_profile(tiles_50);  // too few tiles for the transform in the call: the column path
+  EXPECT_EQ(conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx), columns);
   const auto run_weight_grad = [&](int min_channels) {
     ctx.set_profile(with_winograd_from(saved, min_channels));
     return conv2d_backward_weights(ctx, data.tx, data.tdy, data.tw.shape(), false, p).weight.to_host(ctx);
