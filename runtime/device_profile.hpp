@@ -41,9 +41,9 @@ struct DeviceProfile {
   // A forward (or stride-1 data gradient) that transforms its kernels in the call takes that
   // path only from this many output tiles on (N ceil(OH / 2) ceil(OW / 2)): the transform
   // writes 16 Cout Cin floats, which fewer tiles do not pay back. Measured as above with the
-  // transform in the call: layer4 at batch 1 (16 tiles) 3.0-3.6x the column path's time,
-  // layer3 at batch 1 (49) 1.05-1.14x, layer2 at batch 1 (196) 0.98x, layer4 at batch 8 (128)
-  // 0.86-0.89x. Kernels transformed once (inference) take the path whatever the tiles.
+  // transform in the call: layer4 at batch 1 (16 tiles) 3.3-3.5x the column path's time,
+  // layer3 at batch 1 (49) 1.05-1.14x, layer2 at batch 1 (196) 0.98-1.00x, layer4 at batch 8
+  // (128) 0.86-0.89x. Kernels transformed once (inference) take the path whatever the tiles.
   int conv_winograd_min_tiles = 128;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
