@@ -23,7 +23,7 @@ constexpr std::int64_t kLanes = 16;     // tiles (or input channels) per work-it
 
 // The distance between two elements' planes: at least `floats`, an odd number of 64-byte lines.
 // A work-item reads or writes all 16 planes; a distance that is a multiple of 4 KiB put the 16
-// streams in one cache set (layer1's input transform at batch 8 took 2.6x the time).
+// streams in one cache set (layer1's input transform at batch 8 took 2.4x the time).
 std::int64_t element_stride(std::int64_t floats) {
   std::int64_t lines = (floats + 15) / 16;
   if (lines % 2 == 0) ++lines;
