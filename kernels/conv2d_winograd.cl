@@ -19,9 +19,9 @@
 //   winograd_dy:               dy -> dM_e [Cout, T], rows of ldm floats
 //   winograd_weights_grad:     dU_e -> dW [Cout, Cin, 3, 3]
 // Work-items handle 16 neighbouring tiles (or input channels) as float16 lanes: PoCL does not
-// vectorise across work-items. Element e of U, V and M starts e * e_stride floats after
-// element 0. Every value is a fixed formula of its inputs and the GEMM sums in a fixed order:
-// no atomics, bitwise-reproducible results.
+// vectorise across work-items. Element e of V, M, dM and dU starts e * e_stride floats after
+// element 0; U is stored [Cout][16][Cin]. Every value is a fixed formula of its inputs and the
+// GEMM sums in a fixed order: no atomics, bitwise-reproducible results.
 
 // Work-item (b, co): U[co][e][16 b .. 16 b + 15], U stored [Cout][16][Cin] (the products read
 // U_e's rows 16 * Cin floats apart). Kernel (co, ci) is W[co][ci], or with `flip` W[ci][co]

@@ -34,7 +34,8 @@ EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(c
     f.bias = Tensor::from_host(ctx, {static_cast<std::int64_t>(channels)}, bias);
     f.params.stride = layer.conv.stride;
     f.params.padding = layer.conv.padding();
-    if (w.shape()[2] == w.shape()[3] && winograd_applies(ctx.profile(), WinogradPass::Forward, w.shape()[1], w.shape()[2], f.params))
+    const Shape& ws = w.shape();
+    if (ws[2] == ws[3] && winograd_applies(ctx.profile(), WinogradPass::Forward, ws[1], ws[2], f.params))
       f.winograd = winograd_weights(ctx, f.weight);
     convs_.emplace(layer.conv.name, std::move(f));
     return bias;

@@ -276,7 +276,8 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
              dw_ref);
       }
     }
-  } else if (g.kh == 3 && g.kw == 3 && winograd_applies(ctx.profile(), WinogradPass::WeightGradient, g.cin, 3, params)) {
+  } else if (g.kh == 3 && g.kw == 3 &&
+             winograd_applies(ctx.profile(), WinogradPass::WeightGradient, g.cin, 3, params)) {
     winograd_backward_weights(ctx, x, dy, params, dweight);
   } else {
     // dW [Cout, K] = the sum of dy_b [Cout, rows] x colT_b [rows, K] over the blocks b of at
