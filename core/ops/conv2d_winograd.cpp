@@ -32,6 +32,38 @@ std::int64_t element_stride(std::int64_t floats) {
 
 std::int64_t round_up(std::int64_t v, std::int64_t to) { return (v + to - 1) / to * to; }
 
+// 2x2 tiles along an output dimension of `size` pixels (the last one partly outside).
+std::int64_t tiles_along(std::int64_t size) { return (size + 1) / 2; }
+
+// The sizes of a 3x3 stride-1 convolution of x at `params` and its tiles per image.
+struct TileGrid {
+  std::int64_t n, cin, h, w, oh, ow;
+  WinogradTiles tiles;  // tile_rows and tile_cols; tiles is set per chunk
+  std::int64_t per_image;
+};
+
+// Throws Error (naming `op`) for an x that is not NCHW, a stride other than 1, a negative
+// padding or an input the kernel does not fit.
+TileGrid tile_grid(const char* op, const Shape& x, const Conv2dParams& params) {
+  check_nchw(op, "input", x);
+  if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
+  if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
+  TileGrid g;
+  g.n = x[0];
+  g.cin = x[1];
+  g.h = x[2];
+  g.w = x[3];
+  g.oh = conv2d_output_size(g.h, 3, 1, params.padding);
+  g.ow = conv2d_output_size(g.w, 3, 1, params.padding);
+  if (g.oh < 1 || g.ow < 1)
+    throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(g.h) + "x" +
+                std::to_string(g.w) + " with padding " + std::to_string(params.padding));
+  g.tiles.tile_rows = tiles_along(g.oh);
+  g.tiles.tile_cols = tiles_along(g.ow);
+  g.per_image = g.tiles.tile_rows * g.tiles.tile_cols;
+  return g;
+}
+
 }  // namespace
 
 bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
@@ -46,7 +78,7 @@ bool winograd_pays_per_call(const DeviceProfile& profile, std::int64_t cin, std:
   if (!winograd_applies(profile, WinogradPass::Forward, cin, kernel_size, params) || x_shape.size() != 4) return false;
   const std::int64_t oh = conv2d_output_size(x_shape[2], 3, 1, params.padding),
                      ow = conv2d_output_size(x_shape[3], 3, 1, params.padding);
-  return x_shape[0] * ((oh + 1) / 2) * ((ow + 1) / 2) >= profile.conv_winograd_min_tiles;
+  return x_shape[0] * tiles_along(oh) * tiles_along(ow) >= profile.conv_winograd_min_tiles;
 }
 
 WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) {
@@ -72,27 +104,18 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) 
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
                       const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue) {
   constexpr const char* op = "winograd_forward";
-  check_nchw(op, "input", x.shape());
   check_shape(op, "transformed weight", u.u.shape(), {u.cout, kElements, u.cin});
-  if (x.shape()[1] != u.cin)
-    throw Error(std::string(op) + ": input " + shape_string(x.shape()) + " has " + std::to_string(x.shape()[1]) +
+  const TileGrid g = tile_grid(op, x.shape(), params);
+  if (g.cin != u.cin)
+    throw Error(std::string(op) + ": input " + shape_string(x.shape()) + " has " + std::to_string(g.cin) +
                 " channels but the weight expects " + std::to_string(u.cin));
-  if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
-  if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
-  const std::int64_t n = x.shape()[0], h = x.shape()[2], w = x.shape()[3];
-  const std::int64_t oh = conv2d_output_size(h, 3, 1, params.padding), ow = conv2d_output_size(w, 3, 1, params.padding);
-  if (oh < 1 || ow < 1)
-    throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(h) + "x" + std::to_string(w) +
-                " with padding " + std::to_string(params.padding));
+  const std::int64_t n = g.n, h = g.h, w = g.w, oh = g.oh, ow = g.ow, per_image = g.per_image;
   const Shape y_shape{n, u.cout, oh, ow};
   if (bias) check_shape(op, "bias", bias->shape(), {u.cout});
   check_shape(op, "y", y.shape(), y_shape);
   if (epilogue.residual) check_shape(op, "residual", epilogue.residual->shape(), y_shape);
 
-  WinogradTiles tiles;
-  tiles.tile_rows = (oh + 1) / 2;
-  tiles.tile_cols = (ow + 1) / 2;
-  const std::int64_t per_image = tiles.tile_rows * tiles.tile_cols;
+  WinogradTiles tiles = g.tiles;
   // Images per chunk: V within the workspace limit, at least one image.
   const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (kElements * u.cin * per_image), 1, n);
   const auto v_stride_for = [&](std::int64_t count) {
@@ -143,23 +166,14 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
 void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
                                Tensor& dweight) {
   constexpr const char* op = "winograd_backward_weights";
-  check_nchw(op, "input", x.shape());
   check_nchw(op, "weight gradient", dweight.shape());
-  const std::int64_t n = x.shape()[0], cin = x.shape()[1], h = x.shape()[2], w = x.shape()[3];
+  const TileGrid g = tile_grid(op, x.shape(), params);
+  const std::int64_t n = g.n, cin = g.cin, h = g.h, w = g.w, oh = g.oh, ow = g.ow, per_image = g.per_image;
   const std::int64_t cout = dweight.shape()[0];
   check_shape(op, "weight gradient", dweight.shape(), {cout, cin, 3, 3});
-  if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
-  if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
-  const std::int64_t oh = conv2d_output_size(h, 3, 1, params.padding), ow = conv2d_output_size(w, 3, 1, params.padding);
-  if (oh < 1 || ow < 1)
-    throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(h) + "x" + std::to_string(w) +
-                " with padding " + std::to_string(params.padding));
   check_shape(op, "dy", dy.shape(), {n, cout, oh, ow});
 
-  WinogradTiles tiles;
-  tiles.tile_rows = (oh + 1) / 2;
-  tiles.tile_cols = (ow + 1) / 2;
-  const std::int64_t per_image = tiles.tile_rows * tiles.tile_cols;
+  WinogradTiles tiles = g.tiles;
   const auto v_stride_for = [&](std::int64_t count) {
     return element_stride(gemm_panel_layout(count * per_image, cin).floats());
   };
