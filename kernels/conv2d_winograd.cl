@@ -23,6 +23,9 @@
 // element 0; U is stored [Cout][16][Cin]. Every value is a fixed formula of its inputs and the
 // GEMM sums in a fixed order: no atomics, bitwise-reproducible results.
 
+#define VEC 16  // load_vec and store_vec (vector_io.cl) on the float16 lanes
+#include "vector_io.cl"
+
 // Work-item (b, co): U[co][e][16 b .. 16 b + 15], U stored [Cout][16][Cin] (the products read
 // U_e's rows 16 * Cin floats apart). Kernel (co, ci) is W[co][ci], or with `flip` W[ci][co]
 // turned by 180 degrees (W then has Cin rows of Cout kernels).
@@ -50,16 +53,7 @@ __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __
   for (int i = 0; i < 4; ++i) {
     const float16 row[4] = {t[i][0], 0.5f * (t[i][0] + t[i][1] + t[i][2]), 0.5f * (t[i][0] - t[i][1] + t[i][2]),
                             t[i][2]};
-    for (int j = 0; j < 4; ++j) {
-      __global float* at = out + (4 * i + j) * Cin;
-      if (lanes == 16) {
-        vstore16(row[j], 0, at);
-      } else {
-        float s[16];
-        vstore16(row[j], 0, s);
-        for (int l = 0; l < lanes; ++l) at[l] = s[l];
-      }
-    }
+    for (int j = 0; j < 4; ++j) store_vec(row[j], out + (4 * i + j) * Cin, lanes);
   }
 }
 
@@ -269,15 +263,7 @@ __kernel void winograd_weights_grad(const int Cout, const int Cin, const int e_s
   const int lanes = min(16, Cin - ci0);
   __global const float* in = du + du_off + co * Cin + ci0;
   float16 u[16];
-  for (int e = 0; e < 16; ++e) {
-    if (lanes == 16) {
-      u[e] = vload16(0, in + e * e_stride);
-    } else {
-      float s[16];
-      for (int l = 0; l < 16; ++l) s[l] = l < lanes ? in[e * e_stride + l] : 0.0f;
-      u[e] = vload16(0, s);
-    }
-  }
+  for (int e = 0; e < 16; ++e) u[e] = load_vec(in + e * e_stride, lanes);
   // t = G^T dU (3 x 4, down the rows), then t G (3 x 3); G^T = [1 .5 .5 0; 0 .5 -.5 0; 0 .5 .5 1].
   float taps[9][16];
   for (int j = 0; j < 4; ++j) {
