@@ -84,12 +84,13 @@ __kernel void im2col_rows(const int C, const int H, const int W, const int pad, 
   }
 }
 
-// The transpose of im2col (rows = output pixels), cut into blocks of at most 2^depth_shift
-// pixels of one image, each block in the GEMM's panel layout of its own (core/ops/gemm.hpp:
+// The transpose of im2col (rows = output pixels, image n's pixel p at row n * P + p), cut
+// into blocks of at most 2^depth_shift rows of one range of `span` rows (one image, P, or
+// several), each block in the GEMM's panel layout of its own (core/ops/gemm.hpp:
 // gemm_panel_layout(rows of the block, K)): the B operands of the weight gradient's products
-// dW += dy_block colT_block, read without a packing pass. A block starts at its first row
-// (n * P + p0) times padded_k (K rounded up to whole panels) floats; entry (p, r) lies at
-// (r / width) * rows * width + (p - p0) * width + r % width in it, width = 2^width_shift.
+// dW += dy_block colT_block, read without a packing pass. A block starts at its first row q0
+// times padded_k (K rounded up to whole panels) floats; entry (q, r) lies at
+// (r / width) * rows * width + (q - q0) * width + r % width in it, width = 2^width_shift.
 // Work-item (oh, j, n) writes panel j's lanes r = j * width + l (tap (kh, kw) of channel c,
 // stepped on from the first lane's; divisions, scalar on a CPU, cost more than the copy) in
 // the rows of output row oh, which lie in one block or two: along each lane, the row's pixels
@@ -97,7 +98,7 @@ __kernel void im2col_rows(const int C, const int H, const int W, const int pad, 
 // work-items: a work-item per output pixel paid its index divisions for KH * KW entries and
 // was slower, one work-item per entry slower still. Lanes past K hold zeros.
 __kernel void im2col_rows_panels(const int C, const int H, const int W, const int pad, const int OH, const int OW,
-                                 const int width_shift, const int depth_shift, const int padded_k,
+                                 const int width_shift, const int depth_shift, const int padded_k, const int span,
                                  __global const float* x, const int x_off, __global float* col, const int col_off) {
   const int oh = get_global_id(0);
   const int j = get_global_id(1);
@@ -105,11 +106,13 @@ __kernel void im2col_rows_panels(const int C, const int H, const int W, const in
   const int width = 1 << width_shift, P = OH * OW, K = C * KH * KW;
   if (oh >= OH || j >= padded_k >> width_shift) return;
   __global const float* image = x + x_off + n * C * H * W;
+  const int range = n * P / span * span;  // the first row of image n's range
   for (int p = oh * OW, row_end = p + OW; p < row_end;) {
-    // The pixels [p, end) of this row in the block of p0.
-    const int p0 = p >> depth_shift << depth_shift, rows = min(1 << depth_shift, P - p0);
-    const int end = min(row_end, p0 + rows), ow0 = p - oh * OW;
-    __global float* out = col + col_off + (n * P + p0) * padded_k + (j * rows + p - p0) * width;
+    // The pixels [p, end) of this row in the block of q0 (rows counted from the range's first).
+    const int q = n * P + p - range;
+    const int q0 = q >> depth_shift << depth_shift, rows = min(1 << depth_shift, span - q0);
+    const int end = min(row_end, p + q0 + rows - q), ow0 = p - oh * OW;
+    __global float* out = col + col_off + (range + q0) * padded_k + (j * rows + q - q0) * width;
     const int r0 = j * width;
     int c = r0 / (KH * KW), kh = r0 % (KH * KW) / KW, kw = r0 % KW;
     for (int l = 0; l < width; ++l, ++out) {

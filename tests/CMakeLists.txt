@@ -167,7 +167,7 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
     "AwkwardSizes/GemmTest.*/7x7x7_TA_TB_7:AwkwardSizes/GemmTest.*/33x7x1_TA_2:Views/GemmStridedTest.*/TT_packed:Gemm.OutputMaskMarksExactlyTheNonzeroBlocks:Gemm.NonzeroMaskOfAnyMatrixMatchesTheHost"
     --without-uninitialized)
   rayonet_oclgrind_test(conv2d
-    "ResNetShapes/Conv2dTest.*/k3s1p1_n1c33_7x7_o7:ResNetShapes/Conv2dTest.*/k3s2p1_n1c7_7x13_o1"
+    "ResNetShapes/Conv2dTest.*/k3s1p1_n1c33_7x7_o7:ResNetShapes/Conv2dTest.*/k3s2p1_n1c7_7x13_o1:ResNetShapes/Conv2dTest.BackwardWeights*/k3s2p1_n3c7_13x13_o33_ws6174:ResNetShapes/Conv2dTest.BackwardWeights*/k1s2p0_n3c33_13x13_o7_bias_ws3234"
     --without-uninitialized)
   rayonet_oclgrind_test(conv2d_winograd
     "Winograd/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd:Winograd/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd:Winograd/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd:Winograd/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd"

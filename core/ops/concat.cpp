@@ -48,30 +48,38 @@ Layout check(const char* op, const std::vector<Tensor>& parts, const Tensor& who
   return l;
 }
 
-void copy_block(Context& ctx, std::int64_t rows, std::int64_t cols, const Tensor& src, std::int64_t src_off,
-                std::int64_t src_ld, const Tensor& dst, std::int64_t dst_off, std::int64_t dst_ld) {
+}  // namespace
+
+void copy_blocks(Context& ctx, std::int64_t batch, std::int64_t rows, std::int64_t cols, const Tensor& src,
+                 std::int64_t src_off, std::int64_t src_ld, std::int64_t src_batch, const Tensor& dst,
+                 std::int64_t dst_off, std::int64_t dst_ld, std::int64_t dst_batch) {
   launch(ctx, ctx.kernel("concat.cl", "copy_block"),
-         {static_cast<std::size_t>(vector_items(cols)), static_cast<std::size_t>(rows)}, {8, 8},
+         {static_cast<std::size_t>(vector_items(cols)), static_cast<std::size_t>(rows), static_cast<std::size_t>(batch)},
+         {8, 8, 1},
          KernelArgs()
              .arg("rows", rows)
              .arg("cols", cols)
              .arg("src", operand(src, src_off))
              .arg("src_ld", src_ld)
+             .arg("src_batch", src_batch)
              .arg("dst", operand(dst, dst_off))
              .arg("dst_ld", dst_ld)
+             .arg("dst_batch", dst_batch)
              .list());
 }
+
+namespace {
 
 void concat(Context& ctx, const char* op, const std::vector<Tensor>& parts, Tensor& out, int rank) {
   const Layout l = check(op, parts, out, rank);
   for (std::size_t i = 0; i < parts.size(); ++i)
-    copy_block(ctx, l.rows, l.width[i], parts[i], 0, l.width[i], out, l.start[i], l.total);
+    copy_blocks(ctx, 1, l.rows, l.width[i], parts[i], 0, l.width[i], 0, out, l.start[i], l.total, 0);
 }
 
 void split(Context& ctx, const char* op, const Tensor& dout, std::vector<Tensor>& dparts, int rank) {
   const Layout l = check(op, dparts, dout, rank);
   for (std::size_t i = 0; i < dparts.size(); ++i)
-    copy_block(ctx, l.rows, l.width[i], dout, l.start[i], l.total, dparts[i], 0, l.width[i]);
+    copy_blocks(ctx, 1, l.rows, l.width[i], dout, l.start[i], l.total, 0, dparts[i], 0, l.width[i], 0);
 }
 
 }  // namespace

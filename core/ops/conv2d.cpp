@@ -4,6 +4,7 @@
 #include <string>
 
 #include "core/ops/conv2d_args.hpp"
+#include "core/ops/concat.hpp"
 #include "core/ops/conv2d_winograd.hpp"
 #include "core/ops/gemm.hpp"
 #include "core/ops/int_cast.hpp"
@@ -86,6 +87,17 @@ int shift_of(std::int64_t v) { return __builtin_ctzll(static_cast<unsigned long 
 // Images per im2col chunk, within the workspace limit but at least one.
 std::int64_t chunk_images(const Geometry& g, const Conv2dParams& p) {
   return std::clamp<std::int64_t>(p.max_workspace_floats / (g.k() * g.p()), 1, g.n);
+}
+
+// dy [count images from `first`, Cout, P] as one [Cout, count * P] matrix: the weight
+// gradient's A when its rows are the pixels of several images. Copied into `rows` (room for
+// a chunk), except that one image is read in place.
+MatrixRef channel_major_dy(Context& ctx, const Geometry& g, const Tensor& dy, std::int64_t first, std::int64_t count,
+                           const Tensor& rows) {
+  if (count == 1) return {&dy.buffer(), first * g.cout * g.p(), g.p()};
+  copy_blocks(ctx, count, g.cout, g.p(), dy, first * g.cout * g.p(), g.p(), g.cout * g.p(), rows, 0, count * g.p(),
+              g.p());
+  return {&rows.buffer(), 0, count * g.p()};
 }
 
 }  // namespace
@@ -256,12 +268,15 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
       gemm(ctx, s, {&dy.buffer(), image * g.cout * g.p(), g.p()}, {&x.buffer(), image * g.cin * g.p(), g.p()}, dw_ref);
     }
   } else if (g.kh == 1 && g.kw == 1) {
-    // A strided 1x1 conv: dW (+)= dy_n [Cout, P] x colT_n [P, Cin] per image, the columns
-    // gathered transposed. The blocks below, whose column kernel does more per entry than this
-    // one copy, were 10-40% slower at the downsamples (CPU time per call).
-    s.k = g.p();
+    // A strided 1x1 conv: dW (+)= dy [Cout, rows] x colT [rows, Cin], one product over the
+    // pixels of a chunk of images (the rows, image after image): the columns gathered
+    // transposed and dy laid out channel-major to match. At the downsamples, batch 8, it took
+    // 0.63-0.78x the time of a product per image (alternated in one process). The blocks below,
+    // whose column kernel does more per entry than this one copy, were 10-40% slower there (CPU
+    // time per call).
     const std::int64_t chunk = chunk_images(g, params);
     const Tensor col = Tensor::empty(ctx, {chunk, g.p(), g.k()});
+    const Tensor dy_rows = chunk > 1 ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
     Im2colRowsArgs args;
     args.plane = g.plane();
     args.col = operand(col);
@@ -270,33 +285,69 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
       args.x = operand(x, first * g.cin * g.h * g.w);
       launch(ctx, ctx.kernel("conv2d.cl", "im2col_rows", g.options()),
              {to_size(g.ow), to_size(g.oh), to_size(count * g.cin)}, {kLocalX, kLocalY, 1}, args.list());
-      for (std::int64_t i = 0; i < count; ++i) {
-        s.beta = first + i == 0 ? 0.0f : 1.0f;
-        gemm(ctx, s, {&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, {&col.buffer(), i * g.p() * g.k(), g.k()},
-             dw_ref);
-      }
+      s.k = count * g.p();
+      s.beta = first == 0 ? 0.0f : 1.0f;
+      gemm(ctx, s, channel_major_dy(ctx, g, dy, first, count, dy_rows), {&col.buffer(), 0, g.k()}, dw_ref);
     }
   } else if (g.kh == 3 && g.kw == 3 &&
              winograd_applies(ctx.profile(), WinogradPass::WeightGradient, g.cin, 3, params)) {
     winograd_backward_weights(ctx, x, dy, params, dweight);
   } else {
-    // dW [Cout, K] = the sum of dy_b [Cout, rows] x colT_b [rows, K] over the blocks b of at
-    // most kWeightGradDepth pixels of each image, in order. The columns are written transposed,
-    // straight into each block's GEMM panels, and dy is read in place. An image of at least
-    // kBatchedBlocks blocks has them computed as one batch of partial products (its full
-    // blocks) and one more (a partial last block), which gemm_sum_partials adds up in order
-    // onto the images before it: three launches, not one per block, and enough tiles to share
-    // among the cores (conv1's blocks are 5 tiles wide). Fewer blocks are added into dW one
-    // product at a time.
+    // dW [Cout, K] = the sum of dy [Cout, rows] x colT [rows, K] over blocks of at most
+    // kWeightGradDepth rows, in order. The columns are written transposed, straight into the
+    // blocks' GEMM panels. The rows are one image's pixels, dy read in place, except where an
+    // image has fewer than kBatchedBlocks blocks and its last one is under half full: there
+    // the rows are the pixels of the whole chunk, dy laid out channel-major to match, so that
+    // no image pays a short product (and a read and write of dW) for its last pixels. At
+    // batch 8, alternated in one process: layer4.0 (49 pixels; 2 products of depth 256 and 136
+    // against 8 of 49) 0.75-0.77x the time, layer2.0 (784; 25 products against 32) 0.90-0.91x;
+    // layer3.0's 196 pixels, most of a block, gave 1.02-1.10x and stay per image.
+    // A row range of at least kBatchedBlocks blocks has them computed as one batch of partial
+    // products (its full blocks) and one more (a partial last block), which gemm_sum_partials
+    // adds up in order onto what came before: three launches, not one per block, and enough
+    // tiles to share among the cores (conv1's blocks are 5 tiles wide). Fewer blocks are added
+    // into dW one product at a time.
     const std::int64_t chunk = chunk_images(g, params);
+    const std::int64_t image_blocks = (g.p() + kWeightGradDepth - 1) / kWeightGradDepth;
+    const std::int64_t last_block = g.p() % kWeightGradDepth;
+    const bool across_images =
+        image_blocks < kBatchedBlocks && last_block > 0 && last_block < kWeightGradDepth / 2 && chunk > 1;
     const PanelLayout row_panels = gemm_panel_layout(1, g.k());
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
-    const std::int64_t blocks = (g.p() + kWeightGradDepth - 1) / kWeightGradDepth;
-    const std::int64_t full_blocks = g.p() / kWeightGradDepth;
+    const Tensor dy_rows = across_images ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
+    const std::int64_t most_rows = across_images ? chunk * g.p() : g.p();
     const std::int64_t block_floats = g.cout * g.k();
-    const bool batched = blocks >= kBatchedBlocks;
-    const Tensor partial = batched ? Tensor::empty(ctx, {blocks * block_floats}) : Tensor();
+    const Tensor partial = most_rows >= kBatchedBlocks * kWeightGradDepth
+                               ? Tensor::empty(ctx, {(most_rows + kWeightGradDepth - 1) / kWeightGradDepth * block_floats})
+                               : Tensor();
+    // dW (+)= the products over `rows` rows of a (dy, [Cout, rows]) and of the columns from
+    // col_offset on; beta 0 starts dW.
+    const auto add_products = [&](const MatrixRef& a, std::int64_t rows, std::int64_t col_offset, float beta) {
+      const std::int64_t blocks = (rows + kWeightGradDepth - 1) / kWeightGradDepth;
+      const std::int64_t full_blocks = rows / kWeightGradDepth;
+      if (blocks < kBatchedBlocks) {
+        for (std::int64_t p0 = 0; p0 < rows; p0 += kWeightGradDepth) {
+          s.k = std::min(kWeightGradDepth, rows - p0);
+          s.beta = p0 == 0 ? beta : 1.0f;
+          gemm_strided_batched_panels(ctx, s, {a.buffer, a.offset + p0, a.ld}, 0, col.buffer(),
+                                      col_offset + p0 * padded_k, 0, dw_ref, 0, 1);
+        }
+        return;
+      }
+      s.beta = 0.0f;
+      s.k = kWeightGradDepth;
+      gemm_strided_batched_panels(ctx, s, a, kWeightGradDepth, col.buffer(), col_offset, kWeightGradDepth * padded_k,
+                                  {&partial.buffer(), 0, g.k()}, block_floats, full_blocks);
+      if (full_blocks < blocks) {
+        const std::int64_t p0 = full_blocks * kWeightGradDepth;
+        s.k = rows - p0;
+        gemm_strided_batched_panels(ctx, s, {a.buffer, a.offset + p0, a.ld}, 0, col.buffer(),
+                                    col_offset + p0 * padded_k, 0, {&partial.buffer(), full_blocks * block_floats, g.k()},
+                                    0, 1);
+      }
+      gemm_sum_partials(ctx, partial.buffer(), blocks, g.cout, g.k(), beta, dw_ref);
+    };
     cl_kernel im2col = ctx.kernel("conv2d.cl", "im2col_rows_panels", g.options());
     Im2colRowsPanelsArgs args;
     args.plane = g.plane();
@@ -307,34 +358,16 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
     for (std::int64_t first = 0; first < g.n; first += chunk) {
       const std::int64_t count = std::min(chunk, g.n - first);
       args.x = operand(x, first * g.cin * g.h * g.w);
+      args.span = across_images ? count * g.p() : g.p();
       launch(ctx, im2col, {to_size(g.oh), to_size(row_panels.panels), to_size(count)}, {kLocalX, kLocalY, 1},
              args.list());
-      for (std::int64_t i = 0; i < count; ++i) {
-        const std::int64_t dy_offset = (first + i) * g.cout * g.p(), col_offset = i * g.p() * padded_k;
-        const float beta = first + i == 0 ? 0.0f : 1.0f;
-        if (!batched) {
-          for (std::int64_t p0 = 0; p0 < g.p(); p0 += kWeightGradDepth) {
-            s.k = std::min(kWeightGradDepth, g.p() - p0);
-            s.beta = p0 == 0 ? beta : 1.0f;
-            gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset + p0, g.p()}, 0, col.buffer(),
-                                        col_offset + p0 * padded_k, 0, dw_ref, 0, 1);
-          }
-          continue;
-        }
-        s.beta = 0.0f;  // batched means full_blocks >= kBatchedBlocks - 1 >= 1
-        s.k = kWeightGradDepth;
-        gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset, g.p()}, kWeightGradDepth, col.buffer(),
-                                    col_offset, kWeightGradDepth * padded_k, {&partial.buffer(), 0, g.k()}, block_floats,
-                                    full_blocks);
-        if (full_blocks < blocks) {
-          const std::int64_t p0 = full_blocks * kWeightGradDepth;
-          s.k = g.p() - p0;
-          gemm_strided_batched_panels(ctx, s, {&dy.buffer(), dy_offset + p0, g.p()}, 0, col.buffer(),
-                                      col_offset + p0 * padded_k, 0,
-                                      {&partial.buffer(), full_blocks * block_floats, g.k()}, 0, 1);
-        }
-        gemm_sum_partials(ctx, partial.buffer(), blocks, g.cout, g.k(), beta, dw_ref);
+      if (across_images) {
+        add_products(channel_major_dy(ctx, g, dy, first, count, dy_rows), count * g.p(), 0, first == 0 ? 0.0f : 1.0f);
+        continue;
       }
+      for (std::int64_t i = 0; i < count; ++i)
+        add_products({&dy.buffer(), (first + i) * g.cout * g.p(), g.p()}, g.p(), i * g.p() * padded_k,
+                     first + i == 0 ? 0.0f : 1.0f);
     }
   }
   if (dbias) {

@@ -22,7 +22,7 @@ std::vector<KernelArg> Im2colPanelsArgs::list() const {
 std::vector<KernelArg> Im2colRowsArgs::list() const { return plane_args(plane).arg(x).arg(col).list(); }
 
 std::vector<KernelArg> Im2colRowsPanelsArgs::list() const {
-  return plane_args(plane).arg(width_shift).arg(depth_shift).arg(padded_k).arg(x).arg(col).list();
+  return plane_args(plane).arg(width_shift).arg(depth_shift).arg(padded_k).arg(span).arg(x).arg(col).list();
 }
 
 std::vector<KernelArg> Col2imArgs::list() const {

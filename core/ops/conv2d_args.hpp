@@ -43,6 +43,7 @@ struct Im2colRowsPanelsArgs {
   Conv2dPlane plane;
   int width_shift = 0, depth_shift = 0;
   std::int64_t padded_k = 0;
+  std::int64_t span = 0;  // rows per range: P, or the pixels of several images
   Operand<float> x;
   Operand<float> col;
 

@@ -236,6 +236,11 @@ INSTANTIATE_TEST_SUITE_P(
                       ConvCase{{3, 7, 25, 23, 33, 3, 3, 1, 1}, false, 2 * 63 * 575},
                       ConvCase{{2, 3, 37, 41, 4, 7, 7, 2, 3}, true, 147 * 399},
                       ConvCase{{2, 32, 16, 32, 5, 3, 3, 1, 1}, false},
+                      // Weight gradients over the pixels of several images (324 per image, the
+                      // last block under half full; K = 45, two panels): blocks that straddle
+                      // images, batched with a partial last block (8 images: 11 blocks), and
+                      // chunks of 3, 3 and 2.
+                      ConvCase{{8, 5, 35, 35, 5, 3, 3, 2, 1}, true}, ConvCase{{8, 5, 35, 35, 5, 3, 3, 2, 1}, false, 3 * 45 * 324},
                       ConvCase{{1, 3, 224, 224, 2, 7, 7, 2, 3}, false}, ConvCase{{1, 64, 56, 56, 3, 3, 3, 1, 1}, false}),
     case_name);
 
