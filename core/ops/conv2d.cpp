@@ -316,11 +316,9 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
     const Tensor dy_rows = across_images ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
-    const std::int64_t most_rows = across_images ? chunk * g.p() : g.p();
+    const std::int64_t most_blocks = ((across_images ? chunk * g.p() : g.p()) + kWeightGradDepth - 1) / kWeightGradDepth;
     const std::int64_t block_floats = g.cout * g.k();
-    const Tensor partial = most_rows >= kBatchedBlocks * kWeightGradDepth
-                               ? Tensor::empty(ctx, {(most_rows + kWeightGradDepth - 1) / kWeightGradDepth * block_floats})
-                               : Tensor();
+    const Tensor partial = most_blocks >= kBatchedBlocks ? Tensor::empty(ctx, {most_blocks * block_floats}) : Tensor();
     // dW (+)= the products over `rows` rows of a (dy, [Cout, rows]) and of the columns from
     // col_offset on; beta 0 starts dW.
     const auto add_products = [&](const MatrixRef& a, std::int64_t rows, std::int64_t col_offset, float beta) {

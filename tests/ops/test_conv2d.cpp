@@ -239,8 +239,10 @@ INSTANTIATE_TEST_SUITE_P(
                       // Weight gradients over the pixels of several images (324 per image, the
                       // last block under half full; K = 45, two panels): blocks that straddle
                       // images, batched with a partial last block (8 images: 11 blocks), and
-                      // chunks of 3, 3 and 2.
+                      // chunks of 3, 3 and 2; 19 images of 100 pixels, 8 blocks, the fewest
+                      // that are batched.
                       ConvCase{{8, 5, 35, 35, 5, 3, 3, 2, 1}, true}, ConvCase{{8, 5, 35, 35, 5, 3, 3, 2, 1}, false, 3 * 45 * 324},
+                      ConvCase{{19, 5, 19, 19, 3, 3, 3, 2, 1}, false},
                       ConvCase{{1, 3, 224, 224, 2, 7, 7, 2, 3}, false}, ConvCase{{1, 64, 56, 56, 3, 3, 3, 1, 1}, false}),
     case_name);
 
