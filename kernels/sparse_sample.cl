@@ -3,6 +3,9 @@
 // of the map, folded into one set of weights (core/ops/sparse_sample.hpp), so the upsampled
 // map never exists. Both kernels sum in the host's list order: deterministic, no atomics.
 
+#define VEC 16  // load_vec (vector_io.cl) on the backward's 16 channels
+#include "vector_io.cl"
+
 // One work-item per (channel, ray): out[ray * ld + col + ch] = sum over the ray's entries of
 // weight * features[b, ch, pixel], b = ray / rays_per_image.
 __kernel void sparse_sample_forward(const int channels, const int pixels, const int rays_per_image,
@@ -18,18 +21,22 @@ __kernel void sparse_sample_forward(const int channels, const int pixels, const 
   out[o_off + ray * o_ld + ch] = acc;
 }
 
-// The transpose, as a gather per (channel, pixel, image): pixel q = b * pixels + p owns entries
-// [pixel_start[q], pixel_start[q + 1]) of (ray, weight) pairs in increasing ray order.
-// dfeatures[b, ch, p] = sum of weight * dout[ray * ld + ch]; every pixel is written.
+// The transpose, as a gather: pixel q = b * pixels + p owns entries [pixel_start[q],
+// pixel_start[q + 1]) of (ray, weight) pairs in increasing ray order, and dfeatures[b, ch, p] =
+// the sum of weight * dout[ray * ld + ch] over them; every pixel is written. Work-item
+// (p, v, b) sums channels [16 v, 16 v + 16) of pixel p as one vector, each entry's 16 values
+// one load: a work-item per (channel, pixel) paid PoCL's per-item cost 16 times as often,
+// most of the map's pixels being ones no ray reaches.
 __kernel void sparse_sample_backward(const int channels, const int pixels, __global const int* pixel_start,
                                      __global const int* entry_ray, __global const float* entry_weight,
                                      __global const float* dout, const int d_off, const int d_ld,
                                      __global float* dfeatures, const int df_off) {
-  const int ch = get_global_id(0), pixel = get_global_id(1), b = get_global_id(2);
-  if (ch >= channels || pixel >= pixels) return;
-  const int q = b * pixels + pixel;
-  float acc = 0.0f;
+  const int pixel = get_global_id(0), c0 = get_global_id(1) * 16, b = get_global_id(2);
+  if (pixel >= pixels || c0 >= channels) return;
+  const int q = b * pixels + pixel, lanes = min(16, channels - c0);
+  float16 acc = (float16)0.0f;
   for (int e = pixel_start[q]; e < pixel_start[q + 1]; ++e)
-    acc += entry_weight[e] * dout[d_off + entry_ray[e] * d_ld + ch];
-  dfeatures[df_off + (b * channels + ch) * pixels + pixel] = acc;
+    acc += entry_weight[e] * load_vec(dout + d_off + entry_ray[e] * d_ld + c0, lanes);
+  __global float* out = dfeatures + df_off + (b * channels + c0) * pixels + pixel;
+  for (int l = 0; l < lanes; ++l) out[l * pixels] = ((const float*)&acc)[l];
 }

@@ -149,8 +149,8 @@ void sparse_sample_backward(Context& ctx, const SparseSampleIndex& index, const 
   const std::int64_t ch = dfeatures.dim(1), pixels = index.height * index.width;
   check_columns("sparse_sample_backward", dout, index.batch * index.rays, col, ch);
   launch(ctx, ctx.kernel("sparse_sample.cl", "sparse_sample_backward"),
-         {static_cast<std::size_t>(ch), static_cast<std::size_t>(pixels), static_cast<std::size_t>(index.batch)},
-         {64, 1, 1},
+         {static_cast<std::size_t>(pixels), static_cast<std::size_t>((ch + 15) / 16), static_cast<std::size_t>(index.batch)},
+         {16, 1, 1},
          KernelArgs()
              .arg("channels", ch)
              .arg("pixels", pixels)
