@@ -48,6 +48,18 @@ Layout check(const char* op, const std::vector<Tensor>& parts, const Tensor& who
   return l;
 }
 
+void concat(Context& ctx, const char* op, const std::vector<Tensor>& parts, Tensor& out, int rank) {
+  const Layout l = check(op, parts, out, rank);
+  for (std::size_t i = 0; i < parts.size(); ++i)
+    copy_blocks(ctx, 1, l.rows, l.width[i], parts[i], 0, l.width[i], 0, out, l.start[i], l.total, 0);
+}
+
+void split(Context& ctx, const char* op, const Tensor& dout, std::vector<Tensor>& dparts, int rank) {
+  const Layout l = check(op, dparts, dout, rank);
+  for (std::size_t i = 0; i < dparts.size(); ++i)
+    copy_blocks(ctx, 1, l.rows, l.width[i], dout, l.start[i], l.total, 0, dparts[i], 0, l.width[i], 0);
+}
+
 }  // namespace
 
 void copy_blocks(Context& ctx, std::int64_t batch, std::int64_t rows, std::int64_t cols, const Tensor& src,
@@ -67,22 +79,6 @@ void copy_blocks(Context& ctx, std::int64_t batch, std::int64_t rows, std::int64
              .arg("dst_batch", dst_batch)
              .list());
 }
-
-namespace {
-
-void concat(Context& ctx, const char* op, const std::vector<Tensor>& parts, Tensor& out, int rank) {
-  const Layout l = check(op, parts, out, rank);
-  for (std::size_t i = 0; i < parts.size(); ++i)
-    copy_blocks(ctx, 1, l.rows, l.width[i], parts[i], 0, l.width[i], 0, out, l.start[i], l.total, 0);
-}
-
-void split(Context& ctx, const char* op, const Tensor& dout, std::vector<Tensor>& dparts, int rank) {
-  const Layout l = check(op, dparts, dout, rank);
-  for (std::size_t i = 0; i < dparts.size(); ++i)
-    copy_blocks(ctx, 1, l.rows, l.width[i], dout, l.start[i], l.total, 0, dparts[i], 0, l.width[i], 0);
-}
-
-}  // namespace
 
 void concat_columns_forward(Context& ctx, const std::vector<Tensor>& parts, Tensor& out) {
   concat(ctx, "concat_columns_forward", parts, out, 2);

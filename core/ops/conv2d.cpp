@@ -41,6 +41,9 @@ constexpr std::int64_t kWeightGradDepth = 256;
 constexpr std::int64_t kBatchedBlocks = 8;
 static_assert(kBatchedBlocks >= 2, "a batched image has at least one full block");
 
+// The blocks of at most kWeightGradDepth rows that `rows` rows make.
+std::int64_t weight_grad_blocks(std::int64_t rows) { return (rows + kWeightGradDepth - 1) / kWeightGradDepth; }
+
 // Every size of one convolution, checked.
 struct Geometry {
   std::int64_t n, cin, h, w, cout, kh, kw, oh, ow;
@@ -308,7 +311,7 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
     // tiles to share among the cores (conv1's blocks are 5 tiles wide). Fewer blocks are added
     // into dW one product at a time.
     const std::int64_t chunk = chunk_images(g, params);
-    const std::int64_t image_blocks = (g.p() + kWeightGradDepth - 1) / kWeightGradDepth;
+    const std::int64_t image_blocks = weight_grad_blocks(g.p());
     const std::int64_t last_block = g.p() % kWeightGradDepth;
     const bool across_images =
         image_blocks < kBatchedBlocks && last_block > 0 && last_block < kWeightGradDepth / 2 && chunk > 1;
@@ -316,13 +319,13 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
     const std::int64_t padded_k = row_panels.panels * row_panels.width;
     const Tensor col = Tensor::empty(ctx, {chunk * g.p() * padded_k});
     const Tensor dy_rows = across_images ? Tensor::empty(ctx, {g.cout, chunk * g.p()}) : Tensor();
-    const std::int64_t most_blocks = ((across_images ? chunk * g.p() : g.p()) + kWeightGradDepth - 1) / kWeightGradDepth;
+    const std::int64_t most_blocks = weight_grad_blocks(across_images ? chunk * g.p() : g.p());
     const std::int64_t block_floats = g.cout * g.k();
     const Tensor partial = most_blocks >= kBatchedBlocks ? Tensor::empty(ctx, {most_blocks * block_floats}) : Tensor();
     // dW (+)= the products over `rows` rows of a (dy, [Cout, rows]) and of the columns from
     // col_offset on; beta 0 starts dW.
     const auto add_products = [&](const MatrixRef& a, std::int64_t rows, std::int64_t col_offset, float beta) {
-      const std::int64_t blocks = (rows + kWeightGradDepth - 1) / kWeightGradDepth;
+      const std::int64_t blocks = weight_grad_blocks(rows);
       const std::int64_t full_blocks = rows / kWeightGradDepth;
       if (blocks < kBatchedBlocks) {
         for (std::int64_t p0 = 0; p0 < rows; p0 += kWeightGradDepth) {
