@@ -20,17 +20,20 @@
 //   winograd_weights_grad:     dU_e -> dW [Cout, Cin, 3, 3]
 // Work-items handle 16 neighbouring tiles (or input channels) as float16 lanes: PoCL does not
 // vectorise across work-items. Element e of V, M, dM and dU starts e * e_stride floats after
-// element 0; U is stored [Cout][16][Cin]. Every value is a fixed formula of its inputs and the
-// GEMM sums in a fixed order: no atomics, bitwise-reproducible results.
+// element 0; U is stored [Cout][16][u_row], rows of Cin floats padded to u_row. Every value is
+// a fixed formula of its inputs and the GEMM sums in a fixed order: no atomics,
+// bitwise-reproducible results.
 
 #define VEC 16  // load_vec and store_vec (vector_io.cl) on the float16 lanes
 #include "vector_io.cl"
+#include "winograd_tiles.h"
 
-// Work-item (b, co): U[co][e][16 b .. 16 b + 15], U stored [Cout][16][Cin] (the products read
-// U_e's rows 16 * Cin floats apart). Kernel (co, ci) is W[co][ci], or with `flip` W[ci][co]
+// Work-item (b, co): U[co][e][16 b .. 16 b + 15], U stored [Cout][16][u_row] (the products read
+// U_e's rows 16 * u_row floats apart; u_row, an odd number of cache lines, keeps a work-item's
+// 16 stores out of one cache set). Kernel (co, ci) is W[co][ci], or with `flip` W[ci][co]
 // turned by 180 degrees (W then has Cin rows of Cout kernels).
 __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __global const float* w,
-                               const int w_off, __global float* u, const int u_off) {
+                               const int w_off, __global float* u, const int u_off, const int u_row) {
   const int ci0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (ci0 >= Cin || co >= Cout) return;
@@ -49,35 +52,11 @@ __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __
     t[2][j] = 0.5f * (g0 - g1 + g2);
     t[3][j] = g2;
   }
-  __global float* out = u + u_off + co * 16 * Cin + ci0;
+  __global float* out = u + u_off + co * 16 * u_row + ci0;
   for (int i = 0; i < 4; ++i) {
     const float16 row[4] = {t[i][0], 0.5f * (t[i][0] + t[i][1] + t[i][2]), 0.5f * (t[i][0] - t[i][1] + t[i][2]),
                             t[i][2]};
-    for (int j = 0; j < 4; ++j) store_vec(row[j], out + (4 * i + j) * Cin, lanes);
-  }
-}
-
-// Lane l of d, d[4 * i + j][l] = element (i, j) of the 4x4 patch of `plane` (H x W) at rows
-// h0 .., columns w0 ..: zero outside the image, and everywhere unless `live`.
-void load_patch(float d[16][16], const int l, const bool live, __global const float* plane, const int H,
-                const int W, const int h0, const int w0) {
-  if (live && h0 >= 0 && h0 + 3 < H && w0 >= 0 && w0 + 3 < W) {  // inside the image: no tests
-    for (int i = 0; i < 4; ++i) {
-      const float4 row = vload4(0, plane + (h0 + i) * W + w0);
-      d[4 * i][l] = row.x;
-      d[4 * i + 1][l] = row.y;
-      d[4 * i + 2][l] = row.z;
-      d[4 * i + 3][l] = row.w;
-    }
-    return;
-  }
-  for (int i = 0; i < 4; ++i) {
-    const int h = h0 + i;
-    const bool row_inside = live && h >= 0 && h < H;
-    for (int j = 0; j < 4; ++j) {
-      const int w = w0 + j;
-      d[4 * i + j][l] = row_inside && w >= 0 && w < W ? plane[h * W + w] : 0.0f;
-    }
+    for (int j = 0; j < 4; ++j) store_vec(row[j], out + (4 * i + j) * u_row, lanes);
   }
 }
 
@@ -101,24 +80,6 @@ void transform_patches(float d[16][16], float16 v[16]) {
   }
 }
 
-// Tile t of a chunk of TH x TW tiles per image: image n, tile row ty, tile column tx.
-int3 tile_of(const int t, const int TH, const int TW) {
-  const int per_image = TH * TW;
-  return (int3)(t / per_image, t % per_image / TW, t % TW);
-}
-
-// The next tile after (n, ty, tx).
-int3 next_tile(int3 tile, const int TH, const int TW) {
-  if (++tile.z == TW) {
-    tile.z = 0;
-    if (++tile.y == TH) {
-      tile.y = 0;
-      ++tile.x;
-    }
-  }
-  return tile;
-}
-
 // Work-item (b, c): tiles t = 16 b .. 16 b + 15 of the chunk, t = (n * TH + ty) * TW + tx for
 // tile (ty, tx) of image n, which reads input rows 2 ty - pad .. + 3 and columns 2 tx - pad ..
 // + 3 of channel c (zero outside the image). Lane l of element e goes to
@@ -135,7 +96,7 @@ __kernel void winograd_input(const int C, const int H, const int W, const int pa
   int3 tile = tile_of(t0, TH, TW);
   for (int l = 0; l < 16; ++l) {
     __global const float* plane = x + x_off + (tile.x * C + c) * H * W;
-    load_patch(d, l, t0 + l < T, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
+    load_patch(d[0], 4, l, t0 + l < T, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
     tile = next_tile(tile, TH, TW);
   }
   float16 v[16];
@@ -205,7 +166,7 @@ __kernel void winograd_input_by_channel(const int C, const int H, const int W, c
   float d[16][16];
   for (int l = 0; l < 16; ++l) {
     __global const float* plane = x + x_off + (tile.x * C + c0 + l) * H * W;
-    load_patch(d, l, c0 + l < C, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
+    load_patch(d[0], 4, l, c0 + l < C, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
   }
   float16 v[16];
   transform_patches(d, v);

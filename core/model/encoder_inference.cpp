@@ -34,9 +34,6 @@ EncoderInference::EncoderInference(Context& ctx, ModelWeights& weights) : ctx_(c
     f.bias = Tensor::from_host(ctx, {static_cast<std::int64_t>(channels)}, bias);
     f.params.stride = layer.conv.stride;
     f.params.padding = layer.conv.padding();
-    const Shape& ws = w.shape();
-    if (ws[2] == ws[3] && winograd_applies(ctx.profile(), WinogradPass::Forward, ws[1], ws[2], f.params))
-      f.winograd = winograd_weights(ctx, f.weight);
     convs_.emplace(layer.conv.name, std::move(f));
     return bias;
   };
@@ -55,10 +52,17 @@ const EncoderInference::FoldedConv& EncoderInference::conv(const std::string& na
 
 void EncoderInference::run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias, Tensor& y,
                                 const Conv2dEpilogue& epilogue) {
-  if (f.winograd.u.empty())
+  const Shape& ws = f.weight.shape();
+  const int tile = ws[2] == ws[3] ? winograd_tile(ctx_.profile(), ws[1], ws[2], x.shape(), f.params,
+                                                  WinogradKernels::TransformedOnce)
+                                  : 0;
+  if (tile == 0) {
     conv2d_forward(ctx_, x, f.weight, bias, f.params, y, epilogue);
-  else
-    winograd_forward(ctx_, x, f.winograd, bias, f.params, y, epilogue);
+    return;
+  }
+  WinogradWeights& u = f.winograd[tile == 4 ? 1 : 0];
+  if (u.u.empty()) u = winograd_weights(ctx_, f.weight, false, tile);
+  winograd_forward(ctx_, x, u, bias, f.params, y, epilogue);
 }
 
 Tensor EncoderInference::run_conv(const FoldedConv& f, const Tensor& x, const Tensor* bias,

@@ -15,6 +15,7 @@
 // needs the batch statistics and the intermediate maps.
 #pragma once
 
+#include <array>
 #include <map>
 #include <string>
 
@@ -36,12 +37,12 @@ class EncoderInference {
   void run(const Tensor& image, Tensor& z, Tensor& local);
 
  private:
-  // A conv with its batch norm folded in, and its Winograd transform where it runs that way
-  // (winograd.u empty otherwise).
+  // A conv with its batch norm folded in, and its Winograd transforms for 2x2 and 4x4 tiles,
+  // each made at the first run that takes it (empty until then).
   struct FoldedConv {
     Tensor weight, bias;
     Conv2dParams params;
-    WinogradWeights winograd;
+    mutable std::array<WinogradWeights, 2> winograd;
   };
 
   const FoldedConv& conv(const std::string& name) const;  // by the conv's layer name

@@ -40,6 +40,7 @@ std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
                                           conv(3, 2),
                                           conv(1, 2),
                                           {"conv2d_winograd.cl", ""},
+                                          {"conv2d_winograd4.cl", ""},
                                           {"batchnorm.cl", norm_options(p)},
                                           {"pointwise.cl", ""},
                                           {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"},

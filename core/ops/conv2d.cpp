@@ -126,8 +126,10 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   check_shape(op, "y", y.shape(), g.y_shape());
   const Tensor* residual = epilogue.residual;
   if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
-  if (g.kh == g.kw && winograd_pays_per_call(ctx.profile(), g.cin, g.kh, x.shape(), params)) {
-    winograd_forward(ctx, x, winograd_weights(ctx, weight), bias, params, y, epilogue);
+  if (const int tile = g.kh == g.kw ? winograd_tile(ctx.profile(), g.cin, g.kh, x.shape(), params,
+                                                    WinogradKernels::TransformedPerCall)
+                                    : 0) {
+    winograd_forward(ctx, x, winograd_weights(ctx, weight, false, tile), bias, params, y, epilogue);
     return;
   }
   const bool residual_is_y = residual && residual->buffer().mem() == y.buffer().mem() &&
@@ -196,8 +198,9 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     // forward would run by Winograd, the flip is part of the kernels' transform.
     Conv2dParams as_forward = params;
     as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
-    if (winograd_pays_per_call(ctx.profile(), g.cout, g.kh, dy.shape(), as_forward)) {
-      winograd_forward(ctx, dy, winograd_weights(ctx, weight, true), nullptr, as_forward, dx);
+    if (const int tile =
+            winograd_tile(ctx.profile(), g.cout, g.kh, dy.shape(), as_forward, WinogradKernels::TransformedPerCall)) {
+      winograd_forward(ctx, dy, winograd_weights(ctx, weight, true, tile), nullptr, as_forward, dx);
       return dx;
     }
     Tensor flipped = Tensor::empty(ctx, {g.cin, g.cout, g.kh, g.kw});

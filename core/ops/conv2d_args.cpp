@@ -44,7 +44,7 @@ std::vector<KernelArg> Conv2dBiasGradArgs::list() const {
 }
 
 std::vector<KernelArg> WinogradWeightsArgs::list() const {
-  return KernelArgs().arg(cout).arg(cin).arg(flip).arg(weight).arg(u).list();
+  return KernelArgs().arg(cout).arg(cin).arg(flip).arg(weight).arg(u).arg(u_row).list();
 }
 
 std::vector<KernelArg> WinogradInputArgs::list() const {

@@ -95,6 +95,7 @@ struct WinogradWeightsArgs {
   std::int64_t cout = 0, cin = 0, flip = 0;
   Operand<float> weight;
   Operand<float> u;
+  std::int64_t u_row = 0;  // floats from one element's row of U to the next's (>= cin)
 
   std::vector<KernelArg> list() const;
 };

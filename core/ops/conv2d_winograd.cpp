@@ -18,8 +18,20 @@ using detail::check_nchw;
 using detail::check_shape;
 
 constexpr const char* kSource = "conv2d_winograd.cl";
-constexpr std::int64_t kElements = 16;  // of a 4x4 transformed tile
+constexpr std::int64_t kElements = 16;  // of F(2x2, 3x3)'s 4x4 transformed tile (the weight gradient's)
 constexpr std::int64_t kLanes = 16;     // tiles (or input channels) per work-item: float16
+
+// The kernels of a forward by F(tile x tile, 3x3): its (tile + 2)^2 elements per transformed tile.
+struct ForwardKernels {
+  std::int64_t elements;
+  const char *source, *weights, *input, *output;
+};
+
+ForwardKernels forward_kernels(int tile) {
+  if (tile == 4) return {36, "conv2d_winograd4.cl", "winograd4_weights", "winograd4_input", "winograd4_output"};
+  if (tile == 2) return {kElements, kSource, "winograd_weights", "winograd_input", "winograd_output"};
+  throw Error("winograd: the tile must be 2 or 4 output pixels wide, got " + std::to_string(tile));
+}
 
 // The distance between two elements' planes: at least `floats`, an odd number of 64-byte lines.
 // A work-item reads or writes all 16 planes; a distance that is a multiple of 4 KiB put the 16
@@ -32,8 +44,8 @@ std::int64_t element_stride(std::int64_t floats) {
 
 std::int64_t round_up(std::int64_t v, std::int64_t to) { return (v + to - 1) / to * to; }
 
-// 2x2 tiles along an output dimension of `size` pixels (the last one partly outside).
-std::int64_t tiles_along(std::int64_t size) { return (size + 1) / 2; }
+// Tiles of `tile` pixels along an output dimension of `size` pixels (the last one partly outside).
+std::int64_t tiles_along(std::int64_t size, int tile) { return (size + tile - 1) / tile; }
 
 // The sizes of a 3x3 stride-1 convolution of x at `params` and its tiles per image.
 struct TileGrid {
@@ -44,7 +56,7 @@ struct TileGrid {
 
 // Throws Error (naming `op`) for an x that is not NCHW, a stride other than 1, a negative
 // padding or an input the kernel does not fit.
-TileGrid tile_grid(const char* op, const Shape& x, const Conv2dParams& params) {
+TileGrid tile_grid(const char* op, const Shape& x, const Conv2dParams& params, int tile) {
   check_nchw(op, "input", x);
   if (params.stride != 1) throw Error(std::string(op) + ": stride must be 1, got " + std::to_string(params.stride));
   if (params.padding < 0) throw Error(std::string(op) + ": padding must be >= 0, got " + std::to_string(params.padding));
@@ -58,8 +70,8 @@ TileGrid tile_grid(const char* op, const Shape& x, const Conv2dParams& params) {
   if (g.oh < 1 || g.ow < 1)
     throw Error(std::string(op) + ": a 3x3 kernel does not fit input " + std::to_string(g.h) + "x" +
                 std::to_string(g.w) + " with padding " + std::to_string(params.padding));
-  g.tiles.tile_rows = tiles_along(g.oh);
-  g.tiles.tile_cols = tiles_along(g.ow);
+  g.tiles.tile_rows = tiles_along(g.oh, tile);
+  g.tiles.tile_cols = tiles_along(g.ow, tile);
   g.per_image = g.tiles.tile_rows * g.tiles.tile_cols;
   return g;
 }
@@ -73,15 +85,24 @@ bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int6
   return kernel_size == 3 && params.stride == 1 && min_channels > 0 && cin >= min_channels;
 }
 
-bool winograd_pays_per_call(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
-                            const Shape& x_shape, const Conv2dParams& params) {
-  if (!winograd_applies(profile, WinogradPass::Forward, cin, kernel_size, params) || x_shape.size() != 4) return false;
+int winograd_tile(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size, const Shape& x_shape,
+                  const Conv2dParams& params, WinogradKernels kernels) {
+  if (kernel_size != 3 || params.stride != 1 || x_shape.size() != 4) return 0;
   const std::int64_t oh = conv2d_output_size(x_shape[2], 3, 1, params.padding),
                      ow = conv2d_output_size(x_shape[3], 3, 1, params.padding);
-  return x_shape[0] * tiles_along(oh) * tiles_along(ow) >= profile.conv_winograd_min_tiles;
+  const auto tiles = [&](int tile) { return x_shape[0] * tiles_along(oh, tile) * tiles_along(ow, tile); };
+  const bool per_call = kernels == WinogradKernels::TransformedPerCall;
+  if (profile.conv_winograd4_min_channels > 0 && cin >= profile.conv_winograd4_min_channels &&
+      tiles(4) >= (per_call ? profile.conv_winograd4_min_tiles_per_call : profile.conv_winograd4_min_tiles))
+    return 4;
+  if (winograd_applies(profile, WinogradPass::Forward, cin, kernel_size, params) &&
+      (!per_call || tiles(2) >= profile.conv_winograd_min_tiles))
+    return 2;
+  return 0;
 }
 
-WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) {
+WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip, int tile) {
+  const ForwardKernels kernels = forward_kernels(tile);
   check_nchw("winograd_weights", "weight", weight.shape());
   const Shape& w = weight.shape();
   if (w[2] != 3 || w[3] != 3)
@@ -89,23 +110,27 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip) 
   WinogradWeights out;
   out.cout = flip ? w[1] : w[0];
   out.cin = flip ? w[0] : w[1];
-  out.u = Tensor::empty(ctx, {out.cout, kElements, out.cin});
+  out.tile = tile;
+  out.u = Tensor::empty(ctx, {out.cout, kernels.elements, element_stride(out.cin)});
   WinogradWeightsArgs args;
   args.cout = out.cout;
   args.cin = out.cin;
   args.flip = flip ? 1 : 0;
   args.weight = operand(weight);
   args.u = operand(out.u);
-  launch(ctx, ctx.kernel(kSource, "winograd_weights"), {to_size((out.cin + kLanes - 1) / kLanes), to_size(out.cout)},
-         {1, 8}, args.list());
+  args.u_row = out.u.shape()[2];
+  launch(ctx, ctx.kernel(kernels.source, kernels.weights),
+         {to_size((out.cin + kLanes - 1) / kLanes), to_size(out.cout)}, {1, 8}, args.list());
   return out;
 }
 
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
                       const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue) {
   constexpr const char* op = "winograd_forward";
-  check_shape(op, "transformed weight", u.u.shape(), {u.cout, kElements, u.cin});
-  const TileGrid g = tile_grid(op, x.shape(), params);
+  const ForwardKernels kernels = forward_kernels(u.tile);
+  const std::int64_t elements = kernels.elements;
+  check_shape(op, "transformed weight", u.u.shape(), {u.cout, elements, element_stride(u.cin)});
+  const TileGrid g = tile_grid(op, x.shape(), params, u.tile);
   if (g.cin != u.cin)
     throw Error(std::string(op) + ": input " + shape_string(x.shape()) + " has " + std::to_string(g.cin) +
                 " channels but the weight expects " + std::to_string(u.cin));
@@ -117,15 +142,15 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
 
   WinogradTiles tiles = g.tiles;
   // Images per chunk: V within the workspace limit, at least one image.
-  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (kElements * u.cin * per_image), 1, n);
+  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (elements * u.cin * per_image), 1, n);
   const auto v_stride_for = [&](std::int64_t count) {
     return element_stride(gemm_panel_layout(u.cin, count * per_image).floats());
   };
   const auto ldm_for = [&](std::int64_t count) { return round_up(count * per_image, kLanes); };
-  const Tensor v = Tensor::empty(ctx, {kElements * v_stride_for(chunk)});
-  const Tensor m = Tensor::empty(ctx, {kElements * element_stride(u.cout * ldm_for(chunk))});
+  const Tensor v = Tensor::empty(ctx, {elements * v_stride_for(chunk)});
+  const Tensor m = Tensor::empty(ctx, {elements * element_stride(u.cout * ldm_for(chunk))});
 
-  cl_kernel input = ctx.kernel(kSource, "winograd_input"), output = ctx.kernel(kSource, "winograd_output");
+  cl_kernel input = ctx.kernel(kernels.source, kernels.input), output = ctx.kernel(kernels.source, kernels.output);
   WinogradInputArgs in;
   in.channels = u.cin;
   in.height = h;
@@ -139,7 +164,7 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
   out.m = operand(m);
   out.bias = operand(bias);
   out.relu = epilogue.relu ? 1 : 0;
-  GemmShape s;  // M_e [Cout, T] = U_e [Cout, Cin] x V_e [Cin, T], e = 0 .. 15
+  GemmShape s;  // M_e [Cout, T] = U_e [Cout, Cin] x V_e [Cin, T], e = 0 .. elements - 1
   s.m = u.cout;
   s.k = u.cin;
   for (std::int64_t first = 0; first < n; first += chunk) {
@@ -154,8 +179,9 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
     out.ldm = ldm_for(count);
     out.e_stride = element_stride(u.cout * out.ldm);
     s.n = tiles.tiles;
-    gemm_strided_batched_panels(ctx, s, {&u.u.buffer(), 0, kElements * u.cin}, u.cin, v.buffer(), 0, in.e_stride,
-                                {&m.buffer(), 0, out.ldm}, out.e_stride, kElements);
+    const std::int64_t u_row = u.u.shape()[2];
+    gemm_strided_batched_panels(ctx, s, {&u.u.buffer(), 0, elements * u_row}, u_row, v.buffer(), 0, in.e_stride,
+                                {&m.buffer(), 0, out.ldm}, out.e_stride, elements);
     const std::int64_t y_offset = first * u.cout * oh * ow;
     out.residual = epilogue.residual ? operand(*epilogue.residual, y_offset) : Operand<float>{};
     out.y = operand(y, y_offset);
@@ -167,7 +193,7 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
                                Tensor& dweight) {
   constexpr const char* op = "winograd_backward_weights";
   check_nchw(op, "weight gradient", dweight.shape());
-  const TileGrid g = tile_grid(op, x.shape(), params);
+  const TileGrid g = tile_grid(op, x.shape(), params, 2);
   const std::int64_t n = g.n, cin = g.cin, h = g.h, w = g.w, oh = g.oh, ow = g.ow, per_image = g.per_image;
   const std::int64_t cout = dweight.shape()[0];
   check_shape(op, "weight gradient", dweight.shape(), {cout, cin, 3, 3});

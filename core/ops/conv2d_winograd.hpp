@@ -2,12 +2,14 @@
 // cut into 4x4 patches a 2x2 tile of output apart, each patch and each kernel transformed, 16
 // GEMMs of depth Cin over the tiles (2.25x fewer multiply-adds than im2col's one of depth
 // 9 Cin), and each 4x4 product transformed back into its 2x2 output pixels; the weight
-// gradient by the same transforms. conv2d_forward, conv2d_backward_data and
-// conv2d_backward_weights take this path on their own where winograd_applies; inference,
-// whose weights do not change, transforms them once (WinogradWeights) and calls
-// winograd_forward itself. The results differ from the direct convolution's by rounding only
-// (the transforms add and halve; about 1e-6 relative at the network's sizes), and are bitwise
-// reproducible.
+// gradient by the same transforms. The forward also by F(4x4, 3x3)
+// (kernels/conv2d_winograd4.cl): 6x6 patches 4 pixels apart, 36 GEMMs, 4x fewer multiply-adds.
+// conv2d_forward, conv2d_backward_data and conv2d_backward_weights take these paths on their
+// own where winograd_tile (winograd_applies for the weight gradient) says; inference, whose
+// weights do not change, transforms them once (WinogradWeights) and calls winograd_forward
+// itself. The results differ from the direct convolution's by rounding only (about 1e-6
+// relative at the network's sizes with 2x2 tiles, 1e-5 with 4x4, whose transforms' entries
+// run from 1/24 to 8), and are bitwise reproducible.
 #pragma once
 
 #include <cstdint>
@@ -28,24 +30,37 @@ enum class WinogradPass { Forward, WeightGradient };
 bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
                       const Conv2dParams& params);
 
-// Whether a forward (or a stride-1 data gradient run as one) of x_shape's images at `params`
-// takes this path when it transforms its kernels in the call: winograd_applies for
-// WinogradPass::Forward, and at least profile.conv_winograd_min_tiles output tiles.
-bool winograd_pays_per_call(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size,
-                            const Shape& x_shape, const Conv2dParams& params);
+// Whether a forward's kernels are transformed once for many calls (inference: the weights do
+// not change) or in each call (training), which then pays for the transform itself.
+enum class WinogradKernels { TransformedOnce, TransformedPerCall };
 
-// The 16 transformed kernels of a [Cout, Cin, 3, 3] weight, stored [Cout][16][Cin].
+// The tile (output pixels a side) of a forward, or of a stride-1 data gradient run as one, of
+// x_shape's images with Cin input channels at `params` on a device of `profile`, 0 for the
+// column path (conv2d.hpp). 4, F(4x4, 3x3) (kernels/conv2d_winograd4.cl), from
+// profile.conv_winograd4_min_channels input channels and conv_winograd4_min_tiles 4x4 output
+// tiles on (N ceil(OH / 4) ceil(OW / 4); conv_winograd4_min_tiles_per_call for kernels
+// transformed in the call); else 2, F(2x2, 3x3), where winograd_applies for
+// WinogradPass::Forward (and from profile.conv_winograd_min_tiles 2x2 tiles on for kernels
+// transformed in the call). Only 3x3 stride-1 convolutions have a tile.
+int winograd_tile(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size, const Shape& x_shape,
+                  const Conv2dParams& params, WinogradKernels kernels);
+
+// The transformed kernels of a [Cout, Cin, 3, 3] weight for F(tile x tile, 3x3), stored
+// [Cout][(tile + 2)^2][Cin].
 struct WinogradWeights {
   Tensor u;
   std::int64_t cout = 0, cin = 0;
+  int tile = 2;
 };
 
-// U of `weight` [Cout, Cin, 3, 3]; with `flip`, U of the weight's data-gradient form, each
-// kernel turned by 180 degrees and Cin and Cout swapped (the result has Cout = weight's Cin).
-// Throws Error when weight is not 3x3.
-WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip = false);
+// U of `weight` [Cout, Cin, 3, 3] for output tiles of `tile` (2 or 4) pixels a side; with
+// `flip`, U of the weight's data-gradient form, each kernel turned by 180 degrees and Cin and
+// Cout swapped (the result has Cout = weight's Cin). Throws Error when weight is not 3x3 or the
+// tile is neither 2 nor 4.
+WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip = false, int tile = 2);
 
-// y = conv(x, W) + bias, then the epilogue (conv2d.hpp), for the W that `u` came from; bias may
+// y = conv(x, W) + bias, then the epilogue (conv2d.hpp), for the W that `u` came from, by
+// F(u.tile x u.tile, 3x3); bias may
 // be null. x is [N, u.cin, H, W]; y [N, u.cout, OH, OW] with OH = H + 2 * padding - 2. Throws
 // Error on mismatched shapes or a stride other than 1, before anything is enqueued.
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,

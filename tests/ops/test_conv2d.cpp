@@ -25,9 +25,9 @@ struct ConvCase {
   Conv2dDims d;
   bool bias;
   std::int64_t workspace = Conv2dParams{}.max_workspace_floats;  // smaller: several im2col chunks
-  // Run with the Winograd path on from one input channel (3x3 stride-1 forwards and data
-  // gradients take it); otherwise with the device's own profile.
-  bool winograd = false;
+  // 2 or 4: run with the Winograd path of that tile on from one input channel (3x3 stride-1
+  // forwards and data gradients take it); 0: with the device's own profile.
+  int winograd = 0;
 };
 
 Shape x_shape(const Conv2dDims& d) { return {d.n, d.cin, d.h, d.w}; }
@@ -66,19 +66,29 @@ struct ConvData {
         tdy(Tensor::from_host(ctx, y_shape(d), dy)) {}
 };
 
-// The profile with the Winograd path on from `min_channels` input channels (0: off), every pass,
-// whatever the number of tiles.
+// The profile with the F(2x2, 3x3) Winograd path on from `min_channels` input channels (0:
+// off), every pass, whatever the number of tiles, and F(4x4, 3x3) off.
 DeviceProfile with_winograd_from(const DeviceProfile& profile, int min_channels) {
   DeviceProfile p = profile;
   p.conv_winograd_min_channels = p.conv_winograd_weight_grad_min_channels = min_channels;
   p.conv_winograd_min_tiles = 0;
+  p.conv_winograd4_min_channels = 0;
+  return p;
+}
+
+// The same with the forward (and stride-1 data gradient) by F(4x4, 3x3) from `min_channels` on.
+DeviceProfile with_winograd4_from(const DeviceProfile& profile, int min_channels) {
+  DeviceProfile p = with_winograd_from(profile, min_channels);
+  p.conv_winograd4_min_channels = min_channels;
+  p.conv_winograd4_min_tiles = p.conv_winograd4_min_tiles_per_call = 0;
   return p;
 }
 
 class Conv2dTest : public ::testing::TestWithParam<ConvCase> {
  protected:
   void SetUp() override {
-    if (GetParam().winograd) testing::device().set_profile(with_winograd_from(saved_, 1));
+    if (GetParam().winograd == 2) testing::device().set_profile(with_winograd_from(saved_, 1));
+    if (GetParam().winograd == 4) testing::device().set_profile(with_winograd4_from(saved_, 1));
   }
   void TearDown() override { testing::device().set_profile(saved_); }
 
@@ -209,7 +219,7 @@ std::string case_name(const ::testing::TestParamInfo<ConvCase>& param_info) {
          std::to_string(d.n) + "c" + std::to_string(d.cin) + "_" + std::to_string(d.h) + "x" + std::to_string(d.w) +
          "_o" + std::to_string(d.cout) + (c.bias ? "_bias" : "") +
          (c.workspace < Conv2dParams{}.max_workspace_floats ? "_ws" + std::to_string(c.workspace) : "") +
-         (c.winograd ? "_winograd" : "");
+         (c.winograd ? "_winograd" + std::to_string(c.winograd) : "");
 }
 
 // Every kernel/stride/padding of ResNet-18 (7x7/2 p3, 3x3/1 p1, 3x3/2 p1, 1x1/2, 1x1/1), with
@@ -255,20 +265,24 @@ INSTANTIATE_TEST_SUITE_P(StrideOnePaddings, Conv2dTest,
                                            ConvCase{{1, 3, 6, 6, 4, 3, 3, 1, 3}, false}),
                          case_name);
 
-// The Winograd path (3x3, stride 1): output sizes odd and even (tiles past the output's edge),
-// paddings 0, 1 and 2 (the data gradient's 2, 1 and 0), channel counts past a multiple of the
-// 16 lanes, a chunk of 16 tiles or fewer (GEMM panels 16 wide) and of several images, chunks of
-// 2 + 1 images (of one image each in the weight gradient), and layer4 at batch 1 and layer3 at
+// The Winograd paths (3x3, stride 1), with tiles of 2x2 and of 4x4 pixels: output sizes that
+// are and are not tile multiples (tiles past the output's edge), paddings 0, 1 and 2 (the data
+// gradient's 2, 1 and 0), channel counts past a multiple of the 16 lanes, a chunk of 16 tiles or
+// fewer (GEMM panels 16 wide) and of several images, chunks of 2 + 1 images (of one image each
+// in the weight gradient and in F(4x4)'s data gradient), and layer4 at batch 1 and layer3 at
 // batch 2 at the network's sizes.
-INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest,
-                         ::testing::Values(ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true, kDefaultWorkspace, true},
-                                           ConvCase{{2, 5, 9, 11, 6, 3, 3, 1, 0}, false, kDefaultWorkspace, true},
-                                           ConvCase{{3, 17, 6, 5, 19, 3, 3, 1, 2}, true, kDefaultWorkspace, true},
-                                           ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false, kDefaultWorkspace, true},
-                                           ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, false, 16 * 7 * 49 * 2, true},
-                                           ConvCase{{1, 512, 7, 7, 512, 3, 3, 1, 1}, true, kDefaultWorkspace, true},
-                                           ConvCase{{2, 256, 14, 14, 256, 3, 3, 1, 1}, false, kDefaultWorkspace, true}),
-                         case_name);
+std::vector<ConvCase> winograd_cases(int tile) {
+  const std::int64_t elements = (tile + 2) * (tile + 2), tiles_per_image = (13 + tile - 1) / tile * ((13 + tile - 1) / tile);
+  return {ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, true, kDefaultWorkspace, tile},
+          ConvCase{{2, 5, 9, 11, 6, 3, 3, 1, 0}, false, kDefaultWorkspace, tile},
+          ConvCase{{3, 17, 6, 5, 19, 3, 3, 1, 2}, true, kDefaultWorkspace, tile},
+          ConvCase{{1, 33, 7, 7, 7, 3, 3, 1, 1}, false, kDefaultWorkspace, tile},
+          ConvCase{{3, 7, 13, 13, 33, 3, 3, 1, 1}, false, elements * 7 * tiles_per_image * 2, tile},
+          ConvCase{{1, 512, 7, 7, 512, 3, 3, 1, 1}, true, kDefaultWorkspace, tile},
+          ConvCase{{2, 256, 14, 14, 256, 3, 3, 1, 1}, false, kDefaultWorkspace, tile}};
+}
+INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest, ::testing::ValuesIn(winograd_cases(2)), case_name);
+INSTANTIATE_TEST_SUITE_P(Winograd4, Conv2dTest, ::testing::ValuesIn(winograd_cases(4)), case_name);
 
 // The Winograd path runs where the profile asks for it, and differs from the column path's
 // result by rounding only: layer3's shape at batch 1, the forward with bias, ReLU and a
@@ -289,12 +303,33 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 3, strided));
     EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 5, p));
   }
-  // 49 tiles of 2x2 pixels cover the 14x14 output.
+  // 49 tiles of 2x2 pixels cover the 14x14 output, 16 tiles of 4x4.
+  const auto tile = [&](const DeviceProfile& profile, WinogradKernels kernels, const Conv2dParams& params) {
+    return winograd_tile(profile, 256, 3, data.tx.shape(), params, kernels);
+  };
+  constexpr WinogradKernels once = WinogradKernels::TransformedOnce, per_call = WinogradKernels::TransformedPerCall;
   DeviceProfile tiles_49 = with_winograd_from(saved, 1), tiles_50 = tiles_49;
   tiles_49.conv_winograd_min_tiles = 49;
   tiles_50.conv_winograd_min_tiles = 50;
-  EXPECT_TRUE(winograd_pays_per_call(tiles_49, 256, 3, data.tx.shape(), p));
-  EXPECT_FALSE(winograd_pays_per_call(tiles_50, 256, 3, data.tx.shape(), p));
+  EXPECT_EQ(tile(tiles_49, per_call, p), 2);
+  EXPECT_EQ(tile(tiles_50, per_call, p), 0);
+  EXPECT_EQ(tile(tiles_50, once, p), 2);
+  DeviceProfile tiles4_16 = with_winograd4_from(saved, 256);
+  tiles4_16.conv_winograd4_min_tiles = 16;
+  tiles4_16.conv_winograd4_min_tiles_per_call = 17;
+  EXPECT_EQ(tile(tiles4_16, once, p), 4);
+  EXPECT_EQ(tile(tiles4_16, per_call, p), 2);
+  DeviceProfile tiles4_17 = tiles4_16;
+  tiles4_17.conv_winograd4_min_tiles = 17;
+  EXPECT_EQ(tile(tiles4_17, once, p), 2);
+  EXPECT_EQ(tile(with_winograd4_from(saved, 257), once, p), 0);
+  DeviceProfile channels4_257 = with_winograd4_from(saved, 1);
+  channels4_257.conv_winograd4_min_channels = 257;
+  EXPECT_EQ(tile(channels4_257, per_call, p), 2);
+  Conv2dParams strided = p;
+  strided.stride = 2;
+  EXPECT_EQ(tile(with_winograd4_from(saved, 1), once, strided), 0);
+  EXPECT_EQ(winograd_tile(with_winograd4_from(saved, 1), 256, 5, data.tx.shape(), p, once), 0);
   DeviceProfile forward_only = with_winograd_from(saved, 1);
   forward_only.conv_winograd_weight_grad_min_channels = 0;
   EXPECT_TRUE(winograd_applies(forward_only, WinogradPass::Forward, 256, 3, p));
@@ -305,6 +340,8 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     return conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx);
   };
   const std::vector<float> columns = run(0), winograd = run(1);
+  ctx.set_profile(with_winograd4_from(saved, 1));
+  const std::vector<float> winograd4 = conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx);
   ctx.set_profile(tiles_50);  // too few tiles for the transform in the call: the column path
   EXPECT_EQ(conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx), columns);
   const auto run_weight_grad = [&](int min_channels) {
@@ -314,6 +351,7 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   const std::vector<float> dw_columns = run_weight_grad(0), dw_winograd = run_weight_grad(1);
   ctx.set_profile(saved);
   EXPECT_NE(columns, winograd) << "the two paths gave bitwise the same result: one of them did not run";
+  EXPECT_NE(winograd4, winograd) << "the two tiles gave bitwise the same result: one of them did not run";
   EXPECT_NE(dw_columns, dw_winograd) << "the weight gradient's two paths gave bitwise the same result";
   const std::vector<double> dw_want = reference::conv2d_backward_weights(d, data.x, data.dy);
   EXPECT_TRUE(testing::all_close(dw_winograd, dw_want, atol_for(d.oh() * d.ow()), kRtol));
@@ -321,28 +359,34 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   std::vector<double> want = reference::conv2d_forward(d, data.x, data.w, &data.b);
   for (std::size_t i = 0; i < want.size(); ++i) want[i] = std::max(0.0, want[i] + data.dy[i]);
   EXPECT_TRUE(testing::all_close(winograd, want, atol_for(d.cin * 9), kRtol));
+  EXPECT_TRUE(testing::all_close(winograd4, want, atol_for(d.cin * 9), kRtol));
   EXPECT_TRUE(testing::all_close(columns, want, atol_for(d.cin * 9), kRtol));
 
   // Transformed once, the kernels give the same result as the transform conv2d_forward makes.
   ctx.set_profile(with_winograd_from(saved, 1));
   Tensor y = Tensor::empty(ctx, data.tdy.shape());
   winograd_forward(ctx, data.tx, winograd_weights(ctx, data.tw), &data.tb, p, y, {&data.tdy, true});
-  ctx.set_profile(saved);
   EXPECT_EQ(y.to_host(ctx), winograd);
+  winograd_forward(ctx, data.tx, winograd_weights(ctx, data.tw, false, 4), &data.tb, p, y, {&data.tdy, true});
+  ctx.set_profile(saved);
+  EXPECT_EQ(y.to_host(ctx), winograd4);
 }
 
 TEST(Conv2dWinograd, RejectsInvalidArgumentsBeforeEnqueueing) {
   Context& ctx = testing::device();
   const Tensor x = Tensor::zeros(ctx, {2, 3, 8, 8});
   const WinogradWeights u = winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}));
-  EXPECT_EQ(u.u.shape(), (Shape{4, 16, 3}));
-  EXPECT_EQ(winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}), true).u.shape(), (Shape{3, 16, 4}));
+  // Each element's row of U is padded to 16 floats (an odd number of cache lines).
+  EXPECT_EQ(u.u.shape(), (Shape{4, 16, 16}));
+  EXPECT_EQ(winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}), true).u.shape(), (Shape{3, 16, 16}));
+  EXPECT_EQ(winograd_weights(ctx, Tensor::zeros(ctx, {4, 33, 3, 3}), false, 4).u.shape(), (Shape{4, 36, 48}));
   Conv2dParams p;
   p.padding = 1;
   Tensor y = Tensor::zeros(ctx, {2, 4, 8, 8});
   const auto rejects = [](const std::function<void()>& f) { EXPECT_THROW(f(), Error); };
   rejects([&] { winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 5, 5})); });
   rejects([&] { winograd_weights(ctx, Tensor::zeros(ctx, {4, 27})); });
+  rejects([&] { winograd_weights(ctx, Tensor::zeros(ctx, {4, 3, 3, 3}), false, 3); });
   rejects([&] { winograd_forward(ctx, Tensor::zeros(ctx, {2, 5, 8, 8}), u, nullptr, p, y); });
   Tensor wrong_y = Tensor::zeros(ctx, {2, 4, 8, 7});
   rejects([&] { winograd_forward(ctx, x, u, nullptr, p, wrong_y); });

@@ -1,0 +1,41 @@
+// A chunk's Winograd tiles and their input patches, shared by conv2d_winograd.cl and
+// conv2d_winograd4.cl (included, not built on its own): tile t = (n * TH + ty) * TW + tx is tile
+// (ty, tx) of image n, TH x TW tiles per image.
+
+// Tile t of a chunk of TH x TW tiles per image: image n, tile row ty, tile column tx.
+int3 tile_of(const int t, const int TH, const int TW) {
+  const int per_image = TH * TW;
+  return (int3)(t / per_image, t % per_image / TW, t % TW);
+}
+
+// The next tile after (n, ty, tx).
+int3 next_tile(int3 tile, const int TH, const int TW) {
+  if (++tile.z == TW) {
+    tile.z = 0;
+    if (++tile.y == TH) {
+      tile.y = 0;
+      ++tile.x;
+    }
+  }
+  return tile;
+}
+
+// Lane l of the size x size patch of `plane` (H x W) at rows h0 .., columns w0 ..: element (i,
+// j) goes to d[(size * i + j) * 16 + l] (d holds size * size rows of 16 lanes); zero outside
+// the image, and everywhere unless `live`.
+void load_patch(float* d, const int size, const int l, const bool live, __global const float* plane, const int H,
+                const int W, const int h0, const int w0) {
+  if (live && h0 >= 0 && h0 + size <= H && w0 >= 0 && w0 + size <= W) {  // inside the image: no tests
+    for (int i = 0; i < size; ++i)
+      for (int j = 0; j < size; ++j) d[(size * i + j) * 16 + l] = plane[(h0 + i) * W + w0 + j];
+    return;
+  }
+  for (int i = 0; i < size; ++i) {
+    const int h = h0 + i;
+    const bool row_inside = live && h >= 0 && h < H;
+    for (int j = 0; j < size; ++j) {
+      const int w = w0 + j;
+      d[(size * i + j) * 16 + l] = row_inside && w >= 0 && w < W ? plane[h * W + w] : 0.0f;
+    }
+  }
+}
