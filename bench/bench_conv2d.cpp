@@ -178,17 +178,17 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
     Conv2dParams data_as_forward = params;  // a stride-1 data gradient runs as this forward
     data_as_forward.padding = s.kernel - 1 - s.pad;
     row(
-        "conv2d_forward", winograd_tile(profile, s.cin, s.kernel, x.shape(), params, WinogradKernels::TransformedPerCall) != 0,
+        "conv2d_forward", winograd_tile(profile, s.cin, s.kernel, x.shape(), params, WinogradCall::ForwardTransformedPerCall) != 0,
         [&] { conv2d_forward(ctx, x, w, nullptr, params); },
         [&] { host.forward(xv.data(), wv.data(), col.data(), result.data()); });
     if (i >= trained) continue;
     row(
         "conv2d_bwd_data", winograd_tile(profile, s.cout, s.kernel, dy.shape(), data_as_forward,
-                      WinogradKernels::TransformedPerCall) != 0,
+                      WinogradCall::ForwardTransformedPerCall) != 0,
         [&] { conv2d_backward_data(ctx, dy, w, x.shape(), params); },
         [&] { host.backward_data(dyv.data(), wv.data(), col.data(), result.data()); });
     row(
-        "conv2d_bwd_wgrad", winograd_applies(profile, WinogradPass::WeightGradient, s.cin, s.kernel, params),
+        "conv2d_bwd_wgrad", winograd_tile(profile, s.cin, s.kernel, x.shape(), params, WinogradCall::WeightGradient) != 0,
         [&] { conv2d_backward_weights(ctx, x, dy, w.shape(), false, params); },
         [&] { host.backward_weights(xv.data(), dyv.data(), col.data(), dw.data()); });
   }

@@ -25,7 +25,7 @@
 // 0, U stored [Cout][36][u_row]. Every value is a fixed formula of its inputs and the GEMM sums
 // in a fixed order: no atomics, bitwise-reproducible results.
 
-#define VEC 16  // store_vec (vector_io.cl) on the float16 lanes
+#define VEC 16  // load_vec and store_vec (vector_io.cl) on the float16 lanes
 #include "vector_io.cl"
 #include "winograd_tiles.h"
 
@@ -169,4 +169,121 @@ __kernel void winograd4_output(const int Cout, const int OH, const int OW, const
     }
     tile = next_tile(tile, TH, TW);
   }
+}
+
+// The weight gradient, as conv2d_winograd.cl's with 36 elements: dU_e [Cout, Cin] = dM_e
+// [Cout, T] x V_e^T over the tiles, dM = A dY A^T for each 4x4 tile of dy, dW = G^T dU G.
+
+// Work-item (t, b): tile t, input channels ci = 16 b .. 16 b + 15 as lanes, element e of the
+// tile's transform for channel ci at v + e * e_stride + (ci / width) * T * width + t * width +
+// ci % width (as winograd_input_by_channel in conv2d_winograd.cl).
+__kernel void winograd4_input_by_channel(const int C, const int H, const int W, const int pad, const int TH,
+                                         const int TW, const int T, const int width, const int e_stride,
+                                         __global const float* x, const int x_off, __global float* v_out,
+                                         const int v_off) {
+  const int t = get_global_id(0);
+  const int c0 = get_global_id(1) * 16;
+  if (t >= T) return;
+  const int3 tile = tile_of(t, TH, TW);
+  float d[36][16];
+  for (int l = 0; l < 16; ++l) {
+    __global const float* plane = x + x_off + (tile.x * C + c0 + l) * H * W;
+    load_patch(d[0], 6, l, c0 + l < C, plane, H, W, 4 * tile.y - pad, 4 * tile.z - pad);
+  }
+  float16 r[6][6];  // r[j][i] = (B^T d)[i][j]
+  for (int j = 0; j < 6; ++j) {
+    float16 column[6];
+    for (int i = 0; i < 6; ++i) column[i] = vload16(0, d[6 * i + j]);
+    input_transform6(column, r[j]);
+  }
+  __global float* out = v_out + v_off + (c0 / width) * T * width + t * width + c0 % width;
+  for (int i = 0; i < 6; ++i) {
+    const float16 row[6] = {r[0][i], r[1][i], r[2][i], r[3][i], r[4][i], r[5][i]};
+    float16 v[6];
+    input_transform6(row, v);
+    for (int j = 0; j < 6; ++j) vstore16(v[j], 0, out + (6 * i + j) * e_stride);
+  }
+}
+
+// r = A y for the 4 values y of a column (or a row) of a tile of dy; A = (A^T)^T, 6 x 4.
+void dy_transform6(const float16 y[4], float16 r[6]) {
+  const float16 even = y[0] + y[2], odd = y[1] + y[3], even4 = y[0] + 4.0f * y[2], odd4 = 2.0f * y[1] + 8.0f * y[3];
+  r[0] = y[0];
+  r[1] = even + odd;
+  r[2] = even - odd;
+  r[3] = even4 + odd4;
+  r[4] = even4 - odd4;
+  r[5] = y[3];
+}
+
+// Work-item (b, co): dM_e[co][t] for tiles t = 16 b .. 16 b + 15 of channel co, dM = A dY A^T
+// with dY the tile's 4x4 block of dy (zero outside the output); rows of dM_e ldm >= T floats
+// (a multiple of 16) apart, element e at e * e_stride; lanes past T are written as zero.
+__kernel void winograd4_dy(const int Cout, const int OH, const int OW, const int TH, const int TW, const int T,
+                           const int ldm, const int e_stride, __global const float* dy, const int dy_off,
+                           __global float* m, const int m_off) {
+  const int t0 = get_global_id(0) * 16;
+  const int co = get_global_id(1);
+  if (t0 >= T || co >= Cout) return;
+  float g[16][16];  // g[4 * a + b][l]: pixel (a, b) of lane l's tile
+  int3 tile = tile_of(t0, TH, TW);
+  for (int l = 0; l < 16; ++l) {
+    const bool live = t0 + l < T;
+    __global const float* plane = dy + dy_off + (tile.x * Cout + co) * OH * OW;
+    for (int a = 0; a < 4; ++a)
+      for (int b = 0; b < 4; ++b) {
+        const int oh = 4 * tile.y + a, ow = 4 * tile.z + b;
+        g[4 * a + b][l] = live && oh < OH && ow < OW ? plane[oh * OW + ow] : 0.0f;
+      }
+    tile = next_tile(tile, TH, TW);
+  }
+  // r = A dY down the columns b (6 x 4), then r A^T along the rows (6 x 6).
+  float16 r[4][6];  // r[b][i]
+  for (int b = 0; b < 4; ++b) {
+    const float16 column[4] = {vload16(0, g[b]), vload16(0, g[4 + b]), vload16(0, g[8 + b]), vload16(0, g[12 + b])};
+    dy_transform6(column, r[b]);
+  }
+  __global float* out = m + m_off + co * ldm + t0;
+  for (int i = 0; i < 6; ++i) {
+    const float16 row[4] = {r[0][i], r[1][i], r[2][i], r[3][i]};
+    float16 transformed[6];
+    dy_transform6(row, transformed);
+    for (int j = 0; j < 6; ++j) vstore16(transformed[j], 0, out + (6 * i + j) * e_stride);
+  }
+}
+
+// s = G^T u for the 6 values u of a column (or a row) of dU.
+void weights_grad_transform6(const float16 u[6], float16 s[3]) {
+  const float16 sum12 = u[1] + u[2], sum34 = u[3] + u[4];
+  s[0] = 0.25f * u[0] - (1.0f / 6.0f) * sum12 + (1.0f / 24.0f) * sum34;
+  s[1] = (1.0f / 6.0f) * (u[2] - u[1]) + (1.0f / 12.0f) * (u[3] - u[4]);
+  s[2] = (1.0f / 6.0f) * (sum34 - sum12) + u[5];
+}
+
+// Work-item (b, co): dW[co][ci] = G^T dU G for ci = 16 b .. 16 b + 15 as lanes, dU_e [Cout,
+// Cin] at du + e * e_stride. The lanes' 9 taps each are 16 * 9 consecutive floats of dW.
+__kernel void winograd4_weights_grad(const int Cout, const int Cin, const int e_stride, __global const float* du,
+                                     const int du_off, __global float* dw, const int dw_off) {
+  const int ci0 = get_global_id(0) * 16;
+  const int co = get_global_id(1);
+  if (ci0 >= Cin || co >= Cout) return;
+  const int lanes = min(16, Cin - ci0);
+  __global const float* in = du + du_off + co * Cin + ci0;
+  // t = G^T dU down the columns j (3 x 6), then t G along the rows (3 x 3).
+  float16 t[6][3];  // t[j][a]
+  for (int j = 0; j < 6; ++j) {
+    float16 column[6];
+    for (int i = 0; i < 6; ++i) column[i] = load_vec(in + (6 * i + j) * e_stride, lanes);
+    weights_grad_transform6(column, t[j]);
+  }
+  float taps[9][16];
+  for (int a = 0; a < 3; ++a) {
+    const float16 row[6] = {t[0][a], t[1][a], t[2][a], t[3][a], t[4][a], t[5][a]};
+    float16 s[3];
+    weights_grad_transform6(row, s);
+    for (int b = 0; b < 3; ++b) vstore16(s[b], 0, taps[3 * a + b]);
+  }
+  __global float* out = dw + dw_off + (co * Cin + ci0) * 9;
+  for (int l = 0; l < lanes; ++l)
+    for (int k = 0; k < 9; ++k) out[l * 9 + k] = taps[k][l];
 }

@@ -47,12 +47,14 @@ struct DeviceProfile {
   int conv_winograd_min_tiles = 128;
   // The same convolutions by F(4x4, 3x3) (kernels/conv2d_winograd4.cl), which takes precedence,
   // from conv_winograd4_min_channels input channels (0: never) and conv_winograd4_min_tiles 4x4
-  // output tiles on, conv_winograd4_min_tiles_per_call where the call transforms the kernels.
-  // Measured as above (medians of 5-21 alternations), time against the path it replaces
-  // (im2col + GEMM at 64 channels, F(2x2, 3x3) above): transformed once, batch 1, layer1-4
-  // (196, 49, 16, 4 tiles) 0.72x, 0.68x, 0.85x, 1.88x; transformed in the call, batch 8 (1568,
-  // 392, 128, 32 tiles) 0.72x, 0.65x, 0.82x, 1.34x; layer4 at batch 16, 32 and 64 (64, 128,
-  // 256 tiles) 0.98x, 0.83x, 0.73x; layer1-3 at batch 64 0.65x, 0.61x, 0.79x.
+  // output tiles on; conv_winograd4_min_tiles_per_call where the call transforms the kernels and
+  // for the weight gradient (both write 36 Cout Cin floats). Measured as above (medians of 3-21
+  // alternations), time against the path it replaces (im2col + GEMM for the forward at 64
+  // channels, F(2x2, 3x3) otherwise): transformed once, batch 1, layer1-4 (196, 49, 16, 4
+  // tiles) 0.72x, 0.68x, 0.85x, 1.88x; transformed in the call, batch 8 (1568, 392, 128, 32
+  // tiles) 0.72x, 0.65x, 0.82x, 1.34x; layer4 at batch 16, 32 and 64 (64, 128, 256 tiles)
+  // 0.98x, 0.83x, 0.73x; layer1-3 at batch 64 0.65x, 0.61x, 0.79x. The weight gradient, batch
+  // 8: 0.82x, 0.81x, 0.85x, 1.23x; batch 64: 0.87x, 0.80x, 0.92x, 0.67x.
   int conv_winograd4_min_channels = 64, conv_winograd4_min_tiles = 16, conv_winograd4_min_tiles_per_call = 64;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.

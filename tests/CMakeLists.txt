@@ -170,7 +170,7 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
     "ResNetShapes/Conv2dTest.*/k3s1p1_n1c33_7x7_o7:ResNetShapes/Conv2dTest.*/k3s2p1_n1c7_7x13_o1:ResNetShapes/Conv2dTest.BackwardWeights*/k3s2p1_n3c7_13x13_o33_ws6174:ResNetShapes/Conv2dTest.BackwardWeights*/k1s2p0_n3c33_13x13_o7_bias_ws3234"
     --without-uninitialized)
   rayonet_oclgrind_test(conv2d_winograd
-    "Winograd/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd4/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd4:Winograd4/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd4:Winograd4/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd4"
+    "Winograd/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd4/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd4:Winograd4/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd4:Winograd4/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd4:Winograd4/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd4"
     --without-uninitialized)
   rayonet_oclgrind_test(batchnorm
     "AwkwardSizes/BatchNormTest.*/1d_7x7_plain_train:AwkwardSizes/BatchNormTest.*/2d_3x7x5x5_affine_train:AwkwardSizes/BatchNormTest.*/1d_1x7_affine_eval"

@@ -54,7 +54,7 @@ void EncoderInference::run_conv(const FoldedConv& f, const Tensor& x, const Tens
                                 const Conv2dEpilogue& epilogue) {
   const Shape& ws = f.weight.shape();
   const int tile = ws[2] == ws[3] ? winograd_tile(ctx_.profile(), ws[1], ws[2], x.shape(), f.params,
-                                                  WinogradKernels::TransformedOnce)
+                                                  WinogradCall::ForwardTransformedOnce)
                                   : 0;
   if (tile == 0) {
     conv2d_forward(ctx_, x, f.weight, bias, f.params, y, epilogue);

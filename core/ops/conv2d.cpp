@@ -127,7 +127,7 @@ void conv2d_forward(Context& ctx, const Tensor& x, const Tensor& weight, const T
   const Tensor* residual = epilogue.residual;
   if (residual) check_shape(op, "residual", residual->shape(), g.y_shape());
   if (const int tile = g.kh == g.kw ? winograd_tile(ctx.profile(), g.cin, g.kh, x.shape(), params,
-                                                    WinogradKernels::TransformedPerCall)
+                                                    WinogradCall::ForwardTransformedPerCall)
                                     : 0) {
     winograd_forward(ctx, x, winograd_weights(ctx, weight, false, tile), bias, params, y, epilogue);
     return;
@@ -199,7 +199,7 @@ Tensor conv2d_backward_data(Context& ctx, const Tensor& dy, const Tensor& weight
     Conv2dParams as_forward = params;
     as_forward.padding = static_cast<int>(g.kh - 1 - g.pad);
     if (const int tile =
-            winograd_tile(ctx.profile(), g.cout, g.kh, dy.shape(), as_forward, WinogradKernels::TransformedPerCall)) {
+            winograd_tile(ctx.profile(), g.cout, g.kh, dy.shape(), as_forward, WinogradCall::ForwardTransformedPerCall)) {
       winograd_forward(ctx, dy, winograd_weights(ctx, weight, true, tile), nullptr, as_forward, dx);
       return dx;
     }
@@ -295,9 +295,10 @@ void conv2d_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, co
       s.beta = first == 0 ? 0.0f : 1.0f;
       gemm(ctx, s, channel_major_dy(ctx, g, dy, first, count, dy_rows), {&col.buffer(), 0, g.k()}, dw_ref);
     }
-  } else if (g.kh == 3 && g.kw == 3 &&
-             winograd_applies(ctx.profile(), WinogradPass::WeightGradient, g.cin, 3, params)) {
-    winograd_backward_weights(ctx, x, dy, params, dweight);
+  } else if (const int tile = g.kh == g.kw ? winograd_tile(ctx.profile(), g.cin, g.kh, x.shape(), params,
+                                                           WinogradCall::WeightGradient)
+                                           : 0) {
+    winograd_backward_weights(ctx, x, dy, params, dweight, tile);
   } else {
     // dW [Cout, K] = the sum of dy [Cout, rows] x colT [rows, K] over blocks of at most
     // kWeightGradDepth rows, in order. The columns are written transposed, straight into the

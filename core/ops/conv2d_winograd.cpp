@@ -17,19 +17,21 @@ namespace {
 using detail::check_nchw;
 using detail::check_shape;
 
-constexpr const char* kSource = "conv2d_winograd.cl";
-constexpr std::int64_t kElements = 16;  // of F(2x2, 3x3)'s 4x4 transformed tile (the weight gradient's)
 constexpr std::int64_t kLanes = 16;     // tiles (or input channels) per work-item: float16
 
-// The kernels of a forward by F(tile x tile, 3x3): its (tile + 2)^2 elements per transformed tile.
-struct ForwardKernels {
+// The kernels of F(tile x tile, 3x3) and its (tile + 2)^2 elements per transformed tile.
+struct TileKernels {
   std::int64_t elements;
-  const char *source, *weights, *input, *output;
+  const char *source, *weights, *input, *output, *input_by_channel, *dy, *weights_grad;
 };
 
-ForwardKernels forward_kernels(int tile) {
-  if (tile == 4) return {36, "conv2d_winograd4.cl", "winograd4_weights", "winograd4_input", "winograd4_output"};
-  if (tile == 2) return {kElements, kSource, "winograd_weights", "winograd_input", "winograd_output"};
+TileKernels tile_kernels(int tile) {
+  if (tile == 4)
+    return {36, "conv2d_winograd4.cl", "winograd4_weights", "winograd4_input", "winograd4_output",
+            "winograd4_input_by_channel", "winograd4_dy", "winograd4_weights_grad"};
+  if (tile == 2)
+    return {16, "conv2d_winograd.cl", "winograd_weights", "winograd_input", "winograd_output",
+            "winograd_input_by_channel", "winograd_dy", "winograd_weights_grad"};
   throw Error("winograd: the tile must be 2 or 4 output pixels wide, got " + std::to_string(tile));
 }
 
@@ -86,23 +88,25 @@ bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int6
 }
 
 int winograd_tile(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size, const Shape& x_shape,
-                  const Conv2dParams& params, WinogradKernels kernels) {
+                  const Conv2dParams& params, WinogradCall call) {
   if (kernel_size != 3 || params.stride != 1 || x_shape.size() != 4) return 0;
   const std::int64_t oh = conv2d_output_size(x_shape[2], 3, 1, params.padding),
                      ow = conv2d_output_size(x_shape[3], 3, 1, params.padding);
   const auto tiles = [&](int tile) { return x_shape[0] * tiles_along(oh, tile) * tiles_along(ow, tile); };
-  const bool per_call = kernels == WinogradKernels::TransformedPerCall;
+  const int min_tiles4 = call == WinogradCall::ForwardTransformedOnce ? profile.conv_winograd4_min_tiles
+                                                                      : profile.conv_winograd4_min_tiles_per_call;
   if (profile.conv_winograd4_min_channels > 0 && cin >= profile.conv_winograd4_min_channels &&
-      tiles(4) >= (per_call ? profile.conv_winograd4_min_tiles_per_call : profile.conv_winograd4_min_tiles))
+      tiles(4) >= min_tiles4)
     return 4;
-  if (winograd_applies(profile, WinogradPass::Forward, cin, kernel_size, params) &&
-      (!per_call || tiles(2) >= profile.conv_winograd_min_tiles))
+  const WinogradPass pass = call == WinogradCall::WeightGradient ? WinogradPass::WeightGradient : WinogradPass::Forward;
+  if (winograd_applies(profile, pass, cin, kernel_size, params) &&
+      (call != WinogradCall::ForwardTransformedPerCall || tiles(2) >= profile.conv_winograd_min_tiles))
     return 2;
   return 0;
 }
 
 WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip, int tile) {
-  const ForwardKernels kernels = forward_kernels(tile);
+  const TileKernels kernels = tile_kernels(tile);
   check_nchw("winograd_weights", "weight", weight.shape());
   const Shape& w = weight.shape();
   if (w[2] != 3 || w[3] != 3)
@@ -127,7 +131,7 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip, 
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
                       const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue) {
   constexpr const char* op = "winograd_forward";
-  const ForwardKernels kernels = forward_kernels(u.tile);
+  const TileKernels kernels = tile_kernels(u.tile);
   const std::int64_t elements = kernels.elements;
   check_shape(op, "transformed weight", u.u.shape(), {u.cout, elements, element_stride(u.cin)});
   const TileGrid g = tile_grid(op, x.shape(), params, u.tile);
@@ -190,10 +194,12 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
 }
 
 void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
-                               Tensor& dweight) {
+                               Tensor& dweight, int tile) {
   constexpr const char* op = "winograd_backward_weights";
+  const TileKernels kernels = tile_kernels(tile);
+  const std::int64_t elements = kernels.elements;
   check_nchw(op, "weight gradient", dweight.shape());
-  const TileGrid g = tile_grid(op, x.shape(), params, 2);
+  const TileGrid g = tile_grid(op, x.shape(), params, tile);
   const std::int64_t n = g.n, cin = g.cin, h = g.h, w = g.w, oh = g.oh, ow = g.ow, per_image = g.per_image;
   const std::int64_t cout = dweight.shape()[0];
   check_shape(op, "weight gradient", dweight.shape(), {cout, cin, 3, 3});
@@ -205,13 +211,14 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
   };
   const auto ldm_for = [&](std::int64_t count) { return round_up(count * per_image, kLanes); };
   const std::int64_t per_image_floats = v_stride_for(1);
-  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (kElements * per_image_floats), 1, n);
-  const Tensor v = Tensor::empty(ctx, {kElements * v_stride_for(chunk)});
-  const Tensor m = Tensor::empty(ctx, {kElements * element_stride(cout * ldm_for(chunk))});
+  const std::int64_t chunk = std::clamp<std::int64_t>(params.max_workspace_floats / (elements * per_image_floats), 1, n);
+  const Tensor v = Tensor::empty(ctx, {elements * v_stride_for(chunk)});
+  const Tensor m = Tensor::empty(ctx, {elements * element_stride(cout * ldm_for(chunk))});
   const std::int64_t du_stride = element_stride(cout * cin);
-  const Tensor du = Tensor::empty(ctx, {kElements * du_stride});
+  const Tensor du = Tensor::empty(ctx, {elements * du_stride});
 
-  cl_kernel input = ctx.kernel(kSource, "winograd_input_by_channel"), transform_dy = ctx.kernel(kSource, "winograd_dy");
+  cl_kernel input = ctx.kernel(kernels.source, kernels.input_by_channel),
+            transform_dy = ctx.kernel(kernels.source, kernels.dy);
   WinogradInputArgs in;
   in.channels = cin;
   in.height = h;
@@ -223,7 +230,7 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
   grad.out_height = oh;
   grad.out_width = ow;
   grad.m = operand(m);
-  GemmShape s;  // dU_e [Cout, Cin] (+)= dM_e [Cout, T] x V_e^T [T, Cin], e = 0 .. 15, chunk after chunk
+  GemmShape s;  // dU_e [Cout, Cin] (+)= dM_e [Cout, T] x V_e^T [T, Cin], e = 0 .. elements - 1, chunk after chunk
   s.m = cout;
   s.n = cin;
   for (std::int64_t first = 0; first < n; first += chunk) {
@@ -244,7 +251,7 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
     s.k = tiles.tiles;
     s.beta = first == 0 ? 0.0f : 1.0f;
     gemm_strided_batched_panels(ctx, s, {&m.buffer(), 0, grad.ldm}, grad.e_stride, v.buffer(), 0, in.e_stride,
-                                {&du.buffer(), 0, cin}, du_stride, kElements);
+                                {&du.buffer(), 0, cin}, du_stride, elements);
   }
   WinogradWeightsGradArgs out;
   out.cout = cout;
@@ -252,7 +259,7 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
   out.e_stride = du_stride;
   out.du = operand(du);
   out.dw = operand(dweight);
-  launch(ctx, ctx.kernel(kSource, "winograd_weights_grad"), {to_size((cin + kLanes - 1) / kLanes), to_size(cout)},
+  launch(ctx, ctx.kernel(kernels.source, kernels.weights_grad), {to_size((cin + kLanes - 1) / kLanes), to_size(cout)},
          {1, 8}, out.list());
 }
 

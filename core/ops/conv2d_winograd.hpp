@@ -30,20 +30,21 @@ enum class WinogradPass { Forward, WeightGradient };
 bool winograd_applies(const DeviceProfile& profile, WinogradPass pass, std::int64_t cin, std::int64_t kernel_size,
                       const Conv2dParams& params);
 
-// Whether a forward's kernels are transformed once for many calls (inference: the weights do
-// not change) or in each call (training), which then pays for the transform itself.
-enum class WinogradKernels { TransformedOnce, TransformedPerCall };
+// What a Winograd product computes: a forward whose kernels are transformed once for many calls
+// (inference: the weights do not change), a forward (or a stride-1 data gradient run as one)
+// that transforms them in the call and pays for that itself (training), or a weight gradient.
+enum class WinogradCall { ForwardTransformedOnce, ForwardTransformedPerCall, WeightGradient };
 
-// The tile (output pixels a side) of a forward, or of a stride-1 data gradient run as one, of
-// x_shape's images with Cin input channels at `params` on a device of `profile`, 0 for the
-// column path (conv2d.hpp). 4, F(4x4, 3x3) (kernels/conv2d_winograd4.cl), from
-// profile.conv_winograd4_min_channels input channels and conv_winograd4_min_tiles 4x4 output
-// tiles on (N ceil(OH / 4) ceil(OW / 4); conv_winograd4_min_tiles_per_call for kernels
-// transformed in the call); else 2, F(2x2, 3x3), where winograd_applies for
-// WinogradPass::Forward (and from profile.conv_winograd_min_tiles 2x2 tiles on for kernels
-// transformed in the call). Only 3x3 stride-1 convolutions have a tile.
+// The tile (output pixels a side) of `call` for a 3x3 stride-1 convolution of x_shape's images
+// with Cin input channels at `params` on a device of `profile`; 0 for the column path
+// (conv2d.hpp), and for every other convolution. 4, F(4x4, 3x3) (kernels/conv2d_winograd4.cl),
+// from profile.conv_winograd4_min_channels input channels and conv_winograd4_min_tiles 4x4
+// output tiles on (N ceil(OH / 4) ceil(OW / 4)); conv_winograd4_min_tiles_per_call for a
+// forward that transforms its kernels and for a weight gradient, which write 36 Cout Cin floats
+// of U or dU. Else 2, F(2x2, 3x3), where winograd_applies for the call's pass (and, for a
+// forward that transforms its kernels, from profile.conv_winograd_min_tiles 2x2 tiles on).
 int winograd_tile(const DeviceProfile& profile, std::int64_t cin, std::int64_t kernel_size, const Shape& x_shape,
-                  const Conv2dParams& params, WinogradKernels kernels);
+                  const Conv2dParams& params, WinogradCall call);
 
 // The transformed kernels of a [Cout, Cin, 3, 3] weight for F(tile x tile, 3x3), stored
 // [Cout][(tile + 2)^2][Cin].
@@ -66,11 +67,11 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip =
 void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, const Tensor* bias,
                       const Conv2dParams& params, Tensor& y, const Conv2dEpilogue& epilogue = {});
 
-// dweight [Cout, Cin, 3, 3] = the gradient of that convolution's weight from x and dy, summed
-// over the images in order: dU_e = dM_e x V_e^T over the tiles, dM = A dY A^T for each 2x2
-// tile of dy, then dW = G^T dU G. Throws Error on mismatched shapes or a stride other than 1,
-// before anything is enqueued.
+// dweight [Cout, Cin, 3, 3] = the gradient of that convolution's weight from x and dy by
+// F(tile x tile, 3x3) (tile 2 or 4), summed over the images in order: dU_e = dM_e x V_e^T over
+// the tiles, dM = A dY A^T for each tile of dy, then dW = G^T dU G. Throws Error on mismatched
+// shapes, a stride other than 1 or another tile, before anything is enqueued.
 void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, const Conv2dParams& params,
-                               Tensor& dweight);
+                               Tensor& dweight, int tile = 2);
 
 }  // namespace rayonet

@@ -269,7 +269,7 @@ INSTANTIATE_TEST_SUITE_P(StrideOnePaddings, Conv2dTest,
 // are and are not tile multiples (tiles past the output's edge), paddings 0, 1 and 2 (the data
 // gradient's 2, 1 and 0), channel counts past a multiple of the 16 lanes, a chunk of 16 tiles or
 // fewer (GEMM panels 16 wide) and of several images, chunks of 2 + 1 images (of one image each
-// in the weight gradient and in F(4x4)'s data gradient), and layer4 at batch 1 and layer3 at
+// in F(4x4)'s data gradient and in the weight gradient), and layer4 at batch 1 and layer3 at
 // batch 2 at the network's sizes.
 std::vector<ConvCase> winograd_cases(int tile) {
   const std::int64_t elements = (tile + 2) * (tile + 2), tiles_per_image = (13 + tile - 1) / tile * ((13 + tile - 1) / tile);
@@ -284,9 +284,9 @@ std::vector<ConvCase> winograd_cases(int tile) {
 INSTANTIATE_TEST_SUITE_P(Winograd, Conv2dTest, ::testing::ValuesIn(winograd_cases(2)), case_name);
 INSTANTIATE_TEST_SUITE_P(Winograd4, Conv2dTest, ::testing::ValuesIn(winograd_cases(4)), case_name);
 
-// The Winograd path runs where the profile asks for it, and differs from the column path's
+// The Winograd paths run where the profile asks for them, and differ from the column path's
 // result by rounding only: layer3's shape at batch 1, the forward with bias, ReLU and a
-// residual, and the weight gradient.
+// residual, and the weight gradient, each with tiles of 2x2 and of 4x4.
 TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   Context& ctx = testing::device();
   const DeviceProfile saved = ctx.profile();
@@ -304,10 +304,10 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     EXPECT_FALSE(winograd_applies(with_winograd_from(saved, 1), pass, 256, 5, p));
   }
   // 49 tiles of 2x2 pixels cover the 14x14 output, 16 tiles of 4x4.
-  const auto tile = [&](const DeviceProfile& profile, WinogradKernels kernels, const Conv2dParams& params) {
+  const auto tile = [&](const DeviceProfile& profile, WinogradCall kernels, const Conv2dParams& params) {
     return winograd_tile(profile, 256, 3, data.tx.shape(), params, kernels);
   };
-  constexpr WinogradKernels once = WinogradKernels::TransformedOnce, per_call = WinogradKernels::TransformedPerCall;
+  constexpr WinogradCall once = WinogradCall::ForwardTransformedOnce, per_call = WinogradCall::ForwardTransformedPerCall;
   DeviceProfile tiles_49 = with_winograd_from(saved, 1), tiles_50 = tiles_49;
   tiles_49.conv_winograd_min_tiles = 49;
   tiles_50.conv_winograd_min_tiles = 50;
@@ -330,6 +330,13 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   strided.stride = 2;
   EXPECT_EQ(tile(with_winograd4_from(saved, 1), once, strided), 0);
   EXPECT_EQ(winograd_tile(with_winograd4_from(saved, 1), 256, 5, data.tx.shape(), p, once), 0);
+  constexpr WinogradCall weight_grad = WinogradCall::WeightGradient;
+  EXPECT_EQ(tile(tiles4_16, weight_grad, p), 2);  // 16 tiles, fewer than the 17 of a call's transform
+  DeviceProfile grad_f2_off = tiles4_16;
+  grad_f2_off.conv_winograd_weight_grad_min_channels = 0;
+  EXPECT_EQ(tile(grad_f2_off, weight_grad, p), 0);
+  grad_f2_off.conv_winograd4_min_tiles_per_call = 16;
+  EXPECT_EQ(tile(grad_f2_off, weight_grad, p), 4);
   DeviceProfile forward_only = with_winograd_from(saved, 1);
   forward_only.conv_winograd_weight_grad_min_channels = 0;
   EXPECT_TRUE(winograd_applies(forward_only, WinogradPass::Forward, 256, 3, p));
@@ -349,12 +356,17 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
     return conv2d_backward_weights(ctx, data.tx, data.tdy, data.tw.shape(), false, p).weight.to_host(ctx);
   };
   const std::vector<float> dw_columns = run_weight_grad(0), dw_winograd = run_weight_grad(1);
+  ctx.set_profile(with_winograd4_from(saved, 1));
+  const std::vector<float> dw_winograd4 =
+      conv2d_backward_weights(ctx, data.tx, data.tdy, data.tw.shape(), false, p).weight.to_host(ctx);
   ctx.set_profile(saved);
   EXPECT_NE(columns, winograd) << "the two paths gave bitwise the same result: one of them did not run";
   EXPECT_NE(winograd4, winograd) << "the two tiles gave bitwise the same result: one of them did not run";
   EXPECT_NE(dw_columns, dw_winograd) << "the weight gradient's two paths gave bitwise the same result";
+  EXPECT_NE(dw_winograd4, dw_winograd) << "the weight gradient's two tiles gave bitwise the same result";
   const std::vector<double> dw_want = reference::conv2d_backward_weights(d, data.x, data.dy);
   EXPECT_TRUE(testing::all_close(dw_winograd, dw_want, atol_for(d.oh() * d.ow()), kRtol));
+  EXPECT_TRUE(testing::all_close(dw_winograd4, dw_want, atol_for(d.oh() * d.ow()), kRtol));
   EXPECT_TRUE(testing::all_close(dw_columns, dw_want, atol_for(d.oh() * d.ow()), kRtol));
   std::vector<double> want = reference::conv2d_forward(d, data.x, data.w, &data.b);
   for (std::size_t i = 0; i < want.size(); ++i) want[i] = std::max(0.0, want[i] + data.dy[i]);
