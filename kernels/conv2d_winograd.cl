@@ -185,17 +185,7 @@ __kernel void winograd_dy(const int Cout, const int OH, const int OW, const int 
   const int co = get_global_id(1);
   if (t0 >= T || co >= Cout) return;
   float g[4][16];  // g[2 * a + b][l]: pixel (a, b) of lane l's tile
-  int3 tile = tile_of(t0, TH, TW);
-  for (int l = 0; l < 16; ++l) {
-    const bool live = t0 + l < T;
-    __global const float* plane = dy + dy_off + (tile.x * Cout + co) * OH * OW;
-    for (int a = 0; a < 2; ++a)
-      for (int b = 0; b < 2; ++b) {
-        const int oh = 2 * tile.y + a, ow = 2 * tile.z + b;
-        g[2 * a + b][l] = live && oh < OH && ow < OW ? plane[oh * OW + ow] : 0.0f;
-      }
-    tile = next_tile(tile, TH, TW);
-  }
+  load_output_blocks(g[0], 2, t0, T, TH, TW, dy + dy_off, Cout, co, OH, OW);
   // r = A dY (4 x 2, down the rows), then r A^T (4 x 4).
   float16 r[4][2];
   for (int b = 0; b < 2; ++b) {

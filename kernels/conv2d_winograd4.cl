@@ -226,17 +226,7 @@ __kernel void winograd4_dy(const int Cout, const int OH, const int OW, const int
   const int co = get_global_id(1);
   if (t0 >= T || co >= Cout) return;
   float g[16][16];  // g[4 * a + b][l]: pixel (a, b) of lane l's tile
-  int3 tile = tile_of(t0, TH, TW);
-  for (int l = 0; l < 16; ++l) {
-    const bool live = t0 + l < T;
-    __global const float* plane = dy + dy_off + (tile.x * Cout + co) * OH * OW;
-    for (int a = 0; a < 4; ++a)
-      for (int b = 0; b < 4; ++b) {
-        const int oh = 4 * tile.y + a, ow = 4 * tile.z + b;
-        g[4 * a + b][l] = live && oh < OH && ow < OW ? plane[oh * OW + ow] : 0.0f;
-      }
-    tile = next_tile(tile, TH, TW);
-  }
+  load_output_blocks(g[0], 4, t0, T, TH, TW, dy + dy_off, Cout, co, OH, OW);
   // r = A dY down the columns b (6 x 4), then r A^T along the rows (6 x 6).
   float16 r[4][6];  // r[b][i]
   for (int b = 0; b < 4; ++b) {

@@ -39,3 +39,21 @@ void load_patch(float* d, const int size, const int l, const bool live, __global
     }
   }
 }
+
+// The size x size output blocks of tiles t0 .. t0 + 15 of channel c (of C) of `map` (images of
+// OH x OW): pixel (a, b) of lane l's tile goes to g[(size * a + b) * 16 + l]; zero outside the
+// output and for tiles from T on.
+void load_output_blocks(float* g, const int size, const int t0, const int T, const int TH, const int TW,
+                        __global const float* map, const int C, const int c, const int OH, const int OW) {
+  int3 tile = tile_of(t0, TH, TW);
+  for (int l = 0; l < 16; ++l) {
+    const bool live = t0 + l < T;
+    __global const float* plane = map + (tile.x * C + c) * OH * OW;
+    for (int a = 0; a < size; ++a)
+      for (int b = 0; b < size; ++b) {
+        const int oh = size * tile.y + a, ow = size * tile.z + b;
+        g[(size * a + b) * 16 + l] = live && oh < OH && ow < OW ? plane[oh * OW + ow] : 0.0f;
+      }
+    tile = next_tile(tile, TH, TW);
+  }
+}
