@@ -20,6 +20,8 @@
 //   winograd4_input:   x -> V_e in the GEMM's panel layout (core/ops/gemm.hpp), zero past T
 //   winograd4_output:  M_e -> y = A^T m A (+ bias, + residual, ReLU), the pixels of each tile
 //                      that lie inside the output
+// and the weight gradient's dU_e = dM_e V_e^T, dM = A dY A^T, dW = G^T dU G:
+//   winograd4_input_by_channel, winograd4_dy, winograd4_weights_grad.
 // The layouts and work-items are conv2d_winograd.cl's with 36 elements: 16 neighbouring tiles
 // (or input channels) as float16 lanes, element e of V and M e * e_stride floats after element
 // 0, U stored [Cout][36][u_row]. Every value is a fixed formula of its inputs and the GEMM sums
