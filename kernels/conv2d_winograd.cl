@@ -33,7 +33,8 @@
 // 16 stores out of one cache set). Kernel (co, ci) is W[co][ci], or with `flip` W[ci][co]
 // turned by 180 degrees (W then has Cin rows of Cout kernels).
 __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __global const float* w,
-                               const int w_off, __global float* u, const int u_off, const int u_row) {
+                               const int w_off, __global float* u, const int u_off, const int u_row,
+                               const int streaming) {
   const int ci0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (ci0 >= Cin || co >= Cout) return;
@@ -56,7 +57,7 @@ __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __
   for (int i = 0; i < 4; ++i) {
     const float16 row[4] = {t[i][0], 0.5f * (t[i][0] + t[i][1] + t[i][2]), 0.5f * (t[i][0] - t[i][1] + t[i][2]),
                             t[i][2]};
-    for (int j = 0; j < 4; ++j) store_vec(row[j], out + (4 * i + j) * u_row, lanes);
+    for (int j = 0; j < 4; ++j) store_lanes(row[j], out + (4 * i + j) * u_row, lanes, streaming);
   }
 }
 
@@ -87,7 +88,8 @@ void transform_patches(float d[16][16], float16 v[16]) {
 // panel (width is 16 or 32). The launch covers every panel lane, those past T written as zero.
 __kernel void winograd_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
                              const int T, const int width, const int e_stride, __global const float* x,
-                             const int x_off, __global float* v_out, const int v_off) {
+                             const int x_off, __global float* v_out, const int v_off,
+                              const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int c = get_global_id(1);
   if (c >= C) return;
@@ -102,7 +104,7 @@ __kernel void winograd_input(const int C, const int H, const int W, const int pa
   float16 v[16];
   transform_patches(d, v);
   __global float* out = v_out + v_off + (t0 / width) * C * width + c * width + t0 % width;
-  for (int e = 0; e < 16; ++e) vstore16(v[e], 0, out + e * e_stride);
+  for (int e = 0; e < 16; ++e) store16(v[e], out + e * e_stride, streaming);
 }
 
 // Work-item (b, co): the output pixels of tiles t = 16 b .. 16 b + 15 (numbered as in
@@ -158,7 +160,7 @@ __kernel void winograd_output(const int Cout, const int OH, const int OW, const 
 __kernel void winograd_input_by_channel(const int C, const int H, const int W, const int pad, const int TH,
                                         const int TW, const int T, const int width, const int e_stride,
                                         __global const float* x, const int x_off, __global float* v_out,
-                                        const int v_off) {
+                                        const int v_off, const int streaming) {
   const int t = get_global_id(0);
   const int c0 = get_global_id(1) * 16;
   if (t >= T) return;
@@ -171,7 +173,7 @@ __kernel void winograd_input_by_channel(const int C, const int H, const int W, c
   float16 v[16];
   transform_patches(d, v);
   __global float* out = v_out + v_off + (c0 / width) * T * width + t * width + c0 % width;
-  for (int e = 0; e < 16; ++e) vstore16(v[e], 0, out + e * e_stride);
+  for (int e = 0; e < 16; ++e) store16(v[e], out + e * e_stride, streaming);
 }
 
 // Work-item (b, co): dM_e[co][t] for tiles t = 16 b .. 16 b + 15 of channel co, dM = A dY A^T
@@ -180,7 +182,7 @@ __kernel void winograd_input_by_channel(const int C, const int H, const int W, c
 // apart, element e at e * e_stride; lanes past T are written as zero.
 __kernel void winograd_dy(const int Cout, const int OH, const int OW, const int TH, const int TW, const int T,
                           const int ldm, const int e_stride, __global const float* dy, const int dy_off,
-                          __global float* m, const int m_off) {
+                          __global float* m, const int m_off, const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (t0 >= T || co >= Cout) return;
@@ -197,10 +199,10 @@ __kernel void winograd_dy(const int Cout, const int OH, const int OW, const int 
   }
   __global float* out = m + m_off + co * ldm + t0;
   for (int i = 0; i < 4; ++i) {
-    vstore16(r[i][0], 0, out + (4 * i + 0) * e_stride);
-    vstore16(r[i][0] + r[i][1], 0, out + (4 * i + 1) * e_stride);
-    vstore16(r[i][0] - r[i][1], 0, out + (4 * i + 2) * e_stride);
-    vstore16(-r[i][1], 0, out + (4 * i + 3) * e_stride);
+    store16(r[i][0], out + (4 * i + 0) * e_stride, streaming);
+    store16(r[i][0] + r[i][1], out + (4 * i + 1) * e_stride, streaming);
+    store16(r[i][0] - r[i][1], out + (4 * i + 2) * e_stride, streaming);
+    store16(-r[i][1], out + (4 * i + 3) * e_stride, streaming);
   }
 }
 

@@ -63,7 +63,8 @@ void kernel_transform6(const float16 g[3], float16 t[6]) {
 
 // Work-item (b, co): U[co][e][16 b .. 16 b + 15], as winograd_weights in conv2d_winograd.cl.
 __kernel void winograd4_weights(const int Cout, const int Cin, const int flip, __global const float* w,
-                                const int w_off, __global float* u, const int u_off, const int u_row) {
+                                const int w_off, __global float* u, const int u_off, const int u_row,
+                               const int streaming) {
   const int ci0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (ci0 >= Cin || co >= Cout) return;
@@ -84,7 +85,7 @@ __kernel void winograd4_weights(const int Cout, const int Cin, const int flip, _
     const float16 row[3] = {t[0][i], t[1][i], t[2][i]};
     float16 transformed[6];
     kernel_transform6(row, transformed);
-    for (int j = 0; j < 6; ++j) store_vec(transformed[j], out + (6 * i + j) * u_row, lanes);
+    for (int j = 0; j < 6; ++j) store_lanes(transformed[j], out + (6 * i + j) * u_row, lanes, streaming);
   }
 }
 
@@ -95,7 +96,8 @@ __kernel void winograd4_weights(const int Cout, const int Cin, const int flip, _
 // panel lane, those past T written as zero.
 __kernel void winograd4_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
                               const int T, const int width, const int e_stride, __global const float* x,
-                              const int x_off, __global float* v_out, const int v_off) {
+                              const int x_off, __global float* v_out, const int v_off,
+                              const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int c = get_global_id(1);
   if (c >= C) return;
@@ -118,7 +120,7 @@ __kernel void winograd4_input(const int C, const int H, const int W, const int p
     const float16 row[6] = {r[0][i], r[1][i], r[2][i], r[3][i], r[4][i], r[5][i]};
     float16 v[6];
     input_transform6(row, v);
-    for (int j = 0; j < 6; ++j) vstore16(v[j], 0, out + (6 * i + j) * e_stride);
+    for (int j = 0; j < 6; ++j) store16(v[j], out + (6 * i + j) * e_stride, streaming);
   }
 }
 
@@ -182,7 +184,7 @@ __kernel void winograd4_output(const int Cout, const int OH, const int OW, const
 __kernel void winograd4_input_by_channel(const int C, const int H, const int W, const int pad, const int TH,
                                          const int TW, const int T, const int width, const int e_stride,
                                          __global const float* x, const int x_off, __global float* v_out,
-                                         const int v_off) {
+                                         const int v_off, const int streaming) {
   const int t = get_global_id(0);
   const int c0 = get_global_id(1) * 16;
   if (t >= T) return;
@@ -203,7 +205,7 @@ __kernel void winograd4_input_by_channel(const int C, const int H, const int W, 
     const float16 row[6] = {r[0][i], r[1][i], r[2][i], r[3][i], r[4][i], r[5][i]};
     float16 v[6];
     input_transform6(row, v);
-    for (int j = 0; j < 6; ++j) vstore16(v[j], 0, out + (6 * i + j) * e_stride);
+    for (int j = 0; j < 6; ++j) store16(v[j], out + (6 * i + j) * e_stride, streaming);
   }
 }
 
@@ -223,7 +225,7 @@ void dy_transform6(const float16 y[4], float16 r[6]) {
 // (a multiple of 16) apart, element e at e * e_stride; lanes past T are written as zero.
 __kernel void winograd4_dy(const int Cout, const int OH, const int OW, const int TH, const int TW, const int T,
                            const int ldm, const int e_stride, __global const float* dy, const int dy_off,
-                           __global float* m, const int m_off) {
+                           __global float* m, const int m_off, const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (t0 >= T || co >= Cout) return;
@@ -240,7 +242,7 @@ __kernel void winograd4_dy(const int Cout, const int OH, const int OW, const int
     const float16 row[4] = {r[0][i], r[1][i], r[2][i], r[3][i]};
     float16 transformed[6];
     dy_transform6(row, transformed);
-    for (int j = 0; j < 6; ++j) vstore16(transformed[j], 0, out + (6 * i + j) * e_stride);
+    for (int j = 0; j < 6; ++j) store16(transformed[j], out + (6 * i + j) * e_stride, streaming);
   }
 }
 

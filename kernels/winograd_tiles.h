@@ -57,3 +57,21 @@ void load_output_blocks(float* g, const int size, const int t0, const int T, con
     tile = next_tile(tile, TH, TW);
   }
 }
+
+// Stores the 16 floats of v at p; with `streaming`, past the caches (a non-temporal store, which
+// does not first read the line it overwrites) where p is 64-byte aligned. The host asks for it
+// for arrays too large to stay in the caches until their reader runs.
+void store16(const float16 v, __global float* p, const int streaming) {
+  if (streaming && ((ulong)p & 63) == 0)
+    __builtin_nontemporal_store(v, (__global float16*)p);
+  else
+    vstore16(v, 0, p);
+}
+
+// The first `lanes` floats of v at p (all 16 by store16 when lanes is 16).
+void store_lanes(const float16 v, __global float* p, const int lanes, const int streaming) {
+  if (lanes >= 16)
+    store16(v, p, streaming);
+  else
+    store_vec(v, p, lanes);
+}

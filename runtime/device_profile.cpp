@@ -39,6 +39,7 @@ constexpr Parameter kParameters[] = {
     {"conv_winograd4_min_channels", &DeviceProfile::conv_winograd4_min_channels},
     {"conv_winograd4_min_tiles", &DeviceProfile::conv_winograd4_min_tiles},
     {"conv_winograd4_min_tiles_per_call", &DeviceProfile::conv_winograd4_min_tiles_per_call},
+    {"streaming_store_min_kib", &DeviceProfile::streaming_store_min_kib},
     {"norm_vec", &DeviceProfile::norm_vec},
     {"norm_rows_per_item", &DeviceProfile::norm_rows_per_item},
     {"norm_tile", &DeviceProfile::norm_tile},

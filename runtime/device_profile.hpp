@@ -56,6 +56,11 @@ struct DeviceProfile {
   // 0.98x, 0.83x, 0.73x; layer1-3 at batch 64 0.65x, 0.61x, 0.79x. The weight gradient, batch
   // 8: 0.82x, 0.81x, 0.85x, 1.23x; batch 64: 0.87x, 0.80x, 0.92x, 0.67x.
   int conv_winograd4_min_channels = 64, conv_winograd4_min_tiles = 16, conv_winograd4_min_tiles_per_call = 64;
+  // The Winograd transforms store an output of at least this many KiB (V, dM or U, which the
+  // products read next) past the caches, with non-temporal stores; 0: never. Measured on PoCL
+  // (2-core Xeon, 2 x 2 MiB L2), F(4x4, 3x3) forwards at batch 8 alternated in one process:
+  // see docs/BENCHMARKS.md.
+  int streaming_store_min_kib = 4096;
   // Batch norm and CBN (kernels/batchnorm.cl, cbn.cl): VEC channels x ROWS_PER_ITEM rows per
   // elementwise work-item in norm_tile x norm_tile groups; per-channel kernels in groups of norm_local.
   int norm_vec = 8, norm_rows_per_item = 64, norm_tile = 8, norm_local = 64;

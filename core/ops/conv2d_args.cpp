@@ -44,13 +44,13 @@ std::vector<KernelArg> Conv2dBiasGradArgs::list() const {
 }
 
 std::vector<KernelArg> WinogradWeightsArgs::list() const {
-  return KernelArgs().arg(cout).arg(cin).arg(flip).arg(weight).arg(u).arg(u_row).list();
+  return KernelArgs().arg(cout).arg(cin).arg(flip).arg(weight).arg(u).arg(u_row).arg(streaming).list();
 }
 
 std::vector<KernelArg> WinogradInputArgs::list() const {
   return KernelArgs()
       .arg(channels).arg(height).arg(width).arg(pad).arg(tiles.tile_rows).arg(tiles.tile_cols).arg(tiles.tiles)
-      .arg(panel_width).arg(e_stride).arg(x).arg(v).list();
+      .arg(panel_width).arg(e_stride).arg(x).arg(v).arg(streaming).list();
 }
 
 std::vector<KernelArg> WinogradOutputArgs::list() const {
@@ -62,7 +62,7 @@ std::vector<KernelArg> WinogradOutputArgs::list() const {
 std::vector<KernelArg> WinogradDyArgs::list() const {
   return KernelArgs()
       .arg(cout).arg(out_height).arg(out_width).arg(tiles.tile_rows).arg(tiles.tile_cols).arg(tiles.tiles)
-      .arg(ldm).arg(e_stride).arg(dy).arg(m).list();
+      .arg(ldm).arg(e_stride).arg(dy).arg(m).arg(streaming).list();
 }
 
 std::vector<KernelArg> WinogradWeightsGradArgs::list() const {

@@ -96,6 +96,7 @@ struct WinogradWeightsArgs {
   Operand<float> weight;
   Operand<float> u;
   std::int64_t u_row = 0;  // floats from one element's row of U to the next's (>= cin)
+  std::int64_t streaming = 0;  // 1: U stored past the caches (streaming_stores in the profile)
 
   std::vector<KernelArg> list() const;
 };
@@ -113,6 +114,7 @@ struct WinogradInputArgs {
   std::int64_t panel_width = 0, e_stride = 0;
   Operand<float> x;
   Operand<float> v;
+  std::int64_t streaming = 0;  // 1: V stored past the caches
 
   std::vector<KernelArg> list() const;
 };
@@ -140,6 +142,7 @@ struct WinogradDyArgs {
   std::int64_t ldm = 0, e_stride = 0;
   Operand<float> dy;
   Operand<float> m;
+  std::int64_t streaming = 0;  // 1: dM stored past the caches
 
   std::vector<KernelArg> list() const;
 };

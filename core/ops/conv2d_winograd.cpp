@@ -44,6 +44,13 @@ std::int64_t element_stride(std::int64_t floats) {
   return lines * 16;
 }
 
+// 1 where a transform's output of `floats` floats is to be stored past the caches: from the
+// profile's streaming_store_min_kib on, it would not stay there until the product reads it.
+std::int64_t streaming(const DeviceProfile& profile, std::int64_t floats) {
+  const std::int64_t min_kib = profile.streaming_store_min_kib;
+  return min_kib > 0 && floats * static_cast<std::int64_t>(sizeof(float)) >= min_kib * 1024 ? 1 : 0;
+}
+
 std::int64_t round_up(std::int64_t v, std::int64_t to) { return (v + to - 1) / to * to; }
 
 // Tiles of `tile` pixels along an output dimension of `size` pixels (the last one partly outside).
@@ -123,6 +130,7 @@ WinogradWeights winograd_weights(Context& ctx, const Tensor& weight, bool flip, 
   args.weight = operand(weight);
   args.u = operand(out.u);
   args.u_row = out.u.shape()[2];
+  args.streaming = streaming(ctx.profile(), out.u.numel());
   launch(ctx, ctx.kernel(kernels.source, kernels.weights),
          {to_size((out.cin + kLanes - 1) / kLanes), to_size(out.cout)}, {1, 8}, args.list());
   return out;
@@ -178,6 +186,7 @@ void winograd_forward(Context& ctx, const Tensor& x, const WinogradWeights& u, c
     in.tiles = out.tiles = tiles;
     in.panel_width = panels.width;
     in.e_stride = v_stride_for(count);
+    in.streaming = streaming(ctx.profile(), elements * in.e_stride);
     in.x = operand(x, first * u.cin * h * w);
     launch(ctx, input, {to_size(panels.panels * panels.width / kLanes), to_size(u.cin)}, {1, kLanes}, in.list());
     out.ldm = ldm_for(count);
@@ -240,11 +249,13 @@ void winograd_backward_weights(Context& ctx, const Tensor& x, const Tensor& dy, 
     in.tiles = grad.tiles = tiles;
     in.panel_width = panels.width;
     in.e_stride = v_stride_for(count);
+    in.streaming = streaming(ctx.profile(), elements * in.e_stride);
     in.x = operand(x, first * cin * h * w);
     launch(ctx, input, {to_size(tiles.tiles), to_size(panels.panels * panels.width / kLanes)}, {kLanes, 1},
            in.list());
     grad.ldm = ldm_for(count);
     grad.e_stride = element_stride(cout * grad.ldm);
+    grad.streaming = streaming(ctx.profile(), elements * grad.e_stride);
     grad.dy = operand(dy, first * cout * oh * ow);
     launch(ctx, transform_dy, {to_size((tiles.tiles + kLanes - 1) / kLanes), to_size(cout)}, {kLanes, 1},
            grad.list());

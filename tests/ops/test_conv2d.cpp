@@ -87,8 +87,11 @@ DeviceProfile with_winograd4_from(const DeviceProfile& profile, int min_channels
 class Conv2dTest : public ::testing::TestWithParam<ConvCase> {
  protected:
   void SetUp() override {
-    if (GetParam().winograd == 2) testing::device().set_profile(with_winograd_from(saved_, 1));
-    if (GetParam().winograd == 4) testing::device().set_profile(with_winograd4_from(saved_, 1));
+    // The Winograd cases also store every transform's output past the caches (the small
+    // shapes' arrays are far below the device's own threshold).
+    DeviceProfile p = GetParam().winograd == 4 ? with_winograd4_from(saved_, 1) : with_winograd_from(saved_, 1);
+    p.streaming_store_min_kib = 1;
+    if (GetParam().winograd) testing::device().set_profile(p);
   }
   void TearDown() override { testing::device().set_profile(saved_); }
 
@@ -380,8 +383,15 @@ TEST(Conv2dWinograd, IsTakenWhereTheProfileSaysAndAgreesWithTheColumnPath) {
   winograd_forward(ctx, data.tx, winograd_weights(ctx, data.tw), &data.tb, p, y, {&data.tdy, true});
   EXPECT_EQ(y.to_host(ctx), winograd);
   winograd_forward(ctx, data.tx, winograd_weights(ctx, data.tw, false, 4), &data.tb, p, y, {&data.tdy, true});
-  ctx.set_profile(saved);
   EXPECT_EQ(y.to_host(ctx), winograd4);
+  // Stores past the caches change no value.
+  DeviceProfile streaming = with_winograd4_from(saved, 1);
+  streaming.streaming_store_min_kib = 1;
+  ctx.set_profile(streaming);
+  EXPECT_EQ(conv2d_forward(ctx, data.tx, data.tw, &data.tb, p, {&data.tdy, true}).to_host(ctx), winograd4);
+  EXPECT_EQ(conv2d_backward_weights(ctx, data.tx, data.tdy, data.tw.shape(), false, p).weight.to_host(ctx),
+            dw_winograd4);
+  ctx.set_profile(saved);
 }
 
 TEST(Conv2dWinograd, RejectsInvalidArgumentsBeforeEnqueueing) {
