@@ -36,7 +36,7 @@ TileKernels tile_kernels(int tile) {
 }
 
 // The distance between two elements' planes: at least `floats`, an odd number of 64-byte lines.
-// A work-item reads or writes all 16 planes; a distance that is a multiple of 4 KiB put the 16
+// A work-item reads or writes all 16 (or 36) planes; a distance that is a multiple of 4 KiB put 16
 // streams in one cache set (layer1's input transform at batch 8 took 2.4x the time).
 std::int64_t element_stride(std::int64_t floats) {
   std::int64_t lines = (floats + 15) / 16;
