@@ -88,19 +88,13 @@ void transform_patches(float d[16][16], float16 v[16]) {
 // panel (width is 16 or 32). The launch covers every panel lane, those past T written as zero.
 __kernel void winograd_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
                              const int T, const int width, const int e_stride, __global const float* x,
-                             const int x_off, __global float* v_out, const int v_off,
-                              const int streaming) {
+                             const int x_off, __global float* v_out, const int v_off, const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int c = get_global_id(1);
   if (c >= C) return;
   // The patches, lane by lane: d[4 * i + j][l].
   float d[16][16];
-  int3 tile = tile_of(t0, TH, TW);
-  for (int l = 0; l < 16; ++l) {
-    __global const float* plane = x + x_off + (tile.x * C + c) * H * W;
-    load_patch(d[0], 4, l, t0 + l < T, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
-    tile = next_tile(tile, TH, TW);
-  }
+  load_tile_patches(d[0], 4, pad, t0, T, TH, TW, x + x_off, C, c, H, W);
   float16 v[16];
   transform_patches(d, v);
   __global float* out = v_out + v_off + (t0 / width) * C * width + c * width + t0 % width;
@@ -164,12 +158,8 @@ __kernel void winograd_input_by_channel(const int C, const int H, const int W, c
   const int t = get_global_id(0);
   const int c0 = get_global_id(1) * 16;
   if (t >= T) return;
-  const int3 tile = tile_of(t, TH, TW);
   float d[16][16];
-  for (int l = 0; l < 16; ++l) {
-    __global const float* plane = x + x_off + (tile.x * C + c0 + l) * H * W;
-    load_patch(d[0], 4, l, c0 + l < C, plane, H, W, 2 * tile.y - pad, 2 * tile.z - pad);
-  }
+  load_channel_patches(d[0], 4, pad, t, TH, TW, x + x_off, C, c0, H, W);
   float16 v[16];
   transform_patches(d, v);
   __global float* out = v_out + v_off + (c0 / width) * T * width + t * width + c0 % width;

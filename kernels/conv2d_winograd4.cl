@@ -96,18 +96,12 @@ __kernel void winograd4_weights(const int Cout, const int Cin, const int flip, _
 // panel lane, those past T written as zero.
 __kernel void winograd4_input(const int C, const int H, const int W, const int pad, const int TH, const int TW,
                               const int T, const int width, const int e_stride, __global const float* x,
-                              const int x_off, __global float* v_out, const int v_off,
-                              const int streaming) {
+                              const int x_off, __global float* v_out, const int v_off, const int streaming) {
   const int t0 = get_global_id(0) * 16;
   const int c = get_global_id(1);
   if (c >= C) return;
   float d[36][16];
-  int3 tile = tile_of(t0, TH, TW);
-  for (int l = 0; l < 16; ++l) {
-    __global const float* plane = x + x_off + (tile.x * C + c) * H * W;
-    load_patch(d[0], 6, l, t0 + l < T, plane, H, W, 4 * tile.y - pad, 4 * tile.z - pad);
-    tile = next_tile(tile, TH, TW);
-  }
+  load_tile_patches(d[0], 6, pad, t0, T, TH, TW, x + x_off, C, c, H, W);
   // r = B^T d down the columns j, then B^T along the rows i.
   float16 r[6][6];  // r[j][i]
   for (int j = 0; j < 6; ++j) {
@@ -188,12 +182,8 @@ __kernel void winograd4_input_by_channel(const int C, const int H, const int W, 
   const int t = get_global_id(0);
   const int c0 = get_global_id(1) * 16;
   if (t >= T) return;
-  const int3 tile = tile_of(t, TH, TW);
   float d[36][16];
-  for (int l = 0; l < 16; ++l) {
-    __global const float* plane = x + x_off + (tile.x * C + c0 + l) * H * W;
-    load_patch(d[0], 6, l, c0 + l < C, plane, H, W, 4 * tile.y - pad, 4 * tile.z - pad);
-  }
+  load_channel_patches(d[0], 6, pad, t, TH, TW, x + x_off, C, c0, H, W);
   float16 r[6][6];  // r[j][i] = (B^T d)[i][j]
   for (int j = 0; j < 6; ++j) {
     float16 column[6];

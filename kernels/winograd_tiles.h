@@ -40,6 +40,29 @@ void load_patch(float* d, const int size, const int l, const bool live, __global
   }
 }
 
+// The size x size input patches (tiles `size - 2` pixels apart, from -pad) of x (images of
+// C planes of H x W) into d as load_patch writes them: of tiles t0 .. t0 + 15 of plane c, lane
+// by tile (zero from tile T on), or of tile t of planes c0 .. c0 + 15, lane by plane (zero from
+// plane C on) with load_channel_patches.
+void load_tile_patches(float* d, const int size, const int pad, const int t0, const int T, const int TH,
+                       const int TW, __global const float* x, const int C, const int c, const int H, const int W) {
+  const int step = size - 2;
+  int3 tile = tile_of(t0, TH, TW);
+  for (int l = 0; l < 16; ++l) {
+    load_patch(d, size, l, t0 + l < T, x + (tile.x * C + c) * H * W, H, W, step * tile.y - pad, step * tile.z - pad);
+    tile = next_tile(tile, TH, TW);
+  }
+}
+
+void load_channel_patches(float* d, const int size, const int pad, const int t, const int TH, const int TW,
+                          __global const float* x, const int C, const int c0, const int H, const int W) {
+  const int step = size - 2;
+  const int3 tile = tile_of(t, TH, TW);
+  for (int l = 0; l < 16; ++l)
+    load_patch(d, size, l, c0 + l < C, x + (tile.x * C + c0 + l) * H * W, H, W, step * tile.y - pad,
+               step * tile.z - pad);
+}
+
 // The size x size output blocks of tiles t0 .. t0 + 15 of channel c (of C) of `map` (images of
 // OH x OW): pixel (a, b) of lane l's tile goes to g[(size * a + b) * 16 + l]; zero outside the
 // output and for tiles from T on.
