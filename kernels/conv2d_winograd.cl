@@ -40,10 +40,7 @@ __kernel void winograd_weights(const int Cout, const int Cin, const int flip, __
   if (ci0 >= Cin || co >= Cout) return;
   const int lanes = min(16, Cin - ci0);
   float taps[9][16];
-  for (int l = 0; l < 16; ++l) {
-    __global const float* g = w + w_off + (flip ? (ci0 + l) * Cout + co : co * Cin + ci0 + l) * 9;
-    for (int k = 0; k < 9; ++k) taps[k][l] = l < lanes ? g[flip ? 8 - k : k] : 0.0f;
-  }
+  load_kernel_taps(taps[0], w + w_off, Cout, Cin, co, ci0, lanes, flip);
   // t = G g (4 x 3), then u = t G^T (4 x 4).
   float16 t[4][3];
   for (int j = 0; j < 3; ++j) {

@@ -64,16 +64,13 @@ void kernel_transform6(const float16 g[3], float16 t[6]) {
 // Work-item (b, co): U[co][e][16 b .. 16 b + 15], as winograd_weights in conv2d_winograd.cl.
 __kernel void winograd4_weights(const int Cout, const int Cin, const int flip, __global const float* w,
                                 const int w_off, __global float* u, const int u_off, const int u_row,
-                               const int streaming) {
+                                const int streaming) {
   const int ci0 = get_global_id(0) * 16;
   const int co = get_global_id(1);
   if (ci0 >= Cin || co >= Cout) return;
   const int lanes = min(16, Cin - ci0);
   float taps[9][16];
-  for (int l = 0; l < 16; ++l) {
-    __global const float* g = w + w_off + (flip ? (ci0 + l) * Cout + co : co * Cin + ci0 + l) * 9;
-    for (int k = 0; k < 9; ++k) taps[k][l] = l < lanes ? g[flip ? 8 - k : k] : 0.0f;
-  }
+  load_kernel_taps(taps[0], w + w_off, Cout, Cin, co, ci0, lanes, flip);
   // t = G g down the kernel's columns (6 x 3), then u = t G^T along the rows (6 x 6).
   float16 t[3][6];
   for (int j = 0; j < 3; ++j) {

@@ -63,6 +63,17 @@ void load_channel_patches(float* d, const int size, const int pad, const int t, 
                step * tile.z - pad);
 }
 
+// The 9 taps of kernels (co, ci0 + l) into taps[k * 16 + l], lane l from `lanes` on zero:
+// W[co][ci] of W [Cout, Cin, 3, 3], or with `flip` W[ci][co] turned by 180 degrees (W then has
+// Cin rows of Cout kernels).
+void load_kernel_taps(float* taps, __global const float* w, const int Cout, const int Cin, const int co,
+                      const int ci0, const int lanes, const int flip) {
+  for (int l = 0; l < 16; ++l) {
+    __global const float* g = w + (flip ? (ci0 + l) * Cout + co : co * Cin + ci0 + l) * 9;
+    for (int k = 0; k < 9; ++k) taps[k * 16 + l] = l < lanes ? g[flip ? 8 - k : k] : 0.0f;
+  }
+}
+
 // The size x size output blocks of tiles t0 .. t0 + 15 of channel c (of C) of `map` (images of
 // OH x OW): pixel (a, b) of lane l's tile goes to g[(size * a + b) * 16 + l]; zero outside the
 // output and for tiles from T on.
