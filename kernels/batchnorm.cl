@@ -2,10 +2,13 @@
 // images, or row-major [R, C] ray batches (inner = 1). The statistics come from the
 // reductions of reduce.cl; these kernels are the per-channel steps and the elementwise passes.
 //
-// Elementwise kernels see the data as `rows` contiguous rows of `width` floats; work-item
-// (i, j) takes the VEC floats from column i * VEC in each of rows [j * ROWS_PER_ITEM, ...).
-// Rows layout: a row is one ray and the lanes are channels i * VEC, ...; planes layout: a row
-// is one (image, channel) plane of HW floats, all of channel row % C.
+// Elementwise kernels see the data as `rows` contiguous rows of `width` floats.
+// - Rows layout: a row is one ray and the lanes are channels. Work-item (i, j) takes the VEC
+//   channels from i * VEC in each of rows [j * ROWS_PER_ITEM, ...).
+// - Planes layout: a row is one (image, channel) plane of HW floats, all of channel row % C.
+//   Work-item (i, j) takes ROWS_PER_ITEM vectors of plane j, interleaved with the other items
+//   of its group (plane_column), so a group covers one contiguous run of the plane. Rows of a
+//   plane apart would put every vector on its own page.
 #include "vector_io.cl"
 #ifndef ROWS_PER_ITEM
 #define ROWS_PER_ITEM 16
@@ -15,6 +18,11 @@
 floatV per_channel(__global const float* p, const int row, const int col, const int C, const int planes,
                    const int valid) {
   return planes ? (floatV)(p[row % C]) : load_vec(p + col, valid);
+}
+
+// Planes layout: the first column of this work-item's t-th vector.
+int plane_column(const int t) {
+  return ((get_group_id(0) * ROWS_PER_ITEM + t) * get_local_size(0) + get_local_id(0)) * VEC;
 }
 
 // Train mode, per channel: mean and var hold the batch statistics (var biased). Updates the
@@ -50,21 +58,19 @@ __kernel void bn_forward(const int width, const int rows, const int C, const int
                          const int gamma_off, __global const float* beta, const int beta_off,
                          __global const float* residual, const int residual_off, const int relu,
                          __global float* out, const int out_off) {
-  const int col = get_global_id(0) * VEC, r0 = get_global_id(1) * ROWS_PER_ITEM;
-  if (col >= width || r0 >= rows) return;
-  const int valid = min(VEC, width - col), r1 = min(rows, r0 + ROWS_PER_ITEM);
-  // Per-channel values of the lanes: loaded once in the rows layout, per plane otherwise.
-  floatV m = 0.0f, s = 0.0f, g = 1.0f, b = 0.0f;
-  for (int r = r0; r < r1; ++r) {
-    if (planes || r == r0) {
-      m = per_channel(mean + mean_off, r, col, C, planes, valid);
-      s = per_channel(inv_std + inv_off, r, col, C, planes, valid);
-      if (affine) {
-        g = per_channel(gamma + gamma_off, r, col, C, planes, valid);
-        b = per_channel(beta + beta_off, r, col, C, planes, valid);
-      }
-    }
-    const int i = r * width + col;
+  const int row = planes ? get_global_id(1) : get_global_id(1) * ROWS_PER_ITEM;
+  const int lane_col = planes ? 0 : get_global_id(0) * VEC;
+  if (row >= rows || lane_col >= width) return;
+  // Per-channel values of the lanes: one channel per work-item in the planes layout.
+  const int valid_lanes = min(VEC, width - lane_col);
+  const floatV m = per_channel(mean + mean_off, row, lane_col, C, planes, valid_lanes);
+  const floatV s = per_channel(inv_std + inv_off, row, lane_col, C, planes, valid_lanes);
+  const floatV g = affine ? per_channel(gamma + gamma_off, row, lane_col, C, planes, valid_lanes) : (floatV)1.0f;
+  const floatV b = affine ? per_channel(beta + beta_off, row, lane_col, C, planes, valid_lanes) : (floatV)0.0f;
+  for (int t = 0; t < ROWS_PER_ITEM; ++t) {
+    const int r = planes ? row : row + t, col = planes ? plane_column(t) : lane_col;
+    if (r >= rows || col >= width) break;
+    const int i = r * width + col, valid = min(VEC, width - col);
     floatV v = fma((load_vec(x + x_off + i, valid) - m) * s, g, b);
     if (residual) v += load_vec(residual + residual_off + i, valid);
     if (relu) v = fmax(v, (floatV)0.0f);
@@ -101,19 +107,19 @@ __kernel void bn_backward_dx(const int width, const int rows, const int C, const
                              __global const float* dy, const int dy_off, __global const float* x, const int x_off,
                              __global const float* mean, const int mean_off, __global const float* coef,
                              const int coef_off, __global float* dx, const int dx_off) {
-  const int col = get_global_id(0) * VEC, r0 = get_global_id(1) * ROWS_PER_ITEM;
-  if (col >= width || r0 >= rows) return;
-  const int valid = min(VEC, width - col), r1 = min(rows, r0 + ROWS_PER_ITEM);
+  const int row = planes ? get_global_id(1) : get_global_id(1) * ROWS_PER_ITEM;
+  const int lane_col = planes ? 0 : get_global_id(0) * VEC;
+  if (row >= rows || lane_col >= width) return;
   coef += coef_off;
-  floatV m = 0.0f, a = 0.0f, b = 0.0f, k = 0.0f;  // per-channel values, as in bn_forward
-  for (int r = r0; r < r1; ++r) {
-    if (planes || r == r0) {
-      m = per_channel(mean + mean_off, r, col, C, planes, valid);
-      a = per_channel(coef, r, col, C, planes, valid);
-      b = per_channel(coef + C, r, col, C, planes, valid);
-      k = per_channel(coef + 2 * C, r, col, C, planes, valid);
-    }
-    const int i = r * width + col;
+  const int valid_lanes = min(VEC, width - lane_col);  // per-channel values, as in bn_forward
+  const floatV m = per_channel(mean + mean_off, row, lane_col, C, planes, valid_lanes);
+  const floatV a = per_channel(coef, row, lane_col, C, planes, valid_lanes);
+  const floatV b = per_channel(coef + C, row, lane_col, C, planes, valid_lanes);
+  const floatV k = per_channel(coef + 2 * C, row, lane_col, C, planes, valid_lanes);
+  for (int t = 0; t < ROWS_PER_ITEM; ++t) {
+    const int r = planes ? row : row + t, col = planes ? plane_column(t) : lane_col;
+    if (r >= rows || col >= width) break;
+    const int i = r * width + col, valid = min(VEC, width - col);
     const floatV xmu = load_vec(x + x_off + i, valid) - m;
     store_vec(a * (load_vec(dy + dy_off + i, valid) - b - xmu * k), dx + dx_off + i, valid);
   }

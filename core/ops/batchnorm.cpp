@@ -45,6 +45,16 @@ Rows rows_of(const ChannelLayout& l) {
   return {l.inner, l.outer * l.channels, 1};
 }
 
+// The elementwise kernels' work-items: per vector of channels and run of rows, or per run of
+// vectors and plane.
+std::size_t elementwise_items0(const Rows& r, const NormParams& np) {
+  return r.planes ? ceil_div(r.width, np.vec * np.rows_per_item * static_cast<std::int64_t>(np.tile)) * np.tile
+                  : ceil_div(r.width, np.vec);
+}
+std::size_t elementwise_items1(const Rows& r, const NormParams& np) {
+  return r.planes ? static_cast<std::size_t>(r.rows) : ceil_div(r.rows, np.rows_per_item);
+}
+
 // Replaces this process's batch mean and biased variance (on the device) by those of all
 // processes; returns the values per channel over all of them.
 std::int64_t synchronise_moments(Context& ctx, BatchNormSync& sync, Tensor& mean, Tensor& var, std::int64_t count) {
@@ -162,8 +172,8 @@ void batchnorm_forward(Context& ctx, const Tensor& x, const ChannelLayout& l, co
   args.residual = operand(epilogue.residual);
   args.relu = epilogue.relu;
   args.out = operand(out);
-  launch(ctx, ctx.kernel("batchnorm.cl", "bn_forward", np.options),
-         {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, args.list());
+  launch(ctx, ctx.kernel("batchnorm.cl", "bn_forward", np.options), {elementwise_items0(r, np), elementwise_items1(r, np)},
+         {np.tile, np.tile}, args.list());
 }
 
 void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const ChannelLayout& l, const Tensor* gamma,
@@ -247,7 +257,7 @@ void batchnorm_backward(Context& ctx, const Tensor& dout, const Tensor& x, const
   dx_args.coef = operand(coef);
   dx_args.dx = operand(dx);
   launch(ctx, ctx.kernel("batchnorm.cl", "bn_backward_dx", np.options),
-         {ceil_div(r.width, np.vec), ceil_div(r.rows, np.rows_per_item)}, {np.tile, np.tile}, dx_args.list());
+         {elementwise_items0(r, np), elementwise_items1(r, np)}, {np.tile, np.tile}, dx_args.list());
 }
 
 }  // namespace rayonet

@@ -194,7 +194,9 @@ INSTANTIATE_TEST_SUITE_P(
                       BnCase{false, 1, 7, 0, 0, true, false}, BnCase{true, 3, 7, 5, 5, true, true},
                       BnCase{true, 3, 1, 10, 13, false, true}, BnCase{true, 3, 33, 4, 4, true, false},
                       BnCase{true, 1, 7, 1, 1, true, false}, BnCase{true, 2, 3, 9, 70, true, true},
-                      BnCase{true, 3, 256, 1, 1, false, true}, BnCase{true, 1, 2, 1, 2, true, true}),
+                      BnCase{true, 3, 256, 1, 1, false, true}, BnCase{true, 1, 2, 1, 2, true, true},
+                      // planes of several work-groups' runs (4096 floats on the CPU), ending mid-vector
+                      BnCase{true, 2, 3, 67, 131, true, true}),
     [](const ::testing::TestParamInfo<BnCase>& param_info) { return case_name(param_info.param); });
 
 // BatchNorm2d's epilogue, as a ResNet block's end uses it: relu(bn(x) + residual), in train
