@@ -173,7 +173,7 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
     "Winograd/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd2:Winograd/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd2:Winograd4/Conv2dTest.Forward*/k3s1p1_n1c33_7x7_o7_winograd4:Winograd4/Conv2dTest.Forward*/k3s1p2_n3c17_6x5_o19_bias_winograd4:Winograd4/Conv2dTest.BackwardData*/k3s1p2_n3c17_6x5_o19_bias_winograd4:Winograd4/Conv2dTest.BackwardWeights*/k3s1p1_n1c33_7x7_o7_winograd4"
     --without-uninitialized)
   rayonet_oclgrind_test(batchnorm
-    "AwkwardSizes/BatchNormTest.*/1d_7x7_plain_train:AwkwardSizes/BatchNormTest.*/2d_3x7x5x5_affine_train:AwkwardSizes/BatchNormTest.*/1d_1x7_affine_eval"
+    "AwkwardSizes/BatchNormTest.*/1d_7x7_plain_train:AwkwardSizes/BatchNormTest.*/2d_3x7x5x5_affine_train:AwkwardSizes/BatchNormTest.*/1d_1x7_affine_eval:AwkwardSizes/BatchNormTest.*/2d_2x3x67x131_affine_train"
     --without-uninitialized)
   rayonet_oclgrind_test(cbn
     "AwkwardSizes/CbnTest.*/3x7x7_train_relu:AwkwardSizes/CbnTest.*/1x1x7_eval_relu" --without-uninitialized)
@@ -189,6 +189,11 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
   rayonet_oclgrind_test(sample "Sizes/SampleTest.*/1x7_7x13_33rays")
   rayonet_oclgrind_test(upsample "Upsample.AccumulatesThreeMapsOfDifferentSizes")
   rayonet_oclgrind_test(pool "GlobalAvgPool.ForwardAndBackwardMatchReference")
+  # The stem pool's kernels take even and odd lanes by shuffles, whose unused half Oclgrind
+  # counts as uninitialised; the generic kernels run by the k2s2p0 case.
+  rayonet_oclgrind_test(maxpool
+    "Shapes/MaxPool2dTest.*/k3s2p1_n3c7_13x13:Shapes/MaxPool2dTest.*/k3s2p1_n1c33_33x33:Shapes/MaxPool2dTest.*/k2s2p0_n2c3_8x9"
+    --without-uninitialized)
   rayonet_oclgrind_test(loss "AwkwardSizes/LossTest.MatchesDoubleReference/5x37")
   rayonet_oclgrind_test(concat "Concat.ColumnsRoundTrip")
 endif()

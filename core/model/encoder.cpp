@@ -219,9 +219,10 @@ void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cac
   }
 
   // Stem: f0 feeds the max pool and the local map.
-  Tensor df0 = maxpool2d_backward(ctx, g, cache.pool_indices, cache.f0.shape());
-  add_inplace(ctx, df0, dsources[0]);
-  relu_backward(ctx, cache.f0, df0, df0);
+  MaxPoolBackwardEpilogue into_stem;
+  into_stem.add = &dsources[0];
+  into_stem.relu_output = &cache.f0;
+  Tensor df0 = maxpool2d_backward(ctx, g, cache.pool_indices, cache.f0.shape(), {}, into_stem);
   conv_bn_backward(ctx, weights, layers.stem, cache.input, cache.c0, cache.bn0, df0, false);
 }
 

@@ -32,6 +32,10 @@ Shape maxpool_output_shape(const char* op, const Shape& x_shape, const MaxPool2d
   return {x_shape[0], x_shape[1], span_h / p.stride + 1, span_w / p.stride + 1};
 }
 
+// ResNet's stem pool has its own vectorised kernels (kernels/pool.cl), one work-item per
+// output row and plane (groups along the rows only: the kernels do not bound the planes).
+bool is_stem_pool(const MaxPool2dParams& p) { return p.kernel == 3 && p.stride == 2 && p.padding == 1; }
+
 std::string pool_options(const MaxPool2dParams& p) {
   return "-DPOOL_K=" + std::to_string(p.kernel) + " -DPOOL_STRIDE=" + std::to_string(p.stride) +
          " -DPOOL_PAD=" + std::to_string(p.padding);
@@ -44,40 +48,54 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
   MaxPool2dResult r;
   r.output = Tensor::empty(ctx, ys);
   r.indices = ctx.alloc<int>(to_size(shape_numel(ys)));
-  launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward", pool_options(params)),
-         {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1},
-         KernelArgs()
-             .arg("H", x.dim(2))
-             .arg("W", x.dim(3))
-             .arg("OH", ys[2])
-             .arg("OW", ys[3])
-             .arg("x", x)
-             .arg("y", r.output)
-             .arg("idx", operand(r.indices))
-             .list());
+  const std::vector<KernelArg> args = KernelArgs()
+                                          .arg("H", x.dim(2))
+                                          .arg("W", x.dim(3))
+                                          .arg("OH", ys[2])
+                                          .arg("OW", ys[3])
+                                          .arg("x", x)
+                                          .arg("y", r.output)
+                                          .arg("idx", operand(r.indices))
+                                          .list();
+  const std::string options = pool_options(params);
+  if (is_stem_pool(params))
+    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
+           {kLocalX, 1}, args);
+  else
+    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward", options),
+           {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, args);
   return r;
 }
 
 Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& indices, const Shape& x_shape,
-                          const MaxPool2dParams& params) {
+                          const MaxPool2dParams& params, const MaxPoolBackwardEpilogue& epilogue) {
   constexpr const char* op = "maxpool2d_backward";
   const Shape ys = maxpool_output_shape(op, x_shape, params);
   check_shape(op, "dy", dy.shape(), ys);
   if (static_cast<std::int64_t>(indices.size()) != dy.numel())
     throw Error(std::string(op) + ": " + std::to_string(indices.size()) + " indices for dy " +
                 shape_string(dy.shape()));
+  if (epilogue.add) check_shape(op, "add", epilogue.add->shape(), x_shape);
+  if (epilogue.relu_output) check_shape(op, "relu_output", epilogue.relu_output->shape(), x_shape);
   Tensor dx = Tensor::empty(ctx, x_shape);
-  launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward", pool_options(params)),
-         {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1},
-         KernelArgs()
-             .arg("H", x_shape[2])
-             .arg("W", x_shape[3])
-             .arg("OH", ys[2])
-             .arg("OW", ys[3])
-             .arg("dy", dy)
-             .arg("idx", operand(indices))
-             .arg("dx", dx)
-             .list());
+  const std::vector<KernelArg> args = KernelArgs()
+                                          .arg("H", x_shape[2])
+                                          .arg("W", x_shape[3])
+                                          .arg("OH", ys[2])
+                                          .arg("OW", ys[3])
+                                          .arg("dy", dy)
+                                          .arg("idx", operand(indices))
+                                          .arg("add", operand(epilogue.add))
+                                          .arg("relu_out", operand(epilogue.relu_output))
+                                          .arg("dx", dx)
+                                          .list();
+  const std::string options = pool_options(params);
+  if (is_stem_pool(params))
+    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
+           {kLocalX, 1}, args);
+  else
+    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward", options),
+           {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, args);
   return dx;
 }
 

@@ -23,9 +23,17 @@ struct MaxPool2dResult {
 
 MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2dParams& params = {});
 
+// What maxpool2d_backward folds into its store, as ResNet's stem needs it: the gradient
+// plus `add`, then zero where `relu_output` (the ReLU output the pool read) is not positive.
+// Each is x_shape, or null to skip.
+struct MaxPoolBackwardEpilogue {
+  const Tensor* add = nullptr;
+  const Tensor* relu_output = nullptr;
+};
+
 // dx [N, C, H, W] (x_shape) from dy [N, C, OH, OW] and the indices of the forward pass.
 Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& indices, const Shape& x_shape,
-                          const MaxPool2dParams& params = {});
+                          const MaxPool2dParams& params = {}, const MaxPoolBackwardEpilogue& epilogue = {});
 
 Tensor global_avgpool_forward(Context& ctx, const Tensor& x);
 

@@ -56,6 +56,26 @@ TEST_P(MaxPool2dTest, BackwardMatchesReference) {
   EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
 }
 
+// The stem's epilogue: (pool gradient + add) where relu_output > 0, else 0. relu_output has
+// ties at 0 and negative values, so both sides of the mask are taken.
+TEST_P(MaxPool2dTest, BackwardEpilogueAddsThenMasks) {
+  const PoolDims d = GetParam();
+  Context& ctx = testing::device();
+  const auto x = with_ties(d.x_size(), 37);
+  const auto dy = testing::random_vector(d.y_size(), 38), add = testing::random_vector(d.x_size(), 39);
+  const auto relu_output = with_ties(d.x_size(), 40);
+  const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
+  const Tensor add_t = Tensor::from_host(ctx, x_shape(d), add), relu_t = Tensor::from_host(ctx, x_shape(d), relu_output);
+  MaxPoolBackwardEpilogue epilogue;
+  epilogue.add = &add_t;
+  epilogue.relu_output = &relu_t;
+  const Tensor dx = maxpool2d_backward(ctx, Tensor::from_host(ctx, y_shape(d), dy), r.indices, x_shape(d),
+                                       params_of(d), epilogue);
+  std::vector<double> want = reference::maxpool2d_backward(d, dy, reference::maxpool2d_forward(d, x).indices);
+  for (std::size_t i = 0; i < want.size(); ++i) want[i] = relu_output[i] > 0.0f ? want[i] + add[i] : 0.0;
+  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
+}
+
 TEST_P(MaxPool2dTest, RunsAreBitwiseIdentical) {
   const PoolDims d = GetParam();
   Context& ctx = testing::device();
@@ -69,13 +89,14 @@ TEST_P(MaxPool2dTest, RunsAreBitwiseIdentical) {
   EXPECT_EQ(run(), run());
 }
 
-// ResNet's 3x3 / 2 / pad 1 on awkward sizes (odd, even, non-square, smaller than a tile),
-// and two other configurations so that the kernels' window arithmetic is not tied to it.
+// ResNet's 3x3 / 2 / pad 1 on awkward sizes (odd, even, non-square, smaller than a tile) and
+// at the stem's 112 x 112, and two other configurations so that the kernels' window
+// arithmetic is not tied to it.
 INSTANTIATE_TEST_SUITE_P(Shapes, MaxPool2dTest,
                          ::testing::Values(PoolDims{1, 1, 7, 7, 3, 2, 1}, PoolDims{3, 7, 13, 13, 3, 2, 1},
                                            PoolDims{1, 33, 33, 33, 3, 2, 1}, PoolDims{3, 3, 14, 7, 3, 2, 1},
                                            PoolDims{1, 1, 1, 1, 3, 2, 1}, PoolDims{2, 3, 8, 9, 2, 2, 0},
-                                           PoolDims{2, 3, 9, 9, 3, 1, 1}),
+                                           PoolDims{2, 3, 9, 9, 3, 1, 1}, PoolDims{1, 2, 112, 112, 3, 2, 1}),
                          [](const ::testing::TestParamInfo<PoolDims>& param_info) {
                            const PoolDims& d = param_info.param;
                            return "k" + std::to_string(d.kernel) + "s" + std::to_string(d.stride) + "p" +
