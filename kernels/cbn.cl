@@ -93,12 +93,13 @@ __kernel void cbn_backward_params(const int B, const int C, const int train, con
   coef[coef_off + C + c] = train ? k2 * inv_count : 0.0f;
 }
 
+// dx = the gradient, or dx + the gradient when add_to_dx.
 __kernel void cbn_backward_dx(const int R, const int C, const int T, const int relu, __global const float* dout,
                               const int dout_off, __global const float* x, const int x_off,
                               __global const float* mean, const int mean_off, __global const float* inv_std,
                               const int inv_off, __global const float* gamma, const int gamma_off,
                               __global const float* beta, const int beta_off, __global const float* coef,
-                              const int coef_off, __global float* dx, const int dx_off) {
+                              const int coef_off, const int add_to_dx, __global float* dx, const int dx_off) {
   const int c = get_global_id(0) * VEC, r0 = get_global_id(1) * ROWS_PER_ITEM;
   if (c >= C || r0 >= R) return;
   const int valid = min(VEC, C - c), r1 = min(R, r0 + ROWS_PER_ITEM);
@@ -110,6 +111,8 @@ __kernel void cbn_backward_dx(const int R, const int C, const int T, const int r
     const floatV be = load_vec(beta + beta_off + gb, valid);
     const floatV d = cbn_grad(dout + dout_off, x + x_off, i, valid, m, s, g, be, relu);
     const floatV xhat = (load_vec(x + x_off + i, valid) - m) * s;
-    store_vec(s * (g * d - k1 - xhat * k2), dx + dx_off + i, valid);
+    floatV v = s * (g * d - k1 - xhat * k2);
+    if (add_to_dx) v += load_vec(dx + dx_off + i, valid);
+    store_vec(v, dx + dx_off + i, valid);
   }
 }

@@ -57,12 +57,13 @@ void cbn_layer_forward(Context& ctx, ModelWeights& w, const CbnLayer& layer, con
   cbn_forward(ctx, x, cache.gamma, cache.beta, w.batchnorm(layer.bn.name), mode, true, out, cache.saved);
 }
 
-// Backward of cbn_layer_forward from dout (the gradient of its ReLU output): dx, the
-// gradients of conv_gamma and conv_beta, and dc += the gradient through them to c.
+// Backward of cbn_layer_forward from dout (the gradient of its ReLU output): dx (or dx += it,
+// add_to_dx), the gradients of conv_gamma and conv_beta, and dc += the gradient through them
+// to c.
 void cbn_layer_backward(Context& ctx, const ModelWeights& w, const CbnLayer& layer, const Tensor& c, const Tensor& x,
-                        const CbnCache& cache, const Tensor& dout, Tensor& dx, Tensor& dc) {
+                        const CbnCache& cache, const Tensor& dout, Tensor& dx, Tensor& dc, bool add_to_dx = false) {
   Tensor dgamma = Tensor::empty(ctx, cache.gamma.shape()), dbeta = Tensor::empty(ctx, cache.beta.shape());
-  cbn_backward(ctx, dout, x, cache.gamma, cache.beta, cache.saved, true, dx, dgamma, dbeta);
+  cbn_backward(ctx, dout, x, cache.gamma, cache.beta, cache.saved, true, dx, dgamma, dbeta, add_to_dx);
   linear_backward(ctx, w, layer.gamma, c, dgamma, 1.0f, dc);
   linear_backward(ctx, w, layer.beta, c, dbeta, 1.0f, dc);
 }
@@ -173,8 +174,7 @@ void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& 
     cbn_layer_backward(ctx, weights, layer.bn_1, c, blk.h, blk.bn_1, t, a, dc);  // a = dh
     cbn_apply(ctx, blk.x, blk.bn_0.gamma, blk.bn_0.beta, blk.bn_0.saved, true, t);
     linear_backward(ctx, weights, layer.fc_0, t, a, 0.0f, t);
-    cbn_layer_backward(ctx, weights, layer.bn_0, c, blk.x, blk.bn_0, t, a, dc);
-    add_inplace(ctx, g, a);  // the residual path adds g itself
+    cbn_layer_backward(ctx, weights, layer.bn_0, c, blk.x, blk.bn_0, t, g, dc, true);  // the residual path adds g
   }
 
   // Mixer blocks, last first: out = shortcut(x) + fc_1(a1), a1 = relu(fc_0(relu(x))).

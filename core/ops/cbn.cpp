@@ -72,7 +72,8 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
 }
 
 void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor& gamma, const Tensor& beta,
-                  const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta) {
+                  const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta,
+                  bool add_to_dx) {
   const NormParams np = norm_params(ctx);
   const char* op = "cbn_backward";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
@@ -135,6 +136,7 @@ void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tenso
   CbnRowsArgs dx_args = rows_args(x, gamma, beta, saved, T, relu);
   dx_args.dout = operand(dout);
   dx_args.coef = operand(coef);
+  dx_args.add_to_dx = add_to_dx;
   dx_args.out = operand(dx);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_backward_dx", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
          {np.tile, np.tile}, dx_args.backward_dx_list());

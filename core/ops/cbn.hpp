@@ -3,7 +3,8 @@
 //   out[b, t, c] = act(gamma[b, c] * BatchNorm1d(x, affine=False)[b, t, c] + beta[b, c]).
 // x is [B * T, C] row-major: T rays of each of B images; gamma and beta are [B, C], one row
 // per image (from the condition vector). The batch statistics are taken over all B * T rays
-// (train mode); eval mode uses the running statistics. Gradients are written, not accumulated.
+// (train mode); eval mode uses the running statistics. Gradients are written, not accumulated
+// (but for cbn_backward's add_to_dx).
 #pragma once
 
 #include "core/ops/batchnorm.hpp"
@@ -24,7 +25,9 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
 // dx ([B * T, C]), dgamma[b, c] = sum_t g * xhat and dbeta[b, c] = sum_t g ([B, C]), where g is
 // dout through the ReLU when relu (the mask is recomputed from x, gamma and beta, so they must
 // be the tensors forward saw). In train mode dx includes the path through the batch statistics.
+// add_to_dx: dx += the gradient (a residual stream's), in the one pass that writes it.
 void cbn_backward(Context& ctx, const Tensor& dout, const Tensor& x, const Tensor& gamma, const Tensor& beta,
-                  const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta);
+                  const BatchNormSaved& saved, bool relu, Tensor& dx, Tensor& dgamma, Tensor& dbeta,
+                  bool add_to_dx = false);
 
 }  // namespace rayonet

@@ -14,7 +14,7 @@ std::vector<KernelArg> CbnRowsArgs::forward_list() const {
 std::vector<KernelArg> CbnRowsArgs::backward_dx_list() const {
   KernelArgs args;
   args.arg(rows).arg(channels).arg(rays_per_image).arg(relu).arg(dout);
-  in.add_to(args).arg(coef).arg(out);
+  in.add_to(args).arg(coef).arg(add_to_dx).arg(out);
   return args.list();
 }
 

@@ -130,6 +130,14 @@ TEST_P(CbnTest, ForwardAndBackwardMatchDoubleReference) {
   EXPECT_TRUE(testing::all_close(dx.to_host(ctx), wantb.dx, 5e-5, 5e-5));
   EXPECT_TRUE(testing::all_close(dgamma.to_host(ctx), wantb.dgamma, tol, 1e-4));
   EXPECT_TRUE(testing::all_close(dbeta.to_host(ctx), wantb.dbeta, tol, 1e-4));
+
+  // add_to_dx: the same gradient added to what dx held (a residual stream's gradient).
+  const auto stream = testing::random_vector(static_cast<std::size_t>(R * p.c), 22);
+  Tensor sum = Tensor::from_host(ctx, {R, p.c}, stream);
+  cbn_backward(ctx, dout, x, gamma, beta, saved, p.relu, sum, dgamma, dbeta, true);
+  std::vector<double> want_sum = wantb.dx;
+  for (std::size_t i = 0; i < want_sum.size(); ++i) want_sum[i] += stream[i];
+  EXPECT_TRUE(testing::all_close(sum.to_host(ctx), want_sum, 5e-5, 5e-5));
 }
 
 INSTANTIATE_TEST_SUITE_P(AwkwardSizes, CbnTest,
