@@ -21,6 +21,20 @@ __kernel void relu_backward(const int n, __global const float* saved, const int 
   store_vec(select((floatV)0.0f, g, s > (floatV)0.0f), dx + dx_off + i, n - i);
 }
 
+// dx = (a + b) + c where saved > 0, else 0; c may be null (then a + b): a ReLU's backward from
+// the gradients its output collects (a residual block's two paths, a feature map's other use),
+// in one pass.
+__kernel void relu_backward_sum(const int n, __global const float* saved, const int s_off, __global const float* a,
+                                const int a_off, __global const float* b, const int b_off, __global const float* c,
+                                const int c_off, __global float* dx, const int dx_off) {
+  const int i = get_global_id(0) * VEC;
+  if (i >= n) return;
+  floatV g = load_vec(a + a_off + i, n - i) + load_vec(b + b_off + i, n - i);
+  if (c) g += load_vec(c + c_off + i, n - i);
+  const floatV s = load_vec(saved + s_off + i, n - i);
+  store_vec(select((floatV)0.0f, g, s > (floatV)0.0f), dx + dx_off + i, n - i);
+}
+
 // out = a + b
 __kernel void add(const int n, __global const float* a, const int a_off, __global const float* b, const int b_off,
                   __global float* out, const int out_off) {

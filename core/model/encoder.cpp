@@ -64,18 +64,31 @@ Tensor block_forward(Context& ctx, ModelWeights& w, const EncoderBlock& layer, c
   return c.y;
 }
 
-// Backward of block_forward from dy (overwritten: it becomes the gradient before the final
-// ReLU); returns dx, the sum of the main path's and the shortcut's gradients.
-Tensor block_backward(Context& ctx, const ModelWeights& w, const EncoderBlock& layer, const EncoderCache::Block& c,
-                      Tensor& dy) {
-  relu_backward(ctx, c.y, dy, dy);
+// The gradient of a block's input in two parts, the main path's and the shortcut's: their sum
+// is taken where it is next read (relu_backward_sum, or the stem's add).
+struct BlockInputGradient {
+  Tensor main, shortcut;
+};
+
+// Backward of block_forward from the gradient of its output y, given as the parts y collects:
+// the next block's two (or the global branch's one, in main), and the local map's (`source`,
+// or null) where y is one of its sources.
+BlockInputGradient block_backward(Context& ctx, const ModelWeights& w, const EncoderBlock& layer,
+                                  const EncoderCache::Block& c, const BlockInputGradient& dy_parts,
+                                  const Tensor* source) {
+  // The gradient before the final ReLU, from the parts summed in a fixed order.
+  Tensor dy = Tensor::empty(ctx, c.y.shape());
+  if (dy_parts.shortcut.empty()) {
+    if (source) throw Error("block_backward: a local-map gradient without the next block's");
+    relu_backward(ctx, c.y, dy_parts.main, dy);
+  } else {
+    relu_backward_sum(ctx, c.y, dy_parts.main, dy_parts.shortcut, source, dy);
+  }
   Tensor da1 = conv_bn_backward(ctx, w, layer.conv2, c.a1, c.c2, c.bn2, dy);
   relu_backward(ctx, c.a1, da1, da1);
-  Tensor dx = conv_bn_backward(ctx, w, layer.conv1, c.x, c.c1, c.bn1, da1);
-  if (layer.downsample)
-    add_inplace(ctx, dx, conv_bn_backward(ctx, w, *layer.downsample, c.x, c.down, c.bn_down, dy));
-  else
-    add_inplace(ctx, dx, dy);
+  BlockInputGradient dx;
+  dx.main = conv_bn_backward(ctx, w, layer.conv1, c.x, c.c1, c.bn1, da1);
+  dx.shortcut = layer.downsample ? conv_bn_backward(ctx, w, *layer.downsample, c.x, c.down, c.bn_down, dy) : dy;
   return dx;
 }
 
@@ -207,22 +220,26 @@ void trunk_backward(Context& ctx, ModelWeights& weights, const EncoderCache& cac
   Tensor dh = Tensor::empty(ctx, cache.h.shape()), dpooled = Tensor::empty(ctx, cache.pooled.shape());
   linear_backward(ctx, weights, layers.fc_global, cache.h, dz, 0.0f, dh);
   linear_backward(ctx, weights, layers.fc, cache.pooled, dh, 0.0f, dpooled);
-  Tensor g = global_avgpool_backward(ctx, dpooled, cache.blocks.back().y.shape());
+  BlockInputGradient g;
+  g.main = global_avgpool_backward(ctx, dpooled, cache.blocks.back().y.shape());
 
   // layer4..layer1, last block first; the outputs of layer1..3 also feed the local map.
   for (int stage = kEncoderStages - 1; stage >= 0; --stage) {
-    if (stage < kEncoderStages - 1) add_inplace(ctx, g, dsources[static_cast<std::size_t>(stage + 1)]);
     for (int block = kBlocksPerStage - 1; block >= 0; --block) {
       const auto i = static_cast<std::size_t>(stage * kBlocksPerStage + block);
-      g = block_backward(ctx, weights, layers.encoder_blocks[i], cache.blocks[i], g);
+      const bool stage_output = block == kBlocksPerStage - 1 && stage < kEncoderStages - 1;
+      const Tensor* source = stage_output ? &dsources[static_cast<std::size_t>(stage + 1)] : nullptr;
+      g = block_backward(ctx, weights, layers.encoder_blocks[i], cache.blocks[i], g, source);
     }
   }
 
   // Stem: f0 feeds the max pool and the local map.
+  Tensor dpool = Tensor::empty(ctx, g.main.shape());
+  add_forward(ctx, g.main, g.shortcut, dpool);
   MaxPoolBackwardEpilogue into_stem;
   into_stem.add = &dsources[0];
   into_stem.relu_output = &cache.f0;
-  Tensor df0 = maxpool2d_backward(ctx, g, cache.pool_indices, cache.f0.shape(), {}, into_stem);
+  Tensor df0 = maxpool2d_backward(ctx, dpool, cache.pool_indices, cache.f0.shape(), {}, into_stem);
   conv_bn_backward(ctx, weights, layers.stem, cache.input, cache.c0, cache.bn0, df0, false);
 }
 

@@ -39,6 +39,23 @@ void relu_backward(Context& ctx, const Tensor& saved, const Tensor& dy, Tensor& 
          KernelArgs().arg("n", dy.numel()).arg("saved", saved).arg("dy", dy).arg("dx", dx).list());
 }
 
+void relu_backward_sum(Context& ctx, const Tensor& saved, const Tensor& a, const Tensor& b, const Tensor* c,
+                       Tensor& dx) {
+  check_same("relu_backward_sum", saved, "saved", a, "a");
+  check_same("relu_backward_sum", a, "a", b, "b");
+  if (c) check_same("relu_backward_sum", a, "a", *c, "c");
+  check_same("relu_backward_sum", a, "a", dx, "dx");
+  launch(ctx, ctx.kernel("pointwise.cl", "relu_backward_sum"), {global(a)}, {local(ctx)},
+         KernelArgs()
+             .arg("n", a.numel())
+             .arg("saved", saved)
+             .arg("a", a)
+             .arg("b", b)
+             .arg("c", operand(c))
+             .arg("dx", dx)
+             .list());
+}
+
 void add_forward(Context& ctx, const Tensor& a, const Tensor& b, Tensor& out) {
   check_same("add_forward", a, "a", b, "b");
   check_same("add_forward", a, "a", out, "out");

@@ -12,6 +12,10 @@ void relu_forward(Context& ctx, const Tensor& x, Tensor& y);
 // dx = dy * (saved > 0); `saved` is either the forward input or the forward output (both are
 // positive at the same elements), so a layer may keep whichever it already holds.
 void relu_backward(Context& ctx, const Tensor& saved, const Tensor& dy, Tensor& dx);
+// dx = ((a + b) + c) * (saved > 0), c optional (null): relu_backward of the sum of the
+// gradients a ReLU output collects, in one pass (the same bits as adding them first).
+void relu_backward_sum(Context& ctx, const Tensor& saved, const Tensor& a, const Tensor& b, const Tensor* c,
+                       Tensor& dx);
 
 // out = a + b (residual connections). Its backward is the identity to both inputs.
 void add_forward(Context& ctx, const Tensor& a, const Tensor& b, Tensor& out);

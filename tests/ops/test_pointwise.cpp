@@ -42,6 +42,15 @@ TEST_P(PointwiseTest, MatchesDoubleReference) {
   relu_backward(ctx, saved_out, y, out);
   EXPECT_TRUE(testing::all_close(out.to_host(ctx), want_dx, 0, 0));
 
+  // relu_backward_sum: the mask of x over y + x (+ relu_out), rounded once per add.
+  Tensor relu_t = Tensor::from_host(ctx, shape, relu_out);
+  for (const bool three : {false, true}) {
+    relu_backward_sum(ctx, x, y, x, three ? &relu_t : nullptr, out);
+    std::vector<double> sum = reference::axpy(1.0, xd, yd);
+    if (three) sum = reference::axpy(1.0, reference::to_double(relu_out), sum);
+    EXPECT_TRUE(testing::all_close(out.to_host(ctx), reference::relu_backward(xd, sum), 1e-7, 2e-6)) << three;
+  }
+
   add_forward(ctx, x, y, out);
   EXPECT_TRUE(testing::all_close(out.to_host(ctx), reference::axpy(1.0, xd, yd), 1e-7, 1e-6));
 
