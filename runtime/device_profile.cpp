@@ -48,6 +48,7 @@ constexpr Parameter kParameters[] = {
     {"reduce_vec", &DeviceProfile::reduce_vec},
     {"reduce_rows_local", &DeviceProfile::reduce_rows_local},
     {"reduce_group", &DeviceProfile::reduce_group},
+    {"pool_row_kernels", &DeviceProfile::pool_row_kernels},
     {"pointwise_local", &DeviceProfile::pointwise_local},
     {"sample_local", &DeviceProfile::sample_local},
     {"sample_rays_local", &DeviceProfile::sample_rays_local},
@@ -85,6 +86,7 @@ void DeviceProfile::check(const DeviceInfo& device, const std::string& where) co
   };
   for (const auto& [name, value] : parameters()) require(value >= 0, name + " is negative");
   require(gemm_local == 0 || gemm_local == 1, "gemm_local must be 0 or 1");
+  require(pool_row_kernels == 0 || pool_row_kernels == 1, "pool_row_kernels must be 0 or 1");
   require(gemm_mdimc > 0 && gemm_ndimc > 0 && gemm_kwg > 0, "gemm_mdimc, gemm_ndimc and gemm_kwg must be positive");
   require(gemm_mwg > 0 && gemm_mwg % gemm_mdimc == 0, "gemm_mwg must be a positive multiple of gemm_mdimc");
   require(gemm_nwg > 0 && gemm_nwg % gemm_ndimc == 0, "gemm_nwg must be a positive multiple of gemm_ndimc");
@@ -145,6 +147,7 @@ DeviceProfile gpu_profile(const DeviceInfo& device) {
   p.reduce_vec = 4;
   p.reduce_group = 1;  // the merge would otherwise combine 64 partials per block of images
   p.sample_rays_local = 64;
+  p.pool_row_kernels = 0;
   if (device.max_work_group_size != 0) {  // one-dimensional groups no larger than the device allows
     const int most = static_cast<int>(std::min<std::size_t>(device.max_work_group_size, 256));
     for (int* local : {&p.pointwise_local, &p.adam_local, &p.sample_local, &p.sample_rays_local})

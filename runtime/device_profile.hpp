@@ -69,6 +69,12 @@ struct DeviceProfile {
   // group combines its LANES results in __local memory and writes one partial per channel
   // (GROUP_REDUCE; reduce_lanes must be a power of two); 0: one partial per work-item.
   int reduce_lanes = 64, reduce_vec = 8, reduce_rows_local = 8, reduce_group = 0;
+  // pool_row_kernels 1: ResNet's stem max pool (3x3, stride 2, padding 1) by kernels/pool.cl's
+  // row kernels, a work-item per output row and plane, 8 output columns per vector step; 0:
+  // the generic kernels, a work-item per pixel (the gpu class: neighbouring work-items on
+  // neighbouring pixels). Measured on PoCL (2-core Xeon), batch 64: forward 0.48x, backward
+  // 0.36x the generic kernels' time.
+  int pool_row_kernels = 1;
   // Local sizes of the one-dimensional kernels.
   int pointwise_local = 256, sample_local = 64, sample_rays_local = 16, adam_local = 256;
 

@@ -33,8 +33,11 @@ Shape maxpool_output_shape(const char* op, const Shape& x_shape, const MaxPool2d
 }
 
 // ResNet's stem pool has its own vectorised kernels (kernels/pool.cl), one work-item per
-// output row and plane (groups along the rows only: the kernels do not bound the planes).
-bool is_stem_pool(const MaxPool2dParams& p) { return p.kernel == 3 && p.stride == 2 && p.padding == 1; }
+// output row and plane (groups along the rows only: the kernels do not bound the planes),
+// where the device profile asks for them.
+bool row_kernels(const Context& ctx, const MaxPool2dParams& p) {
+  return ctx.profile().pool_row_kernels && p.kernel == 3 && p.stride == 2 && p.padding == 1;
+}
 
 std::string pool_options(const MaxPool2dParams& p) {
   return "-DPOOL_K=" + std::to_string(p.kernel) + " -DPOOL_STRIDE=" + std::to_string(p.stride) +
@@ -58,7 +61,7 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
                                           .arg("idx", operand(r.indices))
                                           .list();
   const std::string options = pool_options(params);
-  if (is_stem_pool(params))
+  if (row_kernels(ctx, params))
     launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
            {kLocalX, 1}, args);
   else
@@ -90,7 +93,7 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
                                           .arg("dx", dx)
                                           .list();
   const std::string options = pool_options(params);
-  if (is_stem_pool(params))
+  if (row_kernels(ctx, params))
     launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
            {kLocalX, 1}, args);
   else

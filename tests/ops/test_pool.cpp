@@ -31,16 +31,32 @@ std::vector<float> with_ties(std::size_t n, std::uint32_t seed) {
 
 class MaxPool2dTest : public ::testing::TestWithParam<PoolDims> {};
 
+// Runs check with the stem pool's row kernels and with the generic ones (the device profile's
+// pool_row_kernels), then restores the profile.
+void with_each_pool_kernel(Context& ctx, const std::function<void()>& check) {
+  const DeviceProfile saved = ctx.profile();
+  for (const int rows : {1, 0}) {
+    DeviceProfile p = saved;
+    p.pool_row_kernels = rows;
+    ctx.set_profile(p);
+    SCOPED_TRACE(rows ? "row kernels" : "generic kernels");
+    check();
+  }
+  ctx.set_profile(saved);
+}
+
 TEST_P(MaxPool2dTest, ForwardMatchesReferenceExactly) {
   const PoolDims d = GetParam();
   Context& ctx = testing::device();
-  for (const auto& x : {testing::random_vector(d.x_size(), 31), with_ties(d.x_size(), 32)}) {
-    const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
-    ASSERT_EQ(r.output.shape(), y_shape(d));
-    const auto want = reference::maxpool2d_forward(d, x);
-    EXPECT_TRUE(testing::all_close(r.output.to_host(ctx), want.y, 0, 0));  // a max is exact
-    EXPECT_EQ(ctx.download(r.indices), want.indices);
-  }
+  with_each_pool_kernel(ctx, [&] {
+    for (const auto& x : {testing::random_vector(d.x_size(), 31), with_ties(d.x_size(), 32)}) {
+      const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
+      ASSERT_EQ(r.output.shape(), y_shape(d));
+      const auto want = reference::maxpool2d_forward(d, x);
+      EXPECT_TRUE(testing::all_close(r.output.to_host(ctx), want.y, 0, 0));  // a max is exact
+      EXPECT_EQ(ctx.download(r.indices), want.indices);
+    }
+  });
 }
 
 TEST_P(MaxPool2dTest, BackwardMatchesReference) {
@@ -48,12 +64,14 @@ TEST_P(MaxPool2dTest, BackwardMatchesReference) {
   Context& ctx = testing::device();
   const auto x = with_ties(d.x_size(), 33);
   const auto dy = testing::random_vector(d.y_size(), 34);
-  const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
-  const Tensor dx =
-      maxpool2d_backward(ctx, Tensor::from_host(ctx, y_shape(d), dy), r.indices, x_shape(d), params_of(d));
-  ASSERT_EQ(dx.shape(), x_shape(d));
   const auto want = reference::maxpool2d_backward(d, dy, reference::maxpool2d_forward(d, x).indices);
-  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
+  with_each_pool_kernel(ctx, [&] {
+    const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
+    const Tensor dx =
+        maxpool2d_backward(ctx, Tensor::from_host(ctx, y_shape(d), dy), r.indices, x_shape(d), params_of(d));
+    ASSERT_EQ(dx.shape(), x_shape(d));
+    EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
+  });
 }
 
 // The stem's epilogue: (pool gradient + add) where relu_output > 0, else 0. relu_output has
@@ -64,16 +82,18 @@ TEST_P(MaxPool2dTest, BackwardEpilogueAddsThenMasks) {
   const auto x = with_ties(d.x_size(), 37);
   const auto dy = testing::random_vector(d.y_size(), 38), add = testing::random_vector(d.x_size(), 39);
   const auto relu_output = with_ties(d.x_size(), 40);
-  const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
   const Tensor add_t = Tensor::from_host(ctx, x_shape(d), add), relu_t = Tensor::from_host(ctx, x_shape(d), relu_output);
   MaxPoolBackwardEpilogue epilogue;
   epilogue.add = &add_t;
   epilogue.relu_output = &relu_t;
-  const Tensor dx = maxpool2d_backward(ctx, Tensor::from_host(ctx, y_shape(d), dy), r.indices, x_shape(d),
-                                       params_of(d), epilogue);
   std::vector<double> want = reference::maxpool2d_backward(d, dy, reference::maxpool2d_forward(d, x).indices);
   for (std::size_t i = 0; i < want.size(); ++i) want[i] = relu_output[i] > 0.0f ? want[i] + add[i] : 0.0;
-  EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
+  with_each_pool_kernel(ctx, [&] {
+    const MaxPool2dResult r = maxpool2d_forward(ctx, Tensor::from_host(ctx, x_shape(d), x), params_of(d));
+    const Tensor dx = maxpool2d_backward(ctx, Tensor::from_host(ctx, y_shape(d), dy), r.indices, x_shape(d),
+                                         params_of(d), epilogue);
+    EXPECT_TRUE(testing::all_close(dx.to_host(ctx), want, kAtol, kRtol));
+  });
 }
 
 TEST_P(MaxPool2dTest, RunsAreBitwiseIdentical) {
