@@ -43,8 +43,7 @@ std::vector<ProgramRequest> encoder_forward(const DeviceProfile& p) {
                                           {"conv2d_winograd4.cl", ""},
                                           {"batchnorm.cl", norm_options(p)},
                                           {"pointwise.cl", ""},
-                                          {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"},
-                                          {"pool.cl", ""}};
+                                          {"pool.cl", "-DPOOL_K=3 -DPOOL_STRIDE=2 -DPOOL_PAD=1"}};
   add_gemm(programs, p, {});
   GemmVariant narrow;  // Winograd's products over 16 tiles or fewer (layer4 at batch 1)
   narrow.vecs = 1;

@@ -44,6 +44,10 @@ std::string pool_options(const MaxPool2dParams& p) {
          " -DPOOL_PAD=" + std::to_string(p.padding);
 }
 
+// The global pools read no pooling constant: they take the default max pool's program (the
+// stem's), so a network compiles pool.cl once.
+std::string global_pool_options() { return pool_options(MaxPool2dParams{}); }
+
 }  // namespace
 
 MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2dParams& params) {
@@ -106,7 +110,7 @@ Tensor global_avgpool_forward(Context& ctx, const Tensor& x) {
   check_nchw("global_avgpool_forward", "input", x.shape());
   const std::int64_t planes = x.dim(0) * x.dim(1);
   Tensor y = Tensor::empty(ctx, {x.dim(0), x.dim(1)});
-  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_forward"), {to_size(planes)}, {kLocal},
+  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_forward", global_pool_options()), {to_size(planes)}, {kLocal},
          KernelArgs().arg("planes", planes).arg("HW", x.dim(2) * x.dim(3)).arg("x", x).arg("y", y).list());
   return y;
 }
@@ -117,7 +121,7 @@ Tensor global_avgpool_backward(Context& ctx, const Tensor& dy, const Shape& x_sh
   check_shape(op, "dy", dy.shape(), {x_shape[0], x_shape[1]});
   const std::int64_t planes = x_shape[0] * x_shape[1], hw = x_shape[2] * x_shape[3];
   Tensor dx = Tensor::empty(ctx, x_shape);
-  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_backward"), {to_size(hw), to_size(planes)}, {kLocal, 1},
+  launch(ctx, ctx.kernel("pool.cl", "global_avgpool_backward", global_pool_options()), {to_size(hw), to_size(planes)}, {kLocal, 1},
          KernelArgs().arg("planes", planes).arg("HW", hw).arg("dy", dy).arg("dx", dx).list());
   return dx;
 }
