@@ -15,21 +15,27 @@ floatV cbn_pre(const floatV x, const floatV mean, const floatV inv_std, const fl
   return fma((x - mean) * inv_std, gamma, beta);
 }
 
+// out is row-major [R, C], or with panel_width > 0 (a multiple of VEC dividing C) the panels a
+// GEMM reads op(B) from: element (r, c) at (c / panel_width) * R * panel_width + r *
+// panel_width + c % panel_width.
 __kernel void cbn_forward(const int R, const int C, const int T, const int relu, __global const float* x,
                           const int x_off, __global const float* mean, const int mean_off,
                           __global const float* inv_std, const int inv_off, __global const float* gamma,
-                          const int gamma_off, __global const float* beta, const int beta_off, __global float* out,
-                          const int out_off) {
+                          const int gamma_off, __global const float* beta, const int beta_off, const int panel_width,
+                          __global float* out, const int out_off) {
   const int c = get_global_id(0) * VEC, r0 = get_global_id(1) * ROWS_PER_ITEM;
   if (c >= C || r0 >= R) return;
   const int valid = min(VEC, C - c), r1 = min(R, r0 + ROWS_PER_ITEM);
   const floatV m = load_vec(mean + mean_off + c, valid), s = load_vec(inv_std + inv_off + c, valid);
+  // Where row r's lanes go: at r * out_ld + c of the row-major matrix or of the lanes' panel.
+  const int out_ld = panel_width ? panel_width : C;
+  __global float* out_c = out + out_off + (panel_width ? (c / panel_width) * R * panel_width + c % panel_width : c);
   for (int r = r0; r < r1; ++r) {
     const int gb = (r / T) * C + c;  // (image, channel) of the lanes
     floatV v = cbn_pre(load_vec(x + x_off + r * C + c, valid), m, s, load_vec(gamma + gamma_off + gb, valid),
                        load_vec(beta + beta_off + gb, valid));
     if (relu) v = fmax(v, 0.0f);
-    store_vec(v, out + out_off + r * C + c, valid);
+    store_vec(v, out_c + r * out_ld, valid);
   }
 }
 

@@ -161,19 +161,21 @@ void decoder_backward(Context& ctx, ModelWeights& weights, const DecoderInputs& 
   Tensor dc = Tensor::zeros(ctx, {B, cfg.condition_dim()});
 
   // Head. The CBN + ReLU outputs are recomputed (cbn_apply) rather than kept by forward.
-  cbn_apply(ctx, cache.head_x, cache.head_bn.gamma, cache.head_bn.beta, cache.head_bn.saved, true, a);
-  linear_backward(ctx, weights, layers.fc_out, a, dlogits, 0.0f, t);
+  // They feed only the weight gradients, so they are written as those products' op(B) panels.
+  constexpr MatrixLayout kPanels = MatrixLayout::GemmPanels;
+  cbn_apply(ctx, cache.head_x, cache.head_bn.gamma, cache.head_bn.beta, cache.head_bn.saved, true, a, kPanels);
+  linear_backward(ctx, weights, layers.fc_out, a, dlogits, 0.0f, t, nullptr, kPanels);
   cbn_layer_backward(ctx, weights, layers.head_bn, c, cache.head_x, cache.head_bn, t, g, dc);
 
   // Decoder blocks, last first: out = x + fc_1(relu(bn_1(h))), h = fc_0(relu(bn_0(x))).
   for (std::size_t i = layers.decoder_blocks.size(); i-- > 0;) {
     const DecoderBlock& layer = layers.decoder_blocks[i];
     const DecoderCache::DecoderBlock& blk = cache.blocks[i];
-    cbn_apply(ctx, blk.h, blk.bn_1.gamma, blk.bn_1.beta, blk.bn_1.saved, true, a);
-    linear_backward(ctx, weights, layer.fc_1, a, g, 0.0f, t);
+    cbn_apply(ctx, blk.h, blk.bn_1.gamma, blk.bn_1.beta, blk.bn_1.saved, true, a, kPanels);
+    linear_backward(ctx, weights, layer.fc_1, a, g, 0.0f, t, nullptr, kPanels);
     cbn_layer_backward(ctx, weights, layer.bn_1, c, blk.h, blk.bn_1, t, a, dc);  // a = dh
-    cbn_apply(ctx, blk.x, blk.bn_0.gamma, blk.bn_0.beta, blk.bn_0.saved, true, t);
-    linear_backward(ctx, weights, layer.fc_0, t, a, 0.0f, t);
+    cbn_apply(ctx, blk.x, blk.bn_0.gamma, blk.bn_0.beta, blk.bn_0.saved, true, t, kPanels);
+    linear_backward(ctx, weights, layer.fc_0, t, a, 0.0f, t, nullptr, kPanels);
     cbn_layer_backward(ctx, weights, layer.bn_0, c, blk.x, blk.bn_0, t, g, dc, true);  // the residual path adds g
   }
 

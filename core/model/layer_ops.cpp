@@ -44,9 +44,22 @@ void linear_forward(Context& ctx, const ModelWeights& w, const LinearLayer& laye
 }
 
 void linear_backward(Context& ctx, const ModelWeights& w, const LinearLayer& layer, const Tensor& x, const Tensor& dy,
-                     float dx_beta, Tensor& dx, const NonzeroMask* dy_mask) {
+                     float dx_beta, Tensor& dx, const NonzeroMask* dy_mask, MatrixLayout x_layout) {
   Tensor dweight = matrix(w.grad(layer.name + ".weight"));
-  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
+  if (x_layout == MatrixLayout::GemmPanels) {
+    if (x.shape() != Shape{dy.dim(0), dweight.dim(1)} || dweight.dim(1) % gemm_panel_layout(1, dweight.dim(1)).width)
+      throw Error("linear_backward: x in panels must be [" + std::to_string(dy.dim(0)) + ", " +
+                  std::to_string(dweight.dim(1)) + "] in whole panels, got " + shape_string(x.shape()));
+    GemmShape s;  // dW [out, in] = dy^T [out, R] x [R, in]
+    s.trans_a = Transpose::Yes;
+    s.m = dweight.dim(0);
+    s.n = dweight.dim(1);
+    s.k = dy.dim(0);
+    gemm_strided_batched_panels(ctx, s, {&dy.buffer(), 0, dy.dim(1)}, 0, x.buffer(), 0, 0,
+                                {&dweight.buffer(), 0, dweight.dim(1)}, 0, 1);
+  } else {
+    gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, x, 0.0f, dweight);
+  }
   if (layer.bias) {
     Tensor dbias = w.grad(layer.name + ".bias");
     column_sums(ctx, dy, dbias);

@@ -27,8 +27,11 @@ void linear_forward(Context& ctx, const ModelWeights& w, const LinearLayer& laye
 // dy into the gradients, then dx = dy W + dx_beta * dx. dx is written last, so it may share
 // x's buffer (the in-order queue runs the dW product first). dy_mask: a NonzeroMask that
 // covers dy's nonzeros (the forward ReLU output's, for the gradient behind that ReLU).
+// x_layout: x's [R, in] values row-major, or as the dW product's op(B) panels (a multiple of
+// their width wide), which it then reads as they are.
 void linear_backward(Context& ctx, const ModelWeights& w, const LinearLayer& layer, const Tensor& x, const Tensor& dy,
-                     float dx_beta, Tensor& dx, const NonzeroMask* dy_mask = nullptr);
+                     float dx_beta, Tensor& dx, const NonzeroMask* dy_mask = nullptr,
+                     MatrixLayout x_layout = MatrixLayout::RowMajor);
 
 // The mixer's input x = concat(p, C_p) [R, mixer_in] from points [R, 2] and local [R, local_dim].
 void mixer_input(Context& ctx, const Tensor& points, const Tensor& local, Tensor& x);

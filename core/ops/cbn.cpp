@@ -57,7 +57,7 @@ void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tenso
 }
 
 void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
-               bool relu, Tensor& out) {
+               bool relu, Tensor& out, MatrixLayout layout) {
   const NormParams np = norm_params(ctx);
   const char* op = "cbn_apply";
   const std::int64_t T = rays_per_image(op, x, gamma, beta);
@@ -66,6 +66,12 @@ void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor&
   detail::check_shape(op, "saved mean", saved.mean.shape(), {C});
   detail::check_shape(op, "saved inv_std", saved.inv_std.shape(), {C});
   CbnRowsArgs args = rows_args(x, gamma, beta, saved, T, relu);
+  if (layout == MatrixLayout::GemmPanels) {
+    args.panel_width = gemm_panel_layout(R, C).width;
+    if (C % args.panel_width != 0 || args.panel_width % np.vec != 0)
+      throw Error(std::string(op) + ": GEMM panels need channels in whole panels of " +
+                  std::to_string(args.panel_width) + ", got " + std::to_string(C));
+  }
   args.out = operand(out);
   launch(ctx, ctx.kernel("cbn.cl", "cbn_forward", np.options), {ceil_div(C, np.vec), ceil_div(R, np.rows_per_item)},
          {np.tile, np.tile}, args.forward_list());

@@ -8,6 +8,7 @@
 #pragma once
 
 #include "core/ops/batchnorm.hpp"
+#include "core/ops/gemm.hpp"
 #include "core/tensor.hpp"
 
 namespace rayonet {
@@ -17,10 +18,12 @@ namespace rayonet {
 void cbn_forward(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, BatchNormState& state,
                  BatchNormMode mode, bool relu, Tensor& out, BatchNormSaved& saved);
 
-// cbn_forward's output from statistics it already took (saved), bitwise the same: lets a layer
-// recompute its normalised activations in backward instead of keeping them.
+// cbn_forward's output from statistics it already took (saved), bitwise the same values: lets
+// a layer recompute its normalised activations in backward instead of keeping them. With
+// MatrixLayout::GemmPanels (C a multiple of the panels' width) out holds them as a product's
+// op(B) panels, for a weight gradient that reads them without packing them.
 void cbn_apply(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta, const BatchNormSaved& saved,
-               bool relu, Tensor& out);
+               bool relu, Tensor& out, MatrixLayout layout = MatrixLayout::RowMajor);
 
 // dx ([B * T, C]), dgamma[b, c] = sum_t g * xhat and dbeta[b, c] = sum_t g ([B, C]), where g is
 // dout through the ReLU when relu (the mask is recomputed from x, gamma and beta, so they must

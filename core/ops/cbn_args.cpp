@@ -7,7 +7,7 @@ namespace rayonet {
 std::vector<KernelArg> CbnRowsArgs::forward_list() const {
   KernelArgs args;
   args.arg(rows).arg(channels).arg(rays_per_image).arg(relu);
-  in.add_to(args).arg(out);
+  in.add_to(args).arg(panel_width).arg(out);
   return args.list();
 }
 

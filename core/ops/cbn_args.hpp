@@ -19,6 +19,7 @@ struct CbnRowsArgs {
   Operand<float> dout;  // cbn_backward_dx only
   NormalizedOperands in;
   Operand<float> coef;  // cbn_backward_dx only
+  std::int64_t panel_width = 0;  // cbn_forward only: out in a GEMM's op(B) panels of this width
   bool add_to_dx = false;  // cbn_backward_dx only: out += the gradient
   Operand<float> out;  // cbn_forward's output, cbn_backward_dx's dx
 

@@ -113,6 +113,10 @@ struct PanelLayout {
 };
 PanelLayout gemm_panel_layout(std::int64_t k, std::int64_t n);
 
+// How a [K, N] matrix a product reads as op(B) is stored: row-major, or already in
+// gemm_panel_layout(K, N) by its producer, which saves the product the packing.
+enum class MatrixLayout { RowMajor, GemmPanels };
+
 // gemm_strided_batched with op(B) of matrix i already in gemm_panel_layout(K, N), starting
 // at b_offset + i * stride_b floats of `panels`.
 void gemm_strided_batched_panels(Context& ctx, const GemmShape& shape, const MatrixRef& a, std::int64_t stride_a,

@@ -39,6 +39,15 @@ CbnInputs make_inputs(std::int64_t B, std::int64_t T, std::int64_t C, std::uint3
   return in;
 }
 
+// The saved statistics of a train-mode cbn_forward of x.
+BatchNormSaved saved_of(Context& ctx, const Tensor& x, const Tensor& gamma, const Tensor& beta) {
+  BatchNormState state = BatchNormState::create(ctx, x.dim(1));
+  BatchNormSaved saved;
+  Tensor out = Tensor::empty(ctx, x.shape());
+  cbn_forward(ctx, x, gamma, beta, state, BatchNormMode::Train, true, out, saved);
+  return saved;
+}
+
 }  // namespace
 
 // The double reference's backward against central differences of its forward, for
@@ -200,6 +209,44 @@ TEST(Cbn, ApplyReproducesForwardBitwise) {
   Tensor wide = Tensor::zeros(ctx, {R, C + 1}), gw = Tensor::zeros(ctx, {B, C + 1});
   cbn_forward(ctx, wide, gw, gw, state, BatchNormMode::Eval, true, wide, other);
   EXPECT_THROW(cbn_apply(ctx, x, gamma, beta, other, true, again), Error);  // statistics of another width
+  EXPECT_THROW(cbn_apply(ctx, x, gamma, beta, saved_of(ctx, x, gamma, beta), true, again, MatrixLayout::GemmPanels),
+               Error);  // 37 channels are no whole panels
+}
+
+// The GEMM-panels layout holds the same values as the rows, where a product's op(B) panels
+// keep them (gemm_panel_layout), and a weight gradient read from it equals the one from rows.
+TEST(Cbn, ApplyIntoGemmPanels) {
+  Context& ctx = testing::device();
+  const std::int64_t B = 3, T = 45, C = 96, R = B * T;
+  const CbnInputs in = make_inputs(B, T, C, 41);
+  Tensor x = Tensor::from_host(ctx, {R, C}, in.x), rows = Tensor::empty(ctx, {R, C}), panels = Tensor::empty(ctx, {R, C});
+  Tensor gamma = Tensor::from_host(ctx, {B, C}, in.gamma), beta = Tensor::from_host(ctx, {B, C}, in.beta);
+  const BatchNormSaved saved = saved_of(ctx, x, gamma, beta);
+  cbn_apply(ctx, x, gamma, beta, saved, true, rows);
+  cbn_apply(ctx, x, gamma, beta, saved, true, panels, MatrixLayout::GemmPanels);
+  const PanelLayout l = gemm_panel_layout(R, C);
+  ASSERT_EQ(l.floats(), R * C);
+  const std::vector<float> r = rows.to_host(ctx), p = panels.to_host(ctx);
+  std::vector<float> p_as_rows(r.size());
+  for (std::int64_t i = 0; i < R; ++i)
+    for (std::int64_t c = 0; c < C; ++c)
+      p_as_rows[static_cast<std::size_t>(i * C + c)] =
+          p[static_cast<std::size_t>((c / l.width) * l.panel_stride + i * l.width + c % l.width)];
+  EXPECT_EQ(p_as_rows, r);
+
+  // dW = dy^T a, from the rows (packed by the product) and from the panels as they are.
+  const std::int64_t out = 40;
+  Tensor dy = Tensor::from_host(ctx, {R, out}, testing::random_vector(static_cast<std::size_t>(R * out), 42));
+  Tensor from_rows = Tensor::empty(ctx, {out, C}), from_panels = Tensor::empty(ctx, {out, C});
+  gemm(ctx, Transpose::Yes, Transpose::No, 1.0f, dy, rows, 0.0f, from_rows);
+  GemmShape s;
+  s.trans_a = Transpose::Yes;
+  s.m = out;
+  s.n = C;
+  s.k = R;
+  gemm_strided_batched_panels(ctx, s, {&dy.buffer(), 0, out}, 0, panels.buffer(), 0, 0, {&from_panels.buffer(), 0, C},
+                              0, 1);
+  EXPECT_EQ(from_panels.to_host(ctx), from_rows.to_host(ctx));
 }
 
 TEST(Cbn, RejectsBadArgumentsBeforeEnqueueing) {
