@@ -176,7 +176,8 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
     "AwkwardSizes/BatchNormTest.*/1d_7x7_plain_train:AwkwardSizes/BatchNormTest.*/2d_3x7x5x5_affine_train:AwkwardSizes/BatchNormTest.*/1d_1x7_affine_eval:AwkwardSizes/BatchNormTest.*/2d_2x3x67x131_affine_train"
     --without-uninitialized)
   rayonet_oclgrind_test(cbn
-    "AwkwardSizes/CbnTest.*/3x7x7_train_relu:AwkwardSizes/CbnTest.*/1x1x7_eval_relu" --without-uninitialized)
+    "AwkwardSizes/CbnTest.*/3x7x7_train_relu:AwkwardSizes/CbnTest.*/1x1x7_eval_relu:Cbn.ApplyIntoGemmPanels"
+    --without-uninitialized)
   rayonet_oclgrind_test(adam "Adam.SeveralStepsMatchTorchFormulaInDouble:Adam.ZeroGrad" --without-uninitialized)
   # Rows and planes in processes of their own: after the rows_3x7 case, Oclgrind flags the
   # nchw_3x7x5x5 case's sums_merge for writing an uninitialised out_b although the results are
