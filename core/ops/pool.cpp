@@ -48,6 +48,19 @@ std::string pool_options(const MaxPool2dParams& p) {
 // stem's), so a network compiles pool.cl once.
 std::string global_pool_options() { return pool_options(MaxPool2dParams{}); }
 
+// A max pool pass: the row kernel `rows_kernel` over (output row, plane) where row_kernels
+// holds, else `pixel_kernel` with a work-item per pixel of `pixels` ([N, C, H, W]).
+void launch_max_pool(Context& ctx, const MaxPool2dParams& params, const char* rows_kernel, const char* pixel_kernel,
+                     const Shape& ys, const Shape& pixels, const std::vector<KernelArg>& args) {
+  const std::string options = pool_options(params);
+  if (row_kernels(ctx, params))
+    launch(ctx, ctx.kernel("pool.cl", rows_kernel, options), {to_size(ys[2]), to_size(ys[0] * ys[1])}, {kLocalX, 1},
+           args);
+  else
+    launch(ctx, ctx.kernel("pool.cl", pixel_kernel, options),
+           {to_size(pixels[3]), to_size(pixels[2]), to_size(pixels[0] * pixels[1])}, {kLocalX, kLocalY, 1}, args);
+}
+
 }  // namespace
 
 MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2dParams& params) {
@@ -64,13 +77,7 @@ MaxPool2dResult maxpool2d_forward(Context& ctx, const Tensor& x, const MaxPool2d
                                           .arg("y", r.output)
                                           .arg("idx", operand(r.indices))
                                           .list();
-  const std::string options = pool_options(params);
-  if (row_kernels(ctx, params))
-    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
-           {kLocalX, 1}, args);
-  else
-    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_forward", options),
-           {to_size(ys[3]), to_size(ys[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, args);
+  launch_max_pool(ctx, params, "maxpool2d_forward_3x3s2", "maxpool2d_forward", ys, ys, args);
   return r;
 }
 
@@ -96,13 +103,7 @@ Tensor maxpool2d_backward(Context& ctx, const Tensor& dy, const Buffer<int>& ind
                                           .arg("relu_out", operand(epilogue.relu_output))
                                           .arg("dx", dx)
                                           .list();
-  const std::string options = pool_options(params);
-  if (row_kernels(ctx, params))
-    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward_3x3s2", options), {to_size(ys[2]), to_size(ys[0] * ys[1])},
-           {kLocalX, 1}, args);
-  else
-    launch(ctx, ctx.kernel("pool.cl", "maxpool2d_backward", options),
-           {to_size(x_shape[3]), to_size(x_shape[2]), to_size(ys[0] * ys[1])}, {kLocalX, kLocalY, 1}, args);
+  launch_max_pool(ctx, params, "maxpool2d_backward_3x3s2", "maxpool2d_backward", ys, x_shape, args);
   return dx;
 }
 
