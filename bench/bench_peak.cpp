@@ -2,6 +2,7 @@
 // each kernel against.
 #include <algorithm>
 #include <cstddef>
+#include <string>
 
 #include "bench/harness.hpp"
 #include "core/ops/kernel_args.hpp"
@@ -11,12 +12,14 @@ namespace rayonet::bench {
 
 namespace {
 
-constexpr int kChains = 8;  // the kernel's default CHAINS
+// The kernel's CHAINS values tried: enough independent chains to cover the FMA latency, few
+// enough that they and the two operands stay in the vector registers (AVX-512's 32 hold 8
+// float16 chains; AVX2's 16 registers hold 6, and spill 8: 97 against 179 GFLOP/s on a 2-core
+// AMD EPYC). The peak is the fastest.
+constexpr int kChainCounts[] = {4, 6, 8};
 
-}  // namespace
-
-double fma_peak_gflops(Context& ctx, const BenchOptions& options) {
-  cl_kernel k = ctx.kernel("fma_peak.cl", "fma_peak");
+double fma_rate_gflops(Context& ctx, const BenchOptions& options, int chains) {
+  cl_kernel k = ctx.kernel("fma_peak.cl", "fma_peak", "-DCHAINS=" + std::to_string(chains));
   // Enough work-items for every compute unit (a GPU needs many per unit to hide latency);
   // a CPU device runs 16-item groups as one vectorised loop per core.
   const DeviceInfo& d = ctx.device();
@@ -38,8 +41,16 @@ double fma_peak_gflops(Context& ctx, const BenchOptions& options) {
     iterations *= 2;
   }
   const Timing t = time_median([&] { run(iterations); }, options);
-  const double flops = 2.0 * 16 * kChains * static_cast<double>(iterations) * static_cast<double>(global);
+  const double flops = 2.0 * 16 * chains * static_cast<double>(iterations) * static_cast<double>(global);
   return flops / (t.median_ms * 1e6);
+}
+
+}  // namespace
+
+double fma_peak_gflops(Context& ctx, const BenchOptions& options) {
+  double best = 0;
+  for (const int chains : kChainCounts) best = std::max(best, fma_rate_gflops(ctx, options, chains));
+  return best;
 }
 
 }  // namespace rayonet::bench

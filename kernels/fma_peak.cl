@@ -1,7 +1,8 @@
 // The device's fp32 fused multiply-add rate, the physical limit benchmarks report kernels
 // against (`rayonet bench kernels`). Each work-item runs CHAINS independent dependency
-// chains of float16 FMAs, enough to cover the FMA latency of a CPU's vector units, and
-// reads no memory in the loop, so the rate is bounded by the FMA units alone. `out` keeps
+// chains of float16 FMAs, enough to cover the FMA latency of a CPU's vector units (the host
+// tries several counts: too many spill out of the registers), and reads no memory in the
+// loop, so the rate is bounded by the FMA units alone. `out` keeps
 // the chains live; its values mean nothing. FLOPs = 2 * 16 * CHAINS * iterations per item.
 #ifndef CHAINS
 #define CHAINS 8

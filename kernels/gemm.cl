@@ -21,15 +21,25 @@
 // gemm_tiled: one work-item computes a TM x (16 * TNV) tile of C with float16 accumulators
 // held in registers, reading A and B straight from global memory (the CPU caches them; on
 // PoCL local-memory tiling with barriers only serialises the work-items). Each k step loads
-// TNV vectors of B and TM scalars of A for TM * TNV vector FMAs. 8 x 32 tiles (16
-// accumulators) were as fast as any tried (4/6/8/12/16 rows, 1/2/4 vectors; see
-// docs/BENCHMARKS.md).
+// TNV vectors of B and TM_PASS scalars of A for TM_PASS * TNV vector FMAs. The tile's rows are
+// accumulated in passes over K of TM_PASS rows each, so that a pass's accumulators fit the
+// vector registers: 8 x 32 in one pass (16 accumulators) where vectors hold 16 floats
+// (AVX-512: 32 registers), as fast as any tile tried there (4/6/8/12/16 rows, 1/2/4 vectors;
+// see docs/BENCHMARKS.md); passes of 2 rows where they hold 8 (AVX2: 16 registers, which 8
+// rows' 32 accumulators would spill out of). A pass re-reads the tile's op(B) rows, from L1.
+// Passes change no result: every sum adds the same terms in the same order.
 #include "gemm_options.cl"
 #ifndef A_MASK
 #define A_MASK 0
 #endif
 #ifndef TM
 #define TM 8
+#endif
+#ifndef TM_PASS
+#define TM_PASS TM
+#endif
+#if TM % TM_PASS != 0
+#error "TM_PASS must divide TM"
 #endif
 
 #include "gemm_mask_layout.h"
@@ -92,19 +102,13 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   const int k_end = min(K, k_begin + k_chunk);
 
   __global const float* b = B + b_off + batch * stride_b + tile_n * b_tile_stride;
-  float16 acc[TM][TNV];
-#pragma unroll
-  for (int i = 0; i < TM; ++i)
-#pragma unroll
-    for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
-
-  // One k step: TNV vectors of op(B)'s row k, times TM scalars of op(A)'s column k, A_AT(i)
-  // being row i's.
+  // One k step: TNV vectors of op(B)'s row k, times TM_PASS scalars of op(A)'s column k,
+  // A_AT(i) being row p + i's.
 #define GEMM_K_STEP(A_AT, B_ROW)                                        \
   {                                                                     \
     float16 bv[TNV];                                                    \
     _Pragma("unroll") for (int j = 0; j < TNV; ++j) bv[j] = vload16(j, B_ROW); \
-    _Pragma("unroll") for (int i = 0; i < TM; ++i) {                    \
+    _Pragma("unroll") for (int i = 0; i < TM_PASS; ++i) {               \
       const float16 av = (float16)(A_AT(i));                            \
       _Pragma("unroll") for (int j = 0; j < TNV; ++j) acc[i][j] = fma(av, bv[j], acc[i][j]); \
     }                                                                   \
@@ -117,42 +121,61 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   int first_row = m0;
 #if TRANS_A
   __global const float* a_col = A + a_off + batch * stride_a;
-  if (M >= TM) {
-    first_row = min(m0, M - TM);
-    __global const float* ak = a_col + first_row + k_begin * lda;
-    __global const float* bk = b + k_begin * ldb;
-#define A_AT_CONSECUTIVE(i) ak[i]
-    for (int k = k_begin; k < k_end; ++k, ak += lda, bk += ldb) GEMM_K_STEP(A_AT_CONSECUTIVE, bk)
-#undef A_AT_CONSECUTIVE
-  } else {
-    // Fewer than TM rows: the rows past M read row M - 1.
-#define A_AT_CLAMPED(i) a_col[k * lda + min(i, M - 1)]
-    for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_CLAMPED, b + k * ldb)
-#undef A_AT_CLAMPED
-  }
+  if (M >= TM) first_row = min(m0, M - TM);
 #else
-  // Tile rows past M read row M - 1 (valid memory) and are never stored.
-  __global const float* a_rows[TM];
+  __global const float* a_batch = A + a_off + batch * stride_a;
+#endif
+  float16 sums[TM][TNV];
+#pragma unroll 1
+  for (int p = 0; p < TM; p += TM_PASS) {
+    float16 acc[TM_PASS][TNV];
 #pragma unroll
-  for (int i = 0; i < TM; ++i) a_rows[i] = A + a_off + batch * stride_a + min(m0 + i, M - 1) * lda;
+    for (int i = 0; i < TM_PASS; ++i)
+#pragma unroll
+      for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
+#if TRANS_A
+    if (M >= TM) {
+      __global const float* ak = a_col + first_row + p + k_begin * lda;
+      __global const float* bk = b + k_begin * ldb;
+#define A_AT_CONSECUTIVE(i) ak[i]
+      for (int k = k_begin; k < k_end; ++k, ak += lda, bk += ldb) GEMM_K_STEP(A_AT_CONSECUTIVE, bk)
+#undef A_AT_CONSECUTIVE
+    } else {
+      // Fewer than TM rows: the rows past M read row M - 1.
+#define A_AT_CLAMPED(i) a_col[k * lda + min(p + i, M - 1)]
+      for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_CLAMPED, b + k * ldb)
+#undef A_AT_CLAMPED
+    }
+#else
+    // Tile rows past M read row M - 1 (valid memory) and are never stored.
+    __global const float* a_rows[TM_PASS];
+#pragma unroll
+    for (int i = 0; i < TM_PASS; ++i) a_rows[i] = a_batch + min(m0 + p + i, M - 1) * lda;
 #define A_AT_ROWS(i) a_rows[i][k]
 #if A_MASK
-  // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
-  const int words = GEMM_MASK_WORDS(K);
-  __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * words;
-  for (int w = 0; w < words; ++w) {
-    uint bits = mask[w];
-    while (bits != 0) {
-      const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
-      bits &= bits - 1;
-      GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+    // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
+    const int words = GEMM_MASK_WORDS(K);
+    __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * words;
+    for (int w = 0; w < words; ++w) {
+      uint bits = mask[w];
+      while (bits != 0) {
+        const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
+        bits &= bits - 1;
+        GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+      }
     }
-  }
 #else
-  for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+    for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
 #endif
 #undef A_AT_ROWS
 #endif
+    // The epilogue reads a copy of the sums, so that the K loop's accumulators, indexed by
+    // constants only, stay in registers.
+#pragma unroll
+    for (int i = 0; i < TM_PASS; ++i)
+#pragma unroll
+      for (int j = 0; j < TNV; ++j) sums[p + i][j] = acc[i][j];
+  }
 #undef GEMM_K_STEP
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
@@ -176,13 +199,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   for (int j = 0; j < TNV; ++j) nonzero[j] = (int16)0;
   // A loop over the tile's rows, not unrolled: the epilogue's code (every part, the bits being
   // known only at the launch) is compiled once, not TM times; unrolled, PoCL took about three
-  // times as long to compile the kernel at its first launch. It reads a copy of the sums, so
-  // that the K loop's accumulators, indexed by constants only, stay in registers.
-  float16 sums[TM][TNV];
-#pragma unroll
-  for (int i = 0; i < TM; ++i)
-#pragma unroll
-    for (int j = 0; j < TNV; ++j) sums[i][j] = acc[i][j];
+  // times as long to compile the kernel at its first launch.
 #pragma unroll 1
   for (int i = 0; i < TM; ++i) {
     const int m = first_row + i;

@@ -29,6 +29,8 @@ struct DeviceInfo {
   std::uint64_t local_mem_bytes = 0;
   std::size_t max_work_group_size = 0;
   std::uint32_t mem_base_addr_align_bits = 0;
+  // Floats per native vector register (PoCL on a CPU: 16 with AVX-512, 8 with AVX2); 0 unknown.
+  std::uint32_t native_float_vector_width = 0;
 
   std::string type_name() const;  // "gpu", "cpu" or "other"
 };

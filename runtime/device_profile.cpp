@@ -33,6 +33,7 @@ constexpr Parameter kParameters[] = {
     {"gemm_ndimc", &DeviceProfile::gemm_ndimc},
     {"gemm_panel_group_max_k", &DeviceProfile::gemm_panel_group_max_k},
     {"gemm_panel_group_min_b_kib", &DeviceProfile::gemm_panel_group_min_b_kib},
+    {"gemm_pass_rows", &DeviceProfile::gemm_pass_rows},
     {"conv_winograd_min_channels", &DeviceProfile::conv_winograd_min_channels},
     {"conv_winograd_weight_grad_min_channels", &DeviceProfile::conv_winograd_weight_grad_min_channels},
     {"conv_winograd_min_tiles", &DeviceProfile::conv_winograd_min_tiles},
@@ -58,7 +59,7 @@ constexpr Parameter kParameters[] = {
 bool is_vector_width(int v) { return v == 1 || v == 2 || v == 4 || v == 8 || v == 16; }
 
 DeviceProfile profile_for_class(const std::string& device_class, const DeviceInfo& device, const std::string& where) {
-  if (device_class == "cpu") return cpu_profile();
+  if (device_class == "cpu") return cpu_profile(device);
   if (device_class == "gpu") return gpu_profile(device);
   throw Error(where + ": unknown device class '" + device_class + "' (expected cpu or gpu)");
 }
@@ -87,6 +88,8 @@ void DeviceProfile::check(const DeviceInfo& device, const std::string& where) co
   for (const auto& [name, value] : parameters()) require(value >= 0, name + " is negative");
   require(gemm_local == 0 || gemm_local == 1, "gemm_local must be 0 or 1");
   require(pool_row_kernels == 0 || pool_row_kernels == 1, "pool_row_kernels must be 0 or 1");
+  require(gemm_pass_rows == 1 || gemm_pass_rows == 2 || gemm_pass_rows == 4 || gemm_pass_rows == 8,
+          "gemm_pass_rows must be 1, 2, 4 or 8");
   require(gemm_mdimc > 0 && gemm_ndimc > 0 && gemm_kwg > 0, "gemm_mdimc, gemm_ndimc and gemm_kwg must be positive");
   require(gemm_mwg > 0 && gemm_mwg % gemm_mdimc == 0, "gemm_mwg must be a positive multiple of gemm_mdimc");
   require(gemm_nwg > 0 && gemm_nwg % gemm_ndimc == 0, "gemm_nwg must be a positive multiple of gemm_ndimc");
@@ -121,9 +124,10 @@ void DeviceProfile::check(const DeviceInfo& device, const std::string& where) co
                 std::to_string(device.local_mem_bytes));
 }
 
-DeviceProfile cpu_profile() {
+DeviceProfile cpu_profile(const DeviceInfo& device) {
   DeviceProfile p;
   p.device_class = "cpu";
+  if (device.native_float_vector_width != 0 && device.native_float_vector_width < 16) p.gemm_pass_rows = 2;
   return p;
 }
 
@@ -208,7 +212,7 @@ DeviceProfile untuned_profile(const DeviceInfo& device) {
   const char* env = std::getenv("RAYONET_DEVICE_PROFILE");
   const std::string forced = env ? env : "";
   if (forced.empty()) {
-    DeviceProfile p = device.is_gpu ? gpu_profile(device) : cpu_profile();
+    DeviceProfile p = device.is_gpu ? gpu_profile(device) : cpu_profile(device);
     p.origin = "device type";
     return p;
   }

@@ -29,6 +29,13 @@ struct DeviceProfile {
   // in L1) or whose op(B) takes more than gemm_panel_group_min_b_kib KiB (it would not stay in
   // L2 from one row tile to the next). 0 turns a test off. Work-group shapes change no result.
   int gemm_panel_group_max_k = 320, gemm_panel_group_min_b_kib = 1536;
+  // gemm_tiled accumulates its 8-row tile in passes over K of gemm_pass_rows rows (1, 2, 4 or
+  // 8, kernels/gemm.cl's TM_PASS), so that a pass's accumulators (two float16 per row) fit the
+  // vector registers: 8 where vectors hold 16 floats (AVX-512's 32 registers), 2 where they
+  // hold fewer (AVX2's 16 registers would spill 8 rows' 32). Passes change no result. Measured
+  // on PoCL (2-core AMD EPYC, AVX2), bench kernels' NT and NN 65536 x 256 x 256 products: one
+  // pass of 8 rows 48-57 GFLOP/s, passes of 4 89-96, of 2 112-140 (OpenBLAS 126-136).
+  int gemm_pass_rows = 8;
   // 3x3 stride-1 convolutions by Winograd's F(2x2, 3x3) (core/ops/conv2d_winograd.hpp) from
   // this many input channels on; 0: never. Measured on PoCL (2-core Xeon, AVX-512), the
   // ResNet-18 shapes alternated with im2col + GEMM in one process, kernels transformed once,
@@ -87,10 +94,10 @@ struct DeviceProfile {
   void check(const DeviceInfo& device, const std::string& where) const;
 };
 
-// The built-in profiles. cpu_profile's build options are the ones each kernel had before
-// profiles existed; gpu_profile picks 16 x 16 work-groups, or 8 x 8 when the device's group
-// or __local limits are smaller.
-DeviceProfile cpu_profile();
+// The built-in profiles. cpu_profile sizes gemm_tiled's passes to the device's vector
+// registers; gpu_profile picks 16 x 16 work-groups, or 8 x 8 when the device's group or
+// __local limits are smaller.
+DeviceProfile cpu_profile(const DeviceInfo& device);
 DeviceProfile gpu_profile(const DeviceInfo& device);
 
 // A profile file: {"class": "cpu" | "gpu", "parameters": {"gemm_mwg": 32, ...}}: the class's

@@ -15,7 +15,7 @@ namespace {
 // kernels', and the product's when it writes a mask), one and the same where the profile runs
 // products in gemm.cl. The epilogue is no part of a variant: one program serves them all.
 void add_gemm(std::vector<ProgramRequest>& programs, const DeviceProfile& p, const GemmVariant& v) {
-  for (const ProgramRequest& r : {gemm_product_program(p, v, false), gemm_tiled_program(v)}) {
+  for (const ProgramRequest& r : {gemm_product_program(p, v, false), gemm_tiled_program(p, v)}) {
     const bool listed = std::any_of(programs.begin(), programs.end(), [&](const ProgramRequest& q) {
       return q.source_name == r.source_name && q.options == r.options;
     });

@@ -127,7 +127,7 @@ TiledB pack_panels(Context& ctx, const GemmShape& s, const MatrixRef& b, std::in
   args.panels = out.buffer;
   args.panel_stride = panel_stride;
   args.stride_p = stride_p;
-  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(variant(s, vecs)).options);
+  cl_kernel pack = ctx.kernel("gemm.cl", "gemm_pack_b", gemm_tiled_program(ctx.profile(), variant(s, vecs)).options);
   // One work-item per 16 columns of a row of op(B).
   launch(ctx, pack, {to_size(panels * vecs), to_size(s.k), to_size(batch)}, {to_size(vecs), 8, 1}, args.list());
   return out;
@@ -202,7 +202,7 @@ void sum_partials(Context& ctx, const GemmVariant& v, const Buffer<float>& parti
   args.stride_c = stride_c;
   args.epilogue = epilogue_bits(e);
   args.bias = bias_operand(e);
-  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(v).options);
+  cl_kernel reduce = ctx.kernel("gemm.cl", "gemm_reduce", gemm_tiled_program(ctx.profile(), v).options);
   launch(ctx, reduce, {to_size(ceil_div(n, 16)), to_size(m), to_size(batch)}, {kGroup, 1, 1}, args.list());
 }
 
@@ -292,10 +292,12 @@ void run_tiled(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_
 ProgramRequest gemm_product_program(const DeviceProfile& p, const GemmVariant& v, bool writes_mask) {
   if (p.gemm_local == 1 && !v.a_mask && !writes_mask)
     return {kLocalTilesSource, variant_options(v) + local_tile_options(p)};
-  return gemm_tiled_program(v);
+  return gemm_tiled_program(p, v);
 }
 
-ProgramRequest gemm_tiled_program(const GemmVariant& v) { return {"gemm.cl", variant_options(v)}; }
+ProgramRequest gemm_tiled_program(const DeviceProfile& p, const GemmVariant& v) {
+  return {"gemm.cl", variant_options(v) + " -DTM_PASS=" + std::to_string(p.gemm_pass_rows)};
+}
 
 void gemm_strided_batched(Context& ctx, const GemmShape& s, const MatrixRef& a, std::int64_t stride_a,
                           const MatrixRef& b, std::int64_t stride_b, const MatrixRef& c, std::int64_t stride_c,
@@ -441,7 +443,7 @@ NonzeroMask nonzero_mask(Context& ctx, const Tensor& matrix) {
   args.mask = operand(m.words);
   // The plain variant's program (which every network builds) holds the kernel: no program of
   // its own.
-  cl_kernel k = ctx.kernel("gemm.cl", "nonzero_mask", gemm_tiled_program({}).options);
+  cl_kernel k = ctx.kernel("gemm.cl", "nonzero_mask", gemm_tiled_program(ctx.profile(), {}).options);
   launch(ctx, k, {to_size(m.words_per_row_tile()), to_size(m.row_tiles())}, {8, 1}, args.list());
   return m;
 }

@@ -79,11 +79,11 @@ struct GemmVariant {
 // The program that runs the product for `v` on a device of `profile`: gemm_local.cl with the
 // profile's tiles where the profile asks for it and no mask is read or written (`writes_mask`:
 // the epilogue stores a NonzeroMask; gemm_local's tiles are not the masks' 8-row tiles), else
-// gemm.cl, gemm_tiled_program(v).
+// gemm.cl, gemm_tiled_program(profile, v).
 ProgramRequest gemm_product_program(const DeviceProfile& profile, const GemmVariant& v, bool writes_mask);
-// gemm.cl compiled for `v`: its packing, split-K sum and mask kernels (and the product's
-// where gemm_product_program gives gemm.cl).
-ProgramRequest gemm_tiled_program(const GemmVariant& v);
+// gemm.cl compiled for `v` and the profile's gemm_pass_rows: its packing, split-K sum and
+// mask kernels (and the product's where gemm_product_program gives gemm.cl).
+ProgramRequest gemm_tiled_program(const DeviceProfile& profile, const GemmVariant& v);
 
 // Tensor form: A is [M, K] (or [K, M] when trans_a), B is [K, N] (or [N, K] when trans_b),
 // C is [M, N]. a_mask, when given, is the NonzeroMask of A (not transposed), whose zero

@@ -55,6 +55,12 @@ TuneCase conv_case(Context& ctx, const std::string& role, std::int64_t cout, std
           [&ctx, y] { return y->to_host(ctx); }};
 }
 
+// gemm_tiled with its 8-row tiles in passes of pass_rows rows.
+Candidate tiled_candidate(int pass_rows) {
+  return {"gemm_tiled, passes of " + std::to_string(pass_rows) + " rows",
+          {{"gemm_local", 0}, {"gemm_pass_rows", pass_rows}}};
+}
+
 Candidate gemm_local_candidate(int mwg, int nwg, int kwg, int mdimc, int ndimc) {
   return {"gemm_local " + std::to_string(mwg) + "x" + std::to_string(nwg) + " k" + std::to_string(kwg) + " groups " +
               std::to_string(ndimc) + "x" + std::to_string(mdimc),
@@ -156,7 +162,7 @@ Family gemm_family(Context& ctx, bool quick) {
   if (quick) {
     f.cases = {product_case(ctx, "decoder fc", 4096, 256, 256, N, T),
                conv_case(ctx, "encoder layer1 conv", 64, 3136, 576)};
-    f.candidates = {{"gemm_tiled", {{"gemm_local", 0}}}, gemm_local_candidate(64, 64, 16, 16, 16),
+    f.candidates = {tiled_candidate(8), tiled_candidate(2), gemm_local_candidate(64, 64, 16, 16, 16),
                     gemm_local_candidate(64, 64, 16, 8, 8)};
   } else {
     // The mixer and decoder layers in training and inference (y = x W^T), the gradient to
@@ -169,7 +175,8 @@ Family gemm_family(Context& ctx, bool quick) {
                conv_case(ctx, "encoder conv1", 64, 12544, 147),
                conv_case(ctx, "encoder layer1 conv", 64, 3136, 576),
                conv_case(ctx, "encoder layer3 conv", 256, 196, 2304)};
-    f.candidates = {{"gemm_tiled", {{"gemm_local", 0}}},    gemm_local_candidate(64, 64, 16, 16, 16),
+    f.candidates = {tiled_candidate(8), tiled_candidate(4), tiled_candidate(2), tiled_candidate(1),
+                    gemm_local_candidate(64, 64, 16, 16, 16),
                     gemm_local_candidate(32, 32, 16, 8, 8), gemm_local_candidate(64, 64, 32, 8, 8),
                     gemm_local_candidate(128, 64, 16, 16, 16), gemm_local_candidate(32, 32, 32, 4, 4),
                     gemm_local_candidate(64, 64, 16, 4, 4)};

@@ -35,7 +35,7 @@ void expect_inference_builds_nothing_past_the_list(Context& ctx) {
 
 TEST(NetworkPrograms, InferenceBuildsNothingPastThePrebuiltList) {
   Context ctx;
-  ctx.set_profile(cpu_profile());
+  ctx.set_profile(cpu_profile(ctx.device()));
   expect_inference_builds_nothing_past_the_list(ctx);
 }
 

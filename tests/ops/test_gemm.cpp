@@ -364,8 +364,14 @@ TEST(Gemm, OutputMaskMarksExactlyTheNonzeroBlocks) {
 
 TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
   Context& ctx = testing::device();
+  const DeviceProfile saved = ctx.profile();
   struct Case { int m, k, n; };
+  for (const int pass_rows : {8, 2, 1})  // gemm_tiled's passes over K each read the mask
   for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}}) {
+    DeviceProfile profile = saved;
+    profile.gemm_pass_rows = pass_rows;
+    ctx.set_profile(profile);
+    SCOPED_TRACE(::testing::Message() << pass_rows << "-row passes");
     const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
     const SparseProduct in = sparse_relu_product(ctx, p.m, p.k, 17, true);
     const auto bv = testing::random_vector(z(p.k) * p.n, 21), biasv = testing::random_vector(z(p.n), 22);
@@ -392,6 +398,7 @@ TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
     EXPECT_TRUE(testing::all_close(c2.to_host(ctx), std::vector<double>(C2.data(), C2.data() + C2.size()), 1e-6,
                                    1e-6));
   }
+  ctx.set_profile(saved);
 }
 
 // nonzero_mask on matrices with zero columns, a zero row tile, partial words and partial

@@ -1,8 +1,8 @@
 // The gpu profile's GEMM (gemm_local, tiles in __local memory) against the cpu profile's
 // (gemm_tiled) on the same device: both add each output's terms in increasing k with one fma
 // each, so the products agree bit for bit; only the sigmoid's exp may differ in the last place.
-// gemm_tiled's two work-group shapes compute the same tiles in the same order, so they agree
-// bit for bit too.
+// gemm_tiled's two work-group shapes compute the same tiles in the same order, and its passes
+// over K (gemm_pass_rows) the same sums, so they agree bit for bit too.
 #include <cstring>
 #include <filesystem>
 #include <fstream>
@@ -105,7 +105,32 @@ std::string groups_profile(bool along_m) {
   return path;
 }
 
+// A cpu profile file whose gemm_tiled tiles take passes of `rows` rows; its path.
+std::string pass_rows_profile(int rows) {
+  static const std::string dir = testing::fresh_temp_dir("gemm_passes");
+  const std::string path = dir + "/rows" + std::to_string(rows) + ".json";
+  std::ofstream(path) << "{\"class\": \"cpu\", \"parameters\": {\"gemm_pass_rows\": " << rows << "}}";
+  return path;
+}
+
 }  // namespace
+
+TEST(GemmProfiles, PassesOfFewerRowsMatchOnePass) {
+  Context& one_pass = context_with(pass_rows_profile(8));
+  ASSERT_EQ(one_pass.profile().gemm_pass_rows, 8);
+  for (const int rows : {4, 2, 1}) {
+    Context& passes = context_with(pass_rows_profile(rows));
+    ASSERT_EQ(passes.profile().gemm_pass_rows, rows);
+    for (const ProfileCase& p : kCases) {
+      SCOPED_TRACE(::testing::Message() << rows << "-row passes, " << p.m << " x " << p.n << " x " << p.k
+                                        << " batch " << p.batch);
+      const Outputs want = run_case(one_pass, p);
+      const Outputs got = run_case(passes, p);
+      EXPECT_TRUE(same_bits(got.c, want.c)) << testing::all_close(got.c, want.c, 0, 0).message();
+      EXPECT_TRUE(same_bits(got.out2, want.out2)) << testing::all_close(got.out2, want.out2, 0, 0).message();
+    }
+  }
+}
 
 TEST(GemmProfiles, PanelGroupsMatchRowTileGroups) {
   Context& along_n = context_with(groups_profile(false));

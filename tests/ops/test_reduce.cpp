@@ -97,7 +97,7 @@ INSTANTIATE_TEST_SUITE_P(
 // The cpu profile builds reduce.cl with the options it always had (the program cache key that
 // core/model/network_programs.cpp prebuilds); the gpu profile adds the group reduction.
 TEST(ReduceProfiles, OptionsOfEachProfile) {
-  EXPECT_EQ(reduce_options(cpu_profile()), "-DLANES=64 -DVEC=8");
+  EXPECT_EQ(reduce_options(cpu_profile(testing::device().device())), "-DLANES=64 -DVEC=8");
   const DeviceProfile gpu = gpu_profile(testing::device().device());
   EXPECT_EQ(reduce_options(gpu), "-DLANES=64 -DVEC=4 -DGROUP_REDUCE=1");
 }

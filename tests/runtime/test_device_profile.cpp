@@ -54,6 +54,14 @@ TEST(DeviceProfile, ChosenFromDeviceInfo) {
   EXPECT_EQ(cpu.reduce_lanes, 64);
   EXPECT_EQ(cpu.reduce_vec, 8);
   EXPECT_EQ(cpu.sample_rays_local, 16);
+  // gemm_tiled's passes follow the vector registers: one pass of 8 rows with 16-float
+  // vectors (or an unknown width), passes of 2 rows with 8-float ones.
+  EXPECT_EQ(cpu.gemm_pass_rows, 8);
+  DeviceInfo avx512 = fake_device(false, 4096, 4 << 20), avx2 = avx512;
+  avx512.native_float_vector_width = 16;
+  avx2.native_float_vector_width = 8;
+  EXPECT_EQ(choose_profile(avx512).gemm_pass_rows, 8);
+  EXPECT_EQ(choose_profile(avx2).gemm_pass_rows, 2);
 
   const DeviceProfile gpu = choose_profile(fake_device(true, 1024, 64 * 1024));
   EXPECT_EQ(gpu.device_class, "gpu");
@@ -121,6 +129,8 @@ TEST(DeviceProfile, BadFilesGiveClearErrors) {
       {"float.json", "{\"class\": \"cpu\", \"parameters\": {\"norm_vec\": 4.5}}", cpu,
        "'norm_vec' must be a non-negative integer"},
       {"vec.json", "{\"class\": \"cpu\", \"parameters\": {\"norm_vec\": 3}}", cpu, "norm_vec and reduce_vec must be"},
+      {"passes.json", "{\"class\": \"cpu\", \"parameters\": {\"gemm_pass_rows\": 3}}", cpu,
+       "gemm_pass_rows must be 1, 2, 4 or 8"},
       {"divide.json", "{\"class\": \"gpu\", \"parameters\": {\"gemm_mwg\": 40}}", cpu, "multiple of gemm_mdimc"},
       {"group.json", "{\"class\": \"gpu\", \"parameters\": {\"gemm_mdimc\": 16, \"gemm_ndimc\": 16}}", small,
        "too large (the device allows 64"},

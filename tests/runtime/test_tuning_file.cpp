@@ -51,7 +51,7 @@ TEST(TuningFile, KeyedByDeviceDriverAndVersion) {
   EXPECT_NE(path, tuning_file_path(other));
 
   // A file tuned under one driver is not picked up under the next.
-  DeviceProfile tuned = cpu_profile();
+  DeviceProfile tuned = cpu_profile(fake_cpu("3.1"));
   tuned.norm_vec = 4;
   write_tuning_file(fake_cpu("3.1"), tuned, nlohmann::json::object());
   EXPECT_EQ(choose_profile(fake_cpu("3.1")).norm_vec, 4);
@@ -62,7 +62,7 @@ TEST(TuningFile, KeyedByDeviceDriverAndVersion) {
 TEST(TuningFile, LoadedUnlessAProfileIsForced) {
   const ScopedCache cache;
   const DeviceInfo device = fake_cpu("3.1");
-  DeviceProfile tuned = cpu_profile();
+  DeviceProfile tuned = cpu_profile(device);
   tuned.pointwise_local = 64;
   const std::string path = write_tuning_file(device, tuned, {{"note", "test"}});
   EXPECT_EQ(path, tuning_file_path(device));
@@ -82,7 +82,7 @@ TEST(TuningFile, LoadedUnlessAProfileIsForced) {
 TEST(TuningFile, BrokenFilesGiveClearErrors) {
   const ScopedCache cache;
   const DeviceInfo device = fake_cpu("3.1");
-  const std::string path = write_tuning_file(device, cpu_profile(), nlohmann::json::object());
+  const std::string path = write_tuning_file(device, cpu_profile(device), nlohmann::json::object());
   std::string text;
   {
     std::ifstream in(path);
@@ -118,7 +118,7 @@ TEST(TuningFile, BrokenFilesGiveClearErrors) {
   const DeviceProfile p = choose_profile(device);
   const std::string warning = ::testing::internal::GetCapturedStderr();
   EXPECT_EQ(p.origin, "device type");
-  EXPECT_EQ(p.parameters(), cpu_profile().parameters());
+  EXPECT_EQ(p.parameters(), cpu_profile(device).parameters());
   EXPECT_NE(warning.find("warning: tuning file " + path + ": not valid JSON"), std::string::npos) << warning;
 }
 
