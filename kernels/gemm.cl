@@ -125,57 +125,75 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #else
   __global const float* a_batch = A + a_off + batch * stride_a;
 #endif
-  float16 sums[TM][TNV];
-#pragma unroll 1
-  for (int p = 0; p < TM; p += TM_PASS) {
-    float16 acc[TM_PASS][TNV];
-#pragma unroll
-    for (int i = 0; i < TM_PASS; ++i)
-#pragma unroll
-      for (int j = 0; j < TNV; ++j) acc[i][j] = (float16)0.0f;
-#if TRANS_A
-    if (M >= TM) {
-      __global const float* ak = a_col + first_row + p + k_begin * lda;
-      __global const float* bk = b + k_begin * ldb;
-#define A_AT_CONSECUTIVE(i) ak[i]
-      for (int k = k_begin; k < k_end; ++k, ak += lda, bk += ldb) GEMM_K_STEP(A_AT_CONSECUTIVE, bk)
-#undef A_AT_CONSECUTIVE
-    } else {
-      // Fewer than TM rows: the rows past M read row M - 1.
-#define A_AT_CLAMPED(i) a_col[k * lda + min(p + i, M - 1)]
-      for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_CLAMPED, b + k * ldb)
-#undef A_AT_CLAMPED
-    }
+  // With passes, K is taken in blocks of K_BLOCK (one mask word): every pass runs over a
+  // block before the next, so the block's op(A) and op(B) rows stay in L1 between passes, and
+  // a pass's accumulators go to memory and back once per block. Without (one pass), the
+  // whole range is one block.
+#if TM_PASS < TM
+#define K_BLOCK GEMM_MASK_WORD_COLUMNS
 #else
-    // Tile rows past M read row M - 1 (valid memory) and are never stored.
-    __global const float* a_rows[TM_PASS];
+#define K_BLOCK INT_MAX
+#endif
+  float16 sums[TM][TNV];
 #pragma unroll
-    for (int i = 0; i < TM_PASS; ++i) a_rows[i] = a_batch + min(m0 + p + i, M - 1) * lda;
+  for (int i = 0; i < TM; ++i)
+#pragma unroll
+    for (int j = 0; j < TNV; ++j) sums[i][j] = (float16)0.0f;
+  for (int kb = k_begin; kb < k_end;) {
+    const int kb_end = k_end - kb > K_BLOCK ? kb + K_BLOCK : k_end;
+#pragma unroll 1
+    for (int p = 0; p < TM; p += TM_PASS) {
+      float16 acc[TM_PASS][TNV];
+#pragma unroll
+      for (int i = 0; i < TM_PASS; ++i)
+#pragma unroll
+        for (int j = 0; j < TNV; ++j) acc[i][j] = sums[p + i][j];
+#if TRANS_A
+      if (M >= TM) {
+        __global const float* ak = a_col + first_row + p + kb * lda;
+        __global const float* bk = b + kb * ldb;
+#define A_AT_CONSECUTIVE(i) ak[i]
+        for (int k = kb; k < kb_end; ++k, ak += lda, bk += ldb) GEMM_K_STEP(A_AT_CONSECUTIVE, bk)
+#undef A_AT_CONSECUTIVE
+      } else {
+        // Fewer than TM rows: the rows past M read row M - 1.
+#define A_AT_CLAMPED(i) a_col[k * lda + min(p + i, M - 1)]
+        for (int k = kb; k < kb_end; ++k) GEMM_K_STEP(A_AT_CLAMPED, b + k * ldb)
+#undef A_AT_CLAMPED
+      }
+#else
+      // Tile rows past M read row M - 1 (valid memory) and are never stored.
+      __global const float* a_rows[TM_PASS];
+#pragma unroll
+      for (int i = 0; i < TM_PASS; ++i) a_rows[i] = a_batch + min(m0 + p + i, M - 1) * lda;
 #define A_AT_ROWS(i) a_rows[i][k]
 #if A_MASK
-    // The set bits of this row tile's mask, lowest first: the same k order as the dense loop.
-    const int words = GEMM_MASK_WORDS(K);
-    __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * words;
-    for (int w = 0; w < words; ++w) {
-      uint bits = mask[w];
-      while (bits != 0) {
-        const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
-        bits &= bits - 1;
-        GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+      // The set bits of this row tile's mask in the block's words (there is no split K, so
+      // blocks start at whole words), lowest first: the same k order as the dense loop.
+      __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * GEMM_MASK_WORDS(K);
+      for (int w = kb / GEMM_MASK_WORD_COLUMNS; w < GEMM_MASK_WORDS(kb_end); ++w) {
+        uint bits = mask[w];
+        while (bits != 0) {
+          const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
+          bits &= bits - 1;
+          GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+        }
       }
-    }
 #else
-    for (int k = k_begin; k < k_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
+      for (int k = kb; k < kb_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
 #endif
 #undef A_AT_ROWS
 #endif
-    // The epilogue reads a copy of the sums, so that the K loop's accumulators, indexed by
-    // constants only, stay in registers.
+      // The epilogue reads the sums from memory, so that the K loop's accumulators, indexed
+      // by constants only, stay in registers.
 #pragma unroll
-    for (int i = 0; i < TM_PASS; ++i)
+      for (int i = 0; i < TM_PASS; ++i)
 #pragma unroll
-      for (int j = 0; j < TNV; ++j) sums[p + i][j] = acc[i][j];
+        for (int j = 0; j < TNV; ++j) sums[p + i][j] = acc[i][j];
+    }
+    kb = kb_end;
   }
+#undef K_BLOCK
 #undef GEMM_K_STEP
 
   __global float* c = C + c_off + batch * stride_c + split * c_split_stride;
