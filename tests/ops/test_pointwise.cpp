@@ -63,6 +63,19 @@ TEST_P(PointwiseTest, MatchesDoubleReference) {
 
   fill(ctx, acc, 3.0f);
   EXPECT_TRUE(testing::all_close(acc.to_host(ctx), std::vector<double>(n, 3.0), 0, 0));
+
+  // A fill of rows in the middle leaves the rows around them as they were.
+  if (shape[0] >= 3) {
+    Tensor rows = Tensor::from_host(ctx, shape, yv);
+    Tensor middle = rows.slice_rows(1, shape[0] - 2);
+    fill(ctx, middle, -1.5f);
+    const std::vector<float> got = rows.to_host(ctx);
+    const std::size_t row = got.size() / static_cast<std::size_t>(shape[0]);
+    for (std::size_t i = 0; i < got.size(); ++i) {
+      const bool inside = i >= row && i < got.size() - row;
+      ASSERT_EQ(got[i], inside ? -1.5f : yv[i]) << "element " << i;
+    }
+  }
 }
 
 INSTANTIATE_TEST_SUITE_P(AwkwardSizes, PointwiseTest,
