@@ -69,7 +69,7 @@ double onet_style_ms(Context& ctx, const ModelConfig& base, std::int64_t queries
 
 void run(const GlobalOptions& global, const ReconstructBenchArgs& a) {
   Context ctx(global.device);
-  RayONet net(ctx, checkpoint_config(a.model));
+  RayONet net(ctx, checkpoint_config(a.model), Gradients::None);
   load_checkpoint(ctx, a.model, net.weights());
   InferenceNetwork inference(ctx, net);
   const std::vector<float> image = to_planar_rgb(read_image(a.image, net.config().image_size));

@@ -241,7 +241,7 @@ void run_eval(const GlobalOptions& global, EvalArgs args) {
   if (args.model.empty()) args.model = default_model_path();
   std::vector<ObjectRecord> records = list_objects(args);
   Context ctx(global.device);
-  RayONet net(ctx, checkpoint_config(args.model));
+  RayONet net(ctx, checkpoint_config(args.model), Gradients::None);
   load_checkpoint(ctx, args.model, net.weights());
   InferenceNetwork inference(ctx, net);
   std::fprintf(stderr, "model %s on %s\n", args.model.c_str(), ctx.device().name.c_str());

@@ -19,7 +19,7 @@ void ReconstructionResult::write_mesh(const std::string& path) const {
 
 struct Reconstructor::Impl {
   Impl(const std::string& model_path, const std::string& device)
-      : ctx(device), net(ctx, checkpoint_config(model_path)) {
+      : ctx(device), net(ctx, checkpoint_config(model_path), Gradients::None) {
     load_checkpoint(ctx, model_path, net.weights());
     ctx.programs().prebuild(inference_programs(ctx.profile()));
     inference.emplace(ctx, net);  // packs the loaded weights

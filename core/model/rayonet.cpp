@@ -29,7 +29,8 @@ RayBatch RayBatch::from_host(Context& ctx, std::int64_t image_size, const std::v
   return batch;
 }
 
-RayONet::RayONet(Context& ctx, const ModelConfig& config) : ctx_(ctx), weights_(ctx, config) {}
+RayONet::RayONet(Context& ctx, const ModelConfig& config, Gradients gradients)
+    : ctx_(ctx), weights_(ctx, config, gradients) {}
 
 void RayONet::set_batchnorm_sync(BatchNormSync* sync) {
   for (auto& [name, bn] : weights_.batchnorms()) bn.sync = sync;

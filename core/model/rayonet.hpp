@@ -29,7 +29,8 @@ struct RayBatch {
 
 class RayONet {
  public:
-  RayONet(Context& ctx, const ModelConfig& config);
+  // Gradients::None for a model that only runs forward (reconstruction, evaluation).
+  RayONet(Context& ctx, const ModelConfig& config, Gradients gradients = Gradients::Kept);
 
   ModelWeights& weights() { return weights_; }
   const ModelConfig& config() const { return weights_.config(); }

@@ -42,7 +42,7 @@ std::vector<float> initial_values(const ParamSpec& s, std::uint64_t seed) {
 
 }  // namespace
 
-ModelWeights::ModelWeights(Context& ctx, const ModelConfig& config)
+ModelWeights::ModelWeights(Context& ctx, const ModelConfig& config, Gradients gradients)
     : config_(config), layers_(network_layers(config)), specs_(model_parameters(config)) {
   std::int64_t n_params = 0, n_stats = 0;
   for (const auto& s : specs_) {
@@ -52,14 +52,15 @@ ModelWeights::ModelWeights(Context& ctx, const ModelConfig& config)
       n_stats += s.numel();
   }
   params_ = Tensor::zeros(ctx, {n_params});
-  grads_ = Tensor::zeros(ctx, {n_params});
+  if (gradients == Gradients::Kept) grads_ = Tensor::zeros(ctx, {n_params});
   stats_ = Tensor::zeros(ctx, {n_stats});
   std::int64_t p = 0, st = 0;
   for (const auto& s : specs_) {
     const auto n = static_cast<std::size_t>(s.numel());
     if (s.trainable()) {
       tensors_.emplace(s.name, Tensor(s.shape, params_.buffer().slice(static_cast<std::size_t>(p), n)));
-      grad_views_.emplace(s.name, Tensor(s.shape, grads_.buffer().slice(static_cast<std::size_t>(p), n)));
+      if (has_gradients())
+        grad_views_.emplace(s.name, Tensor(s.shape, grads_.buffer().slice(static_cast<std::size_t>(p), n)));
       p += s.numel();
     } else if (s.kind == ParamKind::NumBatchesTracked) {
       // Specs list running_mean, running_var, then the counter: the layer is complete here.
@@ -82,6 +83,7 @@ const Tensor& ModelWeights::tensor(const std::string& name) const {
 }
 
 const Tensor& ModelWeights::grad(const std::string& name) const {
+  if (!has_gradients()) throw Error("the model was made without gradients (for inference): no gradient of '" + name + "'");
   const auto it = grad_views_.find(name);
   if (it == grad_views_.end()) throw Error("the model has no trainable parameter named '" + name + "'");
   return it->second;
@@ -102,7 +104,7 @@ void ModelWeights::initialize(Context& ctx, std::uint64_t seed) {
     const std::vector<float> v = initial_values(s, seed);
     ctx.write(tensors_.at(s.name).buffer(), v.data());
   }
-  ctx.fill(grads_.buffer(), 0.0f);
+  if (has_gradients()) ctx.fill(grads_.buffer(), 0.0f);
 }
 
 TensorFile ModelWeights::to_tensor_file(Context& ctx, DType float_dtype) const {

@@ -19,9 +19,13 @@
 
 namespace rayonet {
 
+// Whether a model has a gradient buffer: training needs one; inference does not, and would
+// only allocate and zero 4 bytes per parameter (56 MB, and their first-touch page faults).
+enum class Gradients { Kept, None };
+
 class ModelWeights {
  public:
-  ModelWeights(Context& ctx, const ModelConfig& config);
+  ModelWeights(Context& ctx, const ModelConfig& config, Gradients gradients = Gradients::Kept);
 
   const ModelConfig& config() const { return config_; }
   // The layers of config(), whose names the accessors below take.
@@ -31,7 +35,8 @@ class ModelWeights {
   // A trainable parameter or a running statistic by its state_dict name; throws Error naming
   // the tensor when it does not exist.
   const Tensor& tensor(const std::string& name) const;
-  // The gradient of a trainable parameter (same shape, in the flat gradient buffer).
+  // The gradient of a trainable parameter (same shape, in the flat gradient buffer); throws
+  // Error for a model made with Gradients::None.
   const Tensor& grad(const std::string& name) const;
   // The running statistics of a BatchNorm layer by its name, e.g. "encoder.features.bn1" or
   // "decoder.block0.bn_0.bn"; its tensors are views of running_mean / running_var.
@@ -39,7 +44,8 @@ class ModelWeights {
   std::int64_t& num_batches_tracked(const std::string& bn_name) { return batchnorm(bn_name).num_batches_tracked; }
 
   const Tensor& flat_params() const { return params_; }
-  const Tensor& flat_grads() const { return grads_; }
+  const Tensor& flat_grads() const { return grads_; }  // empty with Gradients::None
+  bool has_gradients() const { return !grads_.empty(); }
   // Every BatchNorm running mean and variance, in one buffer (the BatchNorm states view it).
   const Tensor& flat_stats() const { return stats_; }
   // The BatchNorm layers by name (their num_batches_tracked counters live on the host).

@@ -82,6 +82,27 @@ TEST(ModelWeights, StateDictRoundTripsThroughSafetensors) {
   std::remove(path.c_str());
 }
 
+// A model for inference has no gradient buffer, loads and saves the same state_dict, and says
+// so when asked for a gradient.
+TEST(ModelWeights, WithoutGradientsLoadsTheSameTensors) {
+  Context& ctx = testing::device();
+  ModelWeights kept(ctx, ModelConfig::tiny());
+  ModelWeights none(ctx, ModelConfig::tiny(), Gradients::None);
+  EXPECT_TRUE(kept.has_gradients());
+  EXPECT_FALSE(none.has_gradients());
+  EXPECT_TRUE(none.flat_grads().empty());
+  EXPECT_EQ(none.trainable_count(), kept.trainable_count());
+  kept.load_tensor_file(ctx, fixture_state_dict());
+  none.load_tensor_file(ctx, fixture_state_dict());
+  EXPECT_EQ(none.flat_params().to_host(ctx), kept.flat_params().to_host(ctx));
+  EXPECT_EQ(none.flat_stats().to_host(ctx), kept.flat_stats().to_host(ctx));
+  none.initialize(ctx, 7);
+  kept.initialize(ctx, 7);
+  EXPECT_EQ(none.flat_params().to_host(ctx), kept.flat_params().to_host(ctx));
+  const std::string message = testing::error_of([&] { none.grad("decoder.fc_out.bias"); });
+  EXPECT_NE(message.find("without gradients"), std::string::npos) << message;
+}
+
 TEST(ModelWeights, MismatchedStateDictIsRejectedWithoutChanges) {
   Context& ctx = testing::device();
   ModelWeights w(ctx, ModelConfig::tiny());
