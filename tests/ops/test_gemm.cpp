@@ -366,37 +366,38 @@ TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
   Context& ctx = testing::device();
   const DeviceProfile saved = ctx.profile();
   struct Case { int m, k, n; };
-  for (const int pass_rows : {8, 2, 1})  // gemm_tiled's passes over K each read the mask
-  for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}}) {
+  for (const int pass_rows : {8, 2, 1}) {  // gemm_tiled's passes over K each read the mask
     DeviceProfile profile = saved;
     profile.gemm_pass_rows = pass_rows;
     ctx.set_profile(profile);
     SCOPED_TRACE(::testing::Message() << pass_rows << "-row passes");
-    const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
-    const SparseProduct in = sparse_relu_product(ctx, p.m, p.k, 17, true);
-    const auto bv = testing::random_vector(z(p.k) * p.n, 21), biasv = testing::random_vector(z(p.n), 22);
-    const auto cv = testing::random_vector(z(p.m) * p.n, 23);
-    Tensor b = Tensor::from_host(ctx, {p.k, p.n}, bv), bias = Tensor::from_host(ctx, {p.n}, biasv);
-    Tensor c = Tensor::from_host(ctx, {p.m, p.n}, cv);
-    const PackedB packed = gemm_pack_b(ctx, Transpose::No, b);
-    GemmEpilogue e;
-    e.bias = &bias;
-    gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c, e, &in.mask);
-    Mat C = to_mat(in.y.to_host(ctx), p.m, p.k) * to_mat(bv, p.k, p.n) + to_mat(cv, p.m, p.n);
-    C.rowwise() += to_mat(biasv, 1, p.n).row(0);
-    EXPECT_TRUE(testing::all_close(c.to_host(ctx), std::vector<double>(C.data(), C.data() + C.size()),
-                                   gemm_atol(p.k), kGemmRtol)) << p.m << "x" << p.k << "x" << p.n;
+    for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}}) {
+      const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
+      const SparseProduct in = sparse_relu_product(ctx, p.m, p.k, 17, true);
+      const auto bv = testing::random_vector(z(p.k) * p.n, 21), biasv = testing::random_vector(z(p.n), 22);
+      const auto cv = testing::random_vector(z(p.m) * p.n, 23);
+      Tensor b = Tensor::from_host(ctx, {p.k, p.n}, bv), bias = Tensor::from_host(ctx, {p.n}, biasv);
+      Tensor c = Tensor::from_host(ctx, {p.m, p.n}, cv);
+      const PackedB packed = gemm_pack_b(ctx, Transpose::No, b);
+      GemmEpilogue e;
+      e.bias = &bias;
+      gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c, e, &in.mask);
+      Mat C = to_mat(in.y.to_host(ctx), p.m, p.k) * to_mat(bv, p.k, p.n) + to_mat(cv, p.m, p.n);
+      C.rowwise() += to_mat(biasv, 1, p.n).row(0);
+      EXPECT_TRUE(testing::all_close(c.to_host(ctx), std::vector<double>(C.data(), C.data() + C.size()),
+                                     gemm_atol(p.k), kGemmRtol)) << p.m << "x" << p.k << "x" << p.n;
 
-    // A mask that says "all zero" leaves only beta * C + bias: the product follows the mask.
-    NonzeroMask empty = NonzeroMask::for_matrix(ctx, p.m, p.k);
-    const std::vector<std::uint32_t> none(empty.words.size(), 0u);
-    ctx.write(empty.words, none.data());
-    Tensor c2 = Tensor::from_host(ctx, {p.m, p.n}, cv);
-    gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c2, e, &empty);
-    Mat C2 = to_mat(cv, p.m, p.n);
-    C2.rowwise() += to_mat(biasv, 1, p.n).row(0);
-    EXPECT_TRUE(testing::all_close(c2.to_host(ctx), std::vector<double>(C2.data(), C2.data() + C2.size()), 1e-6,
-                                   1e-6));
+      // A mask that says "all zero" leaves only beta * C + bias: the product follows the mask.
+      NonzeroMask empty = NonzeroMask::for_matrix(ctx, p.m, p.k);
+      const std::vector<std::uint32_t> none(empty.words.size(), 0u);
+      ctx.write(empty.words, none.data());
+      Tensor c2 = Tensor::from_host(ctx, {p.m, p.n}, cv);
+      gemm(ctx, Transpose::No, 1.0f, in.y, packed, 1.0f, c2, e, &empty);
+      Mat C2 = to_mat(cv, p.m, p.n);
+      C2.rowwise() += to_mat(biasv, 1, p.n).row(0);
+      EXPECT_TRUE(testing::all_close(c2.to_host(ctx), std::vector<double>(C2.data(), C2.data() + C2.size()), 1e-6,
+                                     1e-6));
+    }
   }
   ctx.set_profile(saved);
 }

@@ -95,22 +95,26 @@ const ProfileCase kCases[] = {
     {24, 36, 4500, 1, false, false, 1.0f, 0.0f, false, false, false, false, false, true},  // per-row bias, split K
 };
 
-// A cpu profile file whose gemm_tiled groups always run along N (panel_groups false) or
-// always along M; its path, in a folder kept for the process.
-std::string groups_profile(bool along_m) {
-  static const std::string dir = testing::fresh_temp_dir("gemm_groups");
-  const std::string path = dir + (along_m ? "/along_m.json" : "/along_n.json");
-  std::ofstream(path) << "{\"class\": \"cpu\", \"parameters\": {\"gemm_panel_group_max_k\": "
-                      << (along_m ? 1000000 : 0) << ", \"gemm_panel_group_min_b_kib\": 0}}";
+// A cpu profile file `name` with the given "parameters" members (JSON); its path, in a folder
+// kept for the process.
+std::string cpu_profile_file(const std::string& name, const std::string& parameters) {
+  static const std::string dir = testing::fresh_temp_dir("gemm_profiles");
+  const std::string path = dir + "/" + name + ".json";
+  std::ofstream(path) << "{\"class\": \"cpu\", \"parameters\": {" << parameters << "}}";
   return path;
 }
 
-// A cpu profile file whose gemm_tiled tiles take passes of `rows` rows; its path.
+// A cpu profile whose gemm_tiled groups always run along N (panel_groups false) or always
+// along M.
+std::string groups_profile(bool along_m) {
+  return cpu_profile_file(along_m ? "along_m" : "along_n", "\"gemm_panel_group_max_k\": " +
+                                                               std::to_string(along_m ? 1000000 : 0) +
+                                                               ", \"gemm_panel_group_min_b_kib\": 0");
+}
+
+// A cpu profile whose gemm_tiled tiles take passes of `rows` rows.
 std::string pass_rows_profile(int rows) {
-  static const std::string dir = testing::fresh_temp_dir("gemm_passes");
-  const std::string path = dir + "/rows" + std::to_string(rows) + ".json";
-  std::ofstream(path) << "{\"class\": \"cpu\", \"parameters\": {\"gemm_pass_rows\": " << rows << "}}";
-  return path;
+  return cpu_profile_file("rows" + std::to_string(rows), "\"gemm_pass_rows\": " + std::to_string(rows));
 }
 
 }  // namespace
@@ -118,13 +122,13 @@ std::string pass_rows_profile(int rows) {
 TEST(GemmProfiles, PassesOfFewerRowsMatchOnePass) {
   Context& one_pass = context_with(pass_rows_profile(8));
   ASSERT_EQ(one_pass.profile().gemm_pass_rows, 8);
-  for (const int rows : {4, 2, 1}) {
-    Context& passes = context_with(pass_rows_profile(rows));
-    ASSERT_EQ(passes.profile().gemm_pass_rows, rows);
-    for (const ProfileCase& p : kCases) {
+  for (const ProfileCase& p : kCases) {
+    const Outputs want = run_case(one_pass, p);
+    for (const int rows : {4, 2, 1}) {
+      Context& passes = context_with(pass_rows_profile(rows));
+      ASSERT_EQ(passes.profile().gemm_pass_rows, rows);
       SCOPED_TRACE(::testing::Message() << rows << "-row passes, " << p.m << " x " << p.n << " x " << p.k
                                         << " batch " << p.batch);
-      const Outputs want = run_case(one_pass, p);
       const Outputs got = run_case(passes, p);
       EXPECT_TRUE(same_bits(got.c, want.c)) << testing::all_close(got.c, want.c, 0, 0).message();
       EXPECT_TRUE(same_bits(got.out2, want.out2)) << testing::all_close(got.out2, want.out2, 0, 0).message();
