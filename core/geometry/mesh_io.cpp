@@ -19,6 +19,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <mutex>
 #include <optional>
 #include <regex>
 #include <set>
@@ -35,6 +36,14 @@ namespace {
 
 using PolyMesh = OpenMesh::PolyMesh_ArrayKernelT<>;
 using TriMesh = OpenMesh::TriMesh_ArrayKernelT<>;
+
+// OpenMesh reads and writes through one shared object per format, each keeping the file at
+// hand in members (the OBJ reader's folder, the PLY reader's elements), so two threads in
+// OpenMesh's IO at once corrupt each other: dataset preparation reads meshes from several.
+std::mutex& openmesh_io_mutex() {
+  static std::mutex mutex;
+  return mutex;
+}
 
 std::string lower_extension(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
@@ -303,8 +312,11 @@ TriangleMesh read_mesh(const std::string& path) {
   PolyMesh poly;
   RecordingImporter importer(poly, where, file_bytes);
   OpenMesh::IO::Options options;
-  if (!OpenMesh::IO::IOManager().read(path, importer, options))
-    throw Error(where + ": OpenMesh could not read or parse it");
+  {
+    const std::lock_guard<std::mutex> lock(openmesh_io_mutex());
+    if (!OpenMesh::IO::IOManager().read(path, importer, options))
+      throw Error(where + ": OpenMesh could not read or parse it");
+  }
   if (importer.bad_index)
     throw Error(where + ": a face indexes vertex " + std::to_string(*importer.bad_index) + " of " +
                 std::to_string(importer.file_vertices.size()) + " (out of range)");
@@ -364,6 +376,7 @@ void write_mesh(const std::string& path, const TriangleMesh& mesh) {
   static const bool quiet = (omlog().disable(), true);
   (void)quiet;
   write_file_atomically(path, [&](std::ostream& out) {
+    const std::lock_guard<std::mutex> lock(openmesh_io_mutex());
     if (!OpenMesh::IO::write_mesh(tri, out, ext, options, 9)) throw Error(where + ": OpenMesh could not write it");
   });
 }

@@ -6,6 +6,9 @@
 #include <cmath>
 #include <fstream>
 #include <iterator>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "core/geometry/mesh_io.hpp"
 #include "runtime/error.hpp"
@@ -64,6 +67,33 @@ TEST_F(MeshIoTest, RoundTripsThroughEveryWritableFormat) {
       EXPECT_EQ(back.vertices, mesh.vertices) << ext;  // 9 digits: floats come back exactly
       EXPECT_EQ(canonical(back.faces), canonical(mesh.faces)) << ext;
     }
+}
+
+// OpenMesh's readers and writers are shared objects with per-file state (the OBJ reader's
+// folder, the PLY reader's element list): the dataset preparation reads and writes meshes from
+// several threads at once, which must give what one thread gives.
+TEST_F(MeshIoTest, ThreadsReadingAndWritingAtOnceGetWhatOneThreadGets) {
+  const TriangleMesh sphere = testing::make_icosphere(2, 0.7f);
+  const std::vector<std::string> exts = {".obj", ".ply", ".off"};
+  constexpr int kThreads = 6, kRounds = 40;
+  std::vector<std::string> failures(kThreads);
+  std::vector<std::thread> pool;
+  for (int t = 0; t < kThreads; ++t)
+    pool.emplace_back([&, t] {
+      try {
+        for (int round = 0; round < kRounds; ++round) {
+          const std::string file = path("t" + std::to_string(t) + "-" + std::to_string(round) + exts[(t + round) % 3]);
+          write_mesh(file, sphere);
+          const TriangleMesh back = read_mesh(file);
+          if (back.vertices != sphere.vertices || canonical(back.faces) != canonical(sphere.faces))
+            throw Error(file + " came back different");
+        }
+      } catch (const std::exception& e) {
+        failures[static_cast<std::size_t>(t)] = e.what();
+      }
+    });
+  for (std::thread& th : pool) th.join();
+  for (int t = 0; t < kThreads; ++t) EXPECT_EQ(failures[static_cast<std::size_t>(t)], "") << "thread " << t;
 }
 
 TEST_F(MeshIoTest, ReadsAsciiStlWithMergedVertices) {
