@@ -1,6 +1,8 @@
 // GEMM benchmarks: our gemm against OpenBLAS cblas_sgemm on the shapes the model runs.
 #include <cblas.h>
 
+#include <algorithm>
+
 #include "bench/harness.hpp"
 #include "core/ops/gemm.hpp"
 
@@ -13,6 +15,62 @@ struct GemmBenchShape {
   int m, n, k;
   bool ta, tb;
 };
+
+// The decoder's inference product with zero skipping, y = a W^T for a ReLU output a whose
+// columns are mostly dead, as the trained model's are: 30% of the columns live (seeded), and
+// in a live column half the entries zero, so nearly every 8-row tile of it holds a nonzero.
+// FLOPs are those done (the mask's set share of the dense product). The reference is OpenBLAS
+// on the same work: a's live columns gathered into a dense matrix (not timed), times the
+// matching rows of W^T.
+BenchResult masked_benchmark(Context& ctx, const BenchOptions& options) {
+  const int m = options.quick ? 1024 : 16384, n = 256, k = 256;
+  std::vector<float> av = random_vector(static_cast<std::size_t>(m) * k, 3);
+  const std::vector<float> wv = random_vector(static_cast<std::size_t>(n) * k, 4);
+  const std::vector<float> live_draw = random_vector(static_cast<std::size_t>(k), 5);
+  std::vector<int> live;
+  for (int c = 0; c < k; ++c)
+    if (live_draw[static_cast<std::size_t>(c)] < -0.4f) live.push_back(c);  // P = 0.3
+  for (int r = 0; r < m; ++r)
+    for (int c = 0; c < k; ++c) {
+      float& v = av[static_cast<std::size_t>(r) * k + c];
+      v = live_draw[static_cast<std::size_t>(c)] < -0.4f ? std::max(v, 0.0f) : 0.0f;
+    }
+  const int kl = static_cast<int>(live.size());
+  std::vector<float> a_live(static_cast<std::size_t>(m) * kl), w_live(static_cast<std::size_t>(n) * kl);
+  for (int r = 0; r < m; ++r)
+    for (int j = 0; j < kl; ++j) a_live[static_cast<std::size_t>(r) * kl + j] = av[static_cast<std::size_t>(r) * k + live[j]];
+  for (int o = 0; o < n; ++o)
+    for (int j = 0; j < kl; ++j) w_live[static_cast<std::size_t>(o) * kl + j] = wv[static_cast<std::size_t>(o) * k + live[j]];
+  std::vector<float> cv(static_cast<std::size_t>(m) * n, 0.0f);
+
+  Tensor a = Tensor::from_host(ctx, {m, k}, av);
+  const PackedB w = gemm_pack_b(ctx, Transpose::Yes, Tensor::from_host(ctx, {n, k}, wv));
+  Tensor c = Tensor::zeros(ctx, {m, n});
+  const NonzeroMask mask = nonzero_mask(ctx, a);
+
+  BenchResult r;
+  r.group = "gemm";
+  r.name = "decoder fc (inference, zeros skipped) " + std::to_string(m) + "x" + std::to_string(n) + "x" +
+           std::to_string(k) + " NT, " + std::to_string(kl) + " live columns";
+  r.flops = 2.0 * m * n * k * mask.set_fraction(ctx);
+  const Timing ours = time_median(
+      [&] {
+        gemm(ctx, Transpose::No, 1.0f, a, w, 0.0f, c, {}, &mask);
+        ctx.finish();
+      },
+      options);
+  r.ours_ms = ours.median_ms;
+  r.ours_spread = ours.spread;
+  r.reference = "openblas sgemm, live columns";
+  r.reference_ms = time_median(
+                       [&] {
+                         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, m, n, kl, 1.0f, a_live.data(), kl,
+                                     w_live.data(), kl, 0.0f, cv.data(), n);
+                       },
+                       options)
+                       .median_ms;
+  return r;
+}
 
 }  // namespace
 
@@ -67,6 +125,7 @@ std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& optio
                          .median_ms;
     out.push_back(r);
   }
+  out.push_back(masked_benchmark(ctx, options));
   return out;
 }
 

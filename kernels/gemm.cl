@@ -41,6 +41,12 @@
 #if TM % TM_PASS != 0
 #error "TM_PASS must divide TM"
 #endif
+#if A_MASK && TRANS_A
+#error "A_MASK describes a row-major, not transposed, A"
+#endif
+// A masked product takes K in blocks of MASK_LIST_WORDS mask words (the decoder's K of 256
+// in one), listing each block's k.
+#define MASK_LIST_WORDS 8
 
 #include "gemm_mask_layout.h"
 // lane_bits and nonzero_mask build a mask word from two 16-lane halves.
@@ -128,8 +134,11 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   // With passes, K is taken in blocks of K_BLOCK (one mask word): every pass runs over a
   // block before the next, so the block's op(A) and op(B) rows stay in L1 between passes, and
   // a pass's accumulators go to memory and back once per block. Without (one pass), the
-  // whole range is one block.
-#if TM_PASS < TM
+  // whole range is one block. A masked product takes blocks of MASK_LIST_WORDS words, whose
+  // k it lists first: it reads fewer rows per block, and its passes' loops are over the list.
+#if A_MASK
+#define K_BLOCK (GEMM_MASK_WORD_COLUMNS * MASK_LIST_WORDS)
+#elif TM_PASS < TM
 #define K_BLOCK GEMM_MASK_WORD_COLUMNS
 #else
 #define K_BLOCK INT_MAX
@@ -141,6 +150,24 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
     for (int j = 0; j < TNV; ++j) sums[i][j] = (float16)0.0f;
   for (int kb = k_begin; kb < k_end;) {
     const int kb_end = k_end - kb > K_BLOCK ? kb + K_BLOCK : k_end;
+#if A_MASK
+    // The k of the set bits of this row tile's mask in the block's words (there is no split
+    // K, so blocks start at whole words), lowest first: the same k order as the dense loop.
+    // Listed once for every pass: each pass's loop then has one exit to mispredict, not one
+    // per word.
+    int ks[K_BLOCK];
+    int n_ks = 0;
+    {
+      __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * GEMM_MASK_WORDS(K);
+      for (int w = kb / GEMM_MASK_WORD_COLUMNS; w < GEMM_MASK_WORDS(kb_end); ++w) {
+        uint bits = mask[w];
+        while (bits != 0) {
+          ks[n_ks++] = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
+          bits &= bits - 1;
+        }
+      }
+    }
+#endif
 #pragma unroll 1
     for (int p = 0; p < TM; p += TM_PASS) {
       float16 acc[TM_PASS][TNV];
@@ -168,16 +195,9 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
       for (int i = 0; i < TM_PASS; ++i) a_rows[i] = a_batch + min(m0 + p + i, M - 1) * lda;
 #define A_AT_ROWS(i) a_rows[i][k]
 #if A_MASK
-      // The set bits of this row tile's mask in the block's words (there is no split K, so
-      // blocks start at whole words), lowest first: the same k order as the dense loop.
-      __global const uint* mask = a_mask + a_mask_off + get_global_id(1) * GEMM_MASK_WORDS(K);
-      for (int w = kb / GEMM_MASK_WORD_COLUMNS; w < GEMM_MASK_WORDS(kb_end); ++w) {
-        uint bits = mask[w];
-        while (bits != 0) {
-          const int k = GEMM_MASK_WORD_COLUMNS * w + 31 - (int)clz(bits & (0u - bits));  // the lowest set bit
-          bits &= bits - 1;
-          GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
-        }
+      for (int t = 0; t < n_ks; ++t) {
+        const int k = ks[t];
+        GEMM_K_STEP(A_AT_ROWS, b + k * ldb)
       }
 #else
       for (int k = kb; k < kb_end; ++k) GEMM_K_STEP(A_AT_ROWS, b + k * ldb)

@@ -164,7 +164,7 @@ if(RAYONET_OCLGRIND AND NOT RAYONET_SANITIZE)
     endforeach()
   endfunction()
   rayonet_oclgrind_test(gemm
-    "AwkwardSizes/GemmTest.*/7x7x7_TA_TB_7:AwkwardSizes/GemmTest.*/33x7x1_TA_2:Views/GemmStridedTest.*/TT_packed:Gemm.OutputMaskMarksExactlyTheNonzeroBlocks:Gemm.NonzeroMaskOfAnyMatrixMatchesTheHost"
+    "AwkwardSizes/GemmTest.*/7x7x7_TA_TB_7:AwkwardSizes/GemmTest.*/33x7x1_TA_2:Views/GemmStridedTest.*/TT_packed:Gemm.OutputMaskMarksExactlyTheNonzeroBlocks:Gemm.NonzeroMaskOfAnyMatrixMatchesTheHost:Gemm.MaskedProductMatchesEigenAndReadsTheMask"
     --without-uninitialized)
   rayonet_oclgrind_test(conv2d
     "ResNetShapes/Conv2dTest.*/k3s1p1_n1c33_7x7_o7:ResNetShapes/Conv2dTest.*/k3s2p1_n1c7_7x13_o1:ResNetShapes/Conv2dTest.BackwardWeights*/k3s2p1_n3c7_13x13_o33_ws6174:ResNetShapes/Conv2dTest.BackwardWeights*/k1s2p0_n3c33_13x13_o7_bias_ws3234"

@@ -371,7 +371,8 @@ TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
     profile.gemm_pass_rows = pass_rows;
     ctx.set_profile(profile);
     SCOPED_TRACE(::testing::Message() << pass_rows << "-row passes");
-    for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}}) {
+    // K past 256 (the mixer's 258): more than one block of listed k.
+    for (const Case p : {Case{37, 45, 40}, Case{64, 256, 256}, Case{21, 13, 9}, Case{19, 290, 33}}) {
       const auto z = [](std::int64_t v) { return static_cast<std::size_t>(v); };
       const SparseProduct in = sparse_relu_product(ctx, p.m, p.k, 17, true);
       const auto bv = testing::random_vector(z(p.k) * p.n, 21), biasv = testing::random_vector(z(p.n), 22);
