@@ -162,16 +162,8 @@ std::vector<BenchResult> conv2d_benchmarks(Context& ctx, const BenchOptions& opt
       r.group = group;
       r.name = describe(s, host.out) + (winograd ? " winograd" : "");
       r.flops = 2.0 * s.n * s.cout * host.k * host.p;
-      const Timing t = time_median(
-          [&] {
-            ours();
-            ctx.finish();
-          },
-          options);
-      r.ours_ms = t.median_ms;
-      r.ours_spread = t.spread;
       r.reference = host.direct() ? "openblas sgemm" : "host im2col + openblas sgemm";
-      r.reference_ms = time_median(ref, options).median_ms;
+      time_against_reference(r, ctx, ours, ref, options);
       out.push_back(r);
     };
     const DeviceProfile& profile = ctx.profile();

@@ -53,22 +53,14 @@ BenchResult masked_benchmark(Context& ctx, const BenchOptions& options) {
   r.name = "decoder fc (inference, zeros skipped) " + std::to_string(m) + "x" + std::to_string(n) + "x" +
            std::to_string(k) + " NT, " + std::to_string(kl) + " live columns";
   r.flops = 2.0 * m * n * k * mask.set_fraction(ctx);
-  const Timing ours = time_median(
+  r.reference = "openblas sgemm, live columns";
+  time_against_reference(
+      r, ctx, [&] { gemm(ctx, Transpose::No, 1.0f, a, w, 0.0f, c, {}, &mask); },
       [&] {
-        gemm(ctx, Transpose::No, 1.0f, a, w, 0.0f, c, {}, &mask);
-        ctx.finish();
+        cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, m, n, kl, 1.0f, a_live.data(), kl, w_live.data(), kl,
+                    0.0f, cv.data(), n);
       },
       options);
-  r.ours_ms = ours.median_ms;
-  r.ours_spread = ours.spread;
-  r.reference = "openblas sgemm, live columns";
-  r.reference_ms = time_median(
-                       [&] {
-                         cblas_sgemm(CblasRowMajor, CblasNoTrans, CblasTrans, m, n, kl, 1.0f, a_live.data(), kl,
-                                     w_live.data(), kl, 0.0f, cv.data(), n);
-                       },
-                       options)
-                       .median_ms;
   return r;
 }
 
@@ -106,23 +98,14 @@ std::vector<BenchResult> gemm_benchmarks(Context& ctx, const BenchOptions& optio
     r.name = std::string(s.role) + " " + std::to_string(s.m) + "x" + std::to_string(s.n) + "x" + std::to_string(s.k) +
              " " + (s.ta ? "T" : "N") + (s.tb ? "T" : "N");
     r.flops = 2.0 * s.m * s.n * s.k;
-    const Timing ours = time_median(
+    r.reference = "openblas sgemm";
+    time_against_reference(
+        r, ctx, [&] { gemm(ctx, ta, tb, 1.0f, a, b, 0.0f, c); },
         [&] {
-          gemm(ctx, ta, tb, 1.0f, a, b, 0.0f, c);
-          ctx.finish();
+          cblas_sgemm(CblasRowMajor, s.ta ? CblasTrans : CblasNoTrans, s.tb ? CblasTrans : CblasNoTrans, s.m, s.n, s.k,
+                      1.0f, av.data(), s.ta ? s.m : s.k, bv.data(), s.tb ? s.k : s.n, 0.0f, cv.data(), s.n);
         },
         options);
-    r.ours_ms = ours.median_ms;
-    r.ours_spread = ours.spread;
-    r.reference = "openblas sgemm";
-    r.reference_ms = time_median(
-                         [&] {
-                           cblas_sgemm(CblasRowMajor, s.ta ? CblasTrans : CblasNoTrans, s.tb ? CblasTrans : CblasNoTrans,
-                                       s.m, s.n, s.k, 1.0f, av.data(), s.ta ? s.m : s.k, bv.data(), s.tb ? s.k : s.n,
-                                       0.0f, cv.data(), s.n);
-                         },
-                         options)
-                         .median_ms;
     out.push_back(r);
   }
   out.push_back(masked_benchmark(ctx, options));

@@ -30,6 +30,19 @@ Timing time_median(const std::function<void()>& fn, const BenchOptions& options)
   return t;
 }
 
+void time_against_reference(BenchResult& r, Context& ctx, const std::function<void()>& ours,
+                            const std::function<void()>& reference, const BenchOptions& options) {
+  const Timing t = time_median(
+      [&] {
+        ours();
+        ctx.finish();
+      },
+      options);
+  r.ours_ms = t.median_ms;
+  r.ours_spread = t.spread;
+  r.reference_ms = time_median(reference, options).median_ms;
+}
+
 std::vector<float> random_vector(std::size_t n, unsigned seed) {
   std::mt19937 rng(seed);
   std::uniform_real_distribution<float> dist(-1.0f, 1.0f);

@@ -42,6 +42,11 @@ double median(std::vector<double> v);
 // fn must finish its device work before it returns (call ctx.finish()).
 Timing time_median(const std::function<void()>& fn, const BenchOptions& options);
 
+// Times our side (device work, finished by a ctx.finish() after each run) and the host
+// reference with time_median, into r's ours_ms, ours_spread and reference_ms.
+void time_against_reference(BenchResult& r, Context& ctx, const std::function<void()>& ours,
+                            const std::function<void()>& reference, const BenchOptions& options);
+
 // The device's fp32 FMA rate in GFLOP/s (kernels/fma_peak.cl): the ceiling of every kernel.
 double fma_peak_gflops(Context& ctx, const BenchOptions& options);
 
