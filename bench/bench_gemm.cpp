@@ -27,13 +27,14 @@ BenchResult masked_benchmark(Context& ctx, const BenchOptions& options) {
   std::vector<float> av = random_vector(static_cast<std::size_t>(m) * k, 3);
   const std::vector<float> wv = random_vector(static_cast<std::size_t>(n) * k, 4);
   const std::vector<float> live_draw = random_vector(static_cast<std::size_t>(k), 5);
+  const auto is_live = [&](int c) { return live_draw[static_cast<std::size_t>(c)] < -0.4f; };  // P = 0.3
   std::vector<int> live;
   for (int c = 0; c < k; ++c)
-    if (live_draw[static_cast<std::size_t>(c)] < -0.4f) live.push_back(c);  // P = 0.3
+    if (is_live(c)) live.push_back(c);
   for (int r = 0; r < m; ++r)
     for (int c = 0; c < k; ++c) {
       float& v = av[static_cast<std::size_t>(r) * k + c];
-      v = live_draw[static_cast<std::size_t>(c)] < -0.4f ? std::max(v, 0.0f) : 0.0f;
+      v = is_live(c) ? std::max(v, 0.0f) : 0.0f;
     }
   const int kl = static_cast<int>(live.size());
   std::vector<float> a_live(static_cast<std::size_t>(m) * kl), w_live(static_cast<std::size_t>(n) * kl);
