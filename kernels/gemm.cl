@@ -44,8 +44,7 @@
 #if A_MASK && TRANS_A
 #error "A_MASK describes a row-major, not transposed, A"
 #endif
-// A masked product takes K in blocks of MASK_LIST_WORDS mask words (the decoder's K of 256
-// in one), listing each block's k.
+// A masked product's K block, in mask words (the decoder's K of 256 in one).
 #define MASK_LIST_WORDS 8
 
 #include "gemm_mask_layout.h"
@@ -134,8 +133,8 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
   // With passes, K is taken in blocks of K_BLOCK (one mask word): every pass runs over a
   // block before the next, so the block's op(A) and op(B) rows stay in L1 between passes, and
   // a pass's accumulators go to memory and back once per block. Without (one pass), the
-  // whole range is one block. A masked product takes blocks of MASK_LIST_WORDS words, whose
-  // k it lists first: it reads fewer rows per block, and its passes' loops are over the list.
+  // whole range is one block. A masked product takes blocks of MASK_LIST_WORDS words and
+  // lists each block's set k once for all its passes (below).
 #if A_MASK
 #define K_BLOCK (GEMM_MASK_WORD_COLUMNS * MASK_LIST_WORDS)
 #elif TM_PASS < TM
@@ -153,8 +152,7 @@ __kernel void gemm_tiled(const int M, const int N, const int K, const int k_chun
 #if A_MASK
     // The k of the set bits of this row tile's mask in the block's words (there is no split
     // K, so blocks start at whole words), lowest first: the same k order as the dense loop.
-    // Listed once for every pass: each pass's loop then has one exit to mispredict, not one
-    // per word.
+    // Each pass's loop over the list then has one exit to mispredict, not one per word.
     int ks[K_BLOCK];
     int n_ks = 0;
     {

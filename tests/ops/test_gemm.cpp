@@ -366,7 +366,7 @@ TEST(Gemm, MaskedProductMatchesEigenAndReadsTheMask) {
   Context& ctx = testing::device();
   const DeviceProfile saved = ctx.profile();
   struct Case { int m, k, n; };
-  for (const int pass_rows : {8, 2, 1}) {  // gemm_tiled's passes over K each read the mask
+  for (const int pass_rows : {8, 2, 1}) {  // gemm_tiled's passes over K each walk the mask's list
     DeviceProfile profile = saved;
     profile.gemm_pass_rows = pass_rows;
     ctx.set_profile(profile);
