@@ -5,8 +5,8 @@
         --model models/rayonet-demo.safetensors --image examples/images/chair.png --repeats 5
     python3 bench/ab_compare.py --old-kernels REV -- bench kernels --only gemm
 
---old REV builds REV's `rayonet` once into build-ab/<commit>/ (ccache is used when it is
-installed) and times that binary; --old-kernels REV times this tree's binary with REV's
+--old REV builds REV's `rayonet` once into build-ab/<commit>/ (or --work's; ccache is used
+when it is installed) and times that binary; --old-kernels REV times this tree's binary with REV's
 kernels/ through RAYONET_KERNEL_DIR (a change to kernels alone). Each round runs both sides
 once, the side that goes first alternating, each with --json added; the machine's speed drifts
 from minute to minute, so only the ratio within a round is compared. Printed per case: each
@@ -42,9 +42,9 @@ def export_tree(rev, paths, dest):
             tar.extractall(dest)
 
 
-def build_old(commit):
-    """The rayonet binary of `commit`, built once under build-ab/<commit>/."""
-    base = ROOT / "build-ab" / commit
+def build_old(commit, work):
+    """The rayonet binary of `commit`, built once under <work>/<commit>/."""
+    base = work / commit
     binary = base / "build" / "bin" / "rayonet"
     if binary.exists():
         return binary
@@ -78,6 +78,7 @@ def main():
     side.add_argument("--old-kernels", metavar="REV", help="commit whose kernels/ the old side runs")
     ap.add_argument("--new-bin", default=str(ROOT / "build" / "bin" / "rayonet"), help="the new side's binary")
     ap.add_argument("--rounds", type=int, default=5)
+    ap.add_argument("--work", default=str(ROOT / "build-ab"), help="where the old side's build or kernels are kept")
     ap.add_argument("bench", nargs=argparse.REMAINDER, help="-- then the rayonet bench command")
     args = ap.parse_args()
     bench_args = args.bench[1:] if args.bench[:1] == ["--"] else args.bench
@@ -91,10 +92,10 @@ def main():
     rev = args.old or args.old_kernels
     commit = git("rev-parse", "--verify", rev + "^{commit}")
     if args.old:
-        old_bin = build_old(commit)
+        old_bin = build_old(commit, Path(args.work))
     else:
         old_bin = Path(args.new_bin)
-        kernels = ROOT / "build-ab" / commit / "kernels-tree"
+        kernels = Path(args.work) / commit / "kernels-tree"
         if not (kernels / "kernels").exists():
             kernels.mkdir(parents=True, exist_ok=True)
             export_tree(commit, ["kernels"], kernels)

@@ -44,6 +44,16 @@ add_test(NAME cli.bench_model_image
            image=$("$1" bench model --quick --cases forward --skip-stats --image "$2" | grep "skipped as zeros") &&
            echo "random: $random" && echo "image: $image" && test "$random" != "$image"]=]
          sh $<TARGET_FILE:rayonet> ${PROJECT_SOURCE_DIR}/examples/images/chair.png)
+# bench/ab_compare.py (in a git checkout, which it reads REV from): this build against HEAD's
+# kernels for one round of bench model --quick; its table must have the forward's row.
+if(EXISTS "${PROJECT_SOURCE_DIR}/.git")
+  add_test(NAME bench.ab_compare_quick
+           COMMAND python3 ${PROJECT_SOURCE_DIR}/bench/ab_compare.py --old-kernels HEAD --rounds 1
+                   --new-bin $<TARGET_FILE:rayonet> --work ${CMAKE_CURRENT_BINARY_DIR}/ab_compare
+                   -- bench model --quick --cases forward)
+  set_tests_properties(bench.ab_compare_quick PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}"
+                       PASS_REGULAR_EXPRESSION "model forward +[0-9.]+ +[0-9.]+ +[0-9.]+ +[0-9.]+-[0-9.]+")
+endif()
 set_tests_properties(cli.version cli.devices_json cli.devices_bad_selector cli.devices_bad_selector_exit cli.selftest
                      cli.bench_model_quick cli.bench_kernels_quick cli.bench_model_image
   PROPERTIES ENVIRONMENT "${RAYONET_TEST_ENV}")
